@@ -3,8 +3,19 @@
 //! See `ARCHITECTURE.md` for the stage list of one step and the module map.
 
 pub mod case;
+pub mod contact;
+pub mod energy;
+pub mod joint;
 pub mod mesh;
+pub mod meshutil;
+pub mod model;
 pub mod solver;
+pub mod state;
+pub mod step;
+pub mod triangle;
 
 pub use case::Case;
-pub use solver::{BreakEvent, BrokenCounts, Energies, Observables, SolverError, StageTimes};
+pub use solver::{
+    BreakEvent, BrokenCounts, CrackLengths, Energies, Observables, Solver, SolverError, StageTimes,
+};
+pub use state::{NodeConstraint, State};

@@ -57,3 +57,9 @@ pub enum MeshError {
     #[error("mesher: {0}")]
     Failed(String),
 }
+
+/// TEMPORARY until the real mesher lands (replaced by the mesh branch).
+pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
+    let _ = (geom, h);
+    Err(MeshError::Failed("mesher not yet merged".into()))
+}

@@ -1,9 +1,12 @@
 //! The public face of the solver: build from a case, set the inputs, advance, observe.
 //!
-//! STUB BODIES: the physics is being written; signatures are the contract.
 
 use crate::case::Case;
 use crate::mesh::{Mesh, MeshStats};
+use crate::model::Model;
+use crate::state::{State, BROKEN, INTACT};
+use crate::step::{self, Workspace, STAGES};
+use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 /// Errors of the solver.
@@ -121,93 +124,268 @@ pub struct StageTimes {
     pub steps: u64,
 }
 
+
 /// The solver: an immutable model (mesh, material, derived parameters), the saved state
 /// (everything that evolves; `Clone` + serde) and scratch buffers.
 pub struct Solver {
-    _private: (),
+    model: Arc<Model>,
+    state: State,
+    work: Workspace,
+    backup: State,
+}
+
+impl Clone for Solver {
+    fn clone(&self) -> Self {
+        let mut s = Solver::from_model(self.model.clone());
+        s.state = self.state.clone();
+        step::rebuild_contact_slots(&s.model, &s.state, &mut s.work);
+        s
+    }
 }
 
 impl Solver {
     /// Mesh the case at its own element size and set up the model.
     pub fn new(case: &Case) -> Result<Solver, SolverError> {
-        let _ = case;
-        todo!()
+        Self::with_element_size(case, case.mesh.element_size)
     }
+
     /// Mesh the case at element size `h` [m] instead of the case's.
     pub fn with_element_size(case: &Case, h: f64) -> Result<Solver, SolverError> {
-        let _ = (case, h);
-        todo!()
+        if !(h.is_finite() && h > 0.0) {
+            return Err(SolverError::InvalidInput(format!(
+                "element size must be positive and finite, got {h}"
+            )));
+        }
+        let mesh = crate::mesh::mesh_geometry(&case.geometry, h)?;
+        let mut c = case.clone();
+        c.mesh.element_size = h;
+        Self::from_mesh(&c, mesh)
     }
-    /// Set up on a given mesh.
+
+    /// Set up on a given mesh (the case's element size sets the viscosity and platen stiffness).
     pub fn from_mesh(case: &Case, mesh: Mesh) -> Result<Solver, SolverError> {
-        let _ = (case, mesh);
-        todo!()
+        let model = Model::build(case, mesh, case.mesh.element_size)?;
+        Ok(Self::from_model(Arc::new(model)))
+    }
+
+    /// A solver at the initial state of a built model.
+    pub fn from_model(model: Arc<Model>) -> Solver {
+        let state = State::initial(&model);
+        let work = Workspace::new(&model);
+        Solver {
+            backup: state.clone(),
+            model,
+            state,
+            work,
+        }
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
     }
     pub fn case(&self) -> &Case {
-        todo!()
+        &self.model.case
     }
     pub fn mesh_stats(&self) -> &MeshStats {
-        todo!()
+        self.model.mesh_stats()
     }
     pub fn n_triangles(&self) -> usize {
-        todo!()
+        self.model.n_triangles()
     }
     pub fn n_joints(&self) -> usize {
-        todo!()
+        self.model.n_joints()
     }
     pub fn n_nodes(&self) -> usize {
-        todo!()
+        self.model.n_nodes()
     }
     /// the stable time step in use [s]
     pub fn dt(&self) -> f64 {
-        todo!()
+        self.model.dt
     }
     pub fn time(&self) -> f64 {
-        todo!()
+        self.state.time
     }
+    /// The saved state (read only).
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+    /// The saved state, for tests and custom set-ups (initial velocities, constraints).
+    /// Changing array sizes is refused at the next step.
+    pub fn state_mut(&mut self) -> &mut State {
+        &mut self.state
+    }
+    /// Replace the state by one of the same model (e.g. a clone taken earlier).
+    pub fn set_state(&mut self, state: State) -> Result<(), SolverError> {
+        state.fits(&self.model).map_err(SolverError::StateMismatch)?;
+        self.state = state;
+        step::rebuild_contact_slots(&self.model, &self.state, &mut self.work);
+        Ok(())
+    }
+
     /// Platen velocity [m s-1] (positive closes) and platen friction [1], held until changed.
     pub fn set_inputs(&mut self, platen_velocity: f64, platen_friction: f64) -> Result<(), SolverError> {
-        let _ = (platen_velocity, platen_friction);
-        todo!()
+        if !platen_velocity.is_finite() {
+            return Err(SolverError::InvalidInput(format!(
+                "platen_velocity must be finite, got {platen_velocity}"
+            )));
+        }
+        if !(platen_friction.is_finite() && platen_friction >= 0.0) {
+            return Err(SolverError::InvalidInput(format!(
+                "platen_friction must be finite and >= 0, got {platen_friction}"
+            )));
+        }
+        self.state.platen_velocity = platen_velocity;
+        self.state.platen_friction = platen_friction;
+        Ok(())
     }
+
     /// One step of the stable size.
     pub fn step(&mut self) -> Result<(), SolverError> {
-        todo!()
+        let dt = self.model.dt;
+        self.step_dt(dt)
     }
+
+    fn step_dt(&mut self, dt: f64) -> Result<(), SolverError> {
+        if self.state.x.len() != self.model.n_nodes() {
+            self.state.fits(&self.model).map_err(SolverError::StateMismatch)?;
+        }
+        step::step(&self.model, &mut self.state, &mut self.work, dt)
+    }
+
     /// Advance to time `t` [s], landing exactly on it (`n = ceil((t - now)/dt)` equal substeps).
     /// On error the state is as it was before the call.
     pub fn advance_to(&mut self, t: f64) -> Result<(), SolverError> {
-        let _ = t;
-        todo!()
+        let now = self.state.time;
+        if !t.is_finite() || t < now {
+            return Err(SolverError::InvalidInput(format!(
+                "advance_to({t}) from t = {now}: the target must be finite and not in the past"
+            )));
+        }
+        let span = t - now;
+        if span == 0.0 {
+            return Ok(());
+        }
+        let n = (span / self.model.dt * (1.0 - 1e-12)).ceil().max(1.0);
+        if n > 1e12 {
+            return Err(SolverError::InvalidInput(format!(
+                "advance_to({t}) would need {n:e} steps"
+            )));
+        }
+        let n = n as u64;
+        let dt = span / n as f64;
+        self.backup.clone_from(&self.state);
+        for i in 0..n {
+            let r = self.step_dt(dt);
+            if let Err(e) = r {
+                std::mem::swap(&mut self.state, &mut self.backup);
+                step::rebuild_contact_slots(&self.model, &self.state, &mut self.work);
+                return Err(e);
+            }
+            if i + 1 == n {
+                self.state.time = t;
+            }
+        }
+        Ok(())
     }
+
     pub fn observables(&self) -> Observables {
-        todo!()
+        let st = &self.state;
+        let m = &self.model;
+        let force = 0.5 * (st.top_force + st.bottom_force);
+        let thr = m.damaged_threshold;
+        let damaged = st
+            .joint_damage
+            .iter()
+            .filter(|d| d[0].max(d[1]).max(d[2]) >= thr)
+            .count();
+        Observables {
+            time: st.time,
+            steps: st.steps,
+            platen_displacement: st.platen_travel,
+            axial_force: force,
+            axial_stress: force / m.width,
+            axial_strain: st.platen_travel / m.height,
+            broken: st.broken,
+            crack_length: st.crack_length,
+            damaged_joints: damaged,
+        }
     }
+
     pub fn energies(&self) -> Energies {
-        todo!()
+        crate::energy::energies(&self.model, &self.state)
     }
+
     /// every joint broken so far, in order of breakage
     pub fn break_events(&self) -> &[BreakEvent] {
-        todo!()
+        &self.state.events
     }
+
+    /// Cauchy stress (xx, yy, xy) of every triangle [Pa].
+    pub fn triangle_stresses(&self) -> Vec<[f64; 3]> {
+        crate::energy::triangle_stresses(&self.model, &self.state)
+    }
+
+    /// Total nodal force of node `n` at the last force evaluation (triangles, platens,
+    /// joints, contact) [N m-1]; for a velocity-constrained node, minus the reaction.
+    pub fn node_force(&self, n: usize) -> [f64; 2] {
+        let w = &self.work;
+        let mut f = w.f[n];
+        for &s in &self.model.node_joint_slots[n] {
+            if s != crate::model::NONE {
+                let q = w.jf[(s >> 2) as usize][(s & 3) as usize];
+                f[0] += q[0];
+                f[1] += q[1];
+            }
+        }
+        if w.contact_ready && !self.state.contact_pairs.is_empty() {
+            let t = n / 3;
+            for &s in &w.tri_contact_slots[w.tri_contact_start[t] as usize..w.tri_contact_start[t + 1] as usize] {
+                let q = w.cf[(s >> 1) as usize][3 * (s & 1) as usize + n % 3];
+                f[0] += q[0];
+                f[1] += q[1];
+            }
+        }
+        f
+    }
+
+    /// Number of intact and broken joints.
+    pub fn joint_counts(&self) -> (usize, usize) {
+        let broken = self.state.joint_status.iter().filter(|&&s| s == BROKEN).count();
+        let intact = self.state.joint_status.iter().filter(|&&s| s == INTACT).count();
+        (intact, broken)
+    }
+
     pub fn set_stage_timing(&mut self, on: bool) {
-        let _ = on;
-        todo!()
+        self.work.timing = on.then_some([0.0; 7]);
+        self.work.timed_steps = 0;
     }
+
     pub fn stage_times(&self) -> StageTimes {
-        todo!()
+        let t = self.work.timing.unwrap_or([0.0; 7]);
+        StageTimes {
+            stages: STAGES.iter().zip(t).map(|(n, s)| (n.to_string(), s)).collect(),
+            steps: self.work.timed_steps,
+        }
     }
-    /// Bytes of saved state plus scratch, divided by the triangle count.
+
+    /// Bytes of saved state plus scratch, divided by the triangle count (the shared
+    /// model is counted too).
     pub fn memory_per_triangle(&self) -> f64 {
-        todo!()
+        let bytes = crate::energy::state_bytes(&self.state)
+            + self.work.bytes()
+            + crate::energy::model_bytes(&self.model);
+        bytes as f64 / self.model.n_triangles() as f64
     }
+
     /// Serialise the saved state (bincode).
     pub fn save_state(&self) -> Result<Vec<u8>, SolverError> {
-        todo!()
+        bincode::serialize(&self.state).map_err(|e| SolverError::StateMismatch(format!("serialise: {e}")))
     }
+
     /// Restore a state saved by [`Solver::save_state`] on the same model.
     pub fn load_state(&mut self, bytes: &[u8]) -> Result<(), SolverError> {
-        let _ = bytes;
-        todo!()
+        let st: State = bincode::deserialize(bytes)
+            .map_err(|e| SolverError::StateMismatch(format!("deserialise: {e}")))?;
+        self.set_state(st)
     }
 }

@@ -1,0 +1,363 @@
+//! Contact between free-edge triangles: a linear-time grid broad phase and Munjiza's
+//! distributed-potential narrow phase with Coulomb friction.
+
+/// Barycentric map of a triangle: lambda(x) = [1 - l1 - l2, l1, l2] with
+/// (l1, l2) = M (x - x0).
+#[derive(Debug, Clone, Copy)]
+pub struct Barycentric {
+    x0: [f64; 2],
+    m: [f64; 4],
+}
+
+impl Barycentric {
+    /// `None` for a degenerate triangle.
+    #[inline]
+    pub fn new(x: &[[f64; 2]; 3]) -> Option<Barycentric> {
+        let (a, b) = (x[1][0] - x[0][0], x[2][0] - x[0][0]);
+        let (c, d) = (x[1][1] - x[0][1], x[2][1] - x[0][1]);
+        let det = a * d - b * c;
+        if det.abs() <= f64::MIN_POSITIVE || !det.is_finite() {
+            return None;
+        }
+        let inv = 1.0 / det;
+        Some(Barycentric {
+            x0: x[0],
+            m: [d * inv, -b * inv, -c * inv, a * inv],
+        })
+    }
+    #[inline]
+    pub fn at(&self, p: [f64; 2]) -> [f64; 3] {
+        let (dx, dy) = (p[0] - self.x0[0], p[1] - self.x0[1]);
+        let l1 = self.m[0] * dx + self.m[1] * dy;
+        let l2 = self.m[2] * dx + self.m[3] * dy;
+        [1.0 - l1 - l2, l1, l2]
+    }
+}
+
+/// Integral of the target potential phi = 3 min(lambda) along a contactor edge, in the edge
+/// parameter s in [0, 1]: returns (I0 = int phi ds, I1 = int phi s ds).
+#[inline]
+pub fn edge_potential_integral(l0: [f64; 3], l1: [f64; 3]) -> (f64, f64) {
+    let mut lo = 0.0f64;
+    let mut hi = 1.0f64;
+    for i in 0..3 {
+        let d = l1[i] - l0[i];
+        if d == 0.0 {
+            if l0[i] < 0.0 {
+                return (0.0, 0.0);
+            }
+        } else {
+            let s = -l0[i] / d;
+            if d > 0.0 {
+                lo = lo.max(s);
+            } else {
+                hi = hi.min(s);
+            }
+        }
+    }
+    if hi <= lo {
+        return (0.0, 0.0);
+    }
+    // breakpoints where two area coordinates cross
+    let mut pts = [lo, hi, lo, lo, lo];
+    let mut n = 2;
+    for (i, j) in [(0usize, 1usize), (0, 2), (1, 2)] {
+        let di = l1[i] - l0[i];
+        let dj = l1[j] - l0[j];
+        let den = di - dj;
+        if den != 0.0 {
+            let s = (l0[j] - l0[i]) / den;
+            if s > lo && s < hi {
+                pts[n] = s;
+                n += 1;
+            }
+        }
+    }
+    let pts = &mut pts[..n];
+    pts.sort_unstable_by(f64::total_cmp);
+    let phi = |s: f64| {
+        let a = l0[0] + s * (l1[0] - l0[0]);
+        let b = l0[1] + s * (l1[1] - l0[1]);
+        let c = l0[2] + s * (l1[2] - l0[2]);
+        3.0 * a.min(b).min(c).max(0.0)
+    };
+    let mut i0 = 0.0;
+    let mut i1 = 0.0;
+    let mut sa = pts[0];
+    let mut fa = phi(sa);
+    for &sb in pts[1..].iter() {
+        let fb = phi(sb);
+        let w = sb - sa;
+        i0 += 0.5 * (fa + fb) * w;
+        i1 += w / 6.0 * (fa * (2.0 * sa + sb) + fb * (sa + 2.0 * sb));
+        sa = sb;
+        fa = fb;
+    }
+    (i0, i1)
+}
+
+/// Parameters of the contact law.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ContactLaw {
+    /// normal penalty p_c [Pa]
+    pub penalty: f64,
+    /// tangential stiffness per unit edge length [Pa m-1 ... N m-2 per m]: k_t = ratio p_c / h
+    pub tangential_stiffness: f64,
+    /// Coulomb friction coefficient [1]
+    pub friction: f64,
+}
+
+/// Forces of one ordered pair: the contactor's edges against the target's potential.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PairSide {
+    /// forces on the contactor's 3 nodes then the target's 3 nodes [N m-1]
+    pub forces: [[f64; 2]; 6],
+    /// power absorbed by the normal penalty [W m-1]
+    pub normal_power: f64,
+    /// power dissipated (absorbed) by friction [W m-1]
+    pub friction_power: f64,
+}
+
+/// One triangle (contactor, nodes `xc`, velocities `vc`) against another (target with
+/// barycentric map `bt` and node velocities `vt`), with the stored tangential forces of the contactor's three edges, updated in place.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn contact_side(
+    law: &ContactLaw,
+    dt: f64,
+    xc: &[[f64; 2]; 3],
+    vc: &[[f64; 2]; 3],
+    vt: &[[f64; 2]; 3],
+    bt: &Barycentric,
+    tangential: &mut [f64; 3],
+) -> PairSide {
+    let mut out = PairSide::default();
+    let lam: [[f64; 3]; 3] = [bt.at(xc[0]), bt.at(xc[1]), bt.at(xc[2])];
+    for k in 0..3 {
+        let k1 = (k + 1) % 3;
+        let (i0, i1) = edge_potential_integral(lam[k], lam[k1]);
+        if i0 <= 0.0 {
+            tangential[k] = 0.0;
+            continue;
+        }
+        let p0 = xc[k];
+        let p1 = xc[k1];
+        let e = [p1[0] - p0[0], p1[1] - p0[1]];
+        let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
+        if len <= 0.0 {
+            tangential[k] = 0.0;
+            continue;
+        }
+        let t = [e[0] / len, e[1] / len];
+        // outward normal of a counter-clockwise triangle's edge
+        let n_out = [t[1], -t[0]];
+        let fnorm = law.penalty * len * i0;
+        let s = (i1 / i0).clamp(0.0, 1.0);
+        let xs = [p0[0] + s * e[0], p0[1] + s * e[1]];
+        let lt = bt.at(xs);
+        // relative velocity of the contactor point against the target material point
+        let vcp = [
+            (1.0 - s) * vc[k][0] + s * vc[k1][0],
+            (1.0 - s) * vc[k][1] + s * vc[k1][1],
+        ];
+        let vtp = [
+            lt[0] * vt[0][0] + lt[1] * vt[1][0] + lt[2] * vt[2][0],
+            lt[0] * vt[0][1] + lt[1] * vt[1][1] + lt[2] * vt[2][1],
+        ];
+        let vrel = [vcp[0] - vtp[0], vcp[1] - vtp[1]];
+        let vt_rel = vrel[0] * t[0] + vrel[1] * t[1];
+        let kt = law.tangential_stiffness * len;
+        let mut ft = tangential[k] - kt * vt_rel * dt;
+        let cap = law.friction * fnorm;
+        if ft.abs() > cap {
+            ft = cap.copysign(ft);
+        }
+        tangential[k] = ft;
+        // force on the contactor: pushed back along -n_out, friction along t
+        let f = [-fnorm * n_out[0] + ft * t[0], -fnorm * n_out[1] + ft * t[1]];
+        out.forces[k][0] += (1.0 - s) * f[0];
+        out.forces[k][1] += (1.0 - s) * f[1];
+        out.forces[k1][0] += s * f[0];
+        out.forces[k1][1] += s * f[1];
+        for (i, &l) in lt.iter().enumerate() {
+            out.forces[3 + i][0] -= l * f[0];
+            out.forces[3 + i][1] -= l * f[1];
+        }
+        out.normal_power += fnorm * (vrel[0] * n_out[0] + vrel[1] * n_out[1]);
+        out.friction_power -= ft * vt_rel;
+    }
+    out
+}
+
+/// Uniform-grid broad phase over axis-aligned boxes: every pair of boxes that overlap,
+/// as (i, j) with i < j, sorted. Linear time in the number of boxes for bounded density.
+/// `cell` must be at least the largest box extent. Buffers are reused.
+pub struct Grid {
+    counts: Vec<u32>,
+    fill: Vec<u32>,
+    order: Vec<u32>,
+    cell_of: Vec<u32>,
+}
+
+impl Default for Grid {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Grid {
+    pub fn new() -> Grid {
+        Grid {
+            counts: Vec::new(),
+            fill: Vec::new(),
+            order: Vec::new(),
+            cell_of: Vec::new(),
+        }
+    }
+
+    /// Boxes are `[xmin, ymin, xmax, ymax]`; `ids[k]` names box k in the output pairs.
+    /// `accept(i, j)` filters candidate pairs (called with i < j).
+    pub fn pairs(
+        &mut self,
+        boxes: &[[f64; 4]],
+        ids: &[u32],
+        mut cell: f64,
+        accept: impl Fn(u32, u32) -> bool,
+        out: &mut Vec<[u32; 2]>,
+    ) {
+        out.clear();
+        if boxes.is_empty() {
+            return;
+        }
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for b in boxes {
+            lo[0] = lo[0].min(b[0]);
+            lo[1] = lo[1].min(b[1]);
+            hi[0] = hi[0].max(b[2]);
+            hi[1] = hi[1].max(b[3]);
+        }
+        // keep the grid at most ~4 cells per box (fragments flying apart)
+        let max_cells = (4 * boxes.len()).max(16) as f64;
+        loop {
+            let nx = ((hi[0] - lo[0]) / cell).floor() + 1.0;
+            let ny = ((hi[1] - lo[1]) / cell).floor() + 1.0;
+            if nx * ny <= max_cells {
+                break;
+            }
+            cell *= 2.0;
+        }
+        let nx = (((hi[0] - lo[0]) / cell).floor() as usize) + 1;
+        let ny = (((hi[1] - lo[1]) / cell).floor() as usize) + 1;
+        let ncell = nx * ny;
+        self.counts.clear();
+        self.counts.resize(ncell + 1, 0);
+        self.cell_of.clear();
+        for b in boxes {
+            let cx = (((b[0] - lo[0]) / cell) as usize).min(nx - 1);
+            let cy = (((b[1] - lo[1]) / cell) as usize).min(ny - 1);
+            let c = (cy * nx + cx) as u32;
+            self.cell_of.push(c);
+            self.counts[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.counts[c + 1] += self.counts[c];
+        }
+        self.order.clear();
+        self.order.resize(boxes.len(), 0);
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.counts);
+        for (k, &c) in self.cell_of.iter().enumerate() {
+            let slot = &mut self.fill[c as usize];
+            self.order[*slot as usize] = k as u32;
+            *slot += 1;
+        }
+        let overlap = |a: &[f64; 4], b: &[f64; 4]| a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3];
+        for (k, b) in boxes.iter().enumerate() {
+            let c = self.cell_of[k] as usize;
+            let (cx, cy) = (c % nx, c / nx);
+            for dy in 0..=1usize {
+                let yy = cy + dy;
+                if yy >= ny {
+                    continue;
+                }
+                let xr: &[isize] = if dy == 0 { &[0, 1] } else { &[-1, 0, 1] };
+                for &dx in xr {
+                    let xx = cx as isize + dx;
+                    if xx < 0 || xx as usize >= nx {
+                        continue;
+                    }
+                    let cc = yy * nx + xx as usize;
+                    let (s, e) = (self.counts[cc] as usize, self.counts[cc + 1] as usize);
+                    for &m in &self.order[s..e] {
+                        let m = m as usize;
+                        if cc == c && m <= k {
+                            continue;
+                        }
+                        if overlap(b, &boxes[m]) {
+                            let (i, j) = if ids[k] < ids[m] { (ids[k], ids[m]) } else { (ids[m], ids[k]) };
+                            if accept(i, j) {
+                                out.push([i, j]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn potential_integral_of_edge_through_centroid() {
+        // edge crossing the whole triangle through its centroid parallel to edge 1-2:
+        // lambda0 = 1/3 constant, lambda1 from 2/3 to -? use a clipped straight line
+        let tri = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        let b = Barycentric::new(&tri).expect("valid");
+        let (i0, _) = edge_potential_integral(b.at([-1.0, 1.0 / 3.0]), b.at([2.0, 1.0 / 3.0]));
+        // along y = 1/3 inside x in [0, 2/3]: phi = 3 min(2/3 - x, x, 1/3); s = (x + 1)/3
+        // int phi dx = 3 * [area of min(...)], computed by hand: 3 * (1/18 + 1/27 ...)
+        // numerically integrate as the check
+        let n = 200_000;
+        let mut num = 0.0;
+        for i in 0..n {
+            let x = (i as f64 + 0.5) / n as f64 * (2.0 / 3.0);
+            let l0 = 1.0 - x - 1.0 / 3.0;
+            num += 3.0 * l0.min(x).min(1.0 / 3.0) * (2.0 / 3.0) / n as f64;
+        }
+        assert!((i0 * 3.0 - num).abs() < 1e-9, "{i0} vs {num}");
+    }
+
+    #[test]
+    fn grid_finds_all_overlaps() {
+        let mut boxes = Vec::new();
+        let mut ids = Vec::new();
+        let mut seed = 7u64;
+        for k in 0..300u32 {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let x = (seed >> 11) as f64 / (1u64 << 53) as f64 * 10.0;
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let y = (seed >> 11) as f64 / (1u64 << 53) as f64 * 10.0;
+            boxes.push([x, y, x + 0.5, y + 0.4]);
+            ids.push(k);
+        }
+        let mut g = Grid::new();
+        let mut out = Vec::new();
+        g.pairs(&boxes, &ids, 0.6, |_, _| true, &mut out);
+        let mut brute = Vec::new();
+        for i in 0..boxes.len() {
+            for j in i + 1..boxes.len() {
+                let (a, b) = (&boxes[i], &boxes[j]);
+                if a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3] {
+                    brute.push([i as u32, j as u32]);
+                }
+            }
+        }
+        assert_eq!(out, brute);
+    }
+}

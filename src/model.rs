@@ -1,0 +1,286 @@
+//! The immutable model: the split mesh, the laws, every derived parameter, the stable
+//! time step. Built once from a case and a mesh; shared by clones of the state.
+
+use crate::case::Case;
+use crate::contact::ContactLaw;
+use crate::joint::{softening_integral, JointLaw, JointRanges};
+use crate::mesh::{EdgeKind, Mesh, MeshStats};
+use crate::solver::SolverError;
+use crate::triangle::{reference_inverse, stiffness_row_bounds, TriangleLaw};
+use serde::{Deserialize, Serialize};
+
+/// "no entry" in index tables
+pub const NONE: u32 = u32::MAX;
+
+/// Topology of one joint: nodes a0, a1 (triangle A, its counter-clockwise order) and
+/// b0, b1 of triangle B, coincident with a0, a1.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointTopo {
+    pub nodes: [u32; 4],
+    /// triangles A and B
+    pub tris: [u32; 2],
+    /// local edge index in A and in B
+    pub edges: [u8; 2],
+}
+
+/// Everything fixed for the run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Model {
+    pub case: Case,
+    pub mesh: Mesh,
+    /// element size h [m]
+    pub h: f64,
+    pub triangle_law: TriangleLaw,
+    pub joint_law: JointLaw,
+    /// normal penalty and tangential stiffness; the friction is the case's rock friction
+    pub contact_law: ContactLaw,
+    /// mass-proportional damping alpha [s-1]
+    pub mass_damping: f64,
+    /// integral of z over [0, 1]
+    pub softening_integral: f64,
+    /// mode I and II fracture energies [J m-2]
+    pub gi: f64,
+    pub gii: f64,
+    /// reference node coordinates, 3 nodes per triangle: node 3t+k is vertex k of t [m]
+    pub x0: Vec<[f64; 2]>,
+    /// lumped nodal mass [kg m-1]
+    pub mass: Vec<f64>,
+    pub inv_mass: Vec<f64>,
+    /// reference inverse edge matrix per triangle (row-major)
+    pub dm_inv: Vec<[f64; 4]>,
+    /// reference area per triangle [m2]
+    pub area0: Vec<f64>,
+    pub joints: Vec<JointTopo>,
+    pub ranges: Vec<JointRanges>,
+    /// joint-force slots (joint * 4 + local node) acting on each node, NONE padded
+    pub node_joint_slots: Vec<[u32; 2]>,
+    /// joint across each triangle edge, NONE where there is none
+    pub tri_edge_joint: Vec<[u32; 3]>,
+    /// initial free-edge bits per triangle (boundary, slot and flaw faces)
+    pub tri_free0: Vec<u8>,
+    /// nodes that may touch the platens (on the outer and slot boundary)
+    pub platen_nodes: Vec<u32>,
+    /// node penalty stiffness against a platen [N m-1 per m]
+    pub platen_stiffness: Vec<f64>,
+    /// contact search buffer [m]
+    pub contact_buffer: f64,
+    /// stable time step [s]
+    pub dt: f64,
+    /// specimen height and width [m]
+    pub height: f64,
+    pub width: f64,
+    /// initial top and bottom platen positions [m]
+    pub y_top0: f64,
+    pub y_bottom0: f64,
+    /// damage counted as "damaged" [1]
+    pub damaged_threshold: f64,
+}
+
+impl Model {
+    pub fn n_triangles(&self) -> usize {
+        self.area0.len()
+    }
+    pub fn n_nodes(&self) -> usize {
+        self.x0.len()
+    }
+    pub fn n_joints(&self) -> usize {
+        self.joints.len()
+    }
+    pub fn mesh_stats(&self) -> &MeshStats {
+        &self.mesh.stats
+    }
+
+    /// Build the model of `case` on `mesh` (whose element size is `h`).
+    pub fn build(case: &Case, mesh: Mesh, h: f64) -> Result<Model, SolverError> {
+        let m = &case.material;
+        let bad = |what: &str| SolverError::InvalidInput(what.to_string());
+        if !(h.is_finite() && h > 0.0) {
+            return Err(bad("element size must be positive and finite"));
+        }
+        let (e, nu, rho) = (m.youngs_modulus, m.poissons_ratio, m.density);
+        let eta = 2.0 * h * m.damping_ratio * (e * rho).sqrt();
+        let triangle_law = TriangleLaw::plane_stress(e, nu, eta);
+        let joint_law = JointLaw {
+            ft: m.tensile_strength,
+            cohesion: m.cohesion,
+            tan_phi: m.friction_angle_deg.to_radians().tan(),
+            penalty: m.joint_penalty,
+        };
+        let s = &case.solver;
+        let contact_law = ContactLaw {
+            penalty: m.contact_penalty,
+            tangential_stiffness: s.tangential_penalty_ratio * m.contact_penalty / h,
+            friction: m.rock_friction,
+        };
+        let z_int = softening_integral();
+        let nt = mesh.triangles.len();
+        if nt == 0 {
+            return Err(bad("the mesh has no triangles"));
+        }
+        let mut x0 = Vec::with_capacity(3 * nt);
+        let mut mass = vec![0.0; 3 * nt];
+        let mut dm_inv = Vec::with_capacity(nt);
+        let mut area0 = Vec::with_capacity(nt);
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let p = [
+                mesh.vertices[tri[0] as usize],
+                mesh.vertices[tri[1] as usize],
+                mesh.vertices[tri[2] as usize],
+            ];
+            let (inv, a) = reference_inverse(p).ok_or_else(|| {
+                SolverError::InvalidInput(format!("triangle {t} is degenerate or clockwise"))
+            })?;
+            x0.extend_from_slice(&p);
+            for k in 0..3 {
+                mass[3 * t + k] = rho * a / 3.0;
+            }
+            dm_inv.push(inv);
+            area0.push(a);
+        }
+        let inv_mass: Vec<f64> = mass.iter().map(|&w| 1.0 / w).collect();
+
+        // joints on interior edges, free bits on boundary and flaw edges
+        let mut joints = Vec::new();
+        let mut ranges = Vec::new();
+        let mut tri_edge_joint = vec![[NONE; 3]; nt];
+        let mut tri_free0 = vec![0u8; nt];
+        for t in 0..nt {
+            for k in 0..3 {
+                match mesh.edges[t][k] {
+                    EdgeKind::Interior {
+                        neighbour,
+                        neighbour_edge,
+                    } => {
+                        let n = neighbour as usize;
+                        if n <= t {
+                            continue;
+                        }
+                        let mm = neighbour_edge as usize;
+                        let a0 = (3 * t + k) as u32;
+                        let a1 = (3 * t + (k + 1) % 3) as u32;
+                        let b0 = (3 * n + (mm + 1) % 3) as u32;
+                        let b1 = (3 * n + mm) as u32;
+                        let pa = x0[a0 as usize];
+                        let pb = x0[a1 as usize];
+                        let len = ((pb[0] - pa[0]).powi(2) + (pb[1] - pa[1]).powi(2)).sqrt();
+                        let r = JointRanges::new(&joint_law, len, m.fracture_energy_i, m.fracture_energy_ii, z_int)
+                            .ok_or_else(|| {
+                                SolverError::InvalidInput(format!(
+                                    "fracture energies too small for an edge of length {len:e} m: \
+                                     need G_I > (2/3) f_t o_p and G_II > (2/3) c s_p"
+                                ))
+                            })?;
+                        let id = joints.len() as u32;
+                        tri_edge_joint[t][k] = id;
+                        tri_edge_joint[n][mm] = id;
+                        joints.push(JointTopo {
+                            nodes: [a0, a1, b0, b1],
+                            tris: [t as u32, n as u32],
+                            edges: [k as u8, mm as u8],
+                        });
+                        ranges.push(r);
+                    }
+                    EdgeKind::Flaw { .. } | EdgeKind::Boundary => tri_free0[t] |= 1 << k,
+                }
+            }
+        }
+        let mut node_joint_slots = vec![[NONE; 2]; 3 * nt];
+        for (j, jt) in joints.iter().enumerate() {
+            for (local, &node) in jt.nodes.iter().enumerate() {
+                let slots = &mut node_joint_slots[node as usize];
+                let slot = (4 * j + local) as u32;
+                if slots[0] == NONE {
+                    slots[0] = slot;
+                } else if slots[1] == NONE {
+                    slots[1] = slot;
+                } else {
+                    return Err(bad("a node is on more than two joints (mesh inconsistent)"));
+                }
+            }
+        }
+
+        // platen contact nodes: on free boundary edges (not flaw faces), tributary length
+        let p_platen = if s.platen_penalty > 0.0 {
+            s.platen_penalty
+        } else {
+            m.contact_penalty
+        };
+        let mut trib = vec![0.0; 3 * nt];
+        for t in 0..nt {
+            for k in 0..3 {
+                if let EdgeKind::Boundary = mesh.edges[t][k] {
+                    let (a, b) = (3 * t + k, 3 * t + (k + 1) % 3);
+                    let len = ((x0[b][0] - x0[a][0]).powi(2) + (x0[b][1] - x0[a][1]).powi(2)).sqrt();
+                    trib[a] += 0.5 * len;
+                    trib[b] += 0.5 * len;
+                }
+            }
+        }
+        let mut platen_nodes = Vec::new();
+        let mut platen_stiffness = Vec::new();
+        for (n, &l) in trib.iter().enumerate() {
+            if l > 0.0 {
+                platen_nodes.push(n as u32);
+                platen_stiffness.push(p_platen * l / h);
+            }
+        }
+
+        // stable time step: Gershgorin bound of each node's stiffness rows
+        let stiff_extra = 2.0 * m.joint_penalty.max(1.5 * m.contact_penalty);
+        let mut kmax = vec![0.0; 3 * nt];
+        for t in 0..nt {
+            let rows = stiffness_row_bounds(&triangle_law, &dm_inv[t], area0[t]);
+            for k in 0..3 {
+                kmax[3 * t + k] = rows[k] + stiff_extra;
+            }
+        }
+        for (i, &n) in platen_nodes.iter().enumerate() {
+            kmax[n as usize] += platen_stiffness[i];
+        }
+        let mut omega_max: f64 = 0.0;
+        for n in 0..3 * nt {
+            omega_max = omega_max.max((kmax[n] / mass[n]).sqrt());
+        }
+        let xi = m.damping_ratio;
+        let damp_factor = (1.0 + xi * xi).sqrt() - xi;
+        let dt = s.dt_safety * 2.0 / omega_max * damp_factor;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(bad("could not compute a finite stable time step"));
+        }
+        let (y_top0, y_bottom0) = match case.geometry.outline() {
+            crate::case::Outline::Rectangle { height, .. } => (0.5 * height, -0.5 * height),
+            crate::case::Outline::Disc { radius } => (radius, -radius),
+        };
+        Ok(Model {
+            case: case.clone(),
+            h,
+            triangle_law,
+            joint_law,
+            contact_law,
+            mass_damping: m.mass_damping,
+            softening_integral: z_int,
+            gi: m.fracture_energy_i,
+            gii: m.fracture_energy_ii,
+            x0,
+            mass,
+            inv_mass,
+            dm_inv,
+            area0,
+            joints,
+            ranges,
+            node_joint_slots,
+            tri_edge_joint,
+            tri_free0,
+            platen_nodes,
+            platen_stiffness,
+            contact_buffer: 0.5 * h,
+            dt,
+            height: case.geometry.specimen_height(),
+            width: case.geometry.specimen_width(),
+            y_top0,
+            y_bottom0,
+            damaged_threshold: s.damaged_threshold,
+            mesh,
+        })
+    }
+}

@@ -1,0 +1,604 @@
+//! One explicit step as a flat, ordered list of stages over explicit data:
+//!
+//! 1. `triangles`: finite-strain CST stress and nodal forces (each triangle writes only its
+//!    own three nodes) and viscous dissipation;
+//! 2. `joints`: cohesive tractions, irreversible damage and breakage per joint, into
+//!    per-joint force slots;
+//! 3. `contact_detection`: the grid broad phase over free-edge triangles, only when the
+//!    travel bound since the last build exceeds half the buffer or a joint broke;
+//! 4. `contact_forces`: Munjiza potential contact with Coulomb friction per candidate pair,
+//!    into per-pair force slots;
+//! 5. `platens`: rigid platen penalty and Coulomb friction on boundary nodes, the axial
+//!    force and the external work;
+//! 6. `integrate`: gather of joint and contact slots per node through fixed index lists,
+//!    mass damping, central difference (v += dt f / m, x += dt v), non-finite check;
+//! 7. `fracture`: broken joints become free faces, break events, contact rebuild flag.
+//!
+//! Parallel loops run over fixed chunks and reduce per-chunk partials in order, so the
+//! result is the same bits for any thread count.
+
+use crate::contact::{contact_side, Barycentric, ContactLaw, Grid};
+use crate::joint::{damage_type, joint_forces};
+use crate::model::{Model, NONE};
+use crate::solver::{BreakEvent, SolverError};
+use crate::state::{State, BROKEN, INTACT, JUST_BROKEN};
+use crate::triangle::triangle_forces;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Elements per parallel chunk.
+pub const CHUNK: usize = 256;
+
+/// Stage names, in order.
+pub const STAGES: [&str; 7] = [
+    "triangles",
+    "joints",
+    "contact_detection",
+    "contact_forces",
+    "platens",
+    "integrate",
+    "fracture",
+];
+
+/// Damage type thresholds: >= TENSILE_TYPE is tensile, <= SHEAR_TYPE is shear.
+pub const TENSILE_TYPE: f64 = 0.75;
+pub const SHEAR_TYPE: f64 = 0.25;
+
+/// Scratch buffers, rebuilt from the state when needed; never saved.
+pub struct Workspace {
+    /// node forces from triangles and platens [N m-1]
+    pub f: Vec<[f64; 2]>,
+    /// joint force slots: a0, a1, b0, b1
+    pub jf: Vec<[[f64; 2]; 4]>,
+    /// contact force slots per pair: the 3 nodes of i then the 3 nodes of j
+    pub cf: Vec<[[f64; 2]; 6]>,
+    /// CSR from triangle to its contact slots (pair * 2 + side)
+    pub tri_contact_start: Vec<u32>,
+    pub tri_contact_slots: Vec<u32>,
+    grid: Grid,
+    boxes: Vec<[f64; 4]>,
+    ids: Vec<u32>,
+    new_pairs: Vec<[u32; 2]>,
+    new_tangential: Vec<[f64; 6]>,
+    part_tri: Vec<(f64, bool)>,
+    part_joint: Vec<u32>,
+    part_contact: Vec<[f64; 2]>,
+    part_int: Vec<(f64, f64, bool)>,
+    /// the contact slots and CSR match `State::contact_pairs`
+    pub contact_ready: bool,
+    /// accumulated seconds per stage, when timing is on
+    pub timing: Option<[f64; 7]>,
+    pub timed_steps: u64,
+}
+
+impl Workspace {
+    pub fn new(model: &Model) -> Workspace {
+        let nt = model.n_triangles();
+        let nj = model.n_joints();
+        Workspace {
+            f: vec![[0.0; 2]; 3 * nt],
+            jf: vec![[[0.0; 2]; 4]; nj],
+            cf: Vec::new(),
+            tri_contact_start: vec![0; nt + 1],
+            tri_contact_slots: Vec::new(),
+            grid: Grid::new(),
+            boxes: Vec::new(),
+            ids: Vec::new(),
+            new_pairs: Vec::new(),
+            new_tangential: Vec::new(),
+            part_tri: vec![(0.0, false); nt.div_ceil(CHUNK)],
+            part_joint: vec![0; nj.div_ceil(CHUNK)],
+            part_contact: Vec::new(),
+            part_int: vec![(0.0, 0.0, false); nt.div_ceil(CHUNK)],
+            contact_ready: false,
+            timing: None,
+            timed_steps: 0,
+        }
+    }
+
+    /// Bytes held by the scratch buffers.
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.f.capacity() * size_of::<[f64; 2]>()
+            + self.jf.capacity() * size_of::<[[f64; 2]; 4]>()
+            + self.cf.capacity() * size_of::<[[f64; 2]; 6]>()
+            + (self.tri_contact_start.capacity() + self.tri_contact_slots.capacity() + self.ids.capacity()) * 4
+            + self.boxes.capacity() * 32
+            + self.new_pairs.capacity() * 8
+            + self.new_tangential.capacity() * 48
+    }
+}
+
+#[inline]
+fn tri_nodes(a: &[[f64; 2]], t: usize) -> [[f64; 2]; 3] {
+    [a[3 * t], a[3 * t + 1], a[3 * t + 2]]
+}
+
+struct Clock<'a> {
+    timing: &'a mut Option<[f64; 7]>,
+    last: Option<Instant>,
+}
+
+impl<'a> Clock<'a> {
+    fn new(timing: &'a mut Option<[f64; 7]>) -> Self {
+        let last = timing.is_some().then(Instant::now);
+        Clock { timing, last }
+    }
+    fn lap(&mut self, stage: usize) {
+        if let (Some(t), Some(last)) = (self.timing.as_mut(), self.last) {
+            let now = Instant::now();
+            t[stage] += (now - last).as_secs_f64();
+            self.last = Some(now);
+        }
+    }
+}
+
+/// Advance `st` by one step of size `dt`.
+pub fn step(model: &Model, st: &mut State, ws: &mut Workspace, dt: f64) -> Result<(), SolverError> {
+    let mut timing = ws.timing.take();
+    let r = step_inner(model, st, ws, dt, &mut timing);
+    if timing.is_some() {
+        ws.timed_steps += 1;
+    }
+    ws.timing = timing;
+    r
+}
+
+fn step_inner(
+    model: &Model,
+    st: &mut State,
+    ws: &mut Workspace,
+    dt: f64,
+    timing: &mut Option<[f64; 7]>,
+) -> Result<(), SolverError> {
+    let mut clock = Clock::new(timing);
+    let nt = model.n_triangles();
+
+    // 1. triangles
+    {
+        let law = &model.triangle_law;
+        let (x, v) = (&st.x, &st.v);
+        ws.f
+            .par_chunks_mut(3 * CHUNK)
+            .zip(ws.part_tri.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, (fch, part))| {
+                let t0 = c * CHUNK;
+                let mut power = 0.0;
+                let mut bad = false;
+                for (lt, fnodes) in fch.chunks_exact_mut(3).enumerate() {
+                    let t = t0 + lt;
+                    let r = triangle_forces(law, &model.dm_inv[t], tri_nodes(x, t), tri_nodes(v, t));
+                    fnodes.copy_from_slice(&r.forces);
+                    power += r.damping_power;
+                    bad |= !(r.jacobian > 0.0);
+                }
+                *part = (power, bad);
+            });
+    }
+    let mut damping_power = 0.0;
+    for (p, bad) in &ws.part_tri {
+        damping_power += p;
+        if *bad {
+            return Err(non_finite(st, "a triangle inverted (det F <= 0) or became non-finite"));
+        }
+    }
+    clock.lap(0);
+
+    // 2. joints
+    {
+        let law = &model.joint_law;
+        let (x, v) = (&st.x, &st.v);
+        (
+            ws.jf.par_chunks_mut(CHUNK),
+            st.joint_damage.par_chunks_mut(CHUNK),
+            st.joint_type.par_chunks_mut(CHUNK),
+            st.joint_status.par_chunks_mut(CHUNK),
+            st.joint_work.par_chunks_mut(CHUNK),
+            ws.part_joint.par_iter_mut(),
+        )
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, (jf, dmg, typ, status, work, part))| {
+                let j0 = c * CHUNK;
+                let mut broke = 0u32;
+                for k in 0..jf.len() {
+                    if status[k] != INTACT {
+                        continue;
+                    }
+                    let j = j0 + k;
+                    let nd = model.joints[j].nodes;
+                    let xs = [x[nd[0] as usize], x[nd[1] as usize], x[nd[2] as usize], x[nd[3] as usize]];
+                    let vs = [v[nd[0] as usize], v[nd[1] as usize], v[nd[2] as usize], v[nd[3] as usize]];
+                    let r = joint_forces(law, &model.ranges[j], &xs, &vs, dmg[k]);
+                    work[k] += r.power * dt;
+                    let [dn, ds] = r.mid_dn_ds;
+                    if r.damage[1] > dmg[k][1] && dn + ds > 0.0 {
+                        typ[k] = damage_type(dn, ds);
+                    }
+                    dmg[k] = r.damage;
+                    if r.broken {
+                        if dn + ds > 0.0 {
+                            typ[k] = damage_type(dn, ds);
+                        }
+                        status[k] = JUST_BROKEN;
+                        jf[k] = [[0.0; 2]; 4];
+                        broke += 1;
+                    } else {
+                        jf[k] = r.forces;
+                    }
+                }
+                *part = broke;
+            });
+    }
+    let just_broken: u32 = ws.part_joint.iter().sum();
+    clock.lap(1);
+
+    // 3. contact detection
+    if st.contact_rebuild || st.contact_travel > 0.5 * model.contact_buffer || !ws.contact_ready {
+        detect_contacts(model, st, ws);
+    }
+    clock.lap(2);
+
+    // 4. contact forces
+    let mut contact_normal_power = 0.0;
+    let mut friction_power = 0.0;
+    if !st.contact_pairs.is_empty() {
+        let law = model.contact_law;
+        let (x, v) = (&st.x, &st.v);
+        let pairs = &st.contact_pairs;
+        (
+            ws.cf.par_chunks_mut(CHUNK),
+            st.contact_tangential.par_chunks_mut(CHUNK),
+            ws.part_contact.par_iter_mut(),
+        )
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, (cf, tang, part))| {
+                let p0 = c * CHUNK;
+                let mut acc = [0.0; 2];
+                for k in 0..cf.len() {
+                    let [i, j] = pairs[p0 + k];
+                    let (i, j) = (i as usize, j as usize);
+                    let (xi, xj) = (tri_nodes(x, i), tri_nodes(x, j));
+                    let out = pair_forces(&law, dt, &xi, &tri_nodes(v, i), &xj, &tri_nodes(v, j), &mut tang[k]);
+                    cf[k] = out.0;
+                    acc[0] += out.1;
+                    acc[1] += out.2;
+                }
+                *part = acc;
+            });
+        for p in &ws.part_contact {
+            contact_normal_power += p[0];
+            friction_power += p[1];
+        }
+    }
+    clock.lap(3);
+
+    // 5. platens
+    let (mut top, mut bottom) = (0.0, 0.0);
+    if st.platens_enabled {
+        let y_top = model.y_top0 - st.platen_travel;
+        let y_bot = model.y_bottom0;
+        let mu = st.platen_friction;
+        for (i, &n) in model.platen_nodes.iter().enumerate() {
+            let n = n as usize;
+            let k = model.platen_stiffness[i];
+            let [px, py] = st.x[n];
+            let _ = px;
+            let vx = st.v[n][0];
+            let tang = &mut st.platen_tangential[i];
+            let d_top = py - y_top;
+            if d_top > 0.0 {
+                let fnorm = k * d_top;
+                let mut ft = tang[0] - k * vx * dt;
+                if ft.abs() > mu * fnorm {
+                    ft = (mu * fnorm).copysign(ft);
+                }
+                tang[0] = ft;
+                ws.f[n][0] += ft;
+                ws.f[n][1] -= fnorm;
+                top += fnorm;
+                friction_power -= ft * vx;
+            } else {
+                tang[0] = 0.0;
+            }
+            let d_bot = y_bot - py;
+            if d_bot > 0.0 {
+                let fnorm = k * d_bot;
+                let mut ft = tang[1] - k * vx * dt;
+                if ft.abs() > mu * fnorm {
+                    ft = (mu * fnorm).copysign(ft);
+                }
+                tang[1] = ft;
+                ws.f[n][0] += ft;
+                ws.f[n][1] += fnorm;
+                bottom += fnorm;
+                friction_power -= ft * vx;
+            } else {
+                tang[1] = 0.0;
+            }
+        }
+    }
+    st.top_force = top;
+    st.bottom_force = bottom;
+    st.external_work += top * st.platen_velocity * dt;
+    clock.lap(4);
+
+    // 6. integrate
+    {
+        let alpha = model.mass_damping;
+        let (f, jf, cf) = (&ws.f, &ws.jf, &ws.cf);
+        let (cs, cl) = (&ws.tri_contact_start, &ws.tri_contact_slots);
+        let has_contact = !st.contact_pairs.is_empty();
+        (
+            st.x.par_chunks_mut(3 * CHUNK),
+            st.v.par_chunks_mut(3 * CHUNK),
+            ws.part_int.par_iter_mut(),
+        )
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, (xc, vc, part))| {
+                let n0 = 3 * c * CHUNK;
+                let mut md_power = 0.0;
+                let mut vmax2: f64 = 0.0;
+                let mut bad = false;
+                for k in 0..xc.len() {
+                    let n = n0 + k;
+                    let mut fx = f[n];
+                    for &s in &model.node_joint_slots[n] {
+                        if s != NONE {
+                            let q = jf[(s >> 2) as usize][(s & 3) as usize];
+                            fx[0] += q[0];
+                            fx[1] += q[1];
+                        }
+                    }
+                    if has_contact {
+                        let t = n / 3;
+                        let local = n % 3;
+                        for &s in &cl[cs[t] as usize..cs[t + 1] as usize] {
+                            let q = cf[(s >> 1) as usize][3 * (s & 1) as usize + local];
+                            fx[0] += q[0];
+                            fx[1] += q[1];
+                        }
+                    }
+                    let vel = &mut vc[k];
+                    if alpha > 0.0 {
+                        let m = model.mass[n];
+                        fx[0] -= alpha * m * vel[0];
+                        fx[1] -= alpha * m * vel[1];
+                        md_power += alpha * m * (vel[0] * vel[0] + vel[1] * vel[1]);
+                    }
+                    let im = model.inv_mass[n] * dt;
+                    vel[0] += im * fx[0];
+                    vel[1] += im * fx[1];
+                    let pos = &mut xc[k];
+                    pos[0] += dt * vel[0];
+                    pos[1] += dt * vel[1];
+                    let s2 = vel[0] * vel[0] + vel[1] * vel[1];
+                    bad |= !(s2.is_finite() && pos[0].is_finite() && pos[1].is_finite());
+                    vmax2 = vmax2.max(s2);
+                }
+                *part = (md_power, vmax2, bad);
+            });
+    }
+    let mut vmax2: f64 = 0.0;
+    for (p, s2, bad) in &ws.part_int {
+        damping_power += p;
+        vmax2 = vmax2.max(*s2);
+        if *bad {
+            return Err(non_finite(st, "a node position or velocity became non-finite"));
+        }
+    }
+    for c in &st.constraints {
+        let n = c.node as usize;
+        if let Some(vx) = c.vx {
+            st.x[n][0] += dt * (vx - st.v[n][0]);
+            st.v[n][0] = vx;
+        }
+        if let Some(vy) = c.vy {
+            st.x[n][1] += dt * (vy - st.v[n][1]);
+            st.v[n][1] = vy;
+        }
+    }
+    let _ = nt;
+    st.damping_energy += damping_power * dt;
+    st.contact_work += contact_normal_power * dt;
+    st.friction_energy += friction_power * dt;
+    st.contact_travel += vmax2.sqrt() * dt;
+    st.platen_travel += st.platen_velocity * dt;
+    st.time += dt;
+    st.steps += 1;
+    clock.lap(5);
+
+    // 7. fracture
+    if just_broken > 0 {
+        fracture_update(model, st);
+    }
+    clock.lap(6);
+    Ok(())
+}
+
+fn non_finite(st: &State, what: &str) -> SolverError {
+    SolverError::NonFinite {
+        time: st.time,
+        steps: st.steps,
+        what: what.to_string(),
+    }
+}
+
+/// Both sides of one contact pair: (forces on i's nodes then j's, normal power, friction power).
+#[inline]
+fn pair_forces(
+    law: &ContactLaw,
+    dt: f64,
+    xi: &[[f64; 2]; 3],
+    vi: &[[f64; 2]; 3],
+    xj: &[[f64; 2]; 3],
+    vj: &[[f64; 2]; 3],
+    tang: &mut [f64; 6],
+) -> ([[f64; 2]; 6], f64, f64) {
+    let bbox = |x: &[[f64; 2]; 3]| {
+        [
+            x[0][0].min(x[1][0]).min(x[2][0]),
+            x[0][1].min(x[1][1]).min(x[2][1]),
+            x[0][0].max(x[1][0]).max(x[2][0]),
+            x[0][1].max(x[1][1]).max(x[2][1]),
+        ]
+    };
+    let (a, b) = (bbox(xi), bbox(xj));
+    if !(a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]) {
+        *tang = [0.0; 6];
+        return ([[0.0; 2]; 6], 0.0, 0.0);
+    }
+    let (Some(bi), Some(bj)) = (Barycentric::new(xi), Barycentric::new(xj)) else {
+        *tang = [0.0; 6];
+        return ([[0.0; 2]; 6], 0.0, 0.0);
+    };
+    let mut ti = [tang[0], tang[1], tang[2]];
+    let mut tj = [tang[3], tang[4], tang[5]];
+    let sa = contact_side(law, dt, xi, vi, vj, &bj, &mut ti);
+    let sb = contact_side(law, dt, xj, vj, vi, &bi, &mut tj);
+    *tang = [ti[0], ti[1], ti[2], tj[0], tj[1], tj[2]];
+    let mut f = [[0.0; 2]; 6];
+    for k in 0..3 {
+        f[k] = [sa.forces[k][0] + sb.forces[3 + k][0], sa.forces[k][1] + sb.forces[3 + k][1]];
+        f[3 + k] = [sa.forces[3 + k][0] + sb.forces[k][0], sa.forces[3 + k][1] + sb.forces[k][1]];
+    }
+    (
+        f,
+        sa.normal_power + sb.normal_power,
+        sa.friction_power + sb.friction_power,
+    )
+}
+
+/// Broad phase: candidate pairs of free-edge triangles whose buffered boxes overlap and
+/// that are not tied by an intact joint; stored tangential forces carried over by pair.
+pub fn detect_contacts(model: &Model, st: &mut State, ws: &mut Workspace) {
+    let half = 0.5 * model.contact_buffer;
+    ws.boxes.clear();
+    ws.ids.clear();
+    let mut extent: f64 = 0.0;
+    for t in 0..model.n_triangles() {
+        if st.tri_free[t] == 0 {
+            continue;
+        }
+        let x = tri_nodes(&st.x, t);
+        let b = [
+            x[0][0].min(x[1][0]).min(x[2][0]) - half,
+            x[0][1].min(x[1][1]).min(x[2][1]) - half,
+            x[0][0].max(x[1][0]).max(x[2][0]) + half,
+            x[0][1].max(x[1][1]).max(x[2][1]) + half,
+        ];
+        extent = extent.max(b[2] - b[0]).max(b[3] - b[1]);
+        ws.boxes.push(b);
+        ws.ids.push(t as u32);
+    }
+    let status = &st.joint_status;
+    let tej = &model.tri_edge_joint;
+    let joints = &model.joints;
+    let tied = |i: u32, j: u32| {
+        tej[i as usize].iter().any(|&jid| {
+            jid != NONE && status[jid as usize] != BROKEN && {
+                let tr = joints[jid as usize].tris;
+                (tr[0] == i && tr[1] == j) || (tr[0] == j && tr[1] == i)
+            }
+        })
+    };
+    let cell = extent.max(model.h) * 1.0000001;
+    ws.grid
+        .pairs(&ws.boxes, &ws.ids, cell, |i, j| !tied(i, j), &mut ws.new_pairs);
+    // carry stored tangential forces over (both lists sorted)
+    ws.new_tangential.clear();
+    let mut o = 0;
+    for p in &ws.new_pairs {
+        while o < st.contact_pairs.len() && st.contact_pairs[o] < *p {
+            o += 1;
+        }
+        if o < st.contact_pairs.len() && st.contact_pairs[o] == *p {
+            ws.new_tangential.push(st.contact_tangential[o]);
+        } else {
+            ws.new_tangential.push([0.0; 6]);
+        }
+    }
+    std::mem::swap(&mut st.contact_pairs, &mut ws.new_pairs);
+    std::mem::swap(&mut st.contact_tangential, &mut ws.new_tangential);
+    st.contact_travel = 0.0;
+    st.contact_rebuild = false;
+    rebuild_contact_slots(model, st, ws);
+}
+
+/// Size the contact force slots and the triangle-to-slot CSR for `st.contact_pairs`.
+pub fn rebuild_contact_slots(model: &Model, st: &State, ws: &mut Workspace) {
+    let np = st.contact_pairs.len();
+    let nt = model.n_triangles();
+    ws.cf.clear();
+    ws.cf.resize(np, [[0.0; 2]; 6]);
+    ws.part_contact.clear();
+    ws.part_contact.resize(np.div_ceil(CHUNK), [0.0; 2]);
+    ws.tri_contact_start.clear();
+    ws.tri_contact_start.resize(nt + 1, 0);
+    for p in &st.contact_pairs {
+        ws.tri_contact_start[p[0] as usize + 1] += 1;
+        ws.tri_contact_start[p[1] as usize + 1] += 1;
+    }
+    for t in 0..nt {
+        ws.tri_contact_start[t + 1] += ws.tri_contact_start[t];
+    }
+    ws.tri_contact_slots.clear();
+    ws.tri_contact_slots.resize(2 * np, 0);
+    // fill in pair order: each triangle's slots are in increasing pair order
+    ws.ids.clear();
+    ws.ids.extend_from_slice(&ws.tri_contact_start[..nt]);
+    for (p, pair) in st.contact_pairs.iter().enumerate() {
+        for side in 0..2 {
+            let t = pair[side] as usize;
+            let at = ws.ids[t] as usize;
+            ws.tri_contact_slots[at] = (2 * p + side) as u32;
+            ws.ids[t] += 1;
+        }
+    }
+    ws.contact_ready = true;
+}
+
+/// Turn this step's broken joints into free faces and events.
+fn fracture_update(model: &Model, st: &mut State) {
+    for j in 0..model.n_joints() {
+        if st.joint_status[j] != JUST_BROKEN {
+            continue;
+        }
+        st.joint_status[j] = BROKEN;
+        st.joint_break_time[j] = st.time;
+        let jt = &model.joints[j];
+        let mut mx = 0.0;
+        let mut my = 0.0;
+        for &n in &jt.nodes {
+            mx += 0.25 * st.x[n as usize][0];
+            my += 0.25 * st.x[n as usize][1];
+        }
+        let ty = st.joint_type[j];
+        let len = model.ranges[j].length;
+        if ty >= TENSILE_TYPE {
+            st.broken.tensile += 1;
+            st.crack_length.tensile += len;
+        } else if ty <= SHEAR_TYPE {
+            st.broken.shear += 1;
+            st.crack_length.shear += len;
+        } else {
+            st.broken.mixed += 1;
+            st.crack_length.mixed += len;
+        }
+        st.broken_joint_work += st.joint_work[j];
+        st.events.push(BreakEvent {
+            time: st.time,
+            x: mx,
+            y: my,
+            damage_type: ty,
+            energy: st.joint_work[j],
+            joint: j as u32,
+        });
+        st.tri_free[jt.tris[0] as usize] |= 1 << jt.edges[0];
+        st.tri_free[jt.tris[1] as usize] |= 1 << jt.edges[1];
+        st.contact_rebuild = true;
+    }
+}
