@@ -1,8 +1,23 @@
 //! Unstructured triangle mesher for the case geometries (rectangles and discs with flaws).
 //!
-//! INTERFACE FIXED BY THE SOLVER; implementation to be written (see `mesh_geometry`).
+//! [`mesh_geometry`] builds a conforming constrained Delaunay triangulation with spade and
+//! refines it (Ruppert/Chew refinement with a minimum angle and a maximum area), then
+//! renumbers vertices and triangles for memory locality and classifies every triangle
+//! edge as [`EdgeKind::Interior`], [`EdgeKind::Flaw`] or [`EdgeKind::Boundary`].
+//!
+//! * The outline (rectangle, or a disc approximated by a polygon with about `2 pi R / h`
+//!   sides whose vertices lie on the circle) is split into segments no longer than `h`.
+//! * A closed flaw (aperture 0) is a constraint segment, split into pieces no longer than
+//!   `h`; the mesh edges on it are [`EdgeKind::Flaw`] on both sides.
+//! * A slot (aperture > 0) is a rectangular hole `length x aperture` centred on the flaw
+//!   line; its edges are [`EdgeKind::Boundary`].
+//!
+//! The result is deterministic: the same geometry and `h` always give the same mesh.
 
-use crate::case::Geometry;
+use crate::case::{Geometry, Outline};
+use spade::{
+    AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
+};
 
 /// What lies across one edge of a triangle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -56,4 +71,1071 @@ pub struct Mesh {
 pub enum MeshError {
     #[error("mesher: {0}")]
     Failed(String),
+    #[error("mesher: invalid element size h = {0} (must be finite and > 0)")]
+    InvalidElementSize(f64),
+    #[error("mesher: invalid geometry: {0}")]
+    InvalidGeometry(String),
+    #[error("mesher: flaw {flaw}: {reason}")]
+    InvalidFlaw { flaw: usize, reason: String },
+    #[error("mesher: flaws {first} and {second} intersect or touch (not supported)")]
+    FlawsIntersect { first: usize, second: usize },
+    #[error(
+        "mesher: element size too fine: about {estimated} triangles (limit {limit}); use a larger h"
+    )]
+    TooFine { estimated: usize, limit: usize },
+}
+
+/// Largest mesh the mesher accepts.
+pub const MAX_TRIANGLES: usize = 20_000_000;
+
+/// Minimum angle asked of the Delaunay refinement [degrees].
+const ANGLE_LIMIT_DEG: f64 = 28.0;
+
+/// Largest allowed triangle area as a multiple of `h^2`. Refinement splits triangles above
+/// this area, leaving triangles between about a quarter and all of it; the factor is chosen
+/// so that the mean edge length comes out close to `h`.
+const MAX_AREA_FACTOR: f64 = 0.62;
+
+/// Area of an equilateral triangle of unit side.
+const EQUILATERAL_AREA: f64 = 0.433_012_701_892_219_3;
+
+type P = [f64; 2];
+
+fn sub(a: P, b: P) -> P {
+    [a[0] - b[0], a[1] - b[1]]
+}
+fn add(a: P, b: P) -> P {
+    [a[0] + b[0], a[1] + b[1]]
+}
+fn scale(a: P, s: f64) -> P {
+    [a[0] * s, a[1] * s]
+}
+fn dot(a: P, b: P) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+fn cross(a: P, b: P) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
+}
+fn norm(a: P) -> f64 {
+    a[0].hypot(a[1])
+}
+fn lerp(a: P, b: P, t: f64) -> P {
+    [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t]
+}
+
+/// The outline as the mesher uses it.
+#[derive(Debug, Clone, Copy)]
+enum Domain {
+    /// half width, half height
+    Rectangle { hw: f64, hh: f64 },
+    /// radius, number of polygon sides
+    Disc { r: f64, n: usize },
+}
+
+impl Domain {
+    fn new(geom: &Geometry, h: f64) -> Result<Domain, MeshError> {
+        let ok = |v: f64| v.is_finite() && v > 0.0;
+        match geom.shape {
+            crate::case::Shape::Rectangle => {
+                let (w, hgt) = match (geom.width, geom.height) {
+                    (Some(w), Some(hgt)) => (w, hgt),
+                    _ => {
+                        return Err(MeshError::InvalidGeometry(
+                            "a rectangle needs both width and height".into(),
+                        ))
+                    }
+                };
+                if !ok(w) || !ok(hgt) {
+                    return Err(MeshError::InvalidGeometry(format!(
+                        "rectangle width {w} and height {hgt} must be finite and > 0"
+                    )));
+                }
+                debug_assert!(matches!(geom.outline(), Outline::Rectangle { .. }));
+                Ok(Domain::Rectangle {
+                    hw: 0.5 * w,
+                    hh: 0.5 * hgt,
+                })
+            }
+            crate::case::Shape::Disc => {
+                let r = geom
+                    .radius
+                    .ok_or_else(|| MeshError::InvalidGeometry("a disc needs a radius".into()))?;
+                if !ok(r) {
+                    return Err(MeshError::InvalidGeometry(format!(
+                        "disc radius {r} must be finite and > 0"
+                    )));
+                }
+                let sides = (2.0 * std::f64::consts::PI * r / h).ceil();
+                if sides.is_nan() || sides >= 1e9 {
+                    return Err(too_fine(sides * sides));
+                }
+                Ok(Domain::Disc {
+                    r,
+                    n: (sides as usize).max(12),
+                })
+            }
+        }
+    }
+
+    /// Outline corners, counter-clockwise.
+    fn corners(&self) -> Vec<P> {
+        match *self {
+            Domain::Rectangle { hw, hh } => vec![[-hw, -hh], [hw, -hh], [hw, hh], [-hw, hh]],
+            Domain::Disc { r, n } => (0..n)
+                .map(|i| {
+                    let a = 2.0 * std::f64::consts::PI * (i as f64) / (n as f64);
+                    [r * a.cos(), r * a.sin()]
+                })
+                .collect(),
+        }
+    }
+
+    /// Area of the meshed outline (the polygon for a disc).
+    fn area(&self) -> f64 {
+        match *self {
+            Domain::Rectangle { hw, hh } => 4.0 * hw * hh,
+            Domain::Disc { r, n } => {
+                0.5 * (n as f64) * r * r * (2.0 * std::f64::consts::PI / n as f64).sin()
+            }
+        }
+    }
+
+    /// Distance of `p` inside the outline (negative outside); for a disc, a conservative
+    /// value (the inscribed circle of the polygon).
+    fn clearance(&self, p: P) -> f64 {
+        match *self {
+            Domain::Rectangle { hw, hh } => (hw - p[0].abs()).min(hh - p[1].abs()),
+            Domain::Disc { r, n } => r * (std::f64::consts::PI / n as f64).cos() - norm(p),
+        }
+    }
+}
+
+fn too_fine(estimated: f64) -> MeshError {
+    MeshError::TooFine {
+        estimated: if estimated.is_finite() && estimated < usize::MAX as f64 {
+            estimated as usize
+        } else {
+            usize::MAX
+        },
+        limit: MAX_TRIANGLES,
+    }
+}
+
+/// A flaw resolved into the mesher's terms.
+#[derive(Debug, Clone)]
+struct PreparedFlaw {
+    index: usize,
+    a: P,
+    b: P,
+    /// unit direction from a to b
+    dir: P,
+    /// unit normal (dir rotated by +90 degrees)
+    normal: P,
+    length: f64,
+    aperture: f64,
+}
+
+impl PreparedFlaw {
+    fn is_slot(&self) -> bool {
+        self.aperture > 0.0
+    }
+
+    /// The flaw's shape: two end points for a crack, four corners (CCW) for a slot.
+    fn shape(&self) -> Vec<P> {
+        if self.is_slot() {
+            let o = scale(self.normal, 0.5 * self.aperture);
+            vec![
+                sub(self.a, o),
+                sub(self.b, o),
+                add(self.b, o),
+                add(self.a, o),
+            ]
+        } else {
+            vec![self.a, self.b]
+        }
+    }
+
+    /// Whether `p` lies on the crack segment within `tol`.
+    fn on_segment(&self, p: P, tol: f64) -> bool {
+        let d = sub(p, self.a);
+        let s = dot(d, self.dir);
+        cross(self.dir, d).abs() <= tol && s >= -tol && s <= self.length + tol
+    }
+
+    /// Whether `p` lies strictly inside the slot rectangle.
+    fn slot_contains(&self, p: P) -> bool {
+        let d = sub(p, self.a);
+        let s = dot(d, self.dir);
+        let t = dot(d, self.normal);
+        s > 0.0 && s < self.length && t.abs() < 0.5 * self.aperture
+    }
+}
+
+fn prepare_flaws(geom: &Geometry, domain: &Domain, h: f64) -> Result<Vec<PreparedFlaw>, MeshError> {
+    let mut out = Vec::with_capacity(geom.flaws.len());
+    for (index, f) in geom.flaws.iter().enumerate() {
+        let bad = |reason: String| MeshError::InvalidFlaw {
+            flaw: index,
+            reason,
+        };
+        if !(f.centre[0].is_finite() && f.centre[1].is_finite()) {
+            return Err(bad(format!("centre {:?} is not finite", f.centre)));
+        }
+        if !(f.length.is_finite() && f.length > 0.0) {
+            return Err(bad(format!("length {} must be finite and > 0", f.length)));
+        }
+        if !f.angle_deg.is_finite() {
+            return Err(bad(format!("angle {} is not finite", f.angle_deg)));
+        }
+        if !(f.aperture.is_finite() && f.aperture >= 0.0) {
+            return Err(bad(format!(
+                "aperture {} must be finite and >= 0",
+                f.aperture
+            )));
+        }
+        let (a, b) = f.endpoints();
+        let d = sub(b, a);
+        let len = norm(d);
+        if len.is_nan() || len <= 0.0 {
+            return Err(bad("zero length".into()));
+        }
+        let dir = scale(d, 1.0 / len);
+        let pf = PreparedFlaw {
+            index,
+            a,
+            b,
+            dir,
+            normal: [-dir[1], dir[0]],
+            length: len,
+            aperture: f.aperture,
+        };
+        let tol = 1e-9 * h;
+        for p in pf.shape() {
+            let c = domain.clearance(p);
+            if c.is_nan() || c <= tol {
+                return Err(bad(format!(
+                    "not strictly inside the specimen (point ({:.6e}, {:.6e}) m lies on or \
+                     outside the outline)",
+                    p[0], p[1]
+                )));
+            }
+        }
+        out.push(pf);
+    }
+    // pairwise: the flaws must be disjoint (separating axis test on the convex shapes)
+    let tol = 1e-9 * h;
+    for i in 0..out.len() {
+        for j in i + 1..out.len() {
+            if !separated(&out[i], &out[j], tol) {
+                return Err(MeshError::FlawsIntersect {
+                    first: out[i].index,
+                    second: out[j].index,
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Whether the two flaw shapes are separated by a gap larger than `tol`.
+fn separated(f: &PreparedFlaw, g: &PreparedFlaw, tol: f64) -> bool {
+    let (sf, sg) = (f.shape(), g.shape());
+    [f.dir, f.normal, g.dir, g.normal].iter().any(|&axis| {
+        let range = |s: &[P]| {
+            s.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &p| {
+                    let v = dot(p, axis);
+                    (lo.min(v), hi.max(v))
+                })
+        };
+        let (flo, fhi) = range(&sf);
+        let (glo, ghi) = range(&sg);
+        glo - fhi > tol || flo - ghi > tol
+    })
+}
+
+/// Append a closed (`closed`) or open polyline through `corners`, every side split into
+/// pieces no longer than `h`, as vertices and constraint edges.
+fn push_polyline(
+    pts: &mut Vec<P>,
+    edges: &mut Vec<[usize; 2]>,
+    corners: &[P],
+    h: f64,
+    closed: bool,
+) {
+    let first = pts.len();
+    let sides = if closed {
+        corners.len()
+    } else {
+        corners.len() - 1
+    };
+    for i in 0..sides {
+        let (a, b) = (corners[i], corners[(i + 1) % corners.len()]);
+        let n = ((norm(sub(b, a)) / h).ceil() as usize).max(1);
+        for j in 0..n {
+            pts.push(if j == 0 {
+                a
+            } else {
+                lerp(a, b, j as f64 / n as f64)
+            });
+        }
+    }
+    if !closed {
+        pts.push(corners[corners.len() - 1]);
+    }
+    let last = pts.len() - 1;
+    for k in first..last {
+        edges.push([k, k + 1]);
+    }
+    if closed {
+        edges.push([last, first]);
+    }
+}
+
+/// Interleave the bits of two 16-bit values (Morton / Z-order key).
+fn morton(x: u32, y: u32) -> u32 {
+    fn spread(mut v: u32) -> u32 {
+        v &= 0xffff;
+        v = (v | (v << 8)) & 0x00ff_00ff;
+        v = (v | (v << 4)) & 0x0f0f_0f0f;
+        v = (v | (v << 2)) & 0x3333_3333;
+        v = (v | (v << 1)) & 0x5555_5555;
+        v
+    }
+    spread(x) | (spread(y) << 1)
+}
+
+/// Mesh `geom` with unstructured triangles of target edge length `h` [m].
+///
+/// See the module documentation for what the mesh contains. Errors (never panics) on an
+/// invalid `h`, missing or invalid dimensions, flaws that are invalid, not strictly inside
+/// the outline or intersecting each other, and meshes over [`MAX_TRIANGLES`].
+pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
+    if !(h.is_finite() && h > 0.0) {
+        return Err(MeshError::InvalidElementSize(h));
+    }
+    let domain = Domain::new(geom, h)?;
+    let flaws = prepare_flaws(geom, &domain, h)?;
+
+    // size estimate before any work
+    let slot_area: f64 = flaws.iter().map(|f| f.length * f.aperture).sum();
+    let area = domain.area() - slot_area;
+    if area.is_nan() || area <= 0.0 {
+        return Err(MeshError::InvalidGeometry(
+            "the slots leave no material".into(),
+        ));
+    }
+    let estimated = area / (EQUILATERAL_AREA * h * h);
+    if estimated.is_nan() || estimated > MAX_TRIANGLES as f64 {
+        return Err(too_fine(estimated));
+    }
+
+    // constraint geometry: outline, slots and cracks, split at h
+    let mut pts: Vec<P> = Vec::new();
+    let mut cons: Vec<[usize; 2]> = Vec::new();
+    push_polyline(&mut pts, &mut cons, &domain.corners(), h, true);
+    for f in &flaws {
+        push_polyline(&mut pts, &mut cons, &f.shape(), h, f.is_slot());
+    }
+    let input_vertices = pts.len();
+    let has_slots = flaws.iter().any(PreparedFlaw::is_slot);
+    let has_cracks = flaws.iter().any(|f| !f.is_slot());
+
+    let mut conflicts = 0usize;
+    let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
+        pts.iter().map(|p| Point2::new(p[0], p[1])).collect(),
+        cons,
+        |_| conflicts += 1,
+    )
+    .map_err(|e| MeshError::Failed(format!("triangulating the outline: {e:?}")))?;
+    if conflicts > 0 {
+        return Err(MeshError::Failed(format!(
+            "{conflicts} constraint segments intersect (flaws too close to each other or to \
+             the outline?)"
+        )));
+    }
+    if cdt.num_vertices() != input_vertices {
+        return Err(MeshError::Failed(
+            "duplicate boundary vertices (flaws too close to each other or to the outline?)".into(),
+        ));
+    }
+
+    // Outer-face exclusion uses the winding parity of the constraints, which a dangling
+    // crack segment breaks; the outline is convex, so exclusion is only needed for slot
+    // holes, and without it the holes are refined too and removed below.
+    let max_extra = ((4.0 * estimated) as usize).saturating_add(10_000);
+    let params = RefinementParameters::<f64>::new()
+        .with_angle_limit(AngleLimit::from_deg(ANGLE_LIMIT_DEG))
+        .with_max_allowed_area(MAX_AREA_FACTOR * h * h)
+        .with_max_additional_vertices(max_extra)
+        .exclude_outer_faces(has_slots && !has_cracks);
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cdt.refine(params)))
+        .map_err(|_| MeshError::Failed("Delaunay refinement failed (numerical trouble)".into()))?;
+    if !result.refinement_complete {
+        return Err(MeshError::Failed(
+            "Delaunay refinement did not complete within its vertex budget".into(),
+        ));
+    }
+
+    // raw vertices and triangles (spade's numbering, deterministic)
+    let mut raw_pos = vec![[0.0; 2]; cdt.num_vertices()];
+    for v in cdt.vertices() {
+        let p = v.position();
+        raw_pos[v.fix().index()] = [p.x, p.y];
+    }
+    let slots: Vec<&PreparedFlaw> = flaws.iter().filter(|f| f.is_slot()).collect();
+    let mut raw_tris: Vec<[usize; 3]> = Vec::with_capacity(cdt.num_inner_faces());
+    for face in cdt.inner_faces() {
+        let [a, b, c] = face.vertices().map(|v| v.fix().index());
+        let (pa, pb, pc) = (raw_pos[a], raw_pos[b], raw_pos[c]);
+        let centroid = scale(add(add(pa, pb), pc), 1.0 / 3.0);
+        if slots.iter().any(|s| s.slot_contains(centroid)) {
+            continue;
+        }
+        let area2 = cross(sub(pb, pa), sub(pc, pa));
+        if area2 > 0.0 {
+            raw_tris.push([a, b, c]);
+        } else if area2 < 0.0 {
+            raw_tris.push([a, c, b]);
+        } else {
+            return Err(MeshError::Failed("degenerate (zero-area) triangle".into()));
+        }
+    }
+    if raw_tris.len() > MAX_TRIANGLES {
+        return Err(too_fine(raw_tris.len() as f64));
+    }
+    if raw_tris.is_empty() {
+        return Err(MeshError::Failed("no triangles".into()));
+    }
+    drop(cdt);
+
+    // renumber: triangles along a Morton curve of their centroids, vertices by first use
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in &raw_pos {
+        for d in 0..2 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
+    let q = |v: f64, d: usize| (((v - lo[d]) / span * 65535.0).round()).clamp(0.0, 65535.0) as u32;
+    let mut order: Vec<(u32, usize)> = raw_tris
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let c = scale(
+                add(add(raw_pos[t[0]], raw_pos[t[1]]), raw_pos[t[2]]),
+                1.0 / 3.0,
+            );
+            (morton(q(c[0], 0), q(c[1], 1)), i)
+        })
+        .collect();
+    order.sort_unstable();
+    let mut new_index = vec![u32::MAX; raw_pos.len()];
+    let mut vertices: Vec<P> = Vec::new();
+    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(raw_tris.len());
+    for &(_, i) in &order {
+        let mut t = [0u32; 3];
+        for (k, &v) in raw_tris[i].iter().enumerate() {
+            if new_index[v] == u32::MAX {
+                new_index[v] = vertices.len() as u32;
+                vertices.push(raw_pos[v]);
+            }
+            t[k] = new_index[v];
+        }
+        // canonical rotation: smallest vertex first (keeps the orientation)
+        let r = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
+        triangles.push([t[r], t[(r + 1) % 3], t[(r + 2) % 3]]);
+    }
+
+    // adjacency: sort the directed edges by their undirected key
+    let mut half: Vec<(u32, u32, u32, u8)> = Vec::with_capacity(3 * triangles.len());
+    for (ti, t) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            half.push((a.min(b), a.max(b), ti as u32, k as u8));
+        }
+    }
+    half.sort_unstable();
+    let tol = 1e-9 * h;
+    let cracks: Vec<&PreparedFlaw> = flaws.iter().filter(|f| !f.is_slot()).collect();
+    let mut edges = vec![[EdgeKind::Boundary; 3]; triangles.len()];
+    let (mut n_int, mut n_flaw, mut n_bnd) = (0usize, 0usize, 0usize);
+    let (mut min_edge, mut max_edge, mut sum_edge) = (f64::INFINITY, 0.0f64, 0.0f64);
+    let mut i = 0;
+    while i < half.len() {
+        let (a, b, t0, k0) = half[i];
+        let mut j = i + 1;
+        while j < half.len() && half[j].0 == a && half[j].1 == b {
+            j += 1;
+        }
+        let (pa, pb) = (vertices[a as usize], vertices[b as usize]);
+        let len = norm(sub(pb, pa));
+        min_edge = min_edge.min(len);
+        max_edge = max_edge.max(len);
+        sum_edge += len;
+        match j - i {
+            1 => n_bnd += 1,
+            2 => {
+                let (_, _, t1, k1) = half[i + 1];
+                let crack = cracks
+                    .iter()
+                    .find(|f| f.on_segment(pa, tol) && f.on_segment(pb, tol));
+                match crack {
+                    Some(f) => {
+                        n_flaw += 1;
+                        let flaw = f.index as u32;
+                        edges[t0 as usize][k0 as usize] = EdgeKind::Flaw {
+                            flaw,
+                            neighbour: t1,
+                            neighbour_edge: k1,
+                        };
+                        edges[t1 as usize][k1 as usize] = EdgeKind::Flaw {
+                            flaw,
+                            neighbour: t0,
+                            neighbour_edge: k0,
+                        };
+                    }
+                    None => {
+                        n_int += 1;
+                        edges[t0 as usize][k0 as usize] = EdgeKind::Interior {
+                            neighbour: t1,
+                            neighbour_edge: k1,
+                        };
+                        edges[t1 as usize][k1 as usize] = EdgeKind::Interior {
+                            neighbour: t0,
+                            neighbour_edge: k0,
+                        };
+                    }
+                }
+            }
+            _ => {
+                return Err(MeshError::Failed(format!(
+                    "non-manifold edge shared by {} triangles",
+                    j - i
+                )))
+            }
+        }
+        i = j;
+    }
+    let n_edges = n_int + n_flaw + n_bnd;
+
+    let mut min_angle = f64::INFINITY;
+    for t in &triangles {
+        let p = t.map(|v| vertices[v as usize]);
+        for k in 0..3 {
+            let u = sub(p[(k + 1) % 3], p[k]);
+            let w = sub(p[(k + 2) % 3], p[k]);
+            min_angle = min_angle.min(cross(u, w).abs().atan2(dot(u, w)));
+        }
+    }
+
+    let stats = MeshStats {
+        triangles: triangles.len(),
+        vertices: vertices.len(),
+        interior_edges: n_int,
+        flaw_edges: n_flaw,
+        boundary_edges: n_bnd,
+        min_angle_deg: min_angle.to_degrees(),
+        min_edge,
+        mean_edge: sum_edge / n_edges as f64,
+        max_edge,
+    };
+    Ok(Mesh {
+        vertices,
+        triangles,
+        edges,
+        stats,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::{Flaw, Shape};
+
+    fn rect(w: f64, hgt: f64, flaws: Vec<Flaw>) -> Geometry {
+        Geometry {
+            shape: Shape::Rectangle,
+            width: Some(w),
+            height: Some(hgt),
+            radius: None,
+            flaws,
+        }
+    }
+
+    fn disc(r: f64, flaws: Vec<Flaw>) -> Geometry {
+        Geometry {
+            shape: Shape::Disc,
+            width: None,
+            height: None,
+            radius: Some(r),
+            flaws,
+        }
+    }
+
+    fn flaw(centre: [f64; 2], length: f64, angle_deg: f64, aperture: f64) -> Flaw {
+        Flaw {
+            centre,
+            length,
+            angle_deg,
+            aperture,
+        }
+    }
+
+    fn tri_area(m: &Mesh, t: usize) -> f64 {
+        let p = m.triangles[t].map(|v| m.vertices[v as usize]);
+        0.5 * cross(sub(p[1], p[0]), sub(p[2], p[0]))
+    }
+
+    fn edge_len(m: &Mesh, t: usize, k: usize) -> f64 {
+        let tr = m.triangles[t];
+        norm(sub(
+            m.vertices[tr[(k + 1) % 3] as usize],
+            m.vertices[tr[k] as usize],
+        ))
+    }
+
+    /// Topology, orientation and quality checks; returns the total area.
+    fn check(m: &Mesh, h: f64) -> f64 {
+        let area = check_topology(m);
+        let s = &m.stats;
+        assert!(
+            s.min_angle_deg >= 20.0,
+            "min angle {} < 20 deg",
+            s.min_angle_deg
+        );
+        assert!(
+            s.mean_edge > 0.8 * h && s.mean_edge < 1.2 * h,
+            "mean edge {} not within 0.8..1.2 h = {h}",
+            s.mean_edge
+        );
+        assert!(s.max_edge <= 2.0 * h, "max edge {}", s.max_edge);
+        area
+    }
+
+    /// Checks valid for every mesh; returns the total area.
+    fn check_topology(m: &Mesh) -> f64 {
+        let s = &m.stats;
+        assert_eq!(s.triangles, m.triangles.len());
+        assert_eq!(s.vertices, m.vertices.len());
+        assert_eq!(m.edges.len(), m.triangles.len());
+        let mut area = 0.0;
+        let mut used = vec![false; m.vertices.len()];
+        let (mut ni, mut nf, mut nb) = (0, 0, 0);
+        for t in 0..m.triangles.len() {
+            let a = tri_area(m, t);
+            assert!(a > 0.0, "triangle {t} not counter-clockwise");
+            area += a;
+            for k in 0..3 {
+                used[m.triangles[t][k] as usize] = true;
+                let tr = m.triangles[t];
+                let (va, vb) = (tr[k], tr[(k + 1) % 3]);
+                match m.edges[t][k] {
+                    EdgeKind::Boundary => nb += 1,
+                    EdgeKind::Interior {
+                        neighbour,
+                        neighbour_edge,
+                    }
+                    | EdgeKind::Flaw {
+                        neighbour,
+                        neighbour_edge,
+                        ..
+                    } => {
+                        let (n, e) = (neighbour as usize, neighbour_edge as usize);
+                        assert_ne!(n, t);
+                        let back = m.edges[n][e];
+                        let nt = m.triangles[n];
+                        // the neighbour traverses the edge the other way
+                        assert_eq!((nt[e], nt[(e + 1) % 3]), (vb, va));
+                        match (m.edges[t][k], back) {
+                            (
+                                EdgeKind::Interior { .. },
+                                EdgeKind::Interior {
+                                    neighbour: bn,
+                                    neighbour_edge: be,
+                                },
+                            ) => {
+                                assert_eq!((bn as usize, be as usize), (t, k));
+                                ni += 1;
+                            }
+                            (
+                                EdgeKind::Flaw { flaw: f, .. },
+                                EdgeKind::Flaw {
+                                    flaw: bf,
+                                    neighbour: bn,
+                                    neighbour_edge: be,
+                                },
+                            ) => {
+                                assert_eq!(f, bf);
+                                assert_eq!((bn as usize, be as usize), (t, k));
+                                nf += 1;
+                            }
+                            other => panic!("inconsistent edge pair {other:?}"),
+                        }
+                    }
+                }
+            }
+        }
+        assert!(used.iter().all(|&u| u), "unused vertex");
+        assert_eq!(ni, 2 * s.interior_edges);
+        assert_eq!(nf, 2 * s.flaw_edges);
+        assert_eq!(nb, s.boundary_edges);
+        assert!(s.min_edge > 0.0 && s.min_edge <= s.mean_edge && s.mean_edge <= s.max_edge);
+        area
+    }
+
+    fn boundary_edges(m: &Mesh) -> Vec<(P, P)> {
+        let mut out = Vec::new();
+        for t in 0..m.triangles.len() {
+            for k in 0..3 {
+                if m.edges[t][k] == EdgeKind::Boundary {
+                    let tr = m.triangles[t];
+                    out.push((
+                        m.vertices[tr[k] as usize],
+                        m.vertices[tr[(k + 1) % 3] as usize],
+                    ));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn rectangle() {
+        let (w, hgt) = (0.06, 0.12);
+        for h in [5e-3, 2.5e-3, 1e-3] {
+            let m = mesh_geometry(&rect(w, hgt, vec![]), h).expect("mesh");
+            let area = check(&m, h);
+            assert!(((area - w * hgt) / (w * hgt)).abs() < 1e-9, "area {area}");
+            assert_eq!(m.stats.flaw_edges, 0);
+            let mut perimeter = 0.0;
+            for (a, b) in boundary_edges(&m) {
+                let on = |c: usize, v: f64| a[c] == v && b[c] == v;
+                assert!(
+                    on(0, -0.5 * w) || on(0, 0.5 * w) || on(1, -0.5 * hgt) || on(1, 0.5 * hgt),
+                    "boundary edge {a:?}-{b:?} not on the outline"
+                );
+                perimeter += norm(sub(b, a));
+            }
+            assert!((perimeter - 2.0 * (w + hgt)).abs() < 1e-9 * (w + hgt));
+            // Euler: V - E + F = 1 for a disc-like domain
+            let e = m.stats.interior_edges + m.stats.boundary_edges;
+            assert_eq!(m.stats.vertices + m.stats.triangles, e + 1);
+        }
+    }
+
+    #[test]
+    fn disc_area_and_quality() {
+        let r = 0.0254;
+        for h in [5e-3, 2.5e-3, 1e-3] {
+            let m = mesh_geometry(&disc(r, vec![]), h).expect("mesh");
+            let area = check(&m, h);
+            let n = match Domain::new(&disc(r, vec![]), h).expect("domain") {
+                Domain::Disc { n, .. } => n,
+                _ => unreachable!(),
+            };
+            let polygon = 0.5 * n as f64 * r * r * (2.0 * std::f64::consts::PI / n as f64).sin();
+            assert!(
+                ((area - polygon) / polygon).abs() < 1e-9,
+                "area {area} vs {polygon}"
+            );
+            let circle = std::f64::consts::PI * r * r;
+            assert!(((area - circle) / circle).abs() < 0.01);
+            for (a, b) in boundary_edges(&m) {
+                for p in [a, b] {
+                    assert!(
+                        (norm(p) - r).abs() < 1e-12,
+                        "boundary vertex off the circle"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn closed_flaw() {
+        let h = 2.5e-3;
+        let l = 0.02;
+        let m = mesh_geometry(&rect(0.06, 0.12, vec![flaw([0.0, 0.0], l, 45.0, 0.0)]), h)
+            .expect("mesh");
+        let area = check(&m, h);
+        assert!(((area - 0.06 * 0.12) / (0.06 * 0.12)).abs() < 1e-9);
+        assert!(m.stats.flaw_edges > 0);
+        let f = flaw([0.0, 0.0], l, 45.0, 0.0);
+        let (a, b) = f.endpoints();
+        let (mut total, mut count) = (0.0, 0);
+        for t in 0..m.triangles.len() {
+            for k in 0..3 {
+                let tr = m.triangles[t];
+                let (p, q) = (
+                    m.vertices[tr[k] as usize],
+                    m.vertices[tr[(k + 1) % 3] as usize],
+                );
+                let on = |x: P| cross(sub(b, a), sub(x, a)).abs() / l < 1e-9 * h;
+                let between = |x: P| {
+                    let s = dot(sub(x, a), sub(b, a)) / (l * l);
+                    (-1e-9..=1.0 + 1e-9).contains(&s)
+                };
+                let geometric = on(p) && on(q) && between(p) && between(q);
+                match m.edges[t][k] {
+                    EdgeKind::Flaw { flaw, .. } => {
+                        assert_eq!(flaw, 0);
+                        assert!(geometric);
+                        // one side: the side where the edge runs from a towards b
+                        if dot(sub(q, p), sub(b, a)) > 0.0 {
+                            total += norm(sub(q, p));
+                            count += 1;
+                        }
+                    }
+                    _ => assert!(!geometric, "edge on the flaw is not a Flaw edge"),
+                }
+            }
+        }
+        assert_eq!(count, m.stats.flaw_edges);
+        assert!(((total - l) / l).abs() < 1e-9, "flaw length {total}");
+    }
+
+    #[test]
+    fn slot() {
+        let (w, hgt, h, l, ap) = (0.06, 0.12, 2.5e-3, 0.02, 1e-3);
+        let s = flaw([0.0, 0.0], l, 45.0, ap);
+        let m = mesh_geometry(&rect(w, hgt, vec![s.clone()]), h).expect("mesh");
+        let area = check(&m, h);
+        let expect = w * hgt - l * ap;
+        assert!(((area - expect) / expect).abs() < 1e-9, "area {area}");
+        assert_eq!(m.stats.flaw_edges, 0);
+        let perimeter: f64 = boundary_edges(&m)
+            .iter()
+            .map(|(a, b)| norm(sub(*b, *a)))
+            .sum();
+        let expect = 2.0 * (w + hgt) + 2.0 * (l + ap);
+        assert!(
+            ((perimeter - expect) / expect).abs() < 1e-9,
+            "perimeter {perimeter}"
+        );
+        // no triangle inside the slot
+        let geom = rect(w, hgt, vec![s]);
+        let d = Domain::new(&geom, h).expect("domain");
+        let pf = &prepare_flaws(&geom, &d, h).expect("flaws")[0];
+        for t in &m.triangles {
+            let c = scale(
+                add(
+                    add(m.vertices[t[0] as usize], m.vertices[t[1] as usize]),
+                    m.vertices[t[2] as usize],
+                ),
+                1.0 / 3.0,
+            );
+            assert!(!pf.slot_contains(c));
+        }
+        // Euler with one hole: V - E + F = 0
+        let e = m.stats.interior_edges + m.stats.boundary_edges;
+        assert_eq!(m.stats.vertices + m.stats.triangles, e);
+    }
+
+    #[test]
+    fn several_flaws_and_disc_flaws() {
+        let h = 2.5e-3;
+        let flaws = vec![
+            flaw([-0.012, -0.02], 0.015, 30.0, 0.0),
+            flaw([0.012, 0.02], 0.015, 30.0, 0.0),
+            flaw([0.0, -0.045], 0.012, 120.0, 1e-3),
+            flaw([0.0, 0.045], 0.012, 0.0, 2e-3),
+        ];
+        let m = mesh_geometry(&rect(0.06, 0.12, flaws.clone()), h).expect("mesh");
+        check(&m, h);
+        let mut per_flaw = [0.0f64; 4];
+        for t in 0..m.triangles.len() {
+            for k in 0..3 {
+                if let EdgeKind::Flaw { flaw, .. } = m.edges[t][k] {
+                    per_flaw[flaw as usize] += 0.5 * edge_len(&m, t, k);
+                }
+            }
+        }
+        assert!((per_flaw[0] - 0.015).abs() < 1e-9 * 0.015);
+        assert!((per_flaw[1] - 0.015).abs() < 1e-9 * 0.015);
+        assert_eq!(per_flaw[2], 0.0);
+        assert_eq!(per_flaw[3], 0.0);
+
+        let d =
+            mesh_geometry(&disc(0.0254, vec![flaw([0.0, 0.0], 0.02, 60.0, 0.0)]), h).expect("mesh");
+        check(&d, h);
+        assert!(d.stats.flaw_edges >= 8);
+        let ds = mesh_geometry(&disc(0.0254, vec![flaw([0.0, 0.0], 0.02, 60.0, 1e-3)]), h)
+            .expect("mesh");
+        check(&ds, h);
+    }
+
+    #[test]
+    fn deterministic() {
+        let g = rect(
+            0.06,
+            0.12,
+            vec![
+                flaw([0.0, 0.0], 0.02, 45.0, 0.0),
+                flaw([0.0, 0.04], 0.01, 0.0, 1e-3),
+            ],
+        );
+        let a = mesh_geometry(&g, 2.5e-3).expect("mesh");
+        let b = mesh_geometry(&g, 2.5e-3).expect("mesh");
+        assert_eq!(a, b);
+        let c = mesh_geometry(&disc(0.0254, vec![]), 2.5e-3).expect("mesh");
+        let d = mesh_geometry(&disc(0.0254, vec![]), 2.5e-3).expect("mesh");
+        assert_eq!(c, d);
+    }
+
+    #[test]
+    fn errors() {
+        let g = rect(0.06, 0.12, vec![]);
+        for h in [0.0, -1e-3, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert!(matches!(
+                mesh_geometry(&g, h),
+                Err(MeshError::InvalidElementSize(_))
+            ));
+        }
+        assert!(matches!(
+            mesh_geometry(&g, 1e-7),
+            Err(MeshError::TooFine { .. })
+        ));
+        // missing / invalid dimensions
+        let mut bad = g.clone();
+        bad.height = None;
+        assert!(matches!(
+            mesh_geometry(&bad, 1e-3),
+            Err(MeshError::InvalidGeometry(_))
+        ));
+        bad.height = Some(f64::NAN);
+        assert!(mesh_geometry(&bad, 1e-3).is_err());
+        bad.height = Some(-1.0);
+        assert!(mesh_geometry(&bad, 1e-3).is_err());
+        let mut bd = disc(0.0254, vec![]);
+        bd.radius = None;
+        assert!(mesh_geometry(&bd, 1e-3).is_err());
+        bd.radius = Some(0.0);
+        assert!(mesh_geometry(&bd, 1e-3).is_err());
+
+        let with = |f: Flaw| rect(0.06, 0.12, vec![flaw([0.0, 0.0], 0.01, 0.0, 0.0), f]);
+        let flaw_err = |geom: &Geometry| match mesh_geometry(geom, 2.5e-3) {
+            Err(MeshError::InvalidFlaw { flaw, .. }) => flaw,
+            other => panic!("expected a flaw error, got {other:?}"),
+        };
+        // outside, crossing the outline, touching the outline
+        assert_eq!(flaw_err(&with(flaw([0.1, 0.0], 0.01, 0.0, 0.0))), 1);
+        assert_eq!(flaw_err(&with(flaw([0.025, 0.0], 0.02, 0.0, 0.0))), 1);
+        assert_eq!(flaw_err(&with(flaw([0.025, 0.0], 0.01, 0.0, 0.0))), 1);
+        assert_eq!(flaw_err(&with(flaw([0.0, 0.0595], 0.01, 0.0, 1e-3))), 1);
+        // invalid values
+        assert_eq!(flaw_err(&with(flaw([0.0, 0.03], 0.0, 0.0, 0.0))), 1);
+        assert_eq!(flaw_err(&with(flaw([0.0, 0.03], 0.01, f64::NAN, 0.0))), 1);
+        assert_eq!(flaw_err(&with(flaw([0.0, 0.03], 0.01, 0.0, -1e-3))), 1);
+        assert_eq!(flaw_err(&with(flaw([f64::NAN, 0.03], 0.01, 0.0, 0.0))), 1);
+        assert_eq!(
+            flaw_err(&disc(0.0254, vec![flaw([0.0, 0.0], 0.06, 0.0, 0.0)])),
+            0
+        );
+        // intersecting flaws: crossing, collinear overlapping, touching slot
+        for f in [
+            flaw([0.0, 0.0], 0.01, 90.0, 0.0),
+            flaw([0.008, 0.0], 0.01, 0.0, 0.0),
+            flaw([0.0, 0.0008], 0.02, 0.0, 2e-3),
+        ] {
+            assert!(matches!(
+                mesh_geometry(&with(f), 2.5e-3),
+                Err(MeshError::FlawsIntersect {
+                    first: 0,
+                    second: 1
+                })
+            ));
+        }
+        // collinear but separate is fine
+        assert!(mesh_geometry(&with(flaw([0.02, 0.0], 0.01, 0.0, 0.0)), 2.5e-3).is_ok());
+    }
+
+    #[test]
+    fn awkward_inputs_do_not_panic() {
+        let cases = [
+            (rect(0.06, 0.12, vec![]), 1.0),
+            (disc(0.0254, vec![]), 1.0),
+            (
+                rect(0.06, 0.12, vec![flaw([0.0, 0.0], 1e-4, 10.0, 0.0)]),
+                5e-3,
+            ),
+            (
+                rect(0.06, 0.12, vec![flaw([0.0, 0.0], 0.01, 10.0, 1e-5)]),
+                5e-3,
+            ),
+            (
+                rect(0.06, 0.12, vec![flaw([0.0, 0.0595], 0.01, 0.0, 0.0)]),
+                5e-3,
+            ),
+            (
+                rect(0.06, 0.12, vec![flaw([0.0, 0.0590], 0.01, 0.0, 1e-3)]),
+                5e-3,
+            ),
+            (disc(0.0254, vec![flaw([0.0, 0.02], 0.01, 0.0, 0.0)]), 5e-3),
+            (
+                rect(
+                    0.06,
+                    0.12,
+                    vec![
+                        flaw([0.0, 0.0], 0.02, 0.0, 0.0),
+                        flaw([0.0, 1e-4], 0.02, 0.0, 0.0),
+                    ],
+                ),
+                5e-3,
+            ),
+        ];
+        for (g, h) in cases {
+            let m = mesh_geometry(&g, h).expect("mesh");
+            check_topology(&m);
+            assert!(m.stats.min_angle_deg >= 20.0, "{:?}", m.stats);
+        }
+    }
+
+    /// Figures for the report: `cargo test --release --lib mesh::tests::figures -- --ignored --nocapture`
+    #[test]
+    #[ignore]
+    fn figures() {
+        for (name, g) in [
+            ("rectangle 0.06x0.12", rect(0.06, 0.12, vec![])),
+            ("disc R=0.0254", disc(0.0254, vec![])),
+            (
+                "rectangle + crack",
+                rect(0.06, 0.12, vec![flaw([0.0, 0.0], 0.02, 45.0, 0.0)]),
+            ),
+            (
+                "rectangle + slot",
+                rect(0.06, 0.12, vec![flaw([0.0, 0.0], 0.02, 45.0, 1e-3)]),
+            ),
+            (
+                "rectangle + slot + crack",
+                rect(
+                    0.06,
+                    0.12,
+                    vec![
+                        flaw([0.0, 0.0], 0.02, 45.0, 1e-3),
+                        flaw([0.0, 0.04], 0.01, 0.0, 0.0),
+                    ],
+                ),
+            ),
+        ] {
+            for h in [1e-3, 2.5e-3] {
+                let t0 = std::time::Instant::now();
+                let m = mesh_geometry(&g, h).expect("mesh");
+                let dt = t0.elapsed();
+                let s = &m.stats;
+                println!(
+                    "{name} h={h:e}: {} tris, {} verts, min angle {:.2} deg, edges min/mean/max \
+                     {:.3}/{:.3}/{:.3} h, {:.1} ms",
+                    s.triangles,
+                    s.vertices,
+                    s.min_angle_deg,
+                    s.min_edge / h,
+                    s.mean_edge / h,
+                    s.max_edge / h,
+                    dt.as_secs_f64() * 1e3
+                );
+            }
+        }
+    }
 }
