@@ -4,7 +4,23 @@
 //! a rectangle spans `x` in `[-W/2, W/2]` and `y` in `[-H/2, H/2]`; a disc of radius `R`
 //! is centred at `(0, 0)`. Flaw centres are given in the same frame.
 
+//!
+//! Load a case with [`Case::load`] or [`Case::from_toml_str`]. Both refuse, before any
+//! work starts, a file that is not valid TOML, that does not match the schema (unknown
+//! key, missing key, wrong type) or whose values make no sense ([`Case::validate`]).
+//! Every refusal names the file, the line and the dotted key, e.g.
+//!
+//! ```text
+//! cases/ucs.toml:14: material.youngs_modulus must be positive and finite, got -5
+//! cases/ucs.toml:13: material.density: missing field `density`
+//! ```
+
+use std::fmt;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
 use serde::{Deserialize, Serialize};
+use toml_edit::{ImDocument, Item, TableLike, Value};
 
 /// A whole case file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -224,4 +240,676 @@ impl Default for OutputSpec {
             series_interval: 0.0,
         }
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// Loading and validation
+// ---------------------------------------------------------------------------------------
+
+/// Why a case file was refused. Every variant but [`CaseError::Io`] carries the file name
+/// (`origin`), the 1-based line and, where one is known, the dotted key.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    /// The file could not be read.
+    #[error("{}: cannot read case file: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The text is not valid TOML.
+    #[error("{origin}:{line}: TOML syntax error: {message}")]
+    Syntax {
+        origin: String,
+        line: usize,
+        message: String,
+    },
+    /// Valid TOML that does not fit the schema: unknown key, missing key, wrong type,
+    /// unknown variant. `message` is the deserialiser's (e.g. "missing field `density`").
+    #[error("{origin}:{line}: {key}: {message}")]
+    Schema {
+        origin: String,
+        line: usize,
+        key: String,
+        message: String,
+    },
+    /// A value that fits the schema but makes no sense ([`Case::validate`]).
+    #[error("{origin}:{line}: {key} {reason}")]
+    Invalid {
+        origin: String,
+        line: usize,
+        key: String,
+        reason: String,
+    },
+}
+
+impl CaseError {
+    /// The 1-based line the error points at (`None` for I/O errors).
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            CaseError::Io { .. } => None,
+            CaseError::Syntax { line, .. }
+            | CaseError::Schema { line, .. }
+            | CaseError::Invalid { line, .. } => Some(*line),
+        }
+    }
+
+    /// The dotted key the error is about, e.g. `geometry.flaws[1].length`, where known.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            CaseError::Schema { key, .. } | CaseError::Invalid { key, .. } => Some(key),
+            CaseError::Io { .. } | CaseError::Syntax { .. } => None,
+        }
+    }
+}
+
+/// One semantic problem found by [`Case::validate`]: the dotted key (e.g.
+/// `material.poissons_ratio`, `geometry.flaws[0]`, `loading.stop`) and what is wrong.
+/// Displays as `"{key} {reason}"`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Invalid {
+    /// dotted key path, array entries as `[i]`
+    pub key: String,
+    /// the rest of the sentence, e.g. "must be positive and finite, got -5"
+    pub reason: String,
+}
+
+impl Invalid {
+    fn new(key: impl Into<String>, reason: impl Into<String>) -> Invalid {
+        Invalid {
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+impl fmt::Display for Invalid {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} {}", self.key, self.reason)
+    }
+}
+
+impl std::error::Error for Invalid {}
+
+/// A flaw must keep at least this fraction of the specimen's smaller dimension (min(W, H),
+/// or 2R for a disc) between every point of it and the outline.
+pub const FLAW_MARGIN_FRACTION: f64 = 0.01;
+
+type Check = Result<(), Invalid>;
+
+/// A geometry dimension: its key name in `[geometry]` and its value if given.
+type Dim = (&'static str, Option<f64>);
+
+fn positive(key: &str, v: f64) -> Check {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            key,
+            format!("must be positive and finite, got {v}"),
+        ))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Check {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            key,
+            format!("must be finite and >= 0, got {v}"),
+        ))
+    }
+}
+
+fn finite(key: &str, v: f64) -> Check {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(Invalid::new(key, format!("must be finite, got {v}")))
+    }
+}
+
+/// `v` in the interval from `lo` to `hi`, each end closed or open as told.
+fn in_range(key: &str, v: f64, lo: f64, lo_closed: bool, hi: f64, hi_closed: bool) -> Check {
+    let above = if lo_closed { v >= lo } else { v > lo };
+    let below = if hi_closed { v <= hi } else { v < hi };
+    if v.is_finite() && above && below {
+        Ok(())
+    } else {
+        let (l, r) = (
+            if lo_closed { '[' } else { '(' },
+            if hi_closed { ']' } else { ')' },
+        );
+        Err(Invalid::new(
+            key,
+            format!("must be in {l}{lo}, {hi}{r}, got {v}"),
+        ))
+    }
+}
+
+impl Case {
+    /// Parse and validate a case from TOML text. `origin` names the text in messages
+    /// (usually the file name). Every error carries `origin`, the line and the dotted key.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Case, CaseError> {
+        let doc = ImDocument::parse(text).map_err(|e| CaseError::Syntax {
+            origin: origin.to_string(),
+            line: line_of(text, e.span().map_or(0, |r| r.start)),
+            message: one_line(e.message()),
+        })?;
+        let case: Case = toml::from_str(text).map_err(|e| {
+            let pos = e.span().map_or(0, |r| r.start);
+            let message = one_line(e.message());
+            // A missing key is reported at its table's span: find that table and name
+            // the key in it.
+            let missing = backquoted_after(&message, "missing field `");
+            let mut key = path_at(doc.as_table(), pos, missing.is_some());
+            if let Some(field) = missing {
+                if !key.is_empty() {
+                    key.push('.');
+                }
+                key.push_str(field);
+            }
+            if key.is_empty() {
+                key.push_str("(top level)");
+            }
+            CaseError::Schema {
+                origin: origin.to_string(),
+                line: line_of(text, pos),
+                key,
+                message,
+            }
+        })?;
+        case.validate().map_err(|inv| CaseError::Invalid {
+            origin: origin.to_string(),
+            line: line_of(
+                text,
+                span_of_key(doc.as_table(), &inv.key).map_or(0, |r| r.start),
+            ),
+            key: inv.key,
+            reason: inv.reason,
+        })?;
+        Ok(case)
+    }
+
+    /// Read, parse and validate a case file. I/O errors name the path; the others carry
+    /// the path as their `origin`.
+    pub fn load(path: &Path) -> Result<Case, CaseError> {
+        let text = std::fs::read_to_string(path).map_err(|source| CaseError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Case::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// A copy of this case meshed at element size `h` (m; not validated).
+    pub fn with_element_size(&self, h: f64) -> Case {
+        let mut case = self.clone();
+        case.mesh.element_size = h;
+        case
+    }
+
+    /// Semantic checks of a deserialised case: finite numbers, signs and ranges, the
+    /// dimensions the shape needs, flaws inside the specimen, a usable stop rule, and
+    /// fracture energies large enough for the cohesive law at `mesh.element_size`
+    /// ([`Case::check_fracture_energies`]). Reports the first problem found.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        self.validate_material()?;
+        self.validate_geometry()?;
+        positive("mesh.element_size", self.mesh.element_size)?;
+        self.validate_loading()?;
+        self.validate_solver()?;
+        non_negative("output.series_interval", self.output.series_interval)?;
+        self.fracture_energy_problem(self.mesh.element_size)
+    }
+
+    /// Check that the fracture energies leave a positive softening range at element size
+    /// `h` (m). The pre-peak work of a joint is `(2/3) f_t o_p` in mode I with
+    /// `o_p = 2 h f_t / p` and `(2/3) c s_p` in mode II with `s_p = 2 h c / p`, so
+    /// `G_I > (2/3) f_t o_p` and `G_II > (2/3) c s_p` are required. The solver calls this
+    /// for every element size it meshes at.
+    pub fn check_fracture_energies(&self, h: f64) -> Result<(), String> {
+        self.fracture_energy_problem(h).map_err(|e| e.to_string())
+    }
+
+    fn fracture_energy_problem(&self, h: f64) -> Check {
+        positive("mesh.element_size", h)?;
+        let m = &self.material;
+        positive("material.joint_penalty", m.joint_penalty)?;
+        let modes = [
+            (
+                "material.fracture_energy_i",
+                "mode I",
+                "G_I",
+                "f_t",
+                "o_p",
+                m.fracture_energy_i,
+                m.tensile_strength,
+            ),
+            (
+                "material.fracture_energy_ii",
+                "mode II",
+                "G_II",
+                "c",
+                "s_p",
+                m.fracture_energy_ii,
+                m.cohesion,
+            ),
+        ];
+        for (key, mode, g_name, f_name, d_name, g, f) in modes {
+            positive(key, g)?;
+            let d = 2.0 * h * f / m.joint_penalty;
+            let needed = 2.0 / 3.0 * f * d;
+            if g <= needed {
+                return Err(Invalid::new(
+                    key,
+                    format!(
+                        "= {g} J/m2 is too small for the cohesive law at element size \
+                         {h} m: {mode} needs {g_name} > (2/3) {f_name} {d_name} = {needed:.4e} \
+                         J/m2 with {d_name} = 2 h {f_name} / p = {d:.4e} m, otherwise the \
+                         softening range is <= 0; raise {g_name}, raise \
+                         material.joint_penalty or use a smaller element size"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_material(&self) -> Check {
+        let m = &self.material;
+        positive("material.youngs_modulus", m.youngs_modulus)?;
+        in_range(
+            "material.poissons_ratio",
+            m.poissons_ratio,
+            0.0,
+            true,
+            0.5,
+            false,
+        )?;
+        positive("material.density", m.density)?;
+        positive("material.tensile_strength", m.tensile_strength)?;
+        positive("material.cohesion", m.cohesion)?;
+        in_range(
+            "material.friction_angle_deg",
+            m.friction_angle_deg,
+            0.0,
+            true,
+            90.0,
+            false,
+        )?;
+        positive("material.fracture_energy_i", m.fracture_energy_i)?;
+        positive("material.fracture_energy_ii", m.fracture_energy_ii)?;
+        positive("material.joint_penalty", m.joint_penalty)?;
+        positive("material.contact_penalty", m.contact_penalty)?;
+        in_range(
+            "material.damping_ratio",
+            m.damping_ratio,
+            0.0,
+            true,
+            1.0,
+            true,
+        )?;
+        non_negative("material.mass_damping", m.mass_damping)?;
+        non_negative("material.rock_friction", m.rock_friction)
+    }
+
+    fn validate_geometry(&self) -> Check {
+        let g = &self.geometry;
+        let rect = [("width", g.width), ("height", g.height)];
+        let disc = [("radius", g.radius)];
+        let (shape_name, needed, unused): (&str, &[Dim], &[Dim]) = match g.shape {
+            Shape::Rectangle => ("rectangle", &rect, &disc),
+            Shape::Disc => ("disc", &disc, &rect),
+        };
+        for &(name, value) in needed {
+            let key = format!("geometry.{name}");
+            match value {
+                Some(v) => positive(&key, v)?,
+                None => {
+                    return Err(Invalid::new(
+                        key,
+                        format!("is required for shape = \"{shape_name}\" but missing"),
+                    ))
+                }
+            }
+        }
+        for &(name, value) in unused {
+            if value.is_some() {
+                return Err(Invalid::new(
+                    format!("geometry.{name}"),
+                    format!("is not used by shape = \"{shape_name}\": remove it"),
+                ));
+            }
+        }
+        let outline = g.outline();
+        let margin = FLAW_MARGIN_FRACTION
+            * match outline {
+                Outline::Rectangle { width, height } => width.min(height),
+                Outline::Disc { radius } => 2.0 * radius,
+            };
+        for (i, flaw) in g.flaws.iter().enumerate() {
+            let key = format!("geometry.flaws[{i}]");
+            finite(&format!("{key}.centre"), flaw.centre[0])?;
+            finite(&format!("{key}.centre"), flaw.centre[1])?;
+            positive(&format!("{key}.length"), flaw.length)?;
+            finite(&format!("{key}.angle_deg"), flaw.angle_deg)?;
+            non_negative(&format!("{key}.aperture"), flaw.aperture)?;
+            for p in flaw.outline_points() {
+                let inside = match outline {
+                    Outline::Rectangle { width, height } => {
+                        p[0].abs() <= 0.5 * width - margin && p[1].abs() <= 0.5 * height - margin
+                    }
+                    Outline::Disc { radius } => p[0].hypot(p[1]) <= radius - margin,
+                };
+                if !inside {
+                    let bound = match outline {
+                        Outline::Rectangle { width, height } => format!(
+                            "|x| <= {:.6} m and |y| <= {:.6} m",
+                            0.5 * width - margin,
+                            0.5 * height - margin
+                        ),
+                        Outline::Disc { radius } => {
+                            format!("distance from the centre <= {:.6} m", radius - margin)
+                        }
+                    };
+                    return Err(Invalid::new(
+                        key,
+                        format!(
+                            "(centre ({}, {}) m, length {} m, angle {} deg, aperture {} m) \
+                             must lie strictly inside the specimen, at least {margin} m from \
+                             its outline: point ({:.6}, {:.6}) m breaks {bound}",
+                            flaw.centre[0],
+                            flaw.centre[1],
+                            flaw.length,
+                            flaw.angle_deg,
+                            flaw.aperture,
+                            p[0],
+                            p[1]
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_loading(&self) -> Check {
+        let l = &self.loading;
+        non_negative("loading.platen_velocity", l.platen_velocity).map_err(|e| {
+            Invalid::new(
+                e.key,
+                format!(
+                    "must be finite and >= 0 (positive closes the platens), got {}",
+                    l.platen_velocity
+                ),
+            )
+        })?;
+        non_negative("loading.platen_friction", l.platen_friction)?;
+        let s = &l.stop;
+        if s.end_time.is_none() && s.end_axial_strain.is_none() && s.post_peak_fraction.is_none() {
+            return Err(Invalid::new(
+                "loading.stop",
+                "needs at least one of end_time, end_axial_strain, post_peak_fraction",
+            ));
+        }
+        if let Some(t) = s.end_time {
+            positive("loading.stop.end_time", t)?;
+        }
+        if let Some(e) = s.end_axial_strain {
+            in_range("loading.stop.end_axial_strain", e, 0.0, false, 1.0, false)?;
+        }
+        if let Some(f) = s.post_peak_fraction {
+            in_range("loading.stop.post_peak_fraction", f, 0.0, false, 1.0, false)?;
+        }
+        Ok(())
+    }
+
+    fn validate_solver(&self) -> Check {
+        let s = &self.solver;
+        in_range("solver.dt_safety", s.dt_safety, 0.0, false, 1.0, true)?;
+        non_negative("solver.platen_penalty", s.platen_penalty)?;
+        positive(
+            "solver.tangential_penalty_ratio",
+            s.tangential_penalty_ratio,
+        )?;
+        in_range(
+            "solver.damaged_threshold",
+            s.damaged_threshold,
+            0.0,
+            false,
+            1.0,
+            false,
+        )
+    }
+}
+
+impl Flaw {
+    /// The points that must lie inside the specimen (m): the two end points, and for a
+    /// slot (aperture > 0) also the four corners of the slot rectangle.
+    pub fn outline_points(&self) -> Vec<[f64; 2]> {
+        let (a, b) = self.endpoints();
+        let mut points = vec![a, b];
+        if self.aperture > 0.0 {
+            let t = self.angle_deg.to_radians();
+            let (nx, ny) = (
+                -0.5 * self.aperture * t.sin(),
+                0.5 * self.aperture * t.cos(),
+            );
+            for p in [a, b] {
+                points.push([p[0] + nx, p[1] + ny]);
+                points.push([p[0] - nx, p[1] - ny]);
+            }
+        }
+        points
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Spans: from a byte offset to a line and a dotted key, and back
+// ---------------------------------------------------------------------------------------
+
+/// 1-based line of byte offset `pos` in `text`.
+fn line_of(text: &str, pos: usize) -> usize {
+    let end = pos.min(text.len());
+    1 + text.as_bytes()[..end]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+}
+
+fn one_line(message: &str) -> String {
+    message
+        .trim()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// The text between `prefix` and the next backquote, if `message` starts with `prefix`.
+fn backquoted_after<'a>(message: &'a str, prefix: &str) -> Option<&'a str> {
+    let rest = message.strip_prefix(prefix)?;
+    rest.find('`').map(|end| &rest[..end])
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Seg {
+    Key(String),
+    Index(usize),
+}
+
+fn dotted(path: &[Seg]) -> String {
+    let mut out = String::new();
+    for seg in path {
+        match seg {
+            Seg::Key(k) => {
+                if !out.is_empty() {
+                    out.push('.');
+                }
+                out.push_str(k);
+            }
+            Seg::Index(i) => out.push_str(&format!("[{i}]")),
+        }
+    }
+    out
+}
+
+/// Parse `a.b[1].c` into segments (case keys contain no dots or brackets).
+fn parse_dotted(key: &str) -> Vec<Seg> {
+    let mut segs = Vec::new();
+    for part in key.split('.') {
+        let mut pieces = part.split('[');
+        if let Some(name) = pieces.next() {
+            if !name.is_empty() {
+                segs.push(Seg::Key(name.to_string()));
+            }
+        }
+        for piece in pieces {
+            if let Ok(i) = piece.trim_end_matches(']').parse() {
+                segs.push(Seg::Index(i));
+            }
+        }
+    }
+    segs
+}
+
+fn contains(span: Option<Range<usize>>, pos: usize) -> bool {
+    span.is_some_and(|r| r.start <= pos && pos < r.end.max(r.start + 1))
+}
+
+/// Dotted path of the deepest key, value or table (only tables if `tables_only`) whose
+/// span contains byte `pos` (empty at the top level).
+fn path_at(root: &toml_edit::Table, pos: usize, tables_only: bool) -> String {
+    let mut search = Search {
+        pos,
+        tables_only,
+        path: Vec::new(),
+        best: None,
+    };
+    search.table(root);
+    search.best.map(|p| dotted(&p)).unwrap_or_default()
+}
+
+/// A walk over the document looking for the deepest node at byte `pos`.
+struct Search {
+    pos: usize,
+    tables_only: bool,
+    path: Vec<Seg>,
+    best: Option<Vec<Seg>>,
+}
+
+impl Search {
+    fn record(&mut self, span: Option<Range<usize>>, is_table: bool) {
+        if (is_table || !self.tables_only)
+            && contains(span, self.pos)
+            && self.best.as_ref().is_none_or(|b| self.path.len() > b.len())
+        {
+            self.best = Some(self.path.clone());
+        }
+    }
+
+    fn table(&mut self, t: &dyn TableLike) {
+        for (name, _) in t.iter() {
+            if let Some((key, item)) = t.get_key_value(name) {
+                self.path.push(Seg::Key(name.to_string()));
+                self.record(key.span(), false);
+                self.item(item);
+                self.path.pop();
+            }
+        }
+    }
+
+    fn item(&mut self, item: &Item) {
+        match item {
+            Item::None => {}
+            Item::Table(t) => {
+                self.record(t.span(), true);
+                self.table(t);
+            }
+            Item::ArrayOfTables(a) => {
+                for (i, t) in a.iter().enumerate() {
+                    self.path.push(Seg::Index(i));
+                    self.record(t.span(), true);
+                    self.table(t);
+                    self.path.pop();
+                }
+            }
+            Item::Value(v) => self.value(v),
+        }
+    }
+
+    fn value(&mut self, v: &Value) {
+        self.record(v.span(), matches!(v, Value::InlineTable(_)));
+        match v {
+            Value::Array(a) => {
+                for (i, el) in a.iter().enumerate() {
+                    self.path.push(Seg::Index(i));
+                    self.value(el);
+                    self.path.pop();
+                }
+            }
+            Value::InlineTable(t) => self.table(t),
+            _ => {}
+        }
+    }
+}
+
+enum Node<'a> {
+    Table(&'a dyn TableLike),
+    Array(&'a toml_edit::Array),
+    Tables(&'a toml_edit::ArrayOfTables),
+    Leaf,
+}
+
+fn node_of_item(item: &Item) -> Node<'_> {
+    match item {
+        Item::Table(t) => Node::Table(t),
+        Item::ArrayOfTables(a) => Node::Tables(a),
+        Item::Value(v) => node_of_value(v),
+        Item::None => Node::Leaf,
+    }
+}
+
+fn node_of_value(v: &Value) -> Node<'_> {
+    match v {
+        Value::Array(a) => Node::Array(a),
+        Value::InlineTable(t) => Node::Table(t),
+        _ => Node::Leaf,
+    }
+}
+
+/// Span of the dotted `key` in the document, or of its nearest ancestor that is written
+/// there (a missing key: its table's header). `None` when not even the first part is.
+fn span_of_key(root: &toml_edit::Table, key: &str) -> Option<Range<usize>> {
+    let mut node = Node::Table(root);
+    let mut span = None;
+    for seg in parse_dotted(key) {
+        node = match (&seg, node) {
+            (Seg::Key(k), Node::Table(t)) => match t.get_key_value(k) {
+                Some((key, item)) => {
+                    span = key.span().or_else(|| item.span()).or(span);
+                    node_of_item(item)
+                }
+                None => break,
+            },
+            (Seg::Index(i), Node::Tables(a)) => match a.get(*i) {
+                Some(t) => {
+                    span = t.span().or(span);
+                    Node::Table(t)
+                }
+                None => break,
+            },
+            (Seg::Index(i), Node::Array(a)) => match a.get(*i) {
+                Some(v) => {
+                    span = v.span().or(span);
+                    node_of_value(v)
+                }
+                None => break,
+            },
+            _ => break,
+        };
+    }
+    span
 }

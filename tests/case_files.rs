@@ -1,0 +1,531 @@
+//! Case files: the shipped cases load, and bad inputs are refused with the key and line.
+
+use std::path::PathBuf;
+
+use fdem::case::*;
+
+fn case_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("cases")
+        .join(name)
+}
+
+/// A valid case with two flaws; the bad inputs below are edits of it.
+const BASE: &str = r#"title = "test"
+
+[material]
+youngs_modulus = 55e9
+poissons_ratio = 0.15
+density = 2650.0
+tensile_strength = 9.2e6
+cohesion = 55.4e6
+friction_angle_deg = 35.0
+fracture_energy_i = 30.0
+fracture_energy_ii = 300.0
+joint_penalty = 5.5e11
+contact_penalty = 5.5e11
+damping_ratio = 0.5
+rock_friction = 0.6
+
+[geometry]
+shape = "rectangle"
+width = 0.06
+height = 0.12
+
+[[geometry.flaws]]
+centre = [0.0, 0.0]
+length = 0.02
+angle_deg = 0.0
+
+[[geometry.flaws]]
+centre = [0.0, 0.03]
+length = 0.02
+angle_deg = 45.0
+aperture = 1e-3
+
+[mesh]
+element_size = 1e-3
+
+[loading]
+platen_velocity = 0.1
+platen_friction = 0.5
+
+[loading.stop]
+post_peak_fraction = 0.5
+end_axial_strain = 0.01
+"#;
+
+/// Replace the `n`-th (0-based) occurrence of `from` in `text` by `to`.
+fn replace_nth(text: &str, from: &str, to: &str, n: usize) -> String {
+    let (start, _) = text
+        .match_indices(from)
+        .nth(n)
+        .unwrap_or_else(|| panic!("`{from}` occurs fewer than {} times", n + 1));
+    format!("{}{}{}", &text[..start], to, &text[start + from.len()..])
+}
+
+fn replace(text: &str, from: &str, to: &str) -> String {
+    replace_nth(text, from, to, 0)
+}
+
+/// 1-based line of the `n`-th (0-based) line of `text` that starts with `marker`.
+fn line_starting(text: &str, marker: &str, n: usize) -> usize {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| l.trim_start().starts_with(marker))
+        .nth(n)
+        .map(|(i, _)| i + 1)
+        .unwrap_or_else(|| panic!("no line {n} starting with `{marker}`"))
+}
+
+#[test]
+fn shipped_cases_load_and_validate() {
+    for name in ["ucs.toml", "brazilian.toml"] {
+        let case = Case::load(&case_path(name)).unwrap_or_else(|e| panic!("{e}"));
+        case.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+        case.check_fracture_energies(case.mesh.element_size)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(!case.title.is_empty(), "{name} has a title");
+    }
+    let ucs = Case::load(&case_path("ucs.toml")).expect("ucs.toml loads");
+    assert_eq!(
+        ucs.geometry.outline(),
+        Outline::Rectangle {
+            width: 0.06,
+            height: 0.12
+        }
+    );
+    assert_eq!(ucs.geometry.specimen_height(), 0.12);
+    assert_eq!(ucs.geometry.specimen_width(), 0.06);
+    assert!(ucs.geometry.flaws.is_empty());
+    assert_eq!(ucs.material.youngs_modulus, 55e9);
+    assert_eq!(
+        ucs.material.joint_penalty,
+        10.0 * ucs.material.youngs_modulus
+    );
+    assert_eq!(ucs.loading.stop.post_peak_fraction, Some(0.5));
+    assert_eq!(ucs.loading.stop.end_axial_strain, Some(0.01));
+    assert_eq!(ucs.loading.stop.end_time, None);
+    assert_eq!(ucs.solver, SolverSpec::default());
+
+    let bd = Case::load(&case_path("brazilian.toml")).expect("brazilian.toml loads");
+    assert_eq!(bd.geometry.outline(), Outline::Disc { radius: 0.0254 });
+    assert_eq!(bd.geometry.specimen_height(), 2.0 * 0.0254);
+    assert_eq!(bd.material, ucs.material, "both cases use the same rock");
+}
+
+#[test]
+fn base_case_is_valid() {
+    let case = Case::from_toml_str(BASE, "base.toml").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(case.geometry.flaws.len(), 2);
+}
+
+/// A bad input: its name, the text, the key the message must name and the line it must
+/// point at.
+struct Bad {
+    name: &'static str,
+    text: String,
+    key: &'static str,
+    line: usize,
+    also: &'static str,
+}
+
+fn bad_inputs() -> Vec<Bad> {
+    let mut v = Vec::new();
+    let mut add = |name, text: String, key, line, also| {
+        v.push(Bad {
+            name,
+            text,
+            key,
+            line,
+            also,
+        })
+    };
+
+    let t = replace(
+        BASE,
+        "rock_friction = 0.6\n",
+        "rock_friction = 0.6\nfoo = 1\n",
+    );
+    add(
+        "unknown key",
+        t.clone(),
+        "material.foo",
+        line_starting(&t, "foo", 0),
+        "unknown field",
+    );
+
+    let t = replace(BASE, "density = 2650.0\n", "");
+    add(
+        "missing key",
+        t.clone(),
+        "material.density",
+        line_starting(&t, "[material]", 0),
+        "missing field",
+    );
+
+    let t = replace(BASE, "[mesh]\nelement_size = 1e-3\n", "");
+    add("missing table", t, "mesh", 1, "missing field");
+
+    let t = replace(BASE, "density = 2650.0", "density = \"heavy\"");
+    add(
+        "wrong type",
+        t.clone(),
+        "material.density",
+        line_starting(&t, "density", 0),
+        "invalid type",
+    );
+
+    let t = replace(BASE, "shape = \"rectangle\"", "shape = \"square\"");
+    add(
+        "unknown shape",
+        t.clone(),
+        "geometry.shape",
+        line_starting(&t, "shape", 0),
+        "unknown variant",
+    );
+
+    let t = replace(BASE, "angle_deg = 45.0\n", "angle_deg = 45.0\ndepth = 1\n");
+    add(
+        "unknown key in the second flaw",
+        t.clone(),
+        "geometry.flaws[1].depth",
+        line_starting(&t, "depth", 0),
+        "unknown field",
+    );
+
+    let t = replace(BASE, "width = 0.06", "width = -0.06");
+    add(
+        "negative width",
+        t.clone(),
+        "geometry.width",
+        line_starting(&t, "width", 0),
+        "must be positive and finite, got -0.06",
+    );
+
+    let t = replace(BASE, "youngs_modulus = 55e9", "youngs_modulus = nan");
+    add(
+        "NaN",
+        t.clone(),
+        "material.youngs_modulus",
+        line_starting(&t, "youngs_modulus", 0),
+        "got NaN",
+    );
+
+    let t = replace(BASE, "tensile_strength = 9.2e6", "tensile_strength = inf");
+    add(
+        "inf",
+        t.clone(),
+        "material.tensile_strength",
+        line_starting(&t, "tensile_strength", 0),
+        "got inf",
+    );
+
+    let t = replace(BASE, "rock_friction = 0.6", "rock_friction = -inf");
+    add(
+        "-inf",
+        t.clone(),
+        "material.rock_friction",
+        line_starting(&t, "rock_friction", 0),
+        "got -inf",
+    );
+
+    let t = replace(BASE, "centre = [0.0, 0.0]", "centre = [0.025, 0.0]");
+    add(
+        "first flaw outside",
+        t.clone(),
+        "geometry.flaws[0]",
+        line_starting(&t, "[[geometry.flaws]]", 0),
+        "inside the specimen",
+    );
+
+    // The slot's centre line fits, but a corner of its 4 mm wide slot does not.
+    let t = replace(BASE, "centre = [0.0, 0.03]", "centre = [0.0, 0.0575]");
+    let t = replace(&t, "angle_deg = 45.0", "angle_deg = 0.0");
+    let t = replace(&t, "aperture = 1e-3", "aperture = 4e-3");
+    add(
+        "second flaw's slot corner outside",
+        t.clone(),
+        "geometry.flaws[1]",
+        line_starting(&t, "[[geometry.flaws]]", 1),
+        "inside the specimen",
+    );
+
+    let t = replace_nth(BASE, "length = 0.02", "length = -0.02", 1);
+    add(
+        "negative flaw length",
+        t.clone(),
+        "geometry.flaws[1].length",
+        line_starting(&t, "length", 1),
+        "must be positive",
+    );
+
+    let t = replace(BASE, "aperture = 1e-3", "aperture = -1e-3");
+    add(
+        "negative aperture",
+        t.clone(),
+        "geometry.flaws[1].aperture",
+        line_starting(&t, "aperture", 0),
+        ">= 0",
+    );
+
+    let t = replace(
+        BASE,
+        "shape = \"rectangle\"",
+        "shape = \"disc\"\nradius = 0.0254",
+    );
+    add(
+        "disc with width",
+        t.clone(),
+        "geometry.width",
+        line_starting(&t, "width", 0),
+        "not used by shape = \"disc\"",
+    );
+
+    let t = replace(BASE, "width = 0.06\n", "");
+    add(
+        "rectangle without width",
+        t.clone(),
+        "geometry.width",
+        line_starting(&t, "[geometry]", 0),
+        "required",
+    );
+
+    let t = replace(
+        BASE,
+        "post_peak_fraction = 0.5\nend_axial_strain = 0.01\n",
+        "",
+    );
+    add(
+        "stop rule empty",
+        t.clone(),
+        "loading.stop",
+        line_starting(&t, "[loading.stop]", 0),
+        "at least one of",
+    );
+
+    let t = replace(BASE, "post_peak_fraction = 0.5", "post_peak_fraction = 1.0");
+    add(
+        "post_peak_fraction 1",
+        t.clone(),
+        "loading.stop.post_peak_fraction",
+        line_starting(&t, "post_peak_fraction", 0),
+        "(0, 1)",
+    );
+
+    let t = replace(BASE, "poissons_ratio = 0.15", "poissons_ratio = 0.5");
+    add(
+        "poissons_ratio 0.5",
+        t.clone(),
+        "material.poissons_ratio",
+        line_starting(&t, "poissons_ratio", 0),
+        "[0, 0.5)",
+    );
+
+    let t = replace(BASE, "friction_angle_deg = 35.0", "friction_angle_deg = 90");
+    add(
+        "friction angle 90",
+        t.clone(),
+        "material.friction_angle_deg",
+        line_starting(&t, "friction_angle_deg", 0),
+        "[0, 90)",
+    );
+
+    let t = replace(BASE, "platen_velocity = 0.1", "platen_velocity = -0.1");
+    add(
+        "negative platen velocity",
+        t.clone(),
+        "loading.platen_velocity",
+        line_starting(&t, "platen_velocity", 0),
+        "positive closes the platens",
+    );
+
+    let t = replace(BASE, "fracture_energy_i = 30.0", "fracture_energy_i = 0.1");
+    add(
+        "G_I too small for the mesh",
+        t.clone(),
+        "material.fracture_energy_i",
+        line_starting(&t, "fracture_energy_i", 0),
+        "too small for the cohesive law",
+    );
+
+    let t = replace(
+        BASE,
+        "fracture_energy_ii = 300.0",
+        "fracture_energy_ii = 5.0",
+    );
+    add(
+        "G_II too small for the mesh",
+        t.clone(),
+        "material.fracture_energy_ii",
+        line_starting(&t, "fracture_energy_ii", 0),
+        "too small for the cohesive law",
+    );
+
+    let t = format!("{BASE}\n[solver]\ndt_safety = 0.0\n");
+    add(
+        "dt_safety 0",
+        t.clone(),
+        "solver.dt_safety",
+        line_starting(&t, "dt_safety", 0),
+        "(0, 1]",
+    );
+
+    let t = format!("{BASE}\n[output]\nseries_interval = -1.0\n");
+    add(
+        "negative series interval",
+        t.clone(),
+        "output.series_interval",
+        line_starting(&t, "series_interval", 0),
+        ">= 0",
+    );
+
+    // Flaws written as an inline array of inline tables, on separate lines.
+    let t = replace(
+        BASE,
+        "height = 0.12\n",
+        "height = 0.12\nflaws = [\n  { centre = [0.0, 0.0], length = 0.02, angle_deg = 0.0 },\n  \
+         { centre = [0.0, 0.0], length = 0.2, angle_deg = 0.0 },\n]\n",
+    );
+    let t = t.replace(
+        "[[geometry.flaws]]\ncentre = [0.0, 0.0]\nlength = 0.02\nangle_deg = 0.0\n\n",
+        "",
+    );
+    let t = t.replace(
+        "[[geometry.flaws]]\ncentre = [0.0, 0.03]\nlength = 0.02\nangle_deg = 45.0\naperture = 1e-3\n\n",
+        "",
+    );
+    add(
+        "inline flaw outside",
+        t.clone(),
+        "geometry.flaws[1]",
+        line_starting(&t, "{ centre = [0.0, 0.0], length = 0.2", 0),
+        "inside the specimen",
+    );
+
+    // Dotted keys inside [loading] instead of a [loading.stop] table.
+    let t = replace(
+        BASE,
+        "\n[loading.stop]\npost_peak_fraction = 0.5\nend_axial_strain = 0.01\n",
+        "stop.post_peak_fraction = 1.5\nstop.end_axial_strain = 0.01\n",
+    );
+    add(
+        "dotted key",
+        t.clone(),
+        "loading.stop.post_peak_fraction",
+        line_starting(&t, "stop.post_peak_fraction", 0),
+        "(0, 1), got 1.5",
+    );
+
+    add(
+        "syntax error",
+        replace(BASE, "cohesion = 55.4e6", "cohesion = 55.4e6 6"),
+        "",
+        line_starting(BASE, "cohesion", 0),
+        "TOML syntax error",
+    );
+
+    v
+}
+
+#[test]
+fn bad_inputs_are_refused_with_key_and_line() {
+    let mut failures = Vec::new();
+    for bad in bad_inputs() {
+        let origin = "cases/bad.toml";
+        let err = match Case::from_toml_str(&bad.text, origin) {
+            Ok(_) => {
+                failures.push(format!("{}: accepted", bad.name));
+                continue;
+            }
+            Err(e) => e,
+        };
+        let msg = err.to_string();
+        let at = format!("{origin}:{}: ", bad.line);
+        let ok = msg.starts_with(&at)
+            && msg.contains(bad.key)
+            && msg.contains(bad.also)
+            && err.line() == Some(bad.line)
+            && (bad.key.is_empty() || err.key() == Some(bad.key));
+        if !ok {
+            failures.push(format!(
+                "{}: wanted `{at}` + `{}` + `{}`, got `{msg}` (key {:?})",
+                bad.name,
+                bad.key,
+                bad.also,
+                err.key()
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
+
+#[test]
+fn validate_names_the_key() {
+    let mut case = Case::from_toml_str(BASE, "base.toml").expect("base is valid");
+    case.material.youngs_modulus = -5.0;
+    let err = case.validate().expect_err("negative E");
+    assert_eq!(err.key, "material.youngs_modulus");
+    assert_eq!(
+        err.to_string(),
+        "material.youngs_modulus must be positive and finite, got -5"
+    );
+}
+
+#[test]
+fn fracture_energy_check_depends_on_element_size() {
+    let case = Case::load(&case_path("ucs.toml")).expect("ucs.toml loads");
+    // Mode II needs G_II > (2/3) c s_p = (4/3) h c^2 / p: 7.4 J/m2 at 1 mm, so 300 J/m2
+    // fails above h of about 40 mm.
+    let h_limit = 0.75 * case.material.fracture_energy_ii * case.material.joint_penalty
+        / case.material.cohesion.powi(2);
+    assert!(case.check_fracture_energies(0.5 * h_limit).is_ok());
+    let err = case
+        .check_fracture_energies(1.5 * h_limit)
+        .expect_err("too coarse");
+    assert!(err.contains("material.fracture_energy_ii"), "{err}");
+    assert!(err.contains("too small"), "{err}");
+    assert!(case.check_fracture_energies(0.0).is_err());
+    assert!(case.check_fracture_energies(f64::NAN).is_err());
+
+    let coarse = case.with_element_size(1.5 * h_limit);
+    assert_eq!(coarse.mesh.element_size, 1.5 * h_limit);
+    let err = coarse.validate().expect_err("too coarse");
+    assert_eq!(err.key, "material.fracture_energy_ii");
+}
+
+#[test]
+fn missing_file_names_the_path() {
+    let path = case_path("no_such_case.toml");
+    let err = Case::load(&path).expect_err("no such file");
+    assert!(matches!(err, CaseError::Io { .. }));
+    assert!(err.to_string().contains("no_such_case.toml"), "{err}");
+}
+
+#[test]
+fn load_errors_carry_the_path() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, replace(BASE, "width = 0.06", "width = -0.06")).expect("write");
+    let err = Case::load(&path).expect_err("negative width");
+    let want = format!(
+        "{}:{}: geometry.width must be positive and finite, got -0.06",
+        path.display(),
+        line_starting(BASE, "width", 0)
+    );
+    assert_eq!(err.to_string(), want);
+}
+
+#[test]
+fn case_round_trips_through_toml() {
+    for case in [
+        Case::load(&case_path("ucs.toml")).expect("ucs.toml loads"),
+        Case::load(&case_path("brazilian.toml")).expect("brazilian.toml loads"),
+        Case::from_toml_str(BASE, "base.toml").expect("base is valid"),
+    ] {
+        let text = toml::to_string(&case).expect("serialises");
+        let back =
+            Case::from_toml_str(&text, "round-trip.toml").unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(back, case, "{text}");
+    }
+}
