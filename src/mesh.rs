@@ -1139,9 +1139,3 @@ mod tests {
         }
     }
 }
-
-/// TEMPORARY until the real mesher lands (replaced by the mesh branch).
-pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
-    let _ = (geom, h);
-    Err(MeshError::Failed("mesher not yet merged".into()))
-}
