@@ -4,6 +4,7 @@
 
 pub mod case;
 pub mod mesh;
+pub mod run;
 pub mod solver;
 
 pub use case::Case;

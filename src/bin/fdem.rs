@@ -1,1 +1,457 @@
-fn main() {}
+//! `fdem`: the command-line tool of the FDEM rock-fracture solver.
+//!
+//! * `fdem run CASE` runs a case to its stop rule and writes `series.csv` and `summary.json`;
+//! * `fdem bench [CASE]` times the step and prints triangle-steps per second and stage times;
+//! * `fdem mesh CASE` prints the mesh statistics as JSON.
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use fdem::case::Case;
+use fdem::run::{self, progress_fraction, RunError, RunOptions, SeriesWriter, StopReason, Summary};
+use fdem::solver::Solver;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+#[derive(Parser, Debug)]
+#[command(name = "fdem", version, about = "2-D FDEM rock-fracture solver")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a case to its stop rule; writes DIR/series.csv and DIR/summary.json.
+    Run(RunArgs),
+    /// Time the solver step: triangle-steps per second, stage times, memory per triangle.
+    Bench(BenchArgs),
+    /// Mesh a case and print the mesh statistics as JSON.
+    Mesh(MeshArgs),
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// case file (TOML)
+    case: PathBuf,
+    /// output directory [default: out/<case file stem>]
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// element size h [m], overriding the case's
+    #[arg(long, value_name = "H", value_parser = parse_positive, allow_negative_numbers = true)]
+    element_size: Option<f64>,
+    /// worker threads [default: all cores]
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+    /// no progress bar and no set-up messages (the final summary is still printed)
+    #[arg(long)]
+    quiet: bool,
+    /// write the solver state at the end to FILE (for `fdem bench --state FILE`)
+    #[arg(long, value_name = "FILE")]
+    save_state: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// case file (TOML)
+    #[arg(default_value = "cases/ucs.toml")]
+    case: PathBuf,
+    /// timed steps
+    #[arg(long, default_value_t = 200)]
+    steps: u64,
+    /// untimed steps before the timed ones
+    #[arg(long, default_value_t = 20)]
+    warmup: u64,
+    /// worker threads [default: all cores]
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+    /// element size h [m], overriding the case's
+    #[arg(long, value_name = "H", value_parser = parse_positive, allow_negative_numbers = true)]
+    element_size: Option<f64>,
+    /// start from a state saved by `fdem run --save-state FILE`
+    #[arg(long, value_name = "FILE")]
+    state: Option<PathBuf>,
+    /// print one JSON object on stdout instead of the table
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+struct MeshArgs {
+    /// case file (TOML)
+    case: PathBuf,
+    /// element size h [m], overriding the case's
+    #[arg(long, value_name = "H", value_parser = parse_positive, allow_negative_numbers = true)]
+    element_size: Option<f64>,
+    /// worker threads [default: all cores]
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+}
+
+fn parse_positive(s: &str) -> Result<f64, String> {
+    let x: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(format!("must be a positive number, got {s}"))
+    }
+}
+
+// SHIM: replace with Case::load when it lands
+fn load_case(path: &Path) -> Result<Case> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read case file {}", path.display()))?;
+    toml::from_str::<Case>(&text).map_err(|e| anyhow!("{}: {}", path.display(), e))
+}
+
+// SHIM: replace with Case::with_element_size when it lands
+fn with_element_size(case: &Case, h: f64) -> Case {
+    let mut c = case.clone();
+    c.mesh.element_size = h;
+    c
+}
+
+/// Load a case and apply an element-size override.
+fn case_from_args(path: &Path, element_size: Option<f64>) -> Result<Case> {
+    let case = load_case(path)?;
+    Ok(match element_size {
+        Some(h) => with_element_size(&case, h),
+        None => case,
+    })
+}
+
+/// A rayon pool of `n` threads (`None` or 0 = all cores).
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .context("cannot build the thread pool")
+}
+
+fn build_solver(case: &Case, path: &Path) -> Result<Solver> {
+    Solver::new(case).with_context(|| format!("cannot set up the model of {}", path.display()))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(a) => cmd_run(a),
+        Command::Bench(a) => cmd_bench(a),
+        Command::Mesh(a) => cmd_mesh(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn default_out_dir(case: &Path) -> PathBuf {
+    let stem = case
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "case".into());
+    Path::new("out").join(stem)
+}
+
+fn cmd_run(a: RunArgs) -> Result<()> {
+    let case = case_from_args(&a.case, a.element_size)?;
+    let out = a.out.clone().unwrap_or_else(|| default_out_dir(&a.case));
+    // outputs first: an unwritable directory fails before any meshing or stepping
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
+    let series_path = out.join("series.csv");
+    let summary_path = out.join("summary.json");
+    let mut writer = SeriesWriter::create(&series_path)?;
+    if let Some(p) = &a.save_state {
+        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+        }
+    }
+
+    let opts = RunOptions::for_case(&case);
+    let stop = opts.stop.clone();
+    install_ctrlc(stop.clone())?;
+
+    let pool = pool(a.threads)?;
+    pool.install(|| -> Result<()> {
+        if !a.quiet {
+            eprintln!(
+                "fdem: {} ({}), element size {:e} m, {} threads",
+                a.case.display(),
+                case.title,
+                case.mesh.element_size,
+                rayon::current_num_threads()
+            );
+        }
+        let mut solver = build_solver(&case, &a.case)?;
+        if !a.quiet {
+            let ms = solver.mesh_stats();
+            eprintln!(
+                "mesh: {} triangles, {} joints, min angle {:.1} deg; dt = {:e} s",
+                solver.n_triangles(),
+                solver.n_joints(),
+                ms.min_angle_deg,
+                solver.dt()
+            );
+        }
+
+        let bar = progress_bar(a.quiet);
+        let started = Instant::now();
+        let mut write_error: Option<RunError> = None;
+        let result = run::run(&mut solver, &case, &opts, &mut |row, obs| {
+            if write_error.is_none() {
+                if let Err(e) = writer.write_row(row) {
+                    write_error = Some(e);
+                    // no point simulating what cannot be recorded
+                    stop.store(true, Ordering::SeqCst);
+                }
+            }
+            let secs = started.elapsed().as_secs_f64();
+            let rate = if secs > 0.0 {
+                obs.steps as f64 / secs
+            } else {
+                0.0
+            };
+            bar.set_position(
+                (1000.0 * progress_fraction(&case, obs.time, obs.axial_strain)) as u64,
+            );
+            bar.set_message(format!(
+                "t = {:.4e} s  eps = {:.4e}  sigma = {:.3} MPa  broken = {}  {:.0} steps/s",
+                obs.time,
+                obs.axial_strain,
+                obs.axial_stress * 1e-6,
+                obs.broken.total(),
+                rate
+            ));
+        });
+        bar.finish_and_clear();
+
+        let (outcome, solver_error) = match result {
+            Ok(o) => (o, None),
+            Err(RunError::Solver { source, partial }) => (*partial, Some(source)),
+            Err(e) => return Err(e.into()),
+        };
+        run::write_summary_json(&summary_path, &outcome.summary)?;
+        if let Some(e) = write_error {
+            return Err(anyhow::Error::new(e).context("cannot write the series"));
+        }
+        if let Some(e) = solver_error {
+            print_summary(&outcome.summary, &out);
+            bail!(
+                "the solver failed at t = {:e} s: {e}; the series and summary so far are in {}",
+                outcome.summary.end_time_s,
+                out.display()
+            );
+        }
+        if let Some(p) = &a.save_state {
+            let bytes = solver
+                .save_state()
+                .context("cannot save the solver state")?;
+            std::fs::write(p, bytes)
+                .with_context(|| format!("cannot write the state file {}", p.display()))?;
+            if !a.quiet {
+                eprintln!("state written to {}", p.display());
+            }
+        }
+        print_summary(&outcome.summary, &out);
+        if outcome.reason == StopReason::Interrupted {
+            eprintln!("interrupted: the series and summary so far are kept");
+        }
+        Ok(())
+    })
+}
+
+/// Ctrl-C sets `stop` (the run ends after the current sample); a second Ctrl-C exits at once.
+fn install_ctrlc(stop: Arc<AtomicBool>) -> Result<()> {
+    ctrlc::set_handler(move || {
+        if stop.swap(true, Ordering::SeqCst) {
+            eprintln!("\nfdem: second interrupt, exiting now");
+            std::process::exit(130);
+        }
+        eprintln!("\nfdem: interrupt: stopping after the current sample (Ctrl-C again to abort)");
+    })
+    .context("cannot install the Ctrl-C handler")
+}
+
+fn progress_bar(quiet: bool) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(1000);
+    let style = ProgressStyle::with_template(
+        "{spinner} [{elapsed_precise}] [{bar:30}] {percent:>3}% {msg}",
+    )
+    .map(|s| s.progress_chars("=> "))
+    .unwrap_or_else(|_| ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar.enable_steady_tick(Duration::from_millis(250));
+    bar
+}
+
+fn fmt_opt(x: Option<f64>, scale: f64, unit: &str) -> String {
+    match x {
+        Some(v) => format!("{:.3} {unit}", v * scale),
+        None => "n/a".into(),
+    }
+}
+
+fn print_summary(s: &Summary, out: &Path) {
+    println!("case:                  {}", s.case);
+    println!("stop reason:           {}", s.stop_reason);
+    println!(
+        "peak axial stress:     {:.3} MPa at strain {:.4e} (t = {:.4e} s)",
+        s.peak_axial_stress_pa * 1e-6,
+        s.axial_strain_at_peak,
+        s.peak_time_s
+    );
+    println!(
+        "Young's modulus:       {}",
+        fmt_opt(s.youngs_modulus_pa, 1e-9, "GPa")
+    );
+    if s.tensile_strength_pa.is_some() {
+        println!(
+            "tensile strength:      {} (Brazilian 2P/(pi D))",
+            fmt_opt(s.tensile_strength_pa, 1e-6, "MPa")
+        );
+    }
+    println!(
+        "broken joints:         {} tensile, {} shear, {} mixed ({} damaged)",
+        s.broken_joints.tensile, s.broken_joints.shear, s.broken_joints.mixed, s.damaged_joints
+    );
+    println!("energy balance error:  {:.3e}", s.energy_balance_error);
+    println!(
+        "model:                 {} triangles, {} joints, dt = {:e} s",
+        s.triangles, s.joints, s.dt_s
+    );
+    println!(
+        "wall time:             {:.2} s for {} steps ({} threads), {:.3e} triangle-steps/s",
+        s.wall_time_s, s.steps, s.threads, s.triangle_steps_per_second
+    );
+    println!("outputs:               {}", out.display());
+}
+
+fn cmd_bench(a: BenchArgs) -> Result<()> {
+    let case = case_from_args(&a.case, a.element_size)?;
+    let state = match &a.state {
+        Some(p) => Some(
+            std::fs::read(p)
+                .with_context(|| format!("cannot read the state file {}", p.display()))?,
+        ),
+        None => None,
+    };
+    let pool = pool(a.threads)?;
+    pool.install(|| -> Result<()> {
+        let mut solver = build_solver(&case, &a.case)?;
+        solver
+            .set_inputs(case.loading.platen_velocity, case.loading.platen_friction)
+            .context("cannot set the platen inputs")?;
+        if let (Some(bytes), Some(p)) = (&state, &a.state) {
+            solver
+                .load_state(bytes)
+                .with_context(|| format!("cannot load the state {}", p.display()))?;
+        }
+        for _ in 0..a.warmup {
+            solver.step().context("warm-up step failed")?;
+        }
+        solver.set_stage_timing(true);
+        let t0 = Instant::now();
+        for _ in 0..a.steps {
+            solver.step().context("timed step failed")?;
+        }
+        let wall = t0.elapsed().as_secs_f64();
+        let times = solver.stage_times();
+        let triangles = solver.n_triangles();
+        let tsps = if wall > 0.0 {
+            triangles as f64 * a.steps as f64 / wall
+        } else {
+            0.0
+        };
+        let timed = if times.steps > 0 {
+            times.steps
+        } else {
+            a.steps.max(1)
+        };
+        let per_step: Vec<(String, f64)> = times
+            .stages
+            .iter()
+            .map(|(name, total)| (name.clone(), total / timed as f64))
+            .collect();
+        let threads = rayon::current_num_threads();
+        let mem = solver.memory_per_triangle();
+        if a.json {
+            let stages: serde_json::Map<String, serde_json::Value> = per_step
+                .iter()
+                .map(|(n, s)| (n.clone(), serde_json::json!(s)))
+                .collect();
+            let v = serde_json::json!({
+                "triangle_steps_per_second": tsps,
+                "stages": stages,
+                "triangles": triangles,
+                "joints": solver.n_joints(),
+                "threads": threads,
+                "steps": a.steps,
+                "memory_per_triangle_bytes": mem,
+                "dt_s": solver.dt(),
+            });
+            println!("{v}");
+        } else {
+            let wall_per_step = wall / a.steps.max(1) as f64;
+            println!(
+                "{}: {} triangles, {} joints, dt = {:e} s, {} threads{}",
+                a.case.display(),
+                triangles,
+                solver.n_joints(),
+                solver.dt(),
+                threads,
+                if a.state.is_some() {
+                    ", from saved state"
+                } else {
+                    ""
+                }
+            );
+            println!(
+                "{} steps in {:.3} s: {:.4e} triangle-steps/s ({:.3e} s/step)",
+                a.steps, wall, tsps, wall_per_step
+            );
+            println!("{:<24} {:>12} {:>7}", "stage", "s/step", "share");
+            for (name, s) in &per_step {
+                let share = if wall_per_step > 0.0 {
+                    100.0 * s / wall_per_step
+                } else {
+                    0.0
+                };
+                println!("{name:<24} {s:>12.4e} {share:>6.1}%");
+            }
+            println!("memory per triangle: {mem:.0} bytes");
+        }
+        Ok(())
+    })
+}
+
+fn cmd_mesh(a: MeshArgs) -> Result<()> {
+    let case = case_from_args(&a.case, a.element_size)?;
+    let pool = pool(a.threads)?;
+    pool.install(|| -> Result<()> {
+        let solver = build_solver(&case, &a.case)?;
+        let mut v = serde_json::to_value(solver.mesh_stats()).context("mesh stats to JSON")?;
+        if let Some(obj) = v.as_object_mut() {
+            obj.insert("joints".into(), serde_json::json!(solver.n_joints()));
+            obj.insert(
+                "element_size_m".into(),
+                serde_json::json!(case.mesh.element_size),
+            );
+        }
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).context("mesh stats to JSON")?
+        );
+        Ok(())
+    })
+}

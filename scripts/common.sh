@@ -1,0 +1,65 @@
+# Shared set-up for scripts/main.sh and scripts/test.sh (source it; do not run it).
+#
+# Everything here is idempotent: a second call on a set-up machine only checks.
+
+# Go to the repository root.
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+_FDEM_APT_UPDATED=${_FDEM_APT_UPDATED:-}
+
+# ensure_packages PKG...: apt-get install the Debian packages that `dpkg -s` reports
+# missing (with sudo when not root), running `apt-get update` once first.
+ensure_packages() {
+    local missing=() p
+    if ! command -v dpkg >/dev/null 2>&1; then
+        echo "ensure_packages: no dpkg here; assuming $* are installed" >&2
+        return 0
+    fi
+    for p in "$@"; do
+        dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+    done
+    if [ "${#missing[@]}" -eq 0 ]; then
+        return 0
+    fi
+    local sudo=()
+    if [ "$(id -u)" -ne 0 ]; then
+        sudo=(sudo)
+    fi
+    echo "ensure_packages: installing ${missing[*]}" >&2
+    if [ -z "$_FDEM_APT_UPDATED" ]; then
+        "${sudo[@]}" apt-get update
+        _FDEM_APT_UPDATED=1
+    fi
+    "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive \
+        apt-get install -y --no-install-recommends "${missing[@]}"
+}
+
+# ensure_rust: a Rust toolchain with rustfmt and clippy on PATH (rustup if none).
+ensure_rust() {
+    if ! command -v cargo >/dev/null 2>&1 && [ -f "$HOME/.cargo/env" ]; then
+        # shellcheck disable=SC1091
+        . "$HOME/.cargo/env"
+    fi
+    if ! command -v cargo >/dev/null 2>&1; then
+        ensure_packages curl ca-certificates build-essential
+        curl --proto '=https' --tlsv1.2 -sSf https://sh.rustup.rs |
+            sh -s -- -y --profile minimal --component rustfmt,clippy
+        # shellcheck disable=SC1091
+        . "$HOME/.cargo/env"
+    fi
+    if command -v rustup >/dev/null 2>&1; then
+        if ! cargo fmt --version >/dev/null 2>&1; then rustup component add rustfmt; fi
+        if ! cargo clippy --version >/dev/null 2>&1; then rustup component add clippy; fi
+    fi
+}
+
+# has_nextest: true when `cargo nextest` is available.
+has_nextest() {
+    cargo nextest --version >/dev/null 2>&1
+}
+
+# ensure_all: everything the build and the tests need.
+ensure_all() {
+    ensure_packages pkg-config
+    ensure_rust
+}
