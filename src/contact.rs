@@ -272,7 +272,9 @@ impl Grid {
             self.order[*slot as usize] = k as u32;
             *slot += 1;
         }
-        let overlap = |a: &[f64; 4], b: &[f64; 4]| a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3];
+        let overlap = |a: &[f64; 4], b: &[f64; 4]| {
+            a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
+        };
         for (k, b) in boxes.iter().enumerate() {
             let c = self.cell_of[k] as usize;
             let (cx, cy) = (c % nx, c / nx);
@@ -295,7 +297,11 @@ impl Grid {
                             continue;
                         }
                         if overlap(b, &boxes[m]) {
-                            let (i, j) = if ids[k] < ids[m] { (ids[k], ids[m]) } else { (ids[m], ids[k]) };
+                            let (i, j) = if ids[k] < ids[m] {
+                                (ids[k], ids[m])
+                            } else {
+                                (ids[m], ids[k])
+                            };
                             if accept(i, j) {
                                 out.push([i, j]);
                             }
@@ -339,9 +345,13 @@ mod tests {
         let mut ids = Vec::new();
         let mut seed = 7u64;
         for k in 0..300u32 {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let x = (seed >> 11) as f64 / (1u64 << 53) as f64 * 10.0;
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let y = (seed >> 11) as f64 / (1u64 << 53) as f64 * 10.0;
             boxes.push([x, y, x + 0.5, y + 0.4]);
             ids.push(k);

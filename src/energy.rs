@@ -33,7 +33,12 @@ pub fn energies(model: &Model, st: &State) -> Energies {
             return 0.0;
         }
         let nd = model.joints[j].nodes;
-        let xs = [st.x[nd[0] as usize], st.x[nd[1] as usize], st.x[nd[2] as usize], st.x[nd[3] as usize]];
+        let xs = [
+            st.x[nd[0] as usize],
+            st.x[nd[1] as usize],
+            st.x[nd[2] as usize],
+            st.x[nd[3] as usize],
+        ];
         joint_energy(&model.joint_law, &model.ranges[j], &xs, st.joint_damage[j])
     };
     let elastic_joints = chunked_sum(model.n_joints(), joint_el);

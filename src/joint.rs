@@ -154,7 +154,12 @@ pub fn point_energy(law: &JointLaw, r: &JointRanges, o: f64, s: f64, d: f64, fs:
 /// counter-clockwise order; b0, b1 coincident with a0, a1 on side B):
 /// (tangent, normal from A into B, midline length).
 #[inline]
-pub fn frame(xa0: [f64; 2], xa1: [f64; 2], xb0: [f64; 2], xb1: [f64; 2]) -> ([f64; 2], [f64; 2], f64) {
+pub fn frame(
+    xa0: [f64; 2],
+    xa1: [f64; 2],
+    xb0: [f64; 2],
+    xb1: [f64; 2],
+) -> ([f64; 2], [f64; 2], f64) {
     let dx = 0.5 * ((xa1[0] + xb1[0]) - (xa0[0] + xb0[0]));
     let dy = 0.5 * ((xa1[1] + xb1[1]) - (xa0[1] + xb0[1]));
     let l = (dx * dx + dy * dy).sqrt();
@@ -214,8 +219,14 @@ pub fn joint_forces(
     // Simpson: end pair k gets l/6 tr(end k) + l/3 tr(mid)
     let w_end = l / 6.0;
     let w_mid = l / 3.0;
-    let fe0 = [w_end * tr[0][0] + w_mid * tr[1][0], w_end * tr[0][1] + w_mid * tr[1][1]];
-    let fe1 = [w_end * tr[2][0] + w_mid * tr[1][0], w_end * tr[2][1] + w_mid * tr[1][1]];
+    let fe0 = [
+        w_end * tr[0][0] + w_mid * tr[1][0],
+        w_end * tr[0][1] + w_mid * tr[1][1],
+    ];
+    let fe1 = [
+        w_end * tr[2][0] + w_mid * tr[1][0],
+        w_end * tr[2][1] + w_mid * tr[1][1],
+    ];
     let forces = [fe0, fe1, [-fe0[0], -fe0[1]], [-fe1[0], -fe1[1]]];
     // absorbed power: F_k . (v_bk - v_ak)
     let power = fe0[0] * (v[2][0] - v[0][0])

@@ -14,8 +14,10 @@ pub fn mesh_from_triangles(
 ) -> Result<Mesh, MeshError> {
     let mut map: BTreeMap<(u32, u32), (u32, u8)> = BTreeMap::new();
     let mut edges = vec![[EdgeKind::Boundary; 3]; triangles.len()];
-    let flaw: std::collections::BTreeSet<(u32, u32)> =
-        flaw_edges.iter().map(|e| (e[0].min(e[1]), e[0].max(e[1]))).collect();
+    let flaw: std::collections::BTreeSet<(u32, u32)> = flaw_edges
+        .iter()
+        .map(|e| (e[0].min(e[1]), e[0].max(e[1])))
+        .collect();
     for (t, tri) in triangles.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (tri[k], tri[(k + 1) % 3]);
@@ -54,9 +56,13 @@ pub fn mesh_from_triangles(
     let mut cnt = 0usize;
     for (t, tri) in triangles.iter().enumerate() {
         let p: Vec<[f64; 2]> = tri.iter().map(|&i| vertices[i as usize]).collect();
-        let area = 0.5 * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+        let area = 0.5
+            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
+                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
         if area <= 0.0 {
-            return Err(MeshError::Failed(format!("triangle {t} is not counter-clockwise")));
+            return Err(MeshError::Failed(format!(
+                "triangle {t} is not counter-clockwise"
+            )));
         }
         for k in 0..3 {
             let a = p[k];
@@ -70,10 +76,16 @@ pub fn mesh_from_triangles(
             let u = [b[0] - a[0], b[1] - a[1]];
             let w = [c[0] - a[0], c[1] - a[1]];
             let cos = (u[0] * w[0] + u[1] * w[1]) / ((u[0].hypot(u[1])) * (w[0].hypot(w[1])));
-            stats.min_angle_deg = stats.min_angle_deg.min(cos.clamp(-1.0, 1.0).acos().to_degrees());
+            stats.min_angle_deg = stats
+                .min_angle_deg
+                .min(cos.clamp(-1.0, 1.0).acos().to_degrees());
             match edges[t][k] {
-                EdgeKind::Interior { neighbour, .. } if (neighbour as usize) > t => stats.interior_edges += 1,
-                EdgeKind::Flaw { neighbour, .. } if (neighbour as usize) > t => stats.flaw_edges += 1,
+                EdgeKind::Interior { neighbour, .. } if (neighbour as usize) > t => {
+                    stats.interior_edges += 1
+                }
+                EdgeKind::Flaw { neighbour, .. } if (neighbour as usize) > t => {
+                    stats.flaw_edges += 1
+                }
                 EdgeKind::Boundary => stats.boundary_edges += 1,
                 _ => {}
             }
@@ -103,7 +115,9 @@ pub fn structured_rectangle(
     let (dx, dy) = (w / nx as f64, h / ny as f64);
     let mut seed = 0x9E3779B97F4A7C15u64;
     let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
     let mut v = Vec::with_capacity((nx + 1) * (ny + 1));

@@ -163,13 +163,19 @@ impl Model {
                         let pa = x0[a0 as usize];
                         let pb = x0[a1 as usize];
                         let len = ((pb[0] - pa[0]).powi(2) + (pb[1] - pa[1]).powi(2)).sqrt();
-                        let r = JointRanges::new(&joint_law, len, m.fracture_energy_i, m.fracture_energy_ii, z_int)
-                            .ok_or_else(|| {
-                                SolverError::InvalidInput(format!(
-                                    "fracture energies too small for an edge of length {len:e} m: \
+                        let r = JointRanges::new(
+                            &joint_law,
+                            len,
+                            m.fracture_energy_i,
+                            m.fracture_energy_ii,
+                            z_int,
+                        )
+                        .ok_or_else(|| {
+                            SolverError::InvalidInput(format!(
+                                "fracture energies too small for an edge of length {len:e} m: \
                                      need G_I > (2/3) f_t o_p and G_II > (2/3) c s_p"
-                                ))
-                            })?;
+                            ))
+                        })?;
                         let id = joints.len() as u32;
                         tri_edge_joint[t][k] = id;
                         tri_edge_joint[n][mm] = id;
@@ -210,7 +216,8 @@ impl Model {
             for k in 0..3 {
                 if let EdgeKind::Boundary = mesh.edges[t][k] {
                     let (a, b) = (3 * t + k, 3 * t + (k + 1) % 3);
-                    let len = ((x0[b][0] - x0[a][0]).powi(2) + (x0[b][1] - x0[a][1]).powi(2)).sqrt();
+                    let len =
+                        ((x0[b][0] - x0[a][0]).powi(2) + (x0[b][1] - x0[a][1]).powi(2)).sqrt();
                     trib[a] += 0.5 * len;
                     trib[b] += 0.5 * len;
                 }

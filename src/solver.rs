@@ -6,8 +6,8 @@ use crate::mesh::{Mesh, MeshStats};
 use crate::model::Model;
 use crate::state::{State, BROKEN, INTACT};
 use crate::step::{self, Workspace, STAGES};
-use std::sync::Arc;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// Errors of the solver.
 #[derive(Debug, thiserror::Error)]
@@ -124,7 +124,6 @@ pub struct StageTimes {
     pub steps: u64,
 }
 
-
 /// The solver: an immutable model (mesh, material, derived parameters), the saved state
 /// (everything that evolves; `Clone` + serde) and scratch buffers.
 pub struct Solver {
@@ -216,14 +215,20 @@ impl Solver {
     }
     /// Replace the state by one of the same model (e.g. a clone taken earlier).
     pub fn set_state(&mut self, state: State) -> Result<(), SolverError> {
-        state.fits(&self.model).map_err(SolverError::StateMismatch)?;
+        state
+            .fits(&self.model)
+            .map_err(SolverError::StateMismatch)?;
         self.state = state;
         step::rebuild_contact_slots(&self.model, &self.state, &mut self.work);
         Ok(())
     }
 
     /// Platen velocity [m s-1] (positive closes) and platen friction [1], held until changed.
-    pub fn set_inputs(&mut self, platen_velocity: f64, platen_friction: f64) -> Result<(), SolverError> {
+    pub fn set_inputs(
+        &mut self,
+        platen_velocity: f64,
+        platen_friction: f64,
+    ) -> Result<(), SolverError> {
         if !platen_velocity.is_finite() {
             return Err(SolverError::InvalidInput(format!(
                 "platen_velocity must be finite, got {platen_velocity}"
@@ -247,7 +252,9 @@ impl Solver {
 
     fn step_dt(&mut self, dt: f64) -> Result<(), SolverError> {
         if self.state.x.len() != self.model.n_nodes() {
-            self.state.fits(&self.model).map_err(SolverError::StateMismatch)?;
+            self.state
+                .fits(&self.model)
+                .map_err(SolverError::StateMismatch)?;
         }
         step::step(&self.model, &mut self.state, &mut self.work, dt)
     }
@@ -339,7 +346,9 @@ impl Solver {
         }
         if w.contact_ready && !self.state.contact_pairs.is_empty() {
             let t = n / 3;
-            for &s in &w.tri_contact_slots[w.tri_contact_start[t] as usize..w.tri_contact_start[t + 1] as usize] {
+            for &s in &w.tri_contact_slots
+                [w.tri_contact_start[t] as usize..w.tri_contact_start[t + 1] as usize]
+            {
                 let q = w.cf[(s >> 1) as usize][3 * (s & 1) as usize + n % 3];
                 f[0] += q[0];
                 f[1] += q[1];
@@ -350,8 +359,18 @@ impl Solver {
 
     /// Number of intact and broken joints.
     pub fn joint_counts(&self) -> (usize, usize) {
-        let broken = self.state.joint_status.iter().filter(|&&s| s == BROKEN).count();
-        let intact = self.state.joint_status.iter().filter(|&&s| s == INTACT).count();
+        let broken = self
+            .state
+            .joint_status
+            .iter()
+            .filter(|&&s| s == BROKEN)
+            .count();
+        let intact = self
+            .state
+            .joint_status
+            .iter()
+            .filter(|&&s| s == INTACT)
+            .count();
         (intact, broken)
     }
 
@@ -363,7 +382,11 @@ impl Solver {
     pub fn stage_times(&self) -> StageTimes {
         let t = self.work.timing.unwrap_or([0.0; 7]);
         StageTimes {
-            stages: STAGES.iter().zip(t).map(|(n, s)| (n.to_string(), s)).collect(),
+            stages: STAGES
+                .iter()
+                .zip(t)
+                .map(|(n, s)| (n.to_string(), s))
+                .collect(),
             steps: self.work.timed_steps,
         }
     }
@@ -379,7 +402,8 @@ impl Solver {
 
     /// Serialise the saved state (bincode).
     pub fn save_state(&self) -> Result<Vec<u8>, SolverError> {
-        bincode::serialize(&self.state).map_err(|e| SolverError::StateMismatch(format!("serialise: {e}")))
+        bincode::serialize(&self.state)
+            .map_err(|e| SolverError::StateMismatch(format!("serialise: {e}")))
     }
 
     /// Restore a state saved by [`Solver::save_state`] on the same model.

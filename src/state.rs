@@ -126,15 +126,27 @@ impl State {
             ("joint_break_time", self.joint_break_time.len(), nj),
             ("joint_work", self.joint_work.len(), nj),
             ("tri_free", self.tri_free.len(), nt),
-            ("contact_tangential", self.contact_tangential.len(), self.contact_pairs.len()),
-            ("platen_tangential", self.platen_tangential.len(), model.platen_nodes.len()),
+            (
+                "contact_tangential",
+                self.contact_tangential.len(),
+                self.contact_pairs.len(),
+            ),
+            (
+                "platen_tangential",
+                self.platen_tangential.len(),
+                model.platen_nodes.len(),
+            ),
         ];
         for (name, got, want) in checks {
             if got != want {
                 return Err(format!("{name} has {got} entries, the model needs {want}"));
             }
         }
-        if self.contact_pairs.iter().any(|p| p[0] as usize >= nt || p[1] as usize >= nt) {
+        if self
+            .contact_pairs
+            .iter()
+            .any(|p| p[0] as usize >= nt || p[1] as usize >= nt)
+        {
             return Err("a contact pair names a triangle outside the mesh".into());
         }
         if self.constraints.iter().any(|c| c.node as usize >= nn) {

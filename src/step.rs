@@ -102,7 +102,10 @@ impl Workspace {
         self.f.capacity() * size_of::<[f64; 2]>()
             + self.jf.capacity() * size_of::<[[f64; 2]; 4]>()
             + self.cf.capacity() * size_of::<[[f64; 2]; 6]>()
-            + (self.tri_contact_start.capacity() + self.tri_contact_slots.capacity() + self.ids.capacity()) * 4
+            + (self.tri_contact_start.capacity()
+                + self.tri_contact_slots.capacity()
+                + self.ids.capacity())
+                * 4
             + self.boxes.capacity() * 32
             + self.new_pairs.capacity() * 8
             + self.new_tangential.capacity() * 48
@@ -158,8 +161,7 @@ fn step_inner(
     {
         let law = &model.triangle_law;
         let (x, v) = (&st.x, &st.v);
-        ws.f
-            .par_chunks_mut(3 * CHUNK)
+        ws.f.par_chunks_mut(3 * CHUNK)
             .zip(ws.part_tri.par_iter_mut())
             .enumerate()
             .for_each(|(c, (fch, part))| {
@@ -168,7 +170,8 @@ fn step_inner(
                 let mut bad = false;
                 for (lt, fnodes) in fch.chunks_exact_mut(3).enumerate() {
                     let t = t0 + lt;
-                    let r = triangle_forces(law, &model.dm_inv[t], tri_nodes(x, t), tri_nodes(v, t));
+                    let r =
+                        triangle_forces(law, &model.dm_inv[t], tri_nodes(x, t), tri_nodes(v, t));
                     fnodes.copy_from_slice(&r.forces);
                     power += r.damping_power;
                     bad |= !(r.jacobian > 0.0);
@@ -180,7 +183,10 @@ fn step_inner(
     for (p, bad) in &ws.part_tri {
         damping_power += p;
         if *bad {
-            return Err(non_finite(st, "a triangle inverted (det F <= 0) or became non-finite"));
+            return Err(non_finite(
+                st,
+                "a triangle inverted (det F <= 0) or became non-finite",
+            ));
         }
     }
     clock.lap(0);
@@ -208,8 +214,18 @@ fn step_inner(
                     }
                     let j = j0 + k;
                     let nd = model.joints[j].nodes;
-                    let xs = [x[nd[0] as usize], x[nd[1] as usize], x[nd[2] as usize], x[nd[3] as usize]];
-                    let vs = [v[nd[0] as usize], v[nd[1] as usize], v[nd[2] as usize], v[nd[3] as usize]];
+                    let xs = [
+                        x[nd[0] as usize],
+                        x[nd[1] as usize],
+                        x[nd[2] as usize],
+                        x[nd[3] as usize],
+                    ];
+                    let vs = [
+                        v[nd[0] as usize],
+                        v[nd[1] as usize],
+                        v[nd[2] as usize],
+                        v[nd[3] as usize],
+                    ];
                     let r = joint_forces(law, &model.ranges[j], &xs, &vs, dmg[k]);
                     work[k] += r.power * dt;
                     let [dn, ds] = r.mid_dn_ds;
@@ -261,7 +277,15 @@ fn step_inner(
                     let [i, j] = pairs[p0 + k];
                     let (i, j) = (i as usize, j as usize);
                     let (xi, xj) = (tri_nodes(x, i), tri_nodes(x, j));
-                    let out = pair_forces(&law, dt, &xi, &tri_nodes(v, i), &xj, &tri_nodes(v, j), &mut tang[k]);
+                    let out = pair_forces(
+                        &law,
+                        dt,
+                        &xi,
+                        &tri_nodes(v, i),
+                        &xj,
+                        &tri_nodes(v, j),
+                        &mut tang[k],
+                    );
                     cf[k] = out.0;
                     acc[0] += out.1;
                     acc[1] += out.2;
@@ -387,7 +411,10 @@ fn step_inner(
         damping_power += p;
         vmax2 = vmax2.max(*s2);
         if *bad {
-            return Err(non_finite(st, "a node position or velocity became non-finite"));
+            return Err(non_finite(
+                st,
+                "a node position or velocity became non-finite",
+            ));
         }
     }
     for c in &st.constraints {
@@ -462,8 +489,14 @@ fn pair_forces(
     *tang = [ti[0], ti[1], ti[2], tj[0], tj[1], tj[2]];
     let mut f = [[0.0; 2]; 6];
     for k in 0..3 {
-        f[k] = [sa.forces[k][0] + sb.forces[3 + k][0], sa.forces[k][1] + sb.forces[3 + k][1]];
-        f[3 + k] = [sa.forces[3 + k][0] + sb.forces[k][0], sa.forces[3 + k][1] + sb.forces[k][1]];
+        f[k] = [
+            sa.forces[k][0] + sb.forces[3 + k][0],
+            sa.forces[k][1] + sb.forces[3 + k][1],
+        ];
+        f[3 + k] = [
+            sa.forces[3 + k][0] + sb.forces[k][0],
+            sa.forces[3 + k][1] + sb.forces[k][1],
+        ];
     }
     (
         f,
@@ -506,8 +539,13 @@ pub fn detect_contacts(model: &Model, st: &mut State, ws: &mut Workspace) {
         })
     };
     let cell = extent.max(model.h) * 1.0000001;
-    ws.grid
-        .pairs(&ws.boxes, &ws.ids, cell, |i, j| !tied(i, j), &mut ws.new_pairs);
+    ws.grid.pairs(
+        &ws.boxes,
+        &ws.ids,
+        cell,
+        |i, j| !tied(i, j),
+        &mut ws.new_pairs,
+    );
     // carry stored tangential forces over (both lists sorted)
     ws.new_tangential.clear();
     let mut o = 0;

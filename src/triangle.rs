@@ -92,8 +92,14 @@ pub fn triangle_forces(
     let s12 = mu_j * b12 + law.eta * d12;
     let area = 0.5 * det_x;
     // f_a = -A sigma grad N_a
-    let f1 = [-area * (s11 * g1x + s12 * g1y), -area * (s12 * g1x + s22 * g1y)];
-    let f2 = [-area * (s11 * g2x + s12 * g2y), -area * (s12 * g2x + s22 * g2y)];
+    let f1 = [
+        -area * (s11 * g1x + s12 * g1y),
+        -area * (s12 * g1x + s22 * g1y),
+    ];
+    let f2 = [
+        -area * (s11 * g2x + s12 * g2y),
+        -area * (s12 * g2x + s22 * g2y),
+    ];
     let f0 = [-(f1[0] + f2[0]), -(f1[1] + f2[1])];
     let dd = d11 * d11 + d22 * d22 + 2.0 * d12 * d12;
     TriangleResponse {
