@@ -9,11 +9,14 @@ const ZC: f64 = 6.0;
 /// Softening function z(D), z(0) = 1, z(1) = 0.
 #[inline]
 pub fn softening(d: f64) -> f64 {
-    let d = d.clamp(0.0, 1.0);
+    if d <= 0.0 {
+        return 1.0;
+    }
+    let d = d.min(1.0);
     let ab = ZA + ZB;
     let e = (d * (ZA + ZC * ZB) / (ab * (1.0 - ab))).exp();
     let om = 1.0 - d;
-    (1.0 - (ab - 1.0) / ab * e) * (ZA * om + ZB * om.powf(ZC))
+    (1.0 - (ab - 1.0) / ab * e) * (ZA * om + ZB * om.powi(ZC as i32))
 }
 
 /// Integral of z over [0, 1] (about 0.3863), by composite Simpson with 20,000 panels.
@@ -52,6 +55,12 @@ pub struct JointRanges {
     pub ot: f64,
     /// shear softening range s_t [m]
     pub st: f64,
+    /// precomputed: 1/o_p, 1/o_t, 1/s_t [m-1], 2 l0 / p [m Pa-1], p / l0 [Pa m-1]
+    pub inv_op: f64,
+    pub inv_ot: f64,
+    pub inv_st: f64,
+    pub sp_per_fs: f64,
+    pub stiffness: f64,
 }
 
 impl JointRanges {
@@ -68,6 +77,11 @@ impl JointRanges {
             op,
             ot,
             st,
+            inv_op: 1.0 / op,
+            inv_ot: 1.0 / ot,
+            inv_st: 1.0 / st,
+            sp_per_fs: 2.0 * length / law.penalty,
+            stiffness: law.penalty / length,
         })
     }
 }
@@ -91,26 +105,30 @@ pub struct PointResponse {
 /// The cohesive law at one point: opening `o` and slip `s` [m], damage history `d_hist`.
 #[inline]
 pub fn point_law(law: &JointLaw, r: &JointRanges, o: f64, s: f64, d_hist: f64) -> PointResponse {
-    let k = law.penalty / r.length;
     // compressive normal stress raises the shear strength (Mohr-Coulomb, tension positive)
-    let sigma_c = if o < 0.0 { k * o } else { 0.0 };
+    let sigma_c = if o < 0.0 { r.stiffness * o } else { 0.0 };
     let fs = law.cohesion - sigma_c * law.tan_phi;
-    let sp = 2.0 * r.length * fs / law.penalty;
-    let dn = (o - r.op).max(0.0) / r.ot;
-    let ds = (s.abs() - sp).max(0.0) / r.st;
-    let d_now = (dn * dn + ds * ds).sqrt().min(1.0);
+    let sp = fs * r.sp_per_fs;
+    let sa = s.abs();
+    let (ex_n, ex_s) = (o - r.op, sa - sp);
+    let (dn, ds, d_now) = if ex_n > 0.0 || ex_s > 0.0 {
+        let dn = ex_n.max(0.0) * r.inv_ot;
+        let ds = ex_s.max(0.0) * r.inv_st;
+        (dn, ds, (dn * dn + ds * ds).sqrt().min(1.0))
+    } else {
+        (0.0, 0.0, 0.0)
+    };
     let damage = d_hist.max(d_now);
     let z = softening(damage);
     let sigma = if o < 0.0 {
         sigma_c
-    } else if o <= r.op {
-        let xi = o / r.op;
+    } else if ex_n <= 0.0 {
+        let xi = o * r.inv_op;
         (2.0 * xi - xi * xi) * z * law.ft
     } else {
         z * law.ft
     };
-    let sa = s.abs();
-    let tau_abs = if sa <= sp {
+    let tau_abs = if ex_s <= 0.0 {
         let eta = sa / sp;
         (2.0 * eta - eta * eta) * z * fs
     } else {

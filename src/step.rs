@@ -174,7 +174,7 @@ fn step_inner(
                         triangle_forces(law, &model.dm_inv[t], tri_nodes(x, t), tri_nodes(v, t));
                     fnodes.copy_from_slice(&r.forces);
                     power += r.damping_power;
-                    bad |= !(r.jacobian > 0.0);
+                    bad |= r.jacobian.is_nan() || r.jacobian <= 0.0;
                 }
                 *part = (power, bad);
             });
@@ -589,8 +589,8 @@ pub fn rebuild_contact_slots(model: &Model, st: &State, ws: &mut Workspace) {
     ws.ids.clear();
     ws.ids.extend_from_slice(&ws.tri_contact_start[..nt]);
     for (p, pair) in st.contact_pairs.iter().enumerate() {
-        for side in 0..2 {
-            let t = pair[side] as usize;
+        for (side, &t) in pair.iter().enumerate() {
+            let t = t as usize;
             let at = ws.ids[t] as usize;
             ws.tri_contact_slots[at] = (2 * p + side) as u32;
             ws.ids[t] += 1;
