@@ -218,7 +218,7 @@ pub struct SolverSpec {
 impl Default for SolverSpec {
     fn default() -> Self {
         SolverSpec {
-            dt_safety: 0.5,
+            dt_safety: 0.8,
             platen_penalty: 0.0,
             tangential_penalty_ratio: 0.1,
             damaged_threshold: 0.1,

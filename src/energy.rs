@@ -42,13 +42,6 @@ pub fn energies(model: &Model, st: &State) -> Energies {
         joint_energy(&model.joint_law, &model.ranges[j], &xs, st.joint_damage[j])
     };
     let elastic_joints = chunked_sum(model.n_joints(), joint_el);
-    let intact_work = chunked_sum(model.n_joints(), |j| {
-        if st.joint_status[j] == INTACT {
-            st.joint_work[j]
-        } else {
-            0.0
-        }
-    });
     let mut platen_springs = 0.0;
     if st.platens_enabled {
         let y_top = model.y_top0 - st.platen_travel;
@@ -65,7 +58,7 @@ pub fn energies(model: &Model, st: &State) -> Energies {
         elastic_triangles,
         elastic_joints,
         contact: st.contact_work + platen_springs,
-        fracture: st.broken_joint_work + intact_work - elastic_joints,
+        fracture: st.joint_work_total - elastic_joints,
         friction: st.friction_energy,
         damping: st.damping_energy,
     }

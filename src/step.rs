@@ -63,7 +63,7 @@ pub struct Workspace {
     part_tri: Vec<(f64, bool)>,
     part_joint: Vec<u32>,
     part_contact: Vec<[f64; 2]>,
-    part_int: Vec<(f64, f64, bool)>,
+    part_int: Vec<IntPartial>,
     /// the contact slots and CSR match `State::contact_pairs`
     pub contact_ready: bool,
     /// accumulated seconds per stage, when timing is on
@@ -89,7 +89,7 @@ impl Workspace {
             part_tri: vec![(0.0, false); nt.div_ceil(CHUNK)],
             part_joint: vec![0; nj.div_ceil(CHUNK)],
             part_contact: Vec::new(),
-            part_int: vec![(0.0, 0.0, false); nt.div_ceil(CHUNK)],
+            part_int: vec![IntPartial::default(); nt.div_ceil(CHUNK)],
             contact_ready: false,
             timing: None,
             timed_steps: 0,
@@ -110,6 +110,19 @@ impl Workspace {
             + self.new_pairs.capacity() * 8
             + self.new_tangential.capacity() * 48
     }
+}
+
+/// Per-chunk results of the integration stage.
+#[derive(Debug, Clone, Copy, Default)]
+struct IntPartial {
+    /// mass-damping dissipation rate [W m-1]
+    mass_damping: f64,
+    /// largest squared node speed [m2 s-2]
+    vmax2: f64,
+    /// power absorbed by joints and by contacts, with the new (mid-step) velocities [W m-1]
+    joints: f64,
+    contacts: f64,
+    bad: bool,
 }
 
 #[inline]
@@ -257,8 +270,7 @@ fn step_inner(
     clock.lap(2);
 
     // 4. contact forces
-    let mut contact_normal_power = 0.0;
-    let mut friction_power = 0.0;
+    let mut contact_friction_power = 0.0;
     if !st.contact_pairs.is_empty() {
         let law = model.contact_law;
         let (x, v) = (&st.x, &st.v);
@@ -293,14 +305,14 @@ fn step_inner(
                 *part = acc;
             });
         for p in &ws.part_contact {
-            contact_normal_power += p[0];
-            friction_power += p[1];
+            contact_friction_power += p[1];
         }
     }
     clock.lap(3);
 
     // 5. platens
     let (mut top, mut bottom) = (0.0, 0.0);
+    let mut platen_friction_power = 0.0;
     if st.platens_enabled {
         let y_top = model.y_top0 - st.platen_travel;
         let y_bot = model.y_bottom0;
@@ -323,7 +335,7 @@ fn step_inner(
                 ws.f[n][0] += ft;
                 ws.f[n][1] -= fnorm;
                 top += fnorm;
-                friction_power -= ft * vx;
+                platen_friction_power -= ft * vx;
             } else {
                 tang[0] = 0.0;
             }
@@ -338,7 +350,7 @@ fn step_inner(
                 ws.f[n][0] += ft;
                 ws.f[n][1] += fnorm;
                 bottom += fnorm;
-                friction_power -= ft * vx;
+                platen_friction_power -= ft * vx;
             } else {
                 tang[1] = 0.0;
             }
@@ -364,34 +376,34 @@ fn step_inner(
             .enumerate()
             .for_each(|(c, (xc, vc, part))| {
                 let n0 = 3 * c * CHUNK;
-                let mut md_power = 0.0;
-                let mut vmax2: f64 = 0.0;
-                let mut bad = false;
+                let mut acc = IntPartial::default();
                 for k in 0..xc.len() {
                     let n = n0 + k;
-                    let mut fx = f[n];
+                    let mut fj = [0.0; 2];
                     for &s in &model.node_joint_slots[n] {
                         if s != NONE {
                             let q = jf[(s >> 2) as usize][(s & 3) as usize];
-                            fx[0] += q[0];
-                            fx[1] += q[1];
+                            fj[0] += q[0];
+                            fj[1] += q[1];
                         }
                     }
+                    let mut fc = [0.0; 2];
                     if has_contact {
                         let t = n / 3;
                         let local = n % 3;
                         for &s in &cl[cs[t] as usize..cs[t + 1] as usize] {
                             let q = cf[(s >> 1) as usize][3 * (s & 1) as usize + local];
-                            fx[0] += q[0];
-                            fx[1] += q[1];
+                            fc[0] += q[0];
+                            fc[1] += q[1];
                         }
                     }
+                    let mut fx = [f[n][0] + fj[0] + fc[0], f[n][1] + fj[1] + fc[1]];
                     let vel = &mut vc[k];
                     if alpha > 0.0 {
                         let m = model.mass[n];
                         fx[0] -= alpha * m * vel[0];
                         fx[1] -= alpha * m * vel[1];
-                        md_power += alpha * m * (vel[0] * vel[0] + vel[1] * vel[1]);
+                        acc.mass_damping += alpha * m * (vel[0] * vel[0] + vel[1] * vel[1]);
                     }
                     let im = model.inv_mass[n] * dt;
                     vel[0] += im * fx[0];
@@ -399,18 +411,23 @@ fn step_inner(
                     let pos = &mut xc[k];
                     pos[0] += dt * vel[0];
                     pos[1] += dt * vel[1];
+                    acc.joints -= fj[0] * vel[0] + fj[1] * vel[1];
+                    acc.contacts -= fc[0] * vel[0] + fc[1] * vel[1];
                     let s2 = vel[0] * vel[0] + vel[1] * vel[1];
-                    bad |= !(s2.is_finite() && pos[0].is_finite() && pos[1].is_finite());
-                    vmax2 = vmax2.max(s2);
+                    acc.bad |= !(s2.is_finite() && pos[0].is_finite() && pos[1].is_finite());
+                    acc.vmax2 = acc.vmax2.max(s2);
                 }
-                *part = (md_power, vmax2, bad);
+                *part = acc;
             });
     }
     let mut vmax2: f64 = 0.0;
-    for (p, s2, bad) in &ws.part_int {
-        damping_power += p;
-        vmax2 = vmax2.max(*s2);
-        if *bad {
+    let (mut joint_power, mut contact_power) = (0.0, 0.0);
+    for p in &ws.part_int {
+        damping_power += p.mass_damping;
+        vmax2 = vmax2.max(p.vmax2);
+        joint_power += p.joints;
+        contact_power += p.contacts;
+        if p.bad {
             return Err(non_finite(
                 st,
                 "a node position or velocity became non-finite",
@@ -430,8 +447,11 @@ fn step_inner(
     }
     let _ = nt;
     st.damping_energy += damping_power * dt;
-    st.contact_work += contact_normal_power * dt;
-    st.friction_energy += friction_power * dt;
+    // normal contact work: the contacts' total absorbed work at mid-step velocities less
+    // the friction part (counted per pair)
+    st.contact_work += (contact_power - contact_friction_power) * dt;
+    st.joint_work_total += joint_power * dt;
+    st.friction_energy += (contact_friction_power + platen_friction_power) * dt;
     st.contact_travel += vmax2.sqrt() * dt;
     st.platen_travel += st.platen_velocity * dt;
     st.time += dt;
