@@ -34,18 +34,16 @@ ensure_packages() {
         apt-get install -y --no-install-recommends "${missing[@]}"
 }
 
-# ensure_rust: a Rust toolchain with rustfmt and clippy on PATH (rustup if none).
+# ensure_rust: the machine's Rust toolchain (cargo with rustfmt and clippy) on PATH.
+# Nothing is downloaded here: a machine without cargo gets a clear error.
 ensure_rust() {
     if ! command -v cargo >/dev/null 2>&1 && [ -f "$HOME/.cargo/env" ]; then
         # shellcheck disable=SC1091
         . "$HOME/.cargo/env"
     fi
     if ! command -v cargo >/dev/null 2>&1; then
-        ensure_packages curl ca-certificates build-essential
-        curl --proto '=https' --tlsv1.2 -sSf https://sh.rustup.rs |
-            sh -s -- -y --profile minimal --component rustfmt,clippy
-        # shellcheck disable=SC1091
-        . "$HOME/.cargo/env"
+        echo "error: cargo not found: install the Rust toolchain (1.85 or newer) first" >&2
+        exit 1
     fi
     if command -v rustup >/dev/null 2>&1; then
         if ! cargo fmt --version >/dev/null 2>&1; then rustup component add rustfmt; fi
