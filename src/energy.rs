@@ -71,7 +71,11 @@ pub fn triangle_stresses(model: &Model, st: &State) -> Vec<[f64; 3]> {
         .map(|t| {
             let x = [st.x[3 * t], st.x[3 * t + 1], st.x[3 * t + 2]];
             let v = [st.v[3 * t], st.v[3 * t + 1], st.v[3 * t + 2]];
-            triangle_forces(&model.triangle_law, &model.dm_inv[t], x, v).stress
+            let law = crate::triangle::TriangleLaw {
+                eta: model.tri_eta[t],
+                ..model.triangle_law
+            };
+            triangle_forces(&law, &model.dm_inv[t], x, v).stress
         })
         .collect()
 }
@@ -101,6 +105,7 @@ pub fn model_bytes(m: &Model) -> usize {
         + size_of_val(m.inv_mass.as_slice())
         + size_of_val(m.dm_inv.as_slice())
         + size_of_val(m.area0.as_slice())
+        + size_of_val(m.tri_eta.as_slice())
         + size_of_val(m.joints.as_slice())
         + size_of_val(m.ranges.as_slice())
         + size_of_val(m.node_joint_slots.as_slice())

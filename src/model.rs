@@ -50,6 +50,9 @@ pub struct Model {
     pub dm_inv: Vec<[f64; 4]>,
     /// reference area per triangle [m2]
     pub area0: Vec<f64>,
+    /// viscosity per triangle, eta_t = 2 h_t xi sqrt(E rho) with h_t the edge of the
+    /// equilateral triangle of the same area [Pa s]
+    pub tri_eta: Vec<f64>,
     pub joints: Vec<JointTopo>,
     pub ranges: Vec<JointRanges>,
     /// joint-force slots (joint * 4 + local node) acting on each node, NONE padded
@@ -98,8 +101,8 @@ impl Model {
             return Err(bad("element size must be positive and finite"));
         }
         let (e, nu, rho) = (m.youngs_modulus, m.poissons_ratio, m.density);
-        let eta = 2.0 * h * m.damping_ratio * (e * rho).sqrt();
-        let triangle_law = TriangleLaw::plane_stress(e, nu, eta);
+        // the viscosity of each triangle is set from its own size (below): eta_t = 2 h_t xi sqrt(E rho)
+        let triangle_law = TriangleLaw::plane_stress(e, nu, 0.0);
         let joint_law = JointLaw {
             ft: m.tensile_strength,
             cohesion: m.cohesion,
@@ -138,6 +141,11 @@ impl Model {
             area0.push(a);
         }
         let inv_mass: Vec<f64> = mass.iter().map(|&w| 1.0 / w).collect();
+        let visc = 2.0 * m.damping_ratio * (e * rho).sqrt();
+        let tri_eta: Vec<f64> = area0
+            .iter()
+            .map(|&a| visc * (4.0 * a / 3f64.sqrt()).sqrt())
+            .collect();
 
         // joints on interior edges, free bits on boundary and flaw edges
         let mut joints = Vec::new();
@@ -234,23 +242,34 @@ impl Model {
 
         // stable time step: Gershgorin bound of each node's stiffness rows
         let stiff_extra = 2.0 * m.joint_penalty.max(1.5 * m.contact_penalty);
+        // and of its viscous rows (the viscous stress eta D has the pattern of lambda = 0,
+        // mu = eta / 2), which shrink the step of a damped oscillator by sqrt(1 + z^2) - z
         let mut kmax = vec![0.0; 3 * nt];
+        let mut cmax = vec![0.0; 3 * nt];
         for t in 0..nt {
             let rows = stiffness_row_bounds(&triangle_law, &dm_inv[t], area0[t]);
+            let visc_law = TriangleLaw {
+                mu: 0.5 * tri_eta[t],
+                lambda: 0.0,
+                eta: 0.0,
+            };
+            let crows = stiffness_row_bounds(&visc_law, &dm_inv[t], area0[t]);
             for k in 0..3 {
                 kmax[3 * t + k] = rows[k] + stiff_extra;
+                cmax[3 * t + k] = crows[k];
             }
         }
         for (i, &n) in platen_nodes.iter().enumerate() {
             kmax[n as usize] += platen_stiffness[i];
         }
-        let mut omega_max: f64 = 0.0;
+        let mut dt_node = f64::INFINITY;
         for n in 0..3 * nt {
-            omega_max = omega_max.max((kmax[n] / mass[n]).sqrt());
+            let omega = (kmax[n] / mass[n]).sqrt();
+            let gamma = (cmax[n] + 2.0 * model_mass_damping(m.mass_damping) * mass[n]) / mass[n];
+            let z = 0.5 * gamma / omega;
+            dt_node = dt_node.min(2.0 / omega * ((1.0 + z * z).sqrt() - z));
         }
-        let xi = m.damping_ratio;
-        let damp_factor = (1.0 + xi * xi).sqrt() - xi;
-        let dt = s.dt_safety * 2.0 / omega_max * damp_factor;
+        let dt = s.dt_safety * dt_node;
         if !(dt.is_finite() && dt > 0.0) {
             return Err(bad("could not compute a finite stable time step"));
         }
@@ -273,6 +292,7 @@ impl Model {
             inv_mass,
             dm_inv,
             area0,
+            tri_eta,
             joints,
             ranges,
             node_joint_slots,
@@ -290,4 +310,10 @@ impl Model {
             mesh,
         })
     }
+}
+
+/// Mass damping alpha [s-1] as a damping rate: the force -alpha m v adds alpha / 2 to the
+/// damping ratio times omega, i.e. gamma = alpha.
+fn model_mass_damping(alpha: f64) -> f64 {
+    0.5 * alpha
 }

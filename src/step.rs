@@ -22,7 +22,7 @@ use crate::joint::{damage_type, joint_forces};
 use crate::model::{Model, NONE};
 use crate::solver::{BreakEvent, SolverError};
 use crate::state::{State, BROKEN, INTACT, JUST_BROKEN};
-use crate::triangle::triangle_forces;
+use crate::triangle::{triangle_forces, TriangleLaw};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -183,8 +183,12 @@ fn step_inner(
                 let mut bad = false;
                 for (lt, fnodes) in fch.chunks_exact_mut(3).enumerate() {
                     let t = t0 + lt;
+                    let law_t = TriangleLaw {
+                        eta: model.tri_eta[t],
+                        ..*law
+                    };
                     let r =
-                        triangle_forces(law, &model.dm_inv[t], tri_nodes(x, t), tri_nodes(v, t));
+                        triangle_forces(&law_t, &model.dm_inv[t], tri_nodes(x, t), tri_nodes(v, t));
                     fnodes.copy_from_slice(&r.forces);
                     power += r.damping_power;
                     bad |= r.jacobian.is_nan() || r.jacobian <= 0.0;
