@@ -1,0 +1,394 @@
+//! Tests of the `fdem` binary: `run` outputs, refusals of bad case files and output paths,
+//! `bench --json` (fresh and from a saved state) and `mesh`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+const FDEM: &str = env!("CARGO_BIN_EXE_fdem");
+
+/// The documented columns of `series.csv` (README.md).
+const COLUMNS: [&str; 15] = [
+    "time_s",
+    "platen_displacement_m",
+    "axial_force_n_per_m",
+    "axial_stress_pa",
+    "axial_strain",
+    "broken_tensile",
+    "broken_shear",
+    "broken_mixed",
+    "damaged_joints",
+    "kinetic_energy_j_per_m",
+    "elastic_energy_j_per_m",
+    "fracture_energy_j_per_m",
+    "friction_energy_j_per_m",
+    "damping_energy_j_per_m",
+    "external_work_j_per_m",
+];
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A test case under tests/cases/.
+fn test_case(name: &str) -> PathBuf {
+    root().join("tests").join("cases").join(name)
+}
+
+fn fdem(args: &[&str]) -> Output {
+    Command::new(FDEM)
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("fdem starts")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn path_str(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+/// `fdem run CASE --out DIR --quiet [extra]`, asserting success.
+fn run_ok(case: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["run", path_str(case), "--out", path_str(out), "--quiet"];
+    args.extend_from_slice(extra);
+    let o = fdem(&args);
+    assert!(
+        o.status.success(),
+        "fdem {args:?} failed: {}\n{}",
+        text(&o.stderr),
+        text(&o.stdout)
+    );
+    o
+}
+
+// ---------------------------------------------------------------------------------------
+// 6. run outputs
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn run_writes_series_csv_and_summary_json() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let o = run_ok(&test_case("tiny.toml"), &out, &[]);
+    // --quiet keeps the final summary on stdout
+    assert!(
+        text(&o.stdout).contains("peak axial stress"),
+        "{}",
+        text(&o.stdout)
+    );
+
+    let csv = std::fs::read_to_string(out.join("series.csv")).expect("series.csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    assert_eq!(header, COLUMNS);
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse::<f64>().unwrap_or_else(|e| panic!("{x:?}: {e}")))
+                .collect()
+        })
+        .collect();
+    assert!(rows.len() >= 100, "{} rows", rows.len());
+    assert!(rows.iter().all(|r| r.len() == COLUMNS.len()));
+    assert!(rows.iter().flatten().all(|x| x.is_finite()));
+    assert_eq!(rows[0][0], 0.0, "first row at t = 0");
+    assert!(
+        rows.windows(2).all(|w| w[1][0] > w[0][0]),
+        "time not strictly increasing"
+    );
+    let last = rows.last().expect("rows");
+    assert!(
+        (last[0] - 5e-4).abs() < 1e-12,
+        "ends at end_time: {}",
+        last[0]
+    );
+    // strain = displacement / height (40 mm)
+    assert!((last[4] - last[1] / 0.04).abs() <= 1e-9 * last[4].abs());
+
+    let summary: Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),
+    )
+    .expect("summary.json parses");
+    for key in [
+        "peak_axial_stress_pa",
+        "axial_strain_at_peak",
+        "youngs_modulus_pa",
+        "tensile_strength_pa",
+        "broken_joints",
+        "energy_balance_error",
+        "triangles",
+        "joints",
+        "steps",
+        "dt_s",
+        "wall_time_s",
+        "triangle_steps_per_second",
+    ] {
+        assert!(summary.get(key).is_some(), "summary.json lacks {key}");
+    }
+    for key in ["tensile", "shear", "mixed"] {
+        assert!(
+            summary["broken_joints"][key].is_u64(),
+            "broken_joints.{key}: {}",
+            summary["broken_joints"]
+        );
+    }
+    assert!(
+        summary["tensile_strength_pa"].is_null(),
+        "a rectangle has no Brazilian strength"
+    );
+    assert_eq!(summary["stop_reason"], "end_time");
+    let num = |k: &str| {
+        summary[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{k} not a number"))
+    };
+    assert!(num("peak_axial_stress_pa") > 0.0);
+    assert!(num("youngs_modulus_pa") > 0.0);
+    assert!(num("triangles") > 0.0 && num("joints") > 0.0 && num("steps") > 0.0);
+    assert!(num("dt_s") > 0.0 && num("wall_time_s") > 0.0);
+    assert!(num("triangle_steps_per_second") > 0.0);
+    assert!(num("energy_balance_error") < 1e-2);
+    // the summary's peak is the series' peak
+    let peak = rows.iter().map(|r| r[3]).fold(f64::MIN, f64::max);
+    assert_eq!(num("peak_axial_stress_pa"), peak);
+}
+
+// ---------------------------------------------------------------------------------------
+// 7. malformed case files
+// ---------------------------------------------------------------------------------------
+
+/// Write `tests/cases/tiny.toml` with `from` replaced by `to` into `dir`.
+fn edited_case(dir: &Path, name: &str, from: &str, to: &str) -> PathBuf {
+    let base = std::fs::read_to_string(test_case("tiny.toml")).expect("tiny.toml");
+    assert!(base.contains(from), "{from:?} not in tiny.toml");
+    let p = dir.join(name);
+    std::fs::write(&p, base.replacen(from, to, 1)).expect("write case");
+    p
+}
+
+/// 1-based line of the first line of `path` that starts with `prefix`.
+fn line_of(path: &Path, prefix: &str) -> usize {
+    std::fs::read_to_string(path)
+        .expect("read")
+        .lines()
+        .position(|l| l.starts_with(prefix))
+        .expect("line present")
+        + 1
+}
+
+#[test]
+fn malformed_case_is_refused_with_key_and_line() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cases = [
+        (
+            "unknown.toml",
+            "density = 2650.0",
+            "density = 2650.0\ndensty = 2650.0",
+            "densty",
+            "densty",
+        ),
+        (
+            "negative.toml",
+            "width = 0.02",
+            "width = -0.02",
+            "width",
+            "width",
+        ),
+        (
+            "nan.toml",
+            "cohesion = 55.4e6",
+            "cohesion = nan",
+            "cohesion",
+            "cohesion",
+        ),
+    ];
+    for (name, from, to, key, line_prefix) in cases {
+        let case = edited_case(dir.path(), name, from, to);
+        let line = line_of(&case, line_prefix);
+        let out = dir.path().join(format!("out-{name}"));
+        let o = fdem(&["run", path_str(&case), "--out", path_str(&out), "--quiet"]);
+        let err = text(&o.stderr);
+        assert!(!o.status.success(), "{name}: exit 0\n{err}");
+        assert!(
+            err.contains(key),
+            "{name}: stderr does not name {key}: {err}"
+        );
+        assert!(
+            err.contains(&format!(":{line}:")),
+            "{name}: stderr lacks :{line}: {err}"
+        );
+        assert!(
+            err.contains(name),
+            "{name}: stderr does not name the file: {err}"
+        );
+        assert!(
+            !out.join("summary.json").exists(),
+            "{name}: summary.json written"
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// 8. unwritable output path
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn unwritable_output_is_refused_naming_the_path() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("a_regular_file");
+    std::fs::write(&file, "x").expect("write");
+    let under_file = file.join("out");
+    let case = test_case("tiny.toml");
+    for out in [PathBuf::from("/proc/fdem-test"), under_file] {
+        let o = fdem(&["run", path_str(&case), "--out", path_str(&out), "--quiet"]);
+        let err = text(&o.stderr);
+        assert!(!o.status.success(), "{}: exit 0", out.display());
+        assert!(
+            err.contains(path_str(&out)),
+            "stderr does not name {}: {err}",
+            out.display()
+        );
+    }
+    // the regular file is untouched
+    assert_eq!(std::fs::read_to_string(&file).expect("read"), "x");
+}
+
+// ---------------------------------------------------------------------------------------
+// 9, 10. bench
+// ---------------------------------------------------------------------------------------
+
+const STAGES: [&str; 7] = [
+    "triangles",
+    "joints",
+    "contact_detection",
+    "contact_forces",
+    "platens",
+    "integrate",
+    "fracture",
+];
+
+/// Run `fdem bench ... --json` and parse its single JSON object.
+fn bench_json(args: &[&str]) -> Value {
+    let mut all = vec!["bench"];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let o = fdem(&all);
+    let stdout = text(&o.stdout);
+    assert!(
+        o.status.success(),
+        "fdem {all:?} failed: {}",
+        text(&o.stderr)
+    );
+    let mut objects = serde_json::Deserializer::from_str(&stdout).into_iter::<Value>();
+    let v = objects
+        .next()
+        .expect("one JSON object")
+        .unwrap_or_else(|e| panic!("bad JSON {stdout:?}: {e}"));
+    assert!(
+        objects.next().is_none(),
+        "more than one JSON value: {stdout}"
+    );
+    assert!(v.is_object(), "{v}");
+    v
+}
+
+fn check_bench(v: &Value, steps: u64) {
+    let tsps = v["triangle_steps_per_second"]
+        .as_f64()
+        .expect("triangle_steps_per_second");
+    assert!(tsps > 0.0 && tsps.is_finite(), "{tsps}");
+    let stages = v["stages"].as_object().expect("stages object");
+    for s in STAGES {
+        let t = stages
+            .get(s)
+            .unwrap_or_else(|| panic!("stage {s} missing: {stages:?}"))
+            .as_f64()
+            .expect("stage seconds");
+        assert!(t >= 0.0 && t.is_finite(), "{s}: {t}");
+    }
+    assert_eq!(v["steps"].as_u64(), Some(steps));
+    assert!(v["triangles"].as_u64().expect("triangles") > 0);
+    assert!(v["joints"].as_u64().expect("joints") > 0);
+    assert!(v["dt_s"].as_f64().expect("dt_s") > 0.0);
+    assert!(v["memory_per_triangle_bytes"].as_f64().expect("memory") > 0.0);
+}
+
+#[test]
+fn bench_json_has_throughput_and_stages() {
+    let case = test_case("tiny.toml");
+    let v = bench_json(&[path_str(&case), "--steps", "20"]);
+    check_bench(&v, 20);
+}
+
+#[test]
+fn bench_from_saved_fractured_state() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let state = dir.path().join("state").join("final.bin");
+    let case = test_case("tiny_fail.toml");
+    run_ok(&case, &out, &["--save-state", path_str(&state)]);
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
+            .expect("parse");
+    assert_eq!(summary["stop_reason"], "post_peak", "{summary}");
+    let broken: u64 = ["tensile", "shear", "mixed"]
+        .iter()
+        .map(|k| summary["broken_joints"][k].as_u64().expect("count"))
+        .sum();
+    assert!(broken > 0, "the saved state is not fractured");
+    assert!(state.metadata().expect("state file").len() > 0);
+
+    let v = bench_json(&[
+        path_str(&case),
+        "--state",
+        path_str(&state),
+        "--steps",
+        "10",
+    ]);
+    check_bench(&v, 10);
+    // a fractured state has broken-joint contact: the contact stage did work
+    assert!(v["stages"]["contact_forces"].as_f64().expect("contact") > 0.0);
+
+    // a state of another model is refused, naming the state file
+    let other = test_case("tiny.toml");
+    let o = fdem(&[
+        "bench",
+        path_str(&other),
+        "--element-size",
+        "5e-3",
+        "--state",
+        path_str(&state),
+        "--steps",
+        "1",
+        "--json",
+    ]);
+    assert!(!o.status.success(), "a mismatched state must be refused");
+    assert!(text(&o.stderr).contains("final.bin"), "{}", text(&o.stderr));
+}
+
+// ---------------------------------------------------------------------------------------
+// 11. mesh
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn mesh_prints_stats_json() {
+    let o = fdem(&["mesh", "cases/ucs.toml", "--element-size", "5e-3"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).expect("mesh JSON");
+    let triangles = v["triangles"].as_u64().expect("triangles");
+    assert!(triangles > 0);
+    let min_angle = v["min_angle_deg"].as_f64().expect("min_angle_deg");
+    assert!(min_angle >= 20.0, "min angle {min_angle}");
+    assert_eq!(v["element_size_m"].as_f64(), Some(5e-3));
+    assert!(v["joints"].as_u64().expect("joints") > 0);
+    // 60 x 120 mm at 5 mm: about 2 A / (sqrt(3)/2 h^2) ~ 660 triangles
+    assert!(
+        (300..=2000).contains(&triangles),
+        "{triangles} triangles at 5 mm"
+    );
+}
