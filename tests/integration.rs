@@ -370,3 +370,35 @@ fn non_finite_blow_up_is_reported_and_state_restored() {
             .expect("advance after repair");
     }
 }
+
+/// The fracture energy (dissipated by joint softening and breakage) is never negative, and
+/// is zero up to the time-integration error (1e-4 of the work) while no joint is damaged.
+#[test]
+#[ignore = "BUG: fracture energy -1.5e-3 W_ext with no damaged joint: src/energy.rs energies() takes \
+fracture = joint work - joint::joint_energy, whose shear part uses the pressure-dependent \
+strength fs = c - sigma_c tan(phi), so it is not the potential of the joint forces"]
+fn ucs_fracture_energy_not_negative() {
+    let (_, out, _) = ucs_run();
+    let (worst_row, worst) = out
+        .series
+        .iter()
+        .filter(|r| r.external_work > 0.0)
+        .map(|r| (r, r.fracture / r.external_work))
+        .fold((&out.series[0], 0.0), |a, b| if b.1 < a.1 { b } else { a });
+    let undamaged_worst = out
+        .series
+        .iter()
+        .filter(|r| r.damaged_joints == 0 && r.external_work > 0.0)
+        .map(|r| r.fracture.abs() / r.external_work)
+        .fold(0.0, f64::max);
+    eprintln!(
+        "ucs fracture energy: most negative {:.4e} J/m = {worst:.3e} W_ext at t = {:.4e} s \
+         ({} damaged joints); worst |fracture| / W_ext with no damaged joint {undamaged_worst:.3e}",
+        worst_row.fracture, worst_row.time, worst_row.damaged_joints
+    );
+    assert!(
+        undamaged_worst < 1e-4,
+        "fracture energy {undamaged_worst:e} W_ext with no damaged joint"
+    );
+    assert!(worst > -1e-4, "fracture energy {worst:e} W_ext < 0");
+}
