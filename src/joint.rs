@@ -235,8 +235,12 @@ pub fn joint_forces(
         }
     }
     // Simpson: end pair k gets l/6 tr(end k) + l/3 tr(mid)
-    let w_end = l / 6.0;
-    let w_mid = l / 3.0;
+    // tractions act over the reference length l0 (total-Lagrangian form of Munjiza's
+    // current-length rule, identical at small strain): the forces are then exactly the
+    // gradient of the stored energy of `joint_energy` for a fixed frame
+    let _ = l;
+    let w_end = r.length / 6.0;
+    let w_mid = r.length / 3.0;
     let fe0 = [
         w_end * tr[0][0] + w_mid * tr[1][0],
         w_end * tr[0][1] + w_mid * tr[1][1],
@@ -273,7 +277,8 @@ pub fn joint_energy(law: &JointLaw, r: &JointRanges, x: &[[f64; 2]; 4], d: [f64;
         let w = if k == 1 { 4.0 } else { 1.0 };
         e += w * point_energy(law, r, o[k], s[k], d[k], fs);
     }
-    e * l / 6.0
+    let _ = l;
+    e * r.length / 6.0
 }
 
 /// Damage type from normalised softening displacements: 0 pure shear, 1 pure tension.

@@ -12,6 +12,10 @@ use serde::{Deserialize, Serialize};
 /// "no entry" in index tables
 pub const NONE: u32 = u32::MAX;
 
+/// Bound of a node's contact stiffness row sum per free edge, in units of p_c
+/// (see the time step in [`Model::build`]).
+pub const CONTACT_ROW_FACTOR: f64 = 7.0;
+
 /// Topology of one joint: nodes a0, a1 (triangle A, its counter-clockwise order) and
 /// b0, b1 of triangle B, coincident with a0, a1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -241,7 +245,11 @@ impl Model {
         }
 
         // stable time step: Gershgorin bound of each node's stiffness rows
-        let stiff_extra = 2.0 * m.joint_penalty.max(1.5 * m.contact_penalty);
+        // Each of a node's two triangle edges is either jointed (row sum p) or a free face in
+        // contact: two faces pressed together by d carry 6 p_c d / h_t per unit length (both
+        // triangles act as contactor, phi = 3 d / h_t), i.e. a row sum of about
+        // 6 p_c L / h_t <= 7 p_c for triangles of 28 degrees or better.
+        let stiff_extra = 2.0 * m.joint_penalty.max(CONTACT_ROW_FACTOR * m.contact_penalty);
         // and of its viscous rows (the viscous stress eta D has the pattern of lambda = 0,
         // mu = eta / 2), which shrink the step of a damped oscillator by sqrt(1 + z^2) - z
         let mut kmax = vec![0.0; 3 * nt];

@@ -282,14 +282,15 @@ impl Solver {
         let dt = span / n as f64;
         self.backup.clone_from(&self.state);
         for i in 0..n {
+            if i + 1 == n {
+                self.work.land_time = Some(t);
+            }
             let r = self.step_dt(dt);
             if let Err(e) = r {
+                self.work.land_time = None;
                 std::mem::swap(&mut self.state, &mut self.backup);
                 step::rebuild_contact_slots(&self.model, &self.state, &mut self.work);
                 return Err(e);
-            }
-            if i + 1 == n {
-                self.state.time = t;
             }
         }
         Ok(())

@@ -71,7 +71,7 @@ pub struct State {
     pub contact_work: f64,
     /// work absorbed by joints that have broken (sum of their `joint_work`) [J m-1]
     pub broken_joint_work: f64,
-    /// work absorbed by all joints, at mid-step velocities [J m-1]
+    /// work absorbed by all joints, with time-centred velocities [J m-1]
     pub joint_work_total: f64,
     pub constraints: Vec<NodeConstraint>,
 }

@@ -66,6 +66,8 @@ pub struct Workspace {
     part_int: Vec<IntPartial>,
     /// the contact slots and CSR match `State::contact_pairs`
     pub contact_ready: bool,
+    /// the time this step must end on exactly (set by `Solver::advance_to` for its last substep)
+    pub land_time: Option<f64>,
     /// accumulated seconds per stage, when timing is on
     pub timing: Option<[f64; 7]>,
     pub timed_steps: u64,
@@ -91,6 +93,7 @@ impl Workspace {
             part_contact: Vec::new(),
             part_int: vec![IntPartial::default(); nt.div_ceil(CHUNK)],
             contact_ready: false,
+            land_time: None,
             timing: None,
             timed_steps: 0,
         }
@@ -119,7 +122,7 @@ struct IntPartial {
     mass_damping: f64,
     /// largest squared node speed [m2 s-2]
     vmax2: f64,
-    /// power absorbed by joints and by contacts, with the new (mid-step) velocities [W m-1]
+    /// power absorbed by joints and by contacts, with the mean of the old and new velocities [W m-1]
     joints: f64,
     contacts: f64,
     bad: bool,
@@ -410,13 +413,17 @@ fn step_inner(
                         acc.mass_damping += alpha * m * (vel[0] * vel[0] + vel[1] * vel[1]);
                     }
                     let im = model.inv_mass[n] * dt;
+                    let v_old = *vel;
                     vel[0] += im * fx[0];
                     vel[1] += im * fx[1];
                     let pos = &mut xc[k];
                     pos[0] += dt * vel[0];
                     pos[1] += dt * vel[1];
-                    acc.joints -= fj[0] * vel[0] + fj[1] * vel[1];
-                    acc.contacts -= fc[0] * vel[0] + fc[1] * vel[1];
+                    // work of the forces at t_n over [t_n-1/2, t_n+1/2]: centred in time, so
+                    // it matches the potentials without a one-signed drift
+                    let va = [0.5 * (v_old[0] + vel[0]), 0.5 * (v_old[1] + vel[1])];
+                    acc.joints -= fj[0] * va[0] + fj[1] * va[1];
+                    acc.contacts -= fc[0] * va[0] + fc[1] * va[1];
                     let s2 = vel[0] * vel[0] + vel[1] * vel[1];
                     acc.bad |= !(s2.is_finite() && pos[0].is_finite() && pos[1].is_finite());
                     acc.vmax2 = acc.vmax2.max(s2);
@@ -451,14 +458,17 @@ fn step_inner(
     }
     let _ = nt;
     st.damping_energy += damping_power * dt;
-    // normal contact work: the contacts' total absorbed work at mid-step velocities less
+    // normal contact work: the contacts' total absorbed work (centred velocities) less
     // the friction part (counted per pair)
     st.contact_work += (contact_power - contact_friction_power) * dt;
     st.joint_work_total += joint_power * dt;
     st.friction_energy += (contact_friction_power + platen_friction_power) * dt;
     st.contact_travel += vmax2.sqrt() * dt;
     st.platen_travel += st.platen_velocity * dt;
-    st.time += dt;
+    st.time = match ws.land_time.take() {
+        Some(t) => t,
+        None => st.time + dt,
+    };
     st.steps += 1;
     clock.lap(5);
 

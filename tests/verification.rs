@@ -794,10 +794,6 @@ fn state_round_trip_and_clone() {
 /// penalty springs) must be back near zero and KE + elastic + contact + dissipated must
 /// equal the initial kinetic energy.
 #[test]
-#[ignore = "BUG: contact and joint work are integrated with start-of-step velocities \
-            (contact.rs contact_side normal_power, joint.rs joint_forces power, summed in \
-            step.rs as power(v_n) dt): after an elastic collision with zero damage \
-            energies().contact keeps 0.55 KE0 and energies().fracture reports 1.7 KE0"]
 fn collision_contact_energy_returns_to_zero_after_separation() {
     let (bw, el, gap) = (0.01, 2e-3, 1e-5);
     let a = structured_rectangle(-bw - 0.5 * gap, 0.0, bw, bw, 5, 5, 0.0).unwrap();
@@ -857,9 +853,6 @@ fn collision_contact_energy_returns_to_zero_after_separation() {
 /// A purely elastic oscillation (no damage anywhere) dissipates nothing in the joints:
 /// `energies().fracture` = joint work - joint elastic energy must stay ~0.
 #[test]
-#[ignore = "BUG: joint work is integrated with start-of-step velocities (step.rs joints stage, \
-            work += power(v_n) dt): an undamaged, undamped oscillation reports ~2 % of its \
-            energy as fracture after 10,000 steps"]
 fn elastic_oscillation_reports_no_fracture_energy() {
     let (l, w, el) = (0.1, 0.01, 2e-3);
     let case = granite_case(l, w, el);
