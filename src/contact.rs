@@ -101,7 +101,7 @@ pub fn edge_potential_integral(l0: [f64; 3], l1: [f64; 3]) -> (f64, f64) {
 pub struct ContactLaw {
     /// normal penalty p_c [Pa]
     pub penalty: f64,
-    /// tangential stiffness per unit edge length [Pa m-1 ... N m-2 per m]: k_t = ratio p_c / h
+    /// tangential stiffness per unit edge length and unit slip, k_t = ratio p_c / h [Pa m-1]
     pub tangential_stiffness: f64,
     /// Coulomb friction coefficient [1]
     pub friction: f64,

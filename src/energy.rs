@@ -113,6 +113,7 @@ pub fn model_bytes(m: &Model) -> usize {
         + size_of_val(m.tri_free0.as_slice())
         + size_of_val(m.platen_nodes.as_slice())
         + size_of_val(m.platen_stiffness.as_slice())
+        + size_of_val(m.node_platen.as_slice())
         + size_of_val(m.mesh.vertices.as_slice())
         + size_of_val(m.mesh.triangles.as_slice())
         + size_of_val(m.mesh.edges.as_slice())

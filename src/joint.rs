@@ -221,7 +221,7 @@ pub fn joint_forces(
     v: &[[f64; 2]; 4],
     d_hist: [f64; 3],
 ) -> JointResponse {
-    let (t, n, l) = frame(x[0], x[1], x[2], x[3]);
+    let (t, n, _) = frame(x[0], x[1], x[2], x[3]);
     let (o, s) = separations(x, t, n);
     let mut tr = [[0.0; 2]; 3];
     let mut damage = [0.0; 3];
@@ -238,7 +238,6 @@ pub fn joint_forces(
     // tractions act over the reference length l0 (total-Lagrangian form of Munjiza's
     // current-length rule, identical at small strain): the forces are then exactly the
     // gradient of the stored energy of `joint_energy` for a fixed frame
-    let _ = l;
     let w_end = r.length / 6.0;
     let w_mid = r.length / 3.0;
     let fe0 = [
@@ -267,7 +266,7 @@ pub fn joint_forces(
 
 /// Recoverable energy of an intact joint [J m-1] (Simpson over the three points).
 pub fn joint_energy(law: &JointLaw, r: &JointRanges, x: &[[f64; 2]; 4], d: [f64; 3]) -> f64 {
-    let (t, n, l) = frame(x[0], x[1], x[2], x[3]);
+    let (t, n, _) = frame(x[0], x[1], x[2], x[3]);
     let (o, s) = separations(x, t, n);
     let mut e = 0.0;
     for k in 0..3 {
@@ -277,7 +276,6 @@ pub fn joint_energy(law: &JointLaw, r: &JointRanges, x: &[[f64; 2]; 4], d: [f64;
         let w = if k == 1 { 4.0 } else { 1.0 };
         e += w * point_energy(law, r, o[k], s[k], d[k], fs);
     }
-    let _ = l;
     e * r.length / 6.0
 }
 

@@ -69,6 +69,8 @@ pub struct Model {
     pub platen_nodes: Vec<u32>,
     /// node penalty stiffness against a platen [N m-1 per m]
     pub platen_stiffness: Vec<f64>,
+    /// index into `platen_nodes` of each node, NONE for nodes off the boundary
+    pub node_platen: Vec<u32>,
     /// contact search buffer [m]
     pub contact_buffer: f64,
     /// stable time step [s]
@@ -244,6 +246,11 @@ impl Model {
             }
         }
 
+        let mut node_platen = vec![NONE; 3 * nt];
+        for (i, &n) in platen_nodes.iter().enumerate() {
+            node_platen[n as usize] = i as u32;
+        }
+
         // stable time step: Gershgorin bound of each node's stiffness rows
         // Each of a node's two triangle edges is either jointed (row sum p) or a free face in
         // contact: two faces pressed together by d carry 6 p_c d / h_t per unit length (both
@@ -308,6 +315,7 @@ impl Model {
             tri_free0,
             platen_nodes,
             platen_stiffness,
+            node_platen,
             contact_buffer: 0.5 * h,
             dt,
             height: case.geometry.specimen_height(),

@@ -338,6 +338,11 @@ impl Solver {
     pub fn node_force(&self, n: usize) -> [f64; 2] {
         let w = &self.work;
         let mut f = w.f[n];
+        let pi = self.model.node_platen[n];
+        if pi != crate::model::NONE {
+            f[0] += w.pf[pi as usize][0];
+            f[1] += w.pf[pi as usize][1];
+        }
         for &s in &self.model.node_joint_slots[n] {
             if s != crate::model::NONE {
                 let q = w.jf[(s >> 2) as usize][(s & 3) as usize];
@@ -376,12 +381,12 @@ impl Solver {
     }
 
     pub fn set_stage_timing(&mut self, on: bool) {
-        self.work.timing = on.then_some([0.0; 7]);
+        self.work.timing = on.then_some([0.0; step::NSTAGES]);
         self.work.timed_steps = 0;
     }
 
     pub fn stage_times(&self) -> StageTimes {
-        let t = self.work.timing.unwrap_or([0.0; 7]);
+        let t = self.work.timing.unwrap_or([0.0; step::NSTAGES]);
         StageTimes {
             stages: STAGES
                 .iter()

@@ -1,18 +1,19 @@
 //! One explicit step as a flat, ordered list of stages over explicit data:
 //!
-//! 1. `triangles`: finite-strain CST stress and nodal forces (each triangle writes only its
-//!    own three nodes) and viscous dissipation;
-//! 2. `joints`: cohesive tractions, irreversible damage and breakage per joint, into
+//! 1. `joints`: cohesive tractions, irreversible damage and breakage per joint, into
 //!    per-joint force slots;
-//! 3. `contact_detection`: the grid broad phase over free-edge triangles, only when the
+//! 2. `contact_detection`: the grid broad phase over free-edge triangles, only when the
 //!    travel bound since the last build exceeds half the buffer or a joint broke;
-//! 4. `contact_forces`: Munjiza potential contact with Coulomb friction per candidate pair,
+//! 3. `contact_forces`: Munjiza potential contact with Coulomb friction per candidate pair,
 //!    into per-pair force slots;
-//! 5. `platens`: rigid platen penalty and Coulomb friction on boundary nodes, the axial
-//!    force and the external work;
-//! 6. `integrate`: gather of joint and contact slots per node through fixed index lists,
-//!    mass damping, central difference (v += dt f / m, x += dt v), non-finite check;
-//! 7. `fracture`: broken joints become free faces, break events, contact rebuild flag.
+//! 4. `platens`: rigid platen penalty and Coulomb friction on boundary nodes, into
+//!    per-platen-node slots; the axial force and the external work;
+//! 5. `triangles_integrate`: per triangle, the finite-strain CST stress and nodal forces
+//!    from its own three nodes (which no other triangle touches), the gather of the joint,
+//!    contact and platen slots of those nodes through fixed index lists, mass damping,
+//!    central difference (v += dt f / m, x += dt v), work of joint and contact forces,
+//!    non-finite check;
+//! 6. `fracture`: broken joints become free faces, break events, contact rebuild flag.
 //!
 //! Parallel loops run over fixed chunks and reduce per-chunk partials in order, so the
 //! result is the same bits for any thread count.
@@ -30,15 +31,17 @@ use std::time::Instant;
 pub const CHUNK: usize = 256;
 
 /// Stage names, in order.
-pub const STAGES: [&str; 7] = [
-    "triangles",
+pub const STAGES: [&str; NSTAGES] = [
     "joints",
     "contact_detection",
     "contact_forces",
     "platens",
-    "integrate",
+    "triangles_integrate",
     "fracture",
 ];
+
+/// Number of stages.
+pub const NSTAGES: usize = 6;
 
 /// Damage type thresholds: >= TENSILE_TYPE is tensile, <= SHEAR_TYPE is shear.
 pub const TENSILE_TYPE: f64 = 0.75;
@@ -46,8 +49,10 @@ pub const SHEAR_TYPE: f64 = 0.25;
 
 /// Scratch buffers, rebuilt from the state when needed; never saved.
 pub struct Workspace {
-    /// node forces from triangles and platens [N m-1]
+    /// node forces from the triangles [N m-1]
     pub f: Vec<[f64; 2]>,
+    /// platen forces per platen node [N m-1]
+    pub pf: Vec<[f64; 2]>,
     /// joint force slots: a0, a1, b0, b1
     pub jf: Vec<[[f64; 2]; 4]>,
     /// contact force slots per pair: the 3 nodes of i then the 3 nodes of j
@@ -60,7 +65,6 @@ pub struct Workspace {
     ids: Vec<u32>,
     new_pairs: Vec<[u32; 2]>,
     new_tangential: Vec<[f64; 6]>,
-    part_tri: Vec<(f64, bool)>,
     part_joint: Vec<u32>,
     part_contact: Vec<[f64; 2]>,
     part_int: Vec<IntPartial>,
@@ -69,7 +73,7 @@ pub struct Workspace {
     /// the time this step must end on exactly (set by `Solver::advance_to` for its last substep)
     pub land_time: Option<f64>,
     /// accumulated seconds per stage, when timing is on
-    pub timing: Option<[f64; 7]>,
+    pub timing: Option<[f64; NSTAGES]>,
     pub timed_steps: u64,
 }
 
@@ -79,6 +83,7 @@ impl Workspace {
         let nj = model.n_joints();
         Workspace {
             f: vec![[0.0; 2]; 3 * nt],
+            pf: vec![[0.0; 2]; model.platen_nodes.len()],
             jf: vec![[[0.0; 2]; 4]; nj],
             cf: Vec::new(),
             tri_contact_start: vec![0; nt + 1],
@@ -88,7 +93,6 @@ impl Workspace {
             ids: Vec::new(),
             new_pairs: Vec::new(),
             new_tangential: Vec::new(),
-            part_tri: vec![(0.0, false); nt.div_ceil(CHUNK)],
             part_joint: vec![0; nj.div_ceil(CHUNK)],
             part_contact: Vec::new(),
             part_int: vec![IntPartial::default(); nt.div_ceil(CHUNK)],
@@ -118,8 +122,9 @@ impl Workspace {
 /// Per-chunk results of the integration stage.
 #[derive(Debug, Clone, Copy, Default)]
 struct IntPartial {
-    /// mass-damping dissipation rate [W m-1]
+    /// mass-damping and triangle viscous dissipation rates [W m-1]
     mass_damping: f64,
+    triangle_damping: f64,
     /// largest squared node speed [m2 s-2]
     vmax2: f64,
     /// power absorbed by joints and by contacts, with the mean of the old and new velocities [W m-1]
@@ -134,12 +139,12 @@ fn tri_nodes(a: &[[f64; 2]], t: usize) -> [[f64; 2]; 3] {
 }
 
 struct Clock<'a> {
-    timing: &'a mut Option<[f64; 7]>,
+    timing: &'a mut Option<[f64; NSTAGES]>,
     last: Option<Instant>,
 }
 
 impl<'a> Clock<'a> {
-    fn new(timing: &'a mut Option<[f64; 7]>) -> Self {
+    fn new(timing: &'a mut Option<[f64; NSTAGES]>) -> Self {
         let last = timing.is_some().then(Instant::now);
         Clock { timing, last }
     }
@@ -168,50 +173,11 @@ fn step_inner(
     st: &mut State,
     ws: &mut Workspace,
     dt: f64,
-    timing: &mut Option<[f64; 7]>,
+    timing: &mut Option<[f64; NSTAGES]>,
 ) -> Result<(), SolverError> {
     let mut clock = Clock::new(timing);
-    let nt = model.n_triangles();
 
-    // 1. triangles
-    {
-        let law = &model.triangle_law;
-        let (x, v) = (&st.x, &st.v);
-        ws.f.par_chunks_mut(3 * CHUNK)
-            .zip(ws.part_tri.par_iter_mut())
-            .enumerate()
-            .for_each(|(c, (fch, part))| {
-                let t0 = c * CHUNK;
-                let mut power = 0.0;
-                let mut bad = false;
-                for (lt, fnodes) in fch.chunks_exact_mut(3).enumerate() {
-                    let t = t0 + lt;
-                    let law_t = TriangleLaw {
-                        eta: model.tri_eta[t],
-                        ..*law
-                    };
-                    let r =
-                        triangle_forces(&law_t, &model.dm_inv[t], tri_nodes(x, t), tri_nodes(v, t));
-                    fnodes.copy_from_slice(&r.forces);
-                    power += r.damping_power;
-                    bad |= r.jacobian.is_nan() || r.jacobian <= 0.0;
-                }
-                *part = (power, bad);
-            });
-    }
-    let mut damping_power = 0.0;
-    for (p, bad) in &ws.part_tri {
-        damping_power += p;
-        if *bad {
-            return Err(non_finite(
-                st,
-                "a triangle inverted (det F <= 0) or became non-finite",
-            ));
-        }
-    }
-    clock.lap(0);
-
-    // 2. joints
+    // 1. joints
     {
         let law = &model.joint_law;
         let (x, v) = (&st.x, &st.v);
@@ -268,15 +234,15 @@ fn step_inner(
             });
     }
     let just_broken: u32 = ws.part_joint.iter().sum();
-    clock.lap(1);
+    clock.lap(0);
 
-    // 3. contact detection
+    // 2. contact detection
     if st.contact_rebuild || st.contact_travel > 0.5 * model.contact_buffer || !ws.contact_ready {
         detect_contacts(model, st, ws);
     }
-    clock.lap(2);
+    clock.lap(1);
 
-    // 4. contact forces
+    // 3. contact forces
     let mut contact_friction_power = 0.0;
     if !st.contact_pairs.is_empty() {
         let law = model.contact_law;
@@ -315,9 +281,9 @@ fn step_inner(
             contact_friction_power += p[1];
         }
     }
-    clock.lap(3);
+    clock.lap(2);
 
-    // 5. platens
+    // 4. platens (forces into the per-platen-node slots)
     let (mut top, mut bottom) = (0.0, 0.0);
     let mut platen_friction_power = 0.0;
     if st.platens_enabled {
@@ -327,8 +293,9 @@ fn step_inner(
         for (i, &n) in model.platen_nodes.iter().enumerate() {
             let n = n as usize;
             let k = model.platen_stiffness[i];
-            let [px, py] = st.x[n];
-            let _ = px;
+            let pf = &mut ws.pf[i];
+            *pf = [0.0; 2];
+            let py = st.x[n][1];
             let vx = st.v[n][0];
             let tang = &mut st.platen_tangential[i];
             let d_top = py - y_top;
@@ -339,8 +306,8 @@ fn step_inner(
                     ft = (mu * fnorm).copysign(ft);
                 }
                 tang[0] = ft;
-                ws.f[n][0] += ft;
-                ws.f[n][1] -= fnorm;
+                pf[0] += ft;
+                pf[1] -= fnorm;
                 top += fnorm;
                 platen_friction_power -= ft * vx;
             } else {
@@ -354,94 +321,127 @@ fn step_inner(
                     ft = (mu * fnorm).copysign(ft);
                 }
                 tang[1] = ft;
-                ws.f[n][0] += ft;
-                ws.f[n][1] += fnorm;
+                pf[0] += ft;
+                pf[1] += fnorm;
                 bottom += fnorm;
                 platen_friction_power -= ft * vx;
             } else {
                 tang[1] = 0.0;
             }
         }
+    } else {
+        ws.pf.iter_mut().for_each(|f| *f = [0.0; 2]);
     }
     st.top_force = top;
     st.bottom_force = bottom;
     st.external_work += top * st.platen_velocity * dt;
-    clock.lap(4);
+    clock.lap(3);
 
-    // 6. integrate
+    // 5. triangles and integration, fused: a triangle's forces depend only on its own three
+    // nodes, which no other triangle touches
     {
         let alpha = model.mass_damping;
-        let (f, jf, cf) = (&ws.f, &ws.jf, &ws.cf);
+        let law = &model.triangle_law;
+        let (jf, cf, pf) = (&ws.jf, &ws.cf, &ws.pf);
         let (cs, cl) = (&ws.tri_contact_start, &ws.tri_contact_slots);
         let has_contact = !st.contact_pairs.is_empty();
         (
             st.x.par_chunks_mut(3 * CHUNK),
             st.v.par_chunks_mut(3 * CHUNK),
+            ws.f.par_chunks_mut(3 * CHUNK),
             ws.part_int.par_iter_mut(),
         )
             .into_par_iter()
             .enumerate()
-            .for_each(|(c, (xc, vc, part))| {
-                let n0 = 3 * c * CHUNK;
+            .for_each(|(c, (xc, vc, fc_tri, part))| {
+                let t0 = c * CHUNK;
                 let mut acc = IntPartial::default();
-                for k in 0..xc.len() {
-                    let n = n0 + k;
-                    let mut fj = [0.0; 2];
-                    for &s in &model.node_joint_slots[n] {
-                        if s != NONE {
-                            let q = jf[(s >> 2) as usize][(s & 3) as usize];
-                            fj[0] += q[0];
-                            fj[1] += q[1];
+                for lt in 0..xc.len() / 3 {
+                    let t = t0 + lt;
+                    let b = 3 * lt;
+                    let law_t = TriangleLaw {
+                        eta: model.tri_eta[t],
+                        ..*law
+                    };
+                    let r = triangle_forces(
+                        &law_t,
+                        &model.dm_inv[t],
+                        [xc[b], xc[b + 1], xc[b + 2]],
+                        [vc[b], vc[b + 1], vc[b + 2]],
+                    );
+                    acc.triangle_damping += r.damping_power;
+                    acc.bad |= r.jacobian.is_nan() || r.jacobian <= 0.0;
+                    let contact_slots = if has_contact {
+                        &cl[cs[t] as usize..cs[t + 1] as usize]
+                    } else {
+                        &cl[0..0]
+                    };
+                    for local in 0..3 {
+                        let k = b + local;
+                        let n = 3 * t + local;
+                        fc_tri[k] = r.forces[local];
+                        let mut fj = [0.0; 2];
+                        for &s in &model.node_joint_slots[n] {
+                            if s != NONE {
+                                let q = jf[(s >> 2) as usize][(s & 3) as usize];
+                                fj[0] += q[0];
+                                fj[1] += q[1];
+                            }
                         }
-                    }
-                    let mut fc = [0.0; 2];
-                    if has_contact {
-                        let t = n / 3;
-                        let local = n % 3;
-                        for &s in &cl[cs[t] as usize..cs[t + 1] as usize] {
+                        let mut fcon = [0.0; 2];
+                        for &s in contact_slots {
                             let q = cf[(s >> 1) as usize][3 * (s & 1) as usize + local];
-                            fc[0] += q[0];
-                            fc[1] += q[1];
+                            fcon[0] += q[0];
+                            fcon[1] += q[1];
                         }
+                        let mut fx = [
+                            r.forces[local][0] + fj[0] + fcon[0],
+                            r.forces[local][1] + fj[1] + fcon[1],
+                        ];
+                        let pi = model.node_platen[n];
+                        if pi != NONE {
+                            fx[0] += pf[pi as usize][0];
+                            fx[1] += pf[pi as usize][1];
+                        }
+                        let vel = &mut vc[k];
+                        if alpha > 0.0 {
+                            let m = model.mass[n];
+                            fx[0] -= alpha * m * vel[0];
+                            fx[1] -= alpha * m * vel[1];
+                            acc.mass_damping += alpha * m * (vel[0] * vel[0] + vel[1] * vel[1]);
+                        }
+                        let im = model.inv_mass[n] * dt;
+                        let v_old = *vel;
+                        vel[0] += im * fx[0];
+                        vel[1] += im * fx[1];
+                        let pos = &mut xc[k];
+                        pos[0] += dt * vel[0];
+                        pos[1] += dt * vel[1];
+                        // work of the forces at t_n over [t_n-1/2, t_n+1/2]: centred in time,
+                        // so it matches the potentials without a one-signed drift
+                        let va = [0.5 * (v_old[0] + vel[0]), 0.5 * (v_old[1] + vel[1])];
+                        acc.joints -= fj[0] * va[0] + fj[1] * va[1];
+                        acc.contacts -= fcon[0] * va[0] + fcon[1] * va[1];
+                        let s2 = vel[0] * vel[0] + vel[1] * vel[1];
+                        acc.bad |= !(s2.is_finite() && pos[0].is_finite() && pos[1].is_finite());
+                        acc.vmax2 = acc.vmax2.max(s2);
                     }
-                    let mut fx = [f[n][0] + fj[0] + fc[0], f[n][1] + fj[1] + fc[1]];
-                    let vel = &mut vc[k];
-                    if alpha > 0.0 {
-                        let m = model.mass[n];
-                        fx[0] -= alpha * m * vel[0];
-                        fx[1] -= alpha * m * vel[1];
-                        acc.mass_damping += alpha * m * (vel[0] * vel[0] + vel[1] * vel[1]);
-                    }
-                    let im = model.inv_mass[n] * dt;
-                    let v_old = *vel;
-                    vel[0] += im * fx[0];
-                    vel[1] += im * fx[1];
-                    let pos = &mut xc[k];
-                    pos[0] += dt * vel[0];
-                    pos[1] += dt * vel[1];
-                    // work of the forces at t_n over [t_n-1/2, t_n+1/2]: centred in time, so
-                    // it matches the potentials without a one-signed drift
-                    let va = [0.5 * (v_old[0] + vel[0]), 0.5 * (v_old[1] + vel[1])];
-                    acc.joints -= fj[0] * va[0] + fj[1] * va[1];
-                    acc.contacts -= fc[0] * va[0] + fc[1] * va[1];
-                    let s2 = vel[0] * vel[0] + vel[1] * vel[1];
-                    acc.bad |= !(s2.is_finite() && pos[0].is_finite() && pos[1].is_finite());
-                    acc.vmax2 = acc.vmax2.max(s2);
                 }
                 *part = acc;
             });
     }
     let mut vmax2: f64 = 0.0;
     let (mut joint_power, mut contact_power) = (0.0, 0.0);
+    let mut damping_power = 0.0;
     for p in &ws.part_int {
-        damping_power += p.mass_damping;
+        damping_power += p.mass_damping + p.triangle_damping;
         vmax2 = vmax2.max(p.vmax2);
         joint_power += p.joints;
         contact_power += p.contacts;
         if p.bad {
             return Err(non_finite(
                 st,
-                "a node position or velocity became non-finite",
+                "a triangle inverted (det F <= 0), or a node position or velocity became non-finite",
             ));
         }
     }
@@ -456,7 +456,6 @@ fn step_inner(
             st.v[n][1] = vy;
         }
     }
-    let _ = nt;
     st.damping_energy += damping_power * dt;
     // normal contact work: the contacts' total absorbed work (centred velocities) less
     // the friction part (counted per pair)
@@ -470,13 +469,13 @@ fn step_inner(
         None => st.time + dt,
     };
     st.steps += 1;
-    clock.lap(5);
+    clock.lap(4);
 
-    // 7. fracture
+    // 6. fracture
     if just_broken > 0 {
         fracture_update(model, st);
     }
-    clock.lap(6);
+    clock.lap(5);
     Ok(())
 }
 

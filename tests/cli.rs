@@ -262,13 +262,12 @@ fn unwritable_output_is_refused_naming_the_path() {
 // 9, 10. bench
 // ---------------------------------------------------------------------------------------
 
-const STAGES: [&str; 7] = [
-    "triangles",
+const STAGES: [&str; 6] = [
     "joints",
     "contact_detection",
     "contact_forces",
     "platens",
-    "integrate",
+    "triangles_integrate",
     "fracture",
 ];
 
