@@ -294,40 +294,16 @@ fn step_inner(
             let n = n as usize;
             let k = model.platen_stiffness[i];
             let pf = &mut ws.pf[i];
-            *pf = [0.0; 2];
             let py = st.x[n][1];
             let vx = st.v[n][0];
             let tang = &mut st.platen_tangential[i];
-            let d_top = py - y_top;
-            if d_top > 0.0 {
-                let fnorm = k * d_top;
-                let mut ft = tang[0] - k * vx * dt;
-                if ft.abs() > mu * fnorm {
-                    ft = (mu * fnorm).copysign(ft);
-                }
-                tang[0] = ft;
-                pf[0] += ft;
-                pf[1] -= fnorm;
-                top += fnorm;
-                platen_friction_power -= ft * vx;
-            } else {
-                tang[0] = 0.0;
-            }
-            let d_bot = y_bot - py;
-            if d_bot > 0.0 {
-                let fnorm = k * d_bot;
-                let mut ft = tang[1] - k * vx * dt;
-                if ft.abs() > mu * fnorm {
-                    ft = (mu * fnorm).copysign(ft);
-                }
-                tang[1] = ft;
-                pf[0] += ft;
-                pf[1] += fnorm;
-                bottom += fnorm;
-                platen_friction_power -= ft * vx;
-            } else {
-                tang[1] = 0.0;
-            }
+            // top platen pushes down (-y), bottom platen up (+y)
+            let (nt, ft_top) = platen_contact(k, py - y_top, vx, dt, mu, &mut tang[0]);
+            let (nb, ft_bot) = platen_contact(k, y_bot - py, vx, dt, mu, &mut tang[1]);
+            *pf = [ft_top + ft_bot, nb - nt];
+            top += nt;
+            bottom += nb;
+            platen_friction_power -= (ft_top + ft_bot) * vx;
         }
     } else {
         ws.pf.iter_mut().for_each(|f| *f = [0.0; 2]);
@@ -477,6 +453,24 @@ fn step_inner(
     }
     clock.lap(5);
     Ok(())
+}
+
+/// One node against one rigid platen: penetration `d` [m], node tangential velocity `vx`
+/// [m s-1], stored tangential force `tang` (updated): (normal force, tangential force)
+/// [N m-1], both 0 when not in contact.
+#[inline]
+fn platen_contact(k: f64, d: f64, vx: f64, dt: f64, mu: f64, tang: &mut f64) -> (f64, f64) {
+    if d <= 0.0 {
+        *tang = 0.0;
+        return (0.0, 0.0);
+    }
+    let fnorm = k * d;
+    let mut ft = *tang - k * vx * dt;
+    if ft.abs() > mu * fnorm {
+        ft = (mu * fnorm).copysign(ft);
+    }
+    *tang = ft;
+    (fnorm, ft)
 }
 
 fn non_finite(st: &State, what: &str) -> SolverError {

@@ -141,18 +141,50 @@ fn brazilian_disc_splits_along_loaded_diameter_in_tension() {
     );
 }
 
-/// The Brazilian strength 2P/(pi D) of the coarse disc is within 15 % of f_t.
+/// The Brazilian strength 2P/(pi D) of the coarse disc (h = 2.5 mm).
+///
+/// G_I is calibrated at the seed's h = 1 mm (next test). At 2.5 mm the cohesive zone
+/// (E G_I / f_t^2 = 16 mm) spans only a few elements and the disc is stronger: measured
+/// 11.3 MPa, +23 % on f_t = 9.2 MPa. Bound: above f_t and within 25 %.
 #[test]
-fn brazilian_tensile_strength_near_ft() {
+fn brazilian_tensile_strength_coarse() {
     let (_, out, _) = brazilian_run();
     let ft = out
         .summary
         .tensile_strength_pa
         .expect("disc tensile strength");
+    eprintln!("brazilian h = 2.5 mm: 2P/(pi D) = {:.3} MPa", ft * 1e-6);
+    assert!(
+        ft > F_T && ft <= 1.25 * F_T,
+        "Brazilian tensile strength {:.3} MPa not in (9.2, 11.5] MPa",
+        ft * 1e-6
+    );
+}
+
+/// At the seed's h = 1 mm the Brazilian strength 2P/(pi D) is within 15 % of the measured
+/// f_t = 9.2 MPa (measured 9.81 MPa; the seed simulated 9.9 MPa). About 50 s on 2 cores.
+#[test]
+fn brazilian_tensile_strength_1mm_within_15_percent() {
+    let case = load("brazilian.toml");
+    let (_, out, _) = run_case(&case, 1e-3);
+    let ft = out
+        .summary
+        .tensile_strength_pa
+        .expect("disc tensile strength");
+    eprintln!(
+        "brazilian h = 1 mm: 2P/(pi D) = {:.3} MPa, broken {:?}",
+        ft * 1e-6,
+        out.summary.broken_joints
+    );
+    assert_eq!(out.reason, StopReason::PostPeak, "the disc must fail");
     assert!(
         (ft - F_T).abs() <= 0.15 * F_T,
         "Brazilian tensile strength {:.3} MPa not within 15 % of 9.2 MPa",
         ft * 1e-6
+    );
+    assert!(
+        out.summary.broken_joints.tensile > out.summary.broken_joints.shear,
+        "the disc splits in tension"
     );
 }
 
