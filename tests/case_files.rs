@@ -106,7 +106,13 @@ fn shipped_cases_load_and_validate() {
     assert_eq!(ucs.loading.stop.post_peak_fraction, Some(0.5));
     assert_eq!(ucs.loading.stop.end_axial_strain, Some(0.01));
     assert_eq!(ucs.loading.stop.end_time, None);
-    assert_eq!(ucs.solver, SolverSpec::default());
+    assert_eq!(
+        ucs.solver,
+        SolverSpec {
+            platen_penalty: 10.0 * ucs.material.youngs_modulus,
+            ..SolverSpec::default()
+        }
+    );
 
     let bd = Case::load(&case_path("brazilian.toml")).expect("brazilian.toml loads");
     assert_eq!(bd.geometry.outline(), Outline::Disc { radius: 0.0254 });
