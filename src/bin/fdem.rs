@@ -321,8 +321,8 @@ fn print_summary(s: &Summary, out: &Path) {
     );
     println!("energy balance error:  {:.3e}", s.energy_balance_error);
     println!(
-        "model:                 {} triangles, {} joints, dt = {:e} s",
-        s.triangles, s.joints, s.dt_s
+        "model:                 {} triangles, {} joints, h = {:e} m, dt = {:e} s",
+        s.triangles, s.joints, s.element_size_m, s.dt_s
     );
     println!(
         "wall time:             {:.2} s for {} steps ({} threads), {:.3e} triangle-steps/s",
