@@ -246,16 +246,24 @@ impl Solver {
 
     /// One step of the stable size.
     pub fn step(&mut self) -> Result<(), SolverError> {
+        self.check_state()?;
         let dt = self.model.dt;
         self.step_dt(dt)
     }
 
-    fn step_dt(&mut self, dt: f64) -> Result<(), SolverError> {
-        if self.state.x.len() != self.model.n_nodes() {
-            self.state
-                .fits(&self.model)
-                .map_err(SolverError::StateMismatch)?;
+    /// Refuse a state whose arrays no longer fit the model (after `state_mut`), and
+    /// resize the contact slots if the pair list was changed from outside.
+    fn check_state(&mut self) -> Result<(), SolverError> {
+        self.state
+            .fits(&self.model)
+            .map_err(SolverError::StateMismatch)?;
+        if self.work.contact_ready && self.work.cf.len() != self.state.contact_pairs.len() {
+            step::rebuild_contact_slots(&self.model, &self.state, &mut self.work);
         }
+        Ok(())
+    }
+
+    fn step_dt(&mut self, dt: f64) -> Result<(), SolverError> {
         step::step(&self.model, &mut self.state, &mut self.work, dt)
     }
 
@@ -280,6 +288,7 @@ impl Solver {
         }
         let n = n as u64;
         let dt = span / n as f64;
+        self.check_state()?;
         self.backup.clone_from(&self.state);
         for i in 0..n {
             if i + 1 == n {
