@@ -112,8 +112,6 @@ pub struct ContactLaw {
 pub struct PairSide {
     /// forces on the contactor's 3 nodes then the target's 3 nodes [N m-1]
     pub forces: [[f64; 2]; 6],
-    /// power absorbed by the normal penalty [W m-1]
-    pub normal_power: f64,
     /// power dissipated (absorbed) by friction [W m-1]
     pub friction_power: f64,
 }
@@ -183,7 +181,6 @@ pub fn contact_side(
             out.forces[3 + i][0] -= l * f[0];
             out.forces[3 + i][1] -= l * f[1];
         }
-        out.normal_power += fnorm * (vrel[0] * n_out[0] + vrel[1] * n_out[1]);
         out.friction_power -= ft * vt_rel;
     }
     out

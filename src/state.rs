@@ -69,8 +69,6 @@ pub struct State {
     pub damping_energy: f64,
     pub friction_energy: f64,
     pub contact_work: f64,
-    /// work absorbed by joints that have broken (sum of their `joint_work`) [J m-1]
-    pub broken_joint_work: f64,
     /// work absorbed by all joints, with time-centred velocities [J m-1]
     pub joint_work_total: f64,
     pub constraints: Vec<NodeConstraint>,
@@ -111,7 +109,6 @@ impl State {
             damping_energy: 0.0,
             friction_energy: 0.0,
             contact_work: 0.0,
-            broken_joint_work: 0.0,
             joint_work_total: 0.0,
             constraints: Vec::new(),
         }

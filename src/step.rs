@@ -66,7 +66,7 @@ pub struct Workspace {
     new_pairs: Vec<[u32; 2]>,
     new_tangential: Vec<[f64; 6]>,
     part_joint: Vec<u32>,
-    part_contact: Vec<[f64; 2]>,
+    part_contact: Vec<f64>,
     part_int: Vec<IntPartial>,
     /// the contact slots and CSR match `State::contact_pairs`
     pub contact_ready: bool,
@@ -257,7 +257,7 @@ fn step_inner(
             .enumerate()
             .for_each(|(c, (cf, tang, part))| {
                 let p0 = c * CHUNK;
-                let mut acc = [0.0; 2];
+                let mut friction = 0.0;
                 for k in 0..cf.len() {
                     let [i, j] = pairs[p0 + k];
                     let (i, j) = (i as usize, j as usize);
@@ -272,13 +272,12 @@ fn step_inner(
                         &mut tang[k],
                     );
                     cf[k] = out.0;
-                    acc[0] += out.1;
-                    acc[1] += out.2;
+                    friction += out.1;
                 }
-                *part = acc;
+                *part = friction;
             });
         for p in &ws.part_contact {
-            contact_friction_power += p[1];
+            contact_friction_power += p;
         }
     }
     clock.lap(2);
@@ -481,7 +480,7 @@ fn non_finite(st: &State, what: &str) -> SolverError {
     }
 }
 
-/// Both sides of one contact pair: (forces on i's nodes then j's, normal power, friction power).
+/// Both sides of one contact pair: (forces on i's nodes then j's, friction power).
 #[inline]
 fn pair_forces(
     law: &ContactLaw,
@@ -491,7 +490,7 @@ fn pair_forces(
     xj: &[[f64; 2]; 3],
     vj: &[[f64; 2]; 3],
     tang: &mut [f64; 6],
-) -> ([[f64; 2]; 6], f64, f64) {
+) -> ([[f64; 2]; 6], f64) {
     let bbox = |x: &[[f64; 2]; 3]| {
         [
             x[0][0].min(x[1][0]).min(x[2][0]),
@@ -503,11 +502,11 @@ fn pair_forces(
     let (a, b) = (bbox(xi), bbox(xj));
     if !(a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]) {
         *tang = [0.0; 6];
-        return ([[0.0; 2]; 6], 0.0, 0.0);
+        return ([[0.0; 2]; 6], 0.0);
     }
     let (Some(bi), Some(bj)) = (Barycentric::new(xi), Barycentric::new(xj)) else {
         *tang = [0.0; 6];
-        return ([[0.0; 2]; 6], 0.0, 0.0);
+        return ([[0.0; 2]; 6], 0.0);
     };
     let mut ti = [tang[0], tang[1], tang[2]];
     let mut tj = [tang[3], tang[4], tang[5]];
@@ -525,11 +524,7 @@ fn pair_forces(
             sa.forces[3 + k][1] + sb.forces[k][1],
         ];
     }
-    (
-        f,
-        sa.normal_power + sb.normal_power,
-        sa.friction_power + sb.friction_power,
-    )
+    (f, sa.friction_power + sb.friction_power)
 }
 
 /// Broad phase: candidate pairs of free-edge triangles whose buffered boxes overlap and
@@ -600,7 +595,7 @@ pub fn rebuild_contact_slots(model: &Model, st: &State, ws: &mut Workspace) {
     ws.cf.clear();
     ws.cf.resize(np, [[0.0; 2]; 6]);
     ws.part_contact.clear();
-    ws.part_contact.resize(np.div_ceil(CHUNK), [0.0; 2]);
+    ws.part_contact.resize(np.div_ceil(CHUNK), 0.0);
     ws.tri_contact_start.clear();
     ws.tri_contact_start.resize(nt + 1, 0);
     for p in &st.contact_pairs {
@@ -653,7 +648,6 @@ fn fracture_update(model: &Model, st: &mut State) {
             st.broken.mixed += 1;
             st.crack_length.mixed += len;
         }
-        st.broken_joint_work += st.joint_work[j];
         st.events.push(BreakEvent {
             time: st.time,
             x: mx,
