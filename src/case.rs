@@ -232,13 +232,85 @@ impl Default for SolverSpec {
 pub struct OutputSpec {
     /// interval of the scalar series [s]; 0 = automatic (about 2000 samples to the stop rule)
     pub series_interval: f64,
+    /// write `result.nc` (NetCDF-4, UGRID) beside `summary.json`
+    pub netcdf: bool,
+    /// interval of the field frames in `result.nc` [s]; 0 = automatic (about 100 frames to
+    /// the estimated stop time); frames are taken at series samples
+    pub frame_interval: f64,
+    /// which fields the frames hold (see [`FIELD_NAMES`])
+    pub fields: Vec<String>,
+    /// floating-point width of the fields: "f32" or "f64" (time and series are always f64)
+    pub precision: String,
+    /// deflate level of the NetCDF variables, 0 (off) to 9
+    pub deflate_level: u32,
 }
+
+/// The field names `output.fields` accepts.
+pub const FIELD_NAMES: [&str; 9] = [
+    "displacement",
+    "velocity",
+    "stress",
+    "principal_stress",
+    "fragment",
+    "damage",
+    "damage_type",
+    "broken",
+    "break_time",
+];
 
 impl Default for OutputSpec {
     fn default() -> Self {
         OutputSpec {
             series_interval: 0.0,
+            netcdf: true,
+            frame_interval: 0.0,
+            fields: FIELD_NAMES.iter().map(|s| s.to_string()).collect(),
+            precision: "f32".into(),
+            deflate_level: 1,
         }
+    }
+}
+
+impl OutputSpec {
+    /// The first problem with these options as (dotted key, message), if any.
+    pub fn problem(&self) -> Option<(&'static str, String)> {
+        let finite_nonneg = |x: f64| x.is_finite() && x >= 0.0;
+        if !finite_nonneg(self.series_interval) {
+            return Some((
+                "output.series_interval",
+                format!("must be finite and >= 0, got {}", self.series_interval),
+            ));
+        }
+        if !finite_nonneg(self.frame_interval) {
+            return Some((
+                "output.frame_interval",
+                format!("must be finite and >= 0, got {}", self.frame_interval),
+            ));
+        }
+        if let Some(f) = self.fields.iter().find(|f| !FIELD_NAMES.contains(&f.as_str())) {
+            return Some((
+                "output.fields",
+                format!("unknown field {f:?}; the fields are {}", FIELD_NAMES.join(", ")),
+            ));
+        }
+        if self.precision != "f32" && self.precision != "f64" {
+            return Some((
+                "output.precision",
+                format!("must be \"f32\" or \"f64\", got {:?}", self.precision),
+            ));
+        }
+        if self.deflate_level > 9 {
+            return Some((
+                "output.deflate_level",
+                format!("must be 0 to 9, got {}", self.deflate_level),
+            ));
+        }
+        None
+    }
+
+    /// Whether the frames hold field `name`.
+    pub fn has_field(&self, name: &str) -> bool {
+        self.fields.iter().any(|f| f == name)
     }
 }
 
@@ -459,7 +531,9 @@ impl Case {
         positive("mesh.element_size", self.mesh.element_size)?;
         self.validate_loading()?;
         self.validate_solver()?;
-        non_negative("output.series_interval", self.output.series_interval)?;
+        if let Some((key, message)) = self.output.problem() {
+            return Err(Invalid::new(key, message));
+        }
         self.fracture_energy_problem(self.mesh.element_size)
     }
 

@@ -80,6 +80,45 @@ pub fn triangle_stresses(model: &Model, st: &State) -> Vec<[f64; 3]> {
         .collect()
 }
 
+/// Fragments: the number of connected pieces of triangles held together by unbroken
+/// joints, and the fragment of every triangle, numbered 0.. in order of each fragment's
+/// first triangle. Union-find with path halving over the joints, O(joints).
+pub fn fragments(model: &Model, st: &State) -> (usize, Vec<u32>) {
+    let n = model.n_triangles();
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn root(parent: &mut [u32], mut i: u32) -> u32 {
+        while parent[i as usize] != i {
+            let p = parent[parent[i as usize] as usize];
+            parent[i as usize] = p;
+            i = p;
+        }
+        i
+    }
+    for (j, topo) in model.joints.iter().enumerate() {
+        if st.joint_status[j] == crate::state::BROKEN {
+            continue;
+        }
+        let a = root(&mut parent, topo.tris[0]);
+        let b = root(&mut parent, topo.tris[1]);
+        if a != b {
+            // the smaller index becomes the root, so roots are first triangles
+            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+            parent[hi as usize] = lo;
+        }
+    }
+    let mut ids = vec![u32::MAX; n];
+    let mut count = 0usize;
+    for t in 0..n {
+        let r = root(&mut parent, t as u32) as usize;
+        if ids[r] == u32::MAX {
+            ids[r] = count as u32;
+            count += 1;
+        }
+        ids[t] = ids[r];
+    }
+    (count, ids)
+}
+
 /// Heap bytes of a state.
 pub fn state_bytes(st: &State) -> usize {
     use std::mem::size_of_val;

@@ -9,6 +9,7 @@ pub mod joint;
 pub mod mesh;
 pub mod meshutil;
 pub mod model;
+pub mod output;
 pub mod run;
 pub mod solver;
 pub mod state;

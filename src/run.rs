@@ -42,7 +42,12 @@ pub const POST_PEAK_FALLING_SAMPLES: usize = 5;
 pub const SERIES_HEADER: &str = "time_s,platen_displacement_m,axial_force_n_per_m,\
 axial_stress_pa,axial_strain,broken_tensile,broken_shear,broken_mixed,damaged_joints,\
 kinetic_energy_j_per_m,elastic_energy_j_per_m,fracture_energy_j_per_m,\
-friction_energy_j_per_m,damping_energy_j_per_m,external_work_j_per_m";
+friction_energy_j_per_m,damping_energy_j_per_m,external_work_j_per_m,\
+crack_length_tensile_m,crack_length_shear_m,crack_length_mixed_m,fragments,\
+platen_velocity_m_per_s,platen_friction,steps";
+
+/// Columns of `series.csv`.
+pub const SERIES_COLUMNS: usize = 22;
 
 /// Errors of the run driver.
 #[derive(Debug, thiserror::Error)]
@@ -64,6 +69,14 @@ pub enum RunError {
         path: PathBuf,
         #[source]
         source: std::io::Error,
+    },
+    /// The sample callback (an output writer) failed; `partial` holds everything computed
+    /// up to and including the sample it failed on (stop reason
+    /// [`StopReason::OutputError`]).
+    #[error("output failed: {message}")]
+    Output {
+        message: String,
+        partial: Box<RunOutcome>,
     },
     /// A series file could not be parsed.
     #[error("{path}:{line}: {message}")]
@@ -99,6 +112,8 @@ pub enum StopReason {
     StepLimit,
     /// the solver returned an error
     SolverError,
+    /// writing the output failed
+    OutputError,
 }
 
 impl StopReason {
@@ -110,6 +125,7 @@ impl StopReason {
             StopReason::Interrupted => "interrupted",
             StopReason::StepLimit => "step_limit",
             StopReason::SolverError => "solver_error",
+            StopReason::OutputError => "output_error",
         }
     }
 }
@@ -149,6 +165,17 @@ pub struct SeriesRow {
     pub damping: f64,
     /// work of the platens [J m-1]
     pub external_work: f64,
+    /// summed reference length of broken joints by damage type class [m]
+    pub crack_length_tensile: f64,
+    pub crack_length_shear: f64,
+    pub crack_length_mixed: f64,
+    /// connected pieces held together by unbroken joints
+    pub fragments: usize,
+    /// inputs held over the last step [m s-1], [1]
+    pub platen_velocity: f64,
+    pub platen_friction: f64,
+    /// solver steps so far
+    pub steps: u64,
 }
 
 impl SeriesRow {
@@ -169,6 +196,13 @@ impl SeriesRow {
             friction: en.friction,
             damping: en.damping,
             external_work: en.external_work,
+            crack_length_tensile: obs.crack_length.tensile,
+            crack_length_shear: obs.crack_length.shear,
+            crack_length_mixed: obs.crack_length.mixed,
+            fragments: obs.fragments,
+            platen_velocity: obs.platen_velocity,
+            platen_friction: obs.platen_friction,
+            steps: obs.steps,
         }
     }
 
@@ -607,29 +641,30 @@ impl Model for Solver {
 ///
 /// Sets the platen inputs from the case, records a row at the current time and then one per
 /// sample interval (advancing with `advance_to`, landing exactly on each sample time and on
-/// the end time), calls `on_sample` for every row, and stops on the first of: end time
-/// reached, end axial strain reached, post-peak drop (see [`PostPeakDetector`]), the stop
-/// flag, or more than `opts.max_steps` steps. Must be called inside the rayon pool the
-/// solver should use.
+/// the end time), calls `on_sample` with the solver for every row, and stops on the first
+/// of: end time reached, end axial strain reached, post-peak drop (see
+/// [`PostPeakDetector`]), the stop flag, or more than `opts.max_steps` steps. Must be
+/// called inside the rayon pool the solver should use.
 ///
 /// On a solver error, returns [`RunError::Solver`] with the outcome up to the last good
-/// sample.
+/// sample; when `on_sample` returns an error (an output that cannot be written), returns
+/// [`RunError::Output`] with the outcome up to that sample.
 pub fn run(
     solver: &mut Solver,
     case: &Case,
     opts: &RunOptions,
-    on_sample: &mut dyn FnMut(&SeriesRow, &Observables),
+    on_sample: &mut dyn FnMut(&Solver, &SeriesRow, &Observables) -> Result<(), String>,
 ) -> Result<RunOutcome, RunError> {
     let info = ModelInfo::of(solver);
     run_model(solver, &info, case, opts, on_sample)
 }
 
-fn run_model(
-    model: &mut dyn Model,
+fn run_model<M: Model>(
+    model: &mut M,
     info: &ModelInfo,
     case: &Case,
     opts: &RunOptions,
-    on_sample: &mut dyn FnMut(&SeriesRow, &Observables),
+    on_sample: &mut dyn FnMut(&M, &SeriesRow, &Observables) -> Result<(), String>,
 ) -> Result<RunOutcome, RunError> {
     let interval = sample_interval(case, opts.series_interval)?;
     let stop = &case.loading.stop;
@@ -667,8 +702,13 @@ fn run_model(
         });
     }
     let row0 = SeriesRow::new(&obs0, &en0);
-    on_sample(&row0, &obs0);
     series.push(row0);
+    if let Err(message) = on_sample(model, &row0, &obs0) {
+        return Err(RunError::Output {
+            message,
+            partial: Box::new(finish(series, StopReason::OutputError, en0, 0)),
+        });
+    }
     let mut detector = PostPeakDetector::new(stop.post_peak_fraction, start);
     detector.observe(&row0);
     let mut energies = en0;
@@ -704,8 +744,13 @@ fn run_model(
         energies = model.energies();
         steps = obs.steps.saturating_sub(start_steps);
         let row = SeriesRow::new(&obs, &energies);
-        on_sample(&row, &obs);
         series.push(row);
+        if let Err(message) = on_sample(model, &row, &obs) {
+            return Err(RunError::Output {
+                message,
+                partial: Box::new(finish(series, StopReason::OutputError, energies, steps)),
+            });
+        }
         let post_peak = detector.observe(&row);
 
         if at_end {
@@ -749,6 +794,13 @@ fn row_to_csv(r: &SeriesRow) -> String {
         fmt_f64(r.friction),
         fmt_f64(r.damping),
         fmt_f64(r.external_work),
+        fmt_f64(r.crack_length_tensile),
+        fmt_f64(r.crack_length_shear),
+        fmt_f64(r.crack_length_mixed),
+        r.fragments.to_string(),
+        fmt_f64(r.platen_velocity),
+        fmt_f64(r.platen_friction),
+        r.steps.to_string(),
     ]
     .join(",")
 }
@@ -820,8 +872,11 @@ pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
             continue;
         }
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != 15 {
-            return Err(perr(n, format!("expected 15 fields, got {}", fields.len())));
+        if fields.len() != SERIES_COLUMNS {
+            return Err(perr(
+                n,
+                format!("expected {SERIES_COLUMNS} fields, got {}", fields.len()),
+            ));
         }
         let f = |j: usize| {
             fields[j]
@@ -849,6 +904,15 @@ pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
             friction: f(12)?,
             damping: f(13)?,
             external_work: f(14)?,
+            crack_length_tensile: f(15)?,
+            crack_length_shear: f(16)?,
+            crack_length_mixed: f(17)?,
+            fragments: u(18)?,
+            platen_velocity: f(19)?,
+            platen_friction: f(20)?,
+            steps: fields[21]
+                .parse::<u64>()
+                .map_err(|e| perr(n, format!("field 22: {e}")))?,
         });
     }
     Ok(rows)
@@ -1409,7 +1473,10 @@ mod tests {
         };
         let mut fake = Fake::new();
         let mut seen = 0;
-        let out = run_model(&mut fake, &info(), &case, &opts, &mut |_, _| seen += 1).expect("run");
+        let out = run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| {
+            seen += 1;
+            Ok(())
+        }).expect("run");
         assert_eq!(out.reason, StopReason::EndTime);
         let times: Vec<f64> = out.series.iter().map(|r| r.time).collect();
         assert_eq!(times.len(), 5);
@@ -1437,7 +1504,7 @@ mod tests {
             &info(),
             &case,
             &RunOptions::default(),
-            &mut |_, _| {},
+            &mut |_, _, _| Ok(()),
         )
         .expect("run");
         assert_eq!(out.reason, StopReason::EndAxialStrain);
@@ -1462,7 +1529,7 @@ mod tests {
             ..RunOptions::default()
         };
         let mut fake = Fake::new();
-        let out = run_model(&mut fake, &info(), &case, &opts, &mut |_, _| {}).expect("run");
+        let out = run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| Ok(())).expect("run");
         assert_eq!(out.reason, StopReason::PostPeak);
         let s = &out.summary;
         // peak 100 MPa at strain 2e-3 (t = 2e-3 s); half of it at strain 2.5e-3
@@ -1487,11 +1554,12 @@ mod tests {
         let flag = opts.stop.clone();
         let mut fake = Fake::new();
         let mut n = 0;
-        let out = run_model(&mut fake, &info(), &case, &opts, &mut |_, _| {
+        let out = run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| {
             n += 1;
             if n == 10 {
                 flag.store(true, Ordering::SeqCst);
             }
+            Ok(())
         })
         .expect("run");
         assert_eq!(out.reason, StopReason::Interrupted);
@@ -1513,7 +1581,7 @@ mod tests {
             ..RunOptions::default()
         };
         let mut fake = Fake::new();
-        let out = run_model(&mut fake, &info(), &case, &opts, &mut |_, _| {}).expect("run");
+        let out = run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| Ok(())).expect("run");
         assert_eq!(out.reason, StopReason::StepLimit);
         assert!(fake.steps > 100);
     }
@@ -1534,7 +1602,7 @@ mod tests {
         let mut fake = Fake::new();
         fake.fail_after = Some(5.5e-4);
         let err =
-            run_model(&mut fake, &info(), &case, &opts, &mut |_, _| {}).expect_err("must fail");
+            run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| Ok(())).expect_err("must fail");
         let msg = err.to_string();
         assert!(msg.contains("non-finite"), "{msg}");
         match err {

@@ -64,6 +64,11 @@ pub struct Observables {
     pub crack_length: CrackLengths,
     /// joints (intact or broken) whose damage reached the damaged threshold (default 0.1)
     pub damaged_joints: usize,
+    /// connected pieces of triangles held together by unbroken joints
+    pub fragments: usize,
+    /// the inputs held over the last step: platen velocity [m s-1] and friction [1]
+    pub platen_velocity: f64,
+    pub platen_friction: f64,
 }
 
 /// Energy bookkeeping per unit thickness [J m-1].
@@ -325,6 +330,9 @@ impl Solver {
             broken: st.broken,
             crack_length: st.crack_length,
             damaged_joints: damaged,
+            fragments: crate::energy::fragments(m, st).0,
+            platen_velocity: st.platen_velocity,
+            platen_friction: st.platen_friction,
         }
     }
 
@@ -335,6 +343,14 @@ impl Solver {
     /// every joint broken so far, in order of breakage
     pub fn break_events(&self) -> &[BreakEvent] {
         &self.state.events
+    }
+
+    /// The fragment of every triangle (numbered 0.. in order of each fragment's first
+    /// triangle) and the number of fragments: connected pieces of triangles held together
+    /// by unbroken joints.
+    pub fn fragments(&self) -> (Vec<u32>, usize) {
+        let (n, ids) = crate::energy::fragments(&self.model, &self.state);
+        (ids, n)
     }
 
     /// Cauchy stress (xx, yy, xy) of every triangle [Pa].

@@ -386,6 +386,42 @@ fn bad_inputs() -> Vec<Bad> {
         ">= 0",
     );
 
+    let t = format!("{BASE}\n[output]\nframe_interval = -1e-6\n");
+    add(
+        "negative frame interval",
+        t.clone(),
+        "output.frame_interval",
+        line_starting(&t, "frame_interval", 0),
+        ">= 0",
+    );
+
+    let t = format!("{BASE}\n[output]\nfields = [\"stress\", \"strain\"]\n");
+    add(
+        "unknown field",
+        t.clone(),
+        "output.fields",
+        line_starting(&t, "fields", 0),
+        "unknown field \"strain\"",
+    );
+
+    let t = format!("{BASE}\n[output]\nprecision = \"f16\"\n");
+    add(
+        "bad precision",
+        t.clone(),
+        "output.precision",
+        line_starting(&t, "precision", 0),
+        "\"f32\" or \"f64\"",
+    );
+
+    let t = format!("{BASE}\n[output]\ndeflate_level = 12\n");
+    add(
+        "deflate level too high",
+        t.clone(),
+        "output.deflate_level",
+        line_starting(&t, "deflate_level", 0),
+        "0 to 9",
+    );
+
     // Flaws written as an inline array of inline tables, on separate lines.
     let t = replace(
         BASE,

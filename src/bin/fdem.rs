@@ -8,6 +8,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use fdem::case::Case;
 use fdem::run::{self, progress_fraction, RunError, RunOptions, SeriesWriter, StopReason, Summary};
+use fdem::output::{CaseSource, ResultOptions, ResultWriter};
 use fdem::solver::Solver;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -25,7 +26,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Run a case to its stop rule; writes DIR/series.csv and DIR/summary.json.
+    /// Run a case to its stop rule; writes DIR/series.csv, DIR/summary.json and
+    /// DIR/result.nc (NetCDF-4, UGRID).
     Run(RunArgs),
     /// Time the solver step: triangle-steps per second, stage times, memory per triangle.
     Bench(BenchArgs),
@@ -52,6 +54,22 @@ struct RunArgs {
     /// write the solver state at the end to FILE (for `fdem bench --state FILE`)
     #[arg(long, value_name = "FILE")]
     save_state: Option<PathBuf>,
+    /// do not write DIR/result.nc
+    #[arg(long)]
+    no_netcdf: bool,
+    /// interval of the field frames in result.nc [s] (0 = about 100 frames)
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    frame_interval: Option<f64>,
+    /// fields of the frames, comma separated (displacement, velocity, stress,
+    /// principal_stress, fragment, damage, damage_type, broken, break_time)
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    fields: Option<Vec<String>>,
+    /// floating-point width of the fields: f32 or f64
+    #[arg(long, value_name = "P")]
+    precision: Option<String>,
+    /// deflate level of result.nc, 0 (off) to 9
+    #[arg(long, value_name = "N")]
+    deflate: Option<u32>,
 }
 
 #[derive(Args, Debug)]
@@ -153,8 +171,39 @@ fn default_out_dir(case: &Path) -> PathBuf {
     Path::new("out").join(stem)
 }
 
+/// Apply the output options of the command line to the case and check them.
+fn apply_output_args(case: &mut Case, a: &RunArgs) -> Result<()> {
+    let o = &mut case.output;
+    if a.no_netcdf {
+        o.netcdf = false;
+    }
+    if let Some(x) = a.frame_interval {
+        o.frame_interval = x;
+    }
+    if let Some(f) = &a.fields {
+        o.fields = f.iter().map(|s| s.trim().to_string()).collect();
+    }
+    if let Some(p) = &a.precision {
+        o.precision = p.clone();
+    }
+    if let Some(d) = a.deflate {
+        o.deflate_level = d;
+    }
+    if let Some((key, message)) = o.problem() {
+        let flag = key.trim_start_matches("output.").replace('_', "-");
+        let flag = match flag.as_str() {
+            "deflate-level" => "deflate".to_string(),
+            f => f.to_string(),
+        };
+        bail!("--{flag} (case key {key}) {message}");
+    }
+    Ok(())
+}
+
 fn cmd_run(a: RunArgs) -> Result<()> {
-    let case = case_from_args(&a.case, a.element_size)?;
+    let mut case = case_from_args(&a.case, a.element_size)?;
+    apply_output_args(&mut case, &a)?;
+    let case_text = std::fs::read_to_string(&a.case).unwrap_or_default();
     let out = a.out.clone().unwrap_or_else(|| default_out_dir(&a.case));
     // outputs first: an unwritable directory fails before any meshing or stepping
     std::fs::create_dir_all(&out)
@@ -196,16 +245,37 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             );
         }
 
+        let mut result_nc = if case.output.netcdf {
+            let interval = run::sample_interval(&case, opts.series_interval)?;
+            let ropts =
+                ResultOptions::for_case(&case, interval, run::estimated_stop_time(&case));
+            let source = CaseSource {
+                path: a.case.display().to_string(),
+                text: case_text.clone(),
+            };
+            Some(ResultWriter::create(
+                &out.join("result.nc"),
+                &solver,
+                ropts,
+                &source,
+            )?)
+        } else {
+            None
+        };
+
         let bar = progress_bar(a.quiet);
         let started = Instant::now();
         let mut write_error: Option<RunError> = None;
-        let result = run::run(&mut solver, &case, &opts, &mut |row, obs| {
+        let result = run::run(&mut solver, &case, &opts, &mut |solver, row, obs| {
             if write_error.is_none() {
                 if let Err(e) = writer.write_row(row) {
                     write_error = Some(e);
                     // no point simulating what cannot be recorded
                     stop.store(true, Ordering::SeqCst);
                 }
+            }
+            if let Some(w) = result_nc.as_mut() {
+                w.sample(solver, row).map_err(|e| e.to_string())?;
             }
             let secs = started.elapsed().as_secs_f64();
             let rate = if secs > 0.0 {
@@ -224,15 +294,46 @@ fn cmd_run(a: RunArgs) -> Result<()> {
                 obs.broken.total(),
                 rate
             ));
+            Ok(())
         });
         bar.finish_and_clear();
 
-        let (outcome, solver_error) = match result {
-            Ok(o) => (o, None),
-            Err(RunError::Solver { source, partial }) => (*partial, Some(source)),
+        let (outcome, solver_error, output_error) = match result {
+            Ok(o) => (o, None, None),
+            Err(RunError::Solver { source, partial }) => (*partial, Some(source), None),
+            Err(RunError::Output { message, partial }) => (*partial, None, Some(message)),
             Err(e) => return Err(e.into()),
         };
         run::write_summary_json(&summary_path, &outcome.summary)?;
+        if let Some(message) = output_error {
+            // the writer has stopped; what it synced stays readable
+            drop(result_nc.take());
+            print_summary(&outcome.summary, &out);
+            bail!(
+                "{message}; the run stopped at t = {:e} s, and the series, the summary and \
+                 the frames written so far are in {}",
+                outcome.summary.end_time_s,
+                out.display()
+            );
+        }
+        if let Some(w) = result_nc.take() {
+            let path = w.path().to_path_buf();
+            let stats = w.finish(&solver, Some(&outcome.summary))?;
+            if !a.quiet {
+                eprintln!(
+                    "result: {} ({:.1} MB, {} frames, {} series rows, {} events; writer busy \
+                     {:.2} s, capture {:.2} s, waiting {:.2} s)",
+                    path.display(),
+                    stats.file_bytes as f64 / 1e6,
+                    stats.frames,
+                    stats.series_rows,
+                    stats.events,
+                    stats.write_seconds,
+                    stats.capture_seconds,
+                    stats.blocked_seconds
+                );
+            }
+        }
         if let Some(e) = write_error {
             return Err(anyhow::Error::new(e).context("cannot write the series"));
         }
