@@ -287,10 +287,17 @@ impl OutputSpec {
                 format!("must be finite and >= 0, got {}", self.frame_interval),
             ));
         }
-        if let Some(f) = self.fields.iter().find(|f| !FIELD_NAMES.contains(&f.as_str())) {
+        if let Some(f) = self
+            .fields
+            .iter()
+            .find(|f| !FIELD_NAMES.contains(&f.as_str()))
+        {
             return Some((
                 "output.fields",
-                format!("unknown field {f:?}; the fields are {}", FIELD_NAMES.join(", ")),
+                format!(
+                    "unknown field {f:?}; the fields are {}",
+                    FIELD_NAMES.join(", ")
+                ),
             ));
         }
         if self.precision != "f32" && self.precision != "f64" {

@@ -166,9 +166,9 @@ pub struct SampleInfo {
 
 /// Decides which samples become frames, and keeps frame times increasing although the
 /// peak is only known after the fact: the running peak's frame and every frame after it
-/// are held back until the stress falls below 90 % of the peak (or a higher peak, the end,
-/// or [`MAX_HELD_FRAMES`] frames), then released in time order. A superseded candidate is
-/// dropped unless it is also a frame for another reason.
+/// are held back until the stress falls below 90 % of the peak at a sample with a broken
+/// joint (or a higher peak, the end, or [`MAX_HELD_FRAMES`] frames), then released in time
+/// order. A superseded candidate is dropped unless it is also a frame for another reason.
 #[derive(Debug, Clone)]
 pub struct FrameScheduler<T> {
     interval: f64,
@@ -227,7 +227,8 @@ impl<T> FrameScheduler<T> {
             self.held.push((flags | FRAME_PEAK, capture()));
             return out;
         }
-        if let Some(p) = self.peak.filter(|p| *p > 0.0) {
+        // a drop counts once a joint has broken (not in an elastic start-up transient)
+        if let Some(p) = self.peak.filter(|p| *p > 0.0 && s.broken > 0) {
             if !self.p90_done && s.axial_stress < 0.9 * p {
                 flags |= FRAME_POST_PEAK_90;
                 self.p90_done = true;
@@ -295,8 +296,16 @@ pub fn capture_frame(solver: &Solver, fields: &FieldSet, series_index: usize) ->
         ..Frame::default()
     };
     if fields.displacement {
-        f.ux = st.x.iter().zip(&model.x0).map(|(x, x0)| x[0] - x0[0]).collect();
-        f.uy = st.x.iter().zip(&model.x0).map(|(x, x0)| x[1] - x0[1]).collect();
+        f.ux =
+            st.x.iter()
+                .zip(&model.x0)
+                .map(|(x, x0)| x[0] - x0[0])
+                .collect();
+        f.uy =
+            st.x.iter()
+                .zip(&model.x0)
+                .map(|(x, x0)| x[1] - x0[1])
+                .collect();
     }
     if fields.velocity {
         f.vx = st.v.iter().map(|v| v[0]).collect();
@@ -366,7 +375,9 @@ enum Msg {
     /// a new `frame_kind` for frame `index`
     Kind { index: usize, kind: u32 },
     /// global attributes to add, then close
-    Finish { attrs: Vec<(String, AttributeValue)> },
+    Finish {
+        attrs: Vec<(String, AttributeValue)>,
+    },
 }
 
 /// Writes one run's `result.nc` from a writer thread (see the module docs).
@@ -416,6 +427,11 @@ impl ResultWriter {
                 "the frame interval must be positive, got {:e}",
                 opts.frame_interval
             )));
+        }
+        // the operating system's own reason (no such directory, permission, read-only
+        // file system) before libnetcdf, which reports most of them as "Permission denied"
+        if let Err(e) = std::fs::File::create(path) {
+            return Err(err(format!("cannot create the result file: {e}")));
         }
         let header = Header::of(solver.model(), &opts, source);
         let (tx, rx) = sync_channel::<Msg>(CHANNEL_FRAMES);
@@ -910,8 +926,20 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
     };
     d.var("node_x", &["n_node"], Kind::F64, None, &coord("x", "node"))?;
     d.var("node_y", &["n_node"], Kind::F64, None, &coord("y", "node"))?;
-    d.var("face_x", &["n_face"], Kind::F64, None, &coord("x", "triangle centroid"))?;
-    d.var("face_y", &["n_face"], Kind::F64, None, &coord("y", "triangle centroid"))?;
+    d.var(
+        "face_x",
+        &["n_face"],
+        Kind::F64,
+        None,
+        &coord("x", "triangle centroid"),
+    )?;
+    d.var(
+        "face_y",
+        &["n_face"],
+        Kind::F64,
+        None,
+        &coord("y", "triangle centroid"),
+    )?;
     d.var(
         "face_nodes",
         &["n_face", "n_face_nodes"],
@@ -926,8 +954,20 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
     let mut area = ul("m2", "reference area of the triangle");
     area.extend([("mesh", s("mesh")), ("location", s("face"))]);
     d.var("face_area", &["n_face"], Kind::F64, None, &area)?;
-    d.var("joint_x", &["n_joint"], Kind::F64, None, &coord("x", "joint midpoint"))?;
-    d.var("joint_y", &["n_joint"], Kind::F64, None, &coord("y", "joint midpoint"))?;
+    d.var(
+        "joint_x",
+        &["n_joint"],
+        Kind::F64,
+        None,
+        &coord("x", "joint midpoint"),
+    )?;
+    d.var(
+        "joint_y",
+        &["n_joint"],
+        Kind::F64,
+        None,
+        &coord("y", "joint midpoint"),
+    )?;
     d.var(
         "joint_nodes",
         &["n_joint", "two"],
@@ -963,26 +1003,126 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
     // --- series
     let sc: &[usize] = &[1024];
     let series: [(&str, Kind, &str, &str); 22] = [
-        ("series_time", Kind::F64, "s", "simulated time of the series sample"),
-        ("platen_displacement", Kind::F64, "m", "top platen travel (approach), positive closes"),
-        ("platen_velocity", Kind::F64, "m s-1", "platen velocity input, positive closes"),
-        ("platen_friction", Kind::F64, "1", "platen friction coefficient input"),
-        ("axial_force", Kind::F64, "N m-1", "axial force per unit thickness, compression positive"),
-        ("axial_stress", Kind::F64, "Pa", "axial stress (force / specimen width), compression positive"),
-        ("axial_strain", Kind::F64, "1", "axial strain (platen displacement / specimen height)"),
-        ("broken_tensile", Kind::I32, "1", "broken joints of tensile damage type"),
-        ("broken_shear", Kind::I32, "1", "broken joints of shear damage type"),
-        ("broken_mixed", Kind::I32, "1", "broken joints of mixed damage type"),
-        ("damaged_joints", Kind::I32, "1", "joints with damage at or above damaged_threshold"),
-        ("fragments", Kind::I32, "1", "pieces of triangles held together by unbroken joints"),
-        ("crack_length_tensile", Kind::F64, "m", "reference length of broken tensile joints"),
-        ("crack_length_shear", Kind::F64, "m", "reference length of broken shear joints"),
-        ("crack_length_mixed", Kind::F64, "m", "reference length of broken mixed joints"),
-        ("kinetic_energy", Kind::F64, "J m-1", "kinetic energy per unit thickness"),
-        ("elastic_energy", Kind::F64, "J m-1", "elastic energy of triangles, joints and contacts"),
-        ("fracture_energy", Kind::F64, "J m-1", "energy dissipated by the joints"),
-        ("friction_energy", Kind::F64, "J m-1", "energy dissipated by friction"),
-        ("damping_energy", Kind::F64, "J m-1", "energy dissipated by damping"),
+        (
+            "series_time",
+            Kind::F64,
+            "s",
+            "simulated time of the series sample",
+        ),
+        (
+            "platen_displacement",
+            Kind::F64,
+            "m",
+            "top platen travel (approach), positive closes",
+        ),
+        (
+            "platen_velocity",
+            Kind::F64,
+            "m s-1",
+            "platen velocity input, positive closes",
+        ),
+        (
+            "platen_friction",
+            Kind::F64,
+            "1",
+            "platen friction coefficient input",
+        ),
+        (
+            "axial_force",
+            Kind::F64,
+            "N m-1",
+            "axial force per unit thickness, compression positive",
+        ),
+        (
+            "axial_stress",
+            Kind::F64,
+            "Pa",
+            "axial stress (force / specimen width), compression positive",
+        ),
+        (
+            "axial_strain",
+            Kind::F64,
+            "1",
+            "axial strain (platen displacement / specimen height)",
+        ),
+        (
+            "broken_tensile",
+            Kind::I32,
+            "1",
+            "broken joints of tensile damage type",
+        ),
+        (
+            "broken_shear",
+            Kind::I32,
+            "1",
+            "broken joints of shear damage type",
+        ),
+        (
+            "broken_mixed",
+            Kind::I32,
+            "1",
+            "broken joints of mixed damage type",
+        ),
+        (
+            "damaged_joints",
+            Kind::I32,
+            "1",
+            "joints with damage at or above damaged_threshold",
+        ),
+        (
+            "fragments",
+            Kind::I32,
+            "1",
+            "pieces of triangles held together by unbroken joints",
+        ),
+        (
+            "crack_length_tensile",
+            Kind::F64,
+            "m",
+            "reference length of broken tensile joints",
+        ),
+        (
+            "crack_length_shear",
+            Kind::F64,
+            "m",
+            "reference length of broken shear joints",
+        ),
+        (
+            "crack_length_mixed",
+            Kind::F64,
+            "m",
+            "reference length of broken mixed joints",
+        ),
+        (
+            "kinetic_energy",
+            Kind::F64,
+            "J m-1",
+            "kinetic energy per unit thickness",
+        ),
+        (
+            "elastic_energy",
+            Kind::F64,
+            "J m-1",
+            "elastic energy of triangles, joints and contacts",
+        ),
+        (
+            "fracture_energy",
+            Kind::F64,
+            "J m-1",
+            "energy dissipated by the joints",
+        ),
+        (
+            "friction_energy",
+            Kind::F64,
+            "J m-1",
+            "energy dissipated by friction",
+        ),
+        (
+            "damping_energy",
+            Kind::F64,
+            "J m-1",
+            "energy dissipated by damping",
+        ),
         ("external_work", Kind::F64, "J m-1", "work of the platens"),
         ("series_steps", Kind::I64, "1", "solver steps so far"),
     ];
@@ -991,7 +1131,13 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
     }
 
     // --- frames
-    d.var("time", &["time"], Kind::F64, Some(&[64]), &ul("s", "simulated time of the field frame"))?;
+    d.var(
+        "time",
+        &["time"],
+        Kind::F64,
+        Some(&[64]),
+        &ul("s", "simulated time of the field frame"),
+    )?;
     d.var(
         "frame_kind",
         &["time"],
@@ -999,10 +1145,7 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
         Some(&[64]),
         &[
             ("long_name", s("why the frame was written (bit mask)")),
-            (
-                "flag_masks",
-                vec![1i32, 2, 4, 8, 16, 32].into(),
-            ),
+            ("flag_masks", vec![1i32, 2, 4, 8, 16, 32].into()),
             ("flag_meanings", s(FRAME_FLAG_MEANINGS)),
         ],
     )?;
@@ -1011,7 +1154,10 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
         &["time"],
         Kind::I32,
         Some(&[64]),
-        &[("long_name", s("index into series_time of the frame's sample"))],
+        &[(
+            "long_name",
+            s("index into series_time of the frame's sample"),
+        )],
     )?;
     let f = o.fields;
     let node = |units: &str, long: &str| {
@@ -1038,17 +1184,47 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
     let cf: &[usize] = &[1, n_face.max(1)];
     let cj: &[usize] = &[1, n_joint.max(1)];
     if f.displacement {
-        d.var("node_ux", tn, Kind::Field, Some(cn), &node("m", "x displacement of the node"))?;
-        d.var("node_uy", tn, Kind::Field, Some(cn), &node("m", "y displacement of the node"))?;
+        d.var(
+            "node_ux",
+            tn,
+            Kind::Field,
+            Some(cn),
+            &node("m", "x displacement of the node"),
+        )?;
+        d.var(
+            "node_uy",
+            tn,
+            Kind::Field,
+            Some(cn),
+            &node("m", "y displacement of the node"),
+        )?;
     }
     if f.velocity {
-        d.var("node_vx", tn, Kind::Field, Some(cn), &node("m s-1", "x velocity of the node"))?;
-        d.var("node_vy", tn, Kind::Field, Some(cn), &node("m s-1", "y velocity of the node"))?;
+        d.var(
+            "node_vx",
+            tn,
+            Kind::Field,
+            Some(cn),
+            &node("m s-1", "x velocity of the node"),
+        )?;
+        d.var(
+            "node_vy",
+            tn,
+            Kind::Field,
+            Some(cn),
+            &node("m s-1", "y velocity of the node"),
+        )?;
     }
     if f.stress {
         for (n, l) in [
-            ("stress_xx", "Cauchy stress xx of the triangle, tension positive"),
-            ("stress_yy", "Cauchy stress yy of the triangle, tension positive"),
+            (
+                "stress_xx",
+                "Cauchy stress xx of the triangle, tension positive",
+            ),
+            (
+                "stress_yy",
+                "Cauchy stress yy of the triangle, tension positive",
+            ),
             ("stress_xy", "Cauchy stress xy of the triangle"),
         ] {
             d.var(n, tf, Kind::Field, Some(cf), &face("Pa", l))?;
@@ -1060,14 +1236,20 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
             tf,
             Kind::Field,
             Some(cf),
-            &face("Pa", "maximum principal stress of the triangle, tension positive"),
+            &face(
+                "Pa",
+                "maximum principal stress of the triangle, tension positive",
+            ),
         )?;
         d.var(
             "stress_min_principal",
             tf,
             Kind::Field,
             Some(cf),
-            &face("Pa", "minimum principal stress of the triangle, tension positive"),
+            &face(
+                "Pa",
+                "minimum principal stress of the triangle, tension positive",
+            ),
         )?;
     }
     if f.fragment {
@@ -1081,7 +1263,10 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
             tj,
             Kind::Field,
             Some(cj),
-            &edge("1", "largest damage of the joint's three points, 1 when broken"),
+            &edge(
+                "1",
+                "largest damage of the joint's three points, 1 when broken",
+            ),
         )?;
     }
     if f.damage_type {
@@ -1090,7 +1275,10 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
             tj,
             Kind::Field,
             Some(cj),
-            &edge("1", "damage type of the joint, 0 pure shear to 1 pure tension"),
+            &edge(
+                "1",
+                "damage type of the joint, 0 pure shear to 1 pure tension",
+            ),
         )?;
     }
     if f.broken {
@@ -1114,9 +1302,27 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
 
     // --- events
     let ec: &[usize] = &[1024];
-    d.var("event_time", &["event"], Kind::F64, Some(ec), &ul("s", "time of breakage"))?;
-    d.var("event_x", &["event"], Kind::F64, Some(ec), &ul("m", "x of the joint midpoint at breakage"))?;
-    d.var("event_y", &["event"], Kind::F64, Some(ec), &ul("m", "y of the joint midpoint at breakage"))?;
+    d.var(
+        "event_time",
+        &["event"],
+        Kind::F64,
+        Some(ec),
+        &ul("s", "time of breakage"),
+    )?;
+    d.var(
+        "event_x",
+        &["event"],
+        Kind::F64,
+        Some(ec),
+        &ul("m", "x of the joint midpoint at breakage"),
+    )?;
+    d.var(
+        "event_y",
+        &["event"],
+        Kind::F64,
+        Some(ec),
+        &ul("m", "y of the joint midpoint at breakage"),
+    )?;
     d.var(
         "event_damage_type",
         &["event"],
@@ -1164,8 +1370,16 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
     let file = d.file;
     put_i32(file, "mesh", &[0])?;
     put_i32(file, "joints", &[0])?;
-    put_f64(file, "node_x", &h.x0.iter().map(|p| p[0]).collect::<Vec<_>>())?;
-    put_f64(file, "node_y", &h.x0.iter().map(|p| p[1]).collect::<Vec<_>>())?;
+    put_f64(
+        file,
+        "node_x",
+        &h.x0.iter().map(|p| p[0]).collect::<Vec<_>>(),
+    )?;
+    put_f64(
+        file,
+        "node_y",
+        &h.x0.iter().map(|p| p[1]).collect::<Vec<_>>(),
+    )?;
     let fx: Vec<f64> = (0..n_face)
         .map(|t| (h.x0[3 * t][0] + h.x0[3 * t + 1][0] + h.x0[3 * t + 2][0]) / 3.0)
         .collect();
@@ -1185,8 +1399,16 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
     };
     put_f64(file, "joint_x", &mid(0))?;
     put_f64(file, "joint_y", &mid(1))?;
-    let ja: Vec<i32> = h.joints.iter().flat_map(|j| [j[0] as i32, j[1] as i32]).collect();
-    let jb: Vec<i32> = h.joints.iter().flat_map(|j| [j[2] as i32, j[3] as i32]).collect();
+    let ja: Vec<i32> = h
+        .joints
+        .iter()
+        .flat_map(|j| [j[0] as i32, j[1] as i32])
+        .collect();
+    let jb: Vec<i32> = h
+        .joints
+        .iter()
+        .flat_map(|j| [j[2] as i32, j[3] as i32])
+        .collect();
     let jf: Vec<i32> = h
         .joint_faces
         .iter()
@@ -1204,6 +1426,10 @@ fn var<'f>(file: &'f mut FileMut, name: &str) -> NcResult<netcdf::VariableMut<'f
         .ok_or_else(|| netcdf::Error::NotFound(name.into()))
 }
 
+type RowF64 = fn(&SeriesRow) -> f64;
+type RowCount = fn(&SeriesRow) -> usize;
+type EventF64 = fn(&BreakEvent) -> f64;
+
 fn write_batch(
     file: &mut FileMut,
     first: usize,
@@ -1214,7 +1440,7 @@ fn write_batch(
     let n = rows.len();
     if n > 0 {
         let r = first..first + n;
-        let f64s: [(&str, fn(&SeriesRow) -> f64); 16] = [
+        let f64s: [(&str, RowF64); 16] = [
             ("series_time", |r| r.time),
             ("platen_displacement", |r| r.platen_displacement),
             ("platen_velocity", |r| r.platen_velocity),
@@ -1236,7 +1462,7 @@ fn write_batch(
             let v: Vec<f64> = rows.iter().map(get).collect();
             var(file, name)?.put_values(&v, r.clone())?;
         }
-        let i32s: [(&str, fn(&SeriesRow) -> usize); 5] = [
+        let i32s: [(&str, RowCount); 5] = [
             ("broken_tensile", |r| r.broken_tensile),
             ("broken_shear", |r| r.broken_shear),
             ("broken_mixed", |r| r.broken_mixed),
@@ -1253,7 +1479,7 @@ fn write_batch(
     let m = events.len();
     if m > 0 {
         let r = first_event..first_event + m;
-        let ev: [(&str, fn(&BreakEvent) -> f64); 5] = [
+        let ev: [(&str, EventF64); 5] = [
             ("event_time", |e| e.time),
             ("event_x", |e| e.x),
             ("event_y", |e| e.y),
@@ -1328,6 +1554,73 @@ fn write_frame(file: &mut FileMut, double: bool, index: usize, f: &Frame) -> NcR
     Ok(())
 }
 
+/// Room left for `path` to grow [bytes]: the smaller of the free space of its file system
+/// (for an unprivileged user) and the process's file size limit less the file's size.
+/// `None` when neither can be read.
+pub fn room_left(path: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let len = std::fs::metadata(path).map_or(0, |m| m.len());
+    let mut room: Option<u64> = None;
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if let Ok(c) = std::ffi::CString::new(dir.as_os_str().as_bytes()) {
+        // SAFETY: statvfs writes into a zeroed struct of the right type; c is a valid C
+        // string that outlives the call.
+        let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+        if unsafe { libc::statvfs(c.as_ptr(), &mut st) } == 0 {
+            room = Some((st.f_bavail as u64).saturating_mul(st.f_frsize as u64));
+        }
+    }
+    // SAFETY: getrlimit writes into a zeroed struct of the right type.
+    let mut lim: libc::rlimit = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrlimit(libc::RLIMIT_FSIZE, &mut lim) } == 0
+        && lim.rlim_cur != libc::RLIM_INFINITY
+    {
+        let left = (lim.rlim_cur as u64).saturating_sub(len);
+        room = Some(room.map_or(left, |r| r.min(left)));
+    }
+    room
+}
+
+/// Space kept free below [`room_left`] for the file's metadata and its closing [bytes].
+pub const SPACE_MARGIN: u64 = 256 * 1024;
+
+/// Refuse a write of about `bytes` (uncompressed) when it might not fit: HDF5 does not
+/// survive a failed write (the file can be left unreadable), so the writer stops cleanly
+/// before the disk or the file size limit is reached.
+fn check_room(path: &Path, bytes: u64, what: &str) -> Result<(), String> {
+    match room_left(path) {
+        Some(room) if room < bytes.saturating_add(SPACE_MARGIN) => Err(format!(
+            "no space left for {what}: it needs up to {:.2} MB (+ {:.2} MB kept for \
+             closing the file) and {:.2} MB are left on the disk or below the file size \
+             limit; the file is closed with everything written before",
+            bytes as f64 / 1e6,
+            SPACE_MARGIN as f64 / 1e6,
+            room as f64 / 1e6
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Uncompressed bytes of a frame's data.
+fn frame_bytes(f: &Frame, double: bool) -> u64 {
+    let w = if double { 8 } else { 4 };
+    let floats = f.ux.len()
+        + f.uy.len()
+        + f.vx.len()
+        + f.vy.len()
+        + f.sxx.len()
+        + f.syy.len()
+        + f.sxy.len()
+        + f.s_max.len()
+        + f.s_min.len()
+        + f.damage.len()
+        + f.damage_type.len();
+    (floats * w + f.fragment.len() * 4 + f.broken.len() + f.break_time.len() * 8 + 64) as u64
+}
+
 fn writer_thread(
     path: &Path,
     header: Header,
@@ -1362,6 +1655,8 @@ fn writer_thread(
                     first_event,
                     events,
                 } => {
+                    let bytes = (rows.len() * 22 * 8 + events.len() * 48) as u64;
+                    check_room(path, bytes, "the series")?;
                     write_batch(&mut file, first, &rows, first_event, &events)
                         .and_then(|()| file.sync())
                         .map_err(|e| format!("cannot write the series: {e}"))?;
@@ -1369,6 +1664,11 @@ fn writer_thread(
                     stats.events += events.len();
                 }
                 Msg::Frame { index, frame } => {
+                    check_room(
+                        path,
+                        frame_bytes(&frame, double),
+                        &format!("frame {index} (t = {:e} s)", frame.time),
+                    )?;
                     write_frame(&mut file, double, index, &frame)
                         .and_then(|()| file.sync())
                         .map_err(|e| {
@@ -1396,11 +1696,132 @@ fn writer_thread(
         Ok(())
     })();
     let t = Instant::now();
-    let closed = file.close().map_err(|e| format!("cannot close the file: {e}"));
+    let closed = file
+        .close()
+        .map_err(|e| format!("cannot close the file: {e}"));
     busy += t.elapsed();
     result?;
     closed?;
     stats.write_seconds = busy.as_secs_f64();
     stats.file_bytes = std::fs::metadata(path).map_or(0, |m| m.len());
     Ok(stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(index: usize, stress: f64, broken: usize) -> SampleInfo {
+        SampleInfo {
+            index,
+            time: index as f64,
+            axial_stress: stress,
+            broken,
+        }
+    }
+
+    /// Feed a series; returns (sample index, flags) of every frame written, in order.
+    fn frames(interval: f64, stresses: &[f64], broken_from: usize) -> Vec<(usize, u32)> {
+        let mut s = FrameScheduler::new(interval, 0.0);
+        let mut out = Vec::new();
+        for (i, &x) in stresses.iter().enumerate() {
+            let b = usize::from(i >= broken_from);
+            out.extend(s.observe(sample(i, x, b), || i));
+        }
+        out.extend(s.drain());
+        out.into_iter().map(|(f, i)| (i, f)).collect()
+    }
+
+    #[test]
+    fn regular_frames_on_the_interval() {
+        let f = frames(3.0, &[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0], usize::MAX);
+        let regular: Vec<usize> = f
+            .iter()
+            .filter(|(_, k)| k & FRAME_REGULAR != 0)
+            .map(|(i, _)| *i)
+            .collect();
+        assert_eq!(regular, vec![0, 3, 6]);
+        // rising stress: only the last sample is the peak candidate
+        let peaks: Vec<usize> = f
+            .iter()
+            .filter(|(_, k)| k & FRAME_PEAK != 0)
+            .map(|(i, _)| *i)
+            .collect();
+        assert_eq!(peaks, vec![7]);
+        assert!(
+            f.windows(2).all(|w| w[0].0 < w[1].0),
+            "in time order: {f:?}"
+        );
+    }
+
+    #[test]
+    fn peak_and_post_peak_frames_in_order() {
+        // peak 10 at sample 4, 9.5 then 8.5 (< 90 %), 6.5 (< 70 %)
+        let s = [0.0, 2.0, 5.0, 8.0, 10.0, 9.5, 9.2, 8.5, 7.5, 6.5, 5.0];
+        let f = frames(4.0, &s, 5);
+        let with = |bit: u32| -> Vec<usize> {
+            f.iter()
+                .filter(|(_, k)| k & bit != 0)
+                .map(|(i, _)| *i)
+                .collect()
+        };
+        assert_eq!(with(FRAME_PEAK), vec![4]);
+        assert_eq!(with(FRAME_FIRST_BREAK), vec![5]);
+        assert_eq!(with(FRAME_POST_PEAK_90), vec![7]);
+        assert_eq!(with(FRAME_POST_PEAK_70), vec![9]);
+        assert_eq!(with(FRAME_REGULAR), vec![0, 4, 8]);
+        // sample 4 is both regular and the peak: one frame
+        assert_eq!(f.iter().filter(|(i, _)| *i == 4).count(), 1);
+        assert!(
+            f.windows(2).all(|w| w[0].0 < w[1].0),
+            "in time order: {f:?}"
+        );
+    }
+
+    #[test]
+    fn superseded_peak_candidates_are_dropped() {
+        // a local maximum at 2 (not below 90 % afterwards), then a higher one at 5
+        let s = [0.0, 5.0, 6.0, 5.9, 5.8, 7.0, 6.0, 1.0];
+        let f = frames(100.0, &s, 1);
+        assert_eq!(
+            f,
+            vec![
+                (0, FRAME_REGULAR),
+                (1, FRAME_FIRST_BREAK),
+                (5, FRAME_PEAK),
+                (6, FRAME_POST_PEAK_90),
+                (7, FRAME_POST_PEAK_70)
+            ]
+        );
+    }
+
+    #[test]
+    fn no_post_peak_frames_without_a_broken_joint() {
+        // an elastic start-up transient: a drop, but nothing broke
+        let s = [0.0, 5.0, 1.0, 2.0, 3.0];
+        let f = frames(100.0, &s, usize::MAX);
+        assert_eq!(f, vec![(0, FRAME_REGULAR), (1, FRAME_PEAK)]);
+    }
+
+    #[test]
+    fn held_frames_are_bounded() {
+        // a plateau just below the peak: frames are released after MAX_HELD_FRAMES
+        let mut s = FrameScheduler::new(1.0, 0.0);
+        let mut released = 0;
+        for i in 0..40 {
+            let x = if i == 1 { 10.0 } else { 9.99 };
+            released += s.observe(sample(i, x, 0), || i).len();
+            if i == MAX_HELD_FRAMES + 2 {
+                assert!(released >= MAX_HELD_FRAMES, "{released}");
+            }
+        }
+        assert_eq!(released + s.drain().len(), 40);
+    }
+
+    #[test]
+    fn principal_stresses_of_known_states() {
+        assert_eq!(principal_stresses([3.0, 1.0, 0.0]), (3.0, 1.0));
+        let (a, b) = principal_stresses([0.0, 0.0, 2.0]);
+        assert!((a - 2.0).abs() < 1e-15 && (b + 2.0).abs() < 1e-15);
+    }
 }

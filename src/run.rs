@@ -1247,6 +1247,13 @@ mod tests {
                     friction: f64::MIN_POSITIVE,
                     damping: 0.0,
                     external_work: -0.0,
+                    crack_length_tensile: 1e-3 * x,
+                    crack_length_shear: 2.5e-17 * x,
+                    crack_length_mixed: 1.0 / 7.0,
+                    fragments: 1 + i,
+                    platen_velocity: 0.1,
+                    platen_friction: 0.5 * x,
+                    steps: u64::MAX - i as u64,
                 }
             })
             .collect();
@@ -1476,7 +1483,8 @@ mod tests {
         let out = run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| {
             seen += 1;
             Ok(())
-        }).expect("run");
+        })
+        .expect("run");
         assert_eq!(out.reason, StopReason::EndTime);
         let times: Vec<f64> = out.series.iter().map(|r| r.time).collect();
         assert_eq!(times.len(), 5);
@@ -1601,8 +1609,8 @@ mod tests {
         };
         let mut fake = Fake::new();
         fake.fail_after = Some(5.5e-4);
-        let err =
-            run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| Ok(())).expect_err("must fail");
+        let err = run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| Ok(()))
+            .expect_err("must fail");
         let msg = err.to_string();
         assert!(msg.contains("non-finite"), "{msg}");
         match err {

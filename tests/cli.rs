@@ -9,7 +9,7 @@ use serde_json::Value;
 const FDEM: &str = env!("CARGO_BIN_EXE_fdem");
 
 /// The documented columns of `series.csv` (README.md).
-const COLUMNS: [&str; 15] = [
+const COLUMNS: [&str; 22] = [
     "time_s",
     "platen_displacement_m",
     "axial_force_n_per_m",
@@ -25,6 +25,13 @@ const COLUMNS: [&str; 15] = [
     "friction_energy_j_per_m",
     "damping_energy_j_per_m",
     "external_work_j_per_m",
+    "crack_length_tensile_m",
+    "crack_length_shear_m",
+    "crack_length_mixed_m",
+    "fragments",
+    "platen_velocity_m_per_s",
+    "platen_friction",
+    "steps",
 ];
 
 fn root() -> &'static Path {

@@ -32,7 +32,7 @@ fn run_case(case: &Case, h: f64) -> (Solver, RunOutcome, f64) {
         &mut solver,
         &case,
         &RunOptions::for_case(&case),
-        &mut |_, _| {},
+        &mut |_, _, _| Ok(()),
     )
     .unwrap_or_else(|e| panic!("run of {}: {e}", case.title));
     (solver, out, t0.elapsed().as_secs_f64())

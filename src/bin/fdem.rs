@@ -7,8 +7,8 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use fdem::case::Case;
-use fdem::run::{self, progress_fraction, RunError, RunOptions, SeriesWriter, StopReason, Summary};
 use fdem::output::{CaseSource, ResultOptions, ResultWriter};
+use fdem::run::{self, progress_fraction, RunError, RunOptions, SeriesWriter, StopReason, Summary};
 use fdem::solver::Solver;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -247,8 +247,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
 
         let mut result_nc = if case.output.netcdf {
             let interval = run::sample_interval(&case, opts.series_interval)?;
-            let ropts =
-                ResultOptions::for_case(&case, interval, run::estimated_stop_time(&case));
+            let ropts = ResultOptions::for_case(&case, interval, run::estimated_stop_time(&case));
             let source = CaseSource {
                 path: a.case.display().to_string(),
                 text: case_text.clone(),
