@@ -56,8 +56,36 @@ has_nextest() {
     cargo nextest --version >/dev/null 2>&1
 }
 
+# VENV: the Python virtual environment of the analysis package (xarray, netCDF4, ...).
+VENV=${FDEM_VENV:-.venv}
+
+# ensure_venv: $VENV with the analysis package (analysis/, editable) and its test and
+# xugrid extras. Skipped when the stamp matches analysis/pyproject.toml and the package
+# imports.
+ensure_venv() {
+    local py=${PYTHON:-python3}
+    if ! "$VENV/bin/python" -c "import sys" >/dev/null 2>&1; then
+        if ! "$py" -m venv "$VENV" >/dev/null 2>&1; then
+            ensure_packages python3-venv
+            rm -rf "$VENV"
+            "$py" -m venv "$VENV"
+        fi
+    fi
+    local stamp="$VENV/.fdem-analysis-stamp" want
+    want=$(sha256sum analysis/pyproject.toml | cut -d' ' -f1)
+    if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] &&
+        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest" \
+            >/dev/null 2>&1; then
+        return 0
+    fi
+    echo "ensure_venv: installing the analysis package into $VENV" >&2
+    "$VENV/bin/python" -m pip install --quiet --upgrade pip
+    "$VENV/bin/python" -m pip install --quiet -e "analysis[test,ugrid]"
+    echo "$want" >"$stamp"
+}
+
 # ensure_all: everything the build and the tests need.
 ensure_all() {
-    ensure_packages pkg-config
+    ensure_packages pkg-config libnetcdf-dev
     ensure_rust
 }

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# The tests: formatting, lints, release build, the test suite (release mode), bench build.
+# The tests: formatting, lints, release build, the test suite (release mode), bench build,
+# and the analysis package's pytest suite on result files the release binary writes.
 # Sets up what it needs on a fresh machine; exits non-zero when anything fails.
 set -euo pipefail
 # shellcheck source=scripts/common.sh
 . "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 ensure_all
+ensure_venv
 
 echo "== cargo fmt --all --check"
 cargo fmt --all --check
@@ -21,4 +23,6 @@ else
 fi
 echo "== cargo bench --no-run"
 cargo bench --no-run
+echo "== pytest analysis/tests (on files written by target/release/fdem)"
+FDEM_BIN="$PWD/target/release/fdem" "$VENV/bin/python" -m pytest -q analysis/tests
 echo "== all tests passed"

@@ -78,6 +78,66 @@ fn run_ok(case: &Path, out: &Path, extra: &[&str]) -> Output {
 // ---------------------------------------------------------------------------------------
 
 #[test]
+fn run_writes_result_nc_with_the_chosen_options() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    run_ok(
+        &test_case("tiny.toml"),
+        &out,
+        &[
+            "--fields",
+            "stress,damage",
+            "--precision",
+            "f64",
+            "--deflate",
+            "4",
+            "--frame-interval",
+            "2.5e-4",
+        ],
+    );
+    let f = netcdf::open(out.join("result.nc")).expect("result.nc opens");
+    // frames at 0, 2.5e-4 and 5e-4 s
+    assert_eq!(f.dimension_len("time"), Some(3));
+    assert!(f.variable("stress_xx").is_some() && f.variable("joint_damage").is_some());
+    assert!(f.variable("node_ux").is_none() && f.variable("fragment_id").is_none());
+    let v = f.variable("stress_yy").expect("stress_yy");
+    assert!(v.get_values::<f64, _>((2..3, ..)).is_ok(), "f64 fields");
+    match f.attribute("deflate_level").map(|a| a.value()) {
+        Some(Ok(netcdf::AttributeValue::Int(4))) => {}
+        other => panic!("deflate_level: {other:?}"),
+    }
+}
+
+#[test]
+fn run_without_netcdf_writes_no_result_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    run_ok(&test_case("tiny.toml"), &out, &["--no-netcdf"]);
+    assert!(out.join("summary.json").is_file());
+    assert!(!out.join("result.nc").exists());
+}
+
+#[test]
+fn bad_output_options_are_refused_by_name() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let case = test_case("tiny.toml");
+    for (extra, needle) in [
+        (&["--fields", "stress,strain"][..], "--fields"),
+        (&["--precision", "f16"][..], "--precision"),
+        (&["--deflate", "11"][..], "--deflate"),
+        (&["--frame-interval", "-1"][..], "--frame-interval"),
+    ] {
+        let mut args = vec!["run", path_str(&case), "--out", path_str(&out), "--quiet"];
+        args.extend_from_slice(extra);
+        let o = fdem(&args);
+        let err = text(&o.stderr);
+        assert!(!o.status.success(), "{extra:?} must fail");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+    }
+}
+
+#[test]
 fn run_writes_series_csv_and_summary_json() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("out");
