@@ -78,7 +78,8 @@ def open_result(path: PathLike, engine: str | None = None) -> xr.Dataset:
     try:
         ds = xr.open_dataset(p, engine=engine, decode_times=False, decode_timedelta=False)
     except (OSError, ValueError, TypeError) as e:
-        raise ResultFileError(f"{p}: not a readable NetCDF file ({e})") from e
+        first = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise ResultFileError(f"{p}: not a readable NetCDF file ({first})") from e
     missing = [n for n in _REQUIRED if n not in ds.variables]
     if missing or ds["mesh"].attrs.get("cf_role") != "mesh_topology":
         ds.close()

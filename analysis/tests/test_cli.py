@@ -1,0 +1,80 @@
+"""``python -m fdem_analysis report|compare`` on real result files."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from fdem_analysis import open_result, summary
+from fdem_analysis.cli import REPORT_FIGURES
+
+ANALYSIS = Path(__file__).resolve().parents[1]
+
+
+def cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    """Run ``python -m fdem_analysis ARGS`` (the package from this tree)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(ANALYSIS), *filter(None, [os.environ.get("PYTHONPATH")])]), MPLBACKEND="Agg")
+    return subprocess.run([sys.executable, "-m", "fdem_analysis", *map(str, args)],
+                          capture_output=True, text=True, env=env, timeout=300)
+
+
+def test_report(run_dirs: dict[str, Path], tmp_path: Path) -> None:
+    result = run_dirs["flaw45"] / "result.nc"
+    p = cli("report", result, "-o", tmp_path / "rep")
+    assert p.returncode == 0, p.stderr
+    names = [n for n, _ in REPORT_FIGURES] + ["summary.json"]
+    lines = p.stdout.splitlines()
+    assert len(lines) == len(names)
+    for k, (line, name) in enumerate(zip(lines, names), start=1):
+        assert line.startswith(f"[{k}/{len(names)}] {name}"), line
+        assert "skipped" not in line
+        assert (tmp_path / "rep" / name).stat().st_size > 0
+    written = json.loads((tmp_path / "rep" / "summary.json").read_text())
+    with open_result(result) as ds:
+        assert written == json.loads(json.dumps(summary(ds)))
+
+
+def test_compare(run_dirs: dict[str, Path], tmp_path: Path) -> None:
+    results = [d / "result.nc" for d in run_dirs.values()]
+    p = cli("compare", *results, "-o", tmp_path / "cmp")
+    assert p.returncode == 0, p.stderr
+    out = tmp_path / "cmp"
+    for name in ("peak_vs_flaw_angle.png", "stress_strain_overlay.png"):
+        assert (out / name).stat().st_size > 10_000
+    with open(out / "compare_summary.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["label"] for r in rows] == list(run_dirs)
+    table = json.loads((out / "compare_summary.json").read_text())
+    assert len(table) == len(results)
+    for row, d in zip(rows, run_dirs.values()):
+        rust = json.loads((d / "summary.json").read_text())
+        assert float(row["peak_axial_stress_pa"]) == rust["peak_axial_stress_pa"]
+        assert int(row["broken_shear"]) == rust["broken_joints"]["shear"]
+
+
+def test_compare_label_count_mismatch(run_dirs: dict[str, Path], tmp_path: Path) -> None:
+    p = cli("compare", run_dirs["flaw45"] / "result.nc", "-o", tmp_path, "--labels", "a", "b")
+    assert p.returncode == 2
+    assert "labels" in p.stderr
+
+
+def test_missing_file_exit_code(tmp_path: Path) -> None:
+    p = cli("report", tmp_path / "missing.nc", "-o", tmp_path / "out")
+    assert p.returncode == 2
+    assert "missing.nc: no such file" in p.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_non_fdem_file_exit_code(tmp_path: Path) -> None:
+    bogus = tmp_path / "bogus.nc"
+    bogus.write_text("hello\n")
+    for args in (("report", bogus, "-o", tmp_path / "o1"),
+                 ("compare", bogus, bogus, "-o", tmp_path / "o2")):
+        p = cli(*args)
+        assert p.returncode == 2
+        assert "not a readable NetCDF file" in p.stderr
