@@ -23,7 +23,7 @@ import xarray as xr
 if TYPE_CHECKING:
     import xugrid
 
-PathLike = Union[str, "os.PathLike[str]"]
+PathLike = Union[str, os.PathLike]
 Frame = Union[int, str]
 
 #: The flags of ``frame_kind`` in bit order (bit 0 = ``regular``).
@@ -244,10 +244,52 @@ def joint_segments(
     return np.stack([px, py], axis=-1)
 
 
-def frame_values(ds: xr.Dataset, name: str, frame: Frame) -> np.ndarray:
-    """The values of field ``name`` at ``frame`` as a NumPy array."""
-    require(ds, name)
-    return np.asarray(ds[name].isel(time=frame_index(ds, frame)).values)
+def selected_joints(ds: xr.Dataset, frame: Frame, threshold: float) -> np.ndarray:
+    """Boolean mask of the joints at ``frame`` that are broken (``threshold >= 1``) or have
+    ``joint_damage >= threshold`` (``threshold < 1``).
+
+    Broken means ``joint_broken`` where the file has it: a joint whose end point alone has
+    reached damage 1 shows ``joint_damage = 1`` but is not broken (it breaks when its
+    midpoint, or two of its three points, are fully damaged), so ``joint_damage >= 1``
+    serves only without ``joint_broken``. The counts then equal the series'
+    ``broken_*`` and ``damaged_joints`` at the frame's sample.
+    """
+    i = frame_index(ds, frame)
+    if threshold >= 1.0 and has(ds, "joint_broken"):
+        return np.asarray(ds["joint_broken"].isel(time=i).values) == 1
+    require(ds, "joint_damage", what="selecting joints by damage")
+    d = np.asarray(ds["joint_damage"].isel(time=i).values, dtype=float)
+    return np.greater_equal(d, threshold, where=~np.isnan(d), out=np.zeros(d.shape, bool))
+
+
+def flaws(ds: xr.Dataset) -> list[dict[str, float]]:
+    """The case's pre-existing flaws (``centre_x``, ``centre_y``, ``length``, ``angle_deg``,
+    ``aperture`` in m and degrees), from ``case_json``; empty without flaws."""
+    try:
+        case = json.loads(ds.attrs.get("case_json", "{}"))
+    except ValueError:
+        return []
+    out = []
+    for f in case.get("geometry", {}).get("flaws", []):
+        out.append({
+            "centre_x": float(f["centre"][0]),
+            "centre_y": float(f["centre"][1]),
+            "length": float(f["length"]),
+            "angle_deg": float(f["angle_deg"]),
+            "aperture": float(f.get("aperture", 0.0)),
+        })
+    return out
+
+
+def flaw_segments(ds: xr.Dataset) -> np.ndarray:
+    """Centre lines ``(n_flaw, 2, 2)`` [m] of the flaws in the reference configuration."""
+    segs = []
+    for f in flaws(ds):
+        a = math.radians(f["angle_deg"])
+        dx, dy = 0.5 * f["length"] * math.cos(a), 0.5 * f["length"] * math.sin(a)
+        cx, cy = f["centre_x"], f["centre_y"]
+        segs.append([[cx - dx, cy - dy], [cx + dx, cy + dy]])
+    return np.asarray(segs, dtype=float).reshape(-1, 2, 2)
 
 
 def ugrid_view(ds: xr.Dataset) -> xugrid.UgridDataset | None:

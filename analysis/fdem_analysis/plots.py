@@ -38,6 +38,7 @@ from .io import (
     damage_class,
     damage_thresholds,
     event_frames,
+    flaw_segments,
     frame_index,
     frame_label,
     frame_series_index,
@@ -46,6 +47,7 @@ from .io import (
     node_positions,
     joint_segments,
     require,
+    selected_joints,
 )
 from .summary import find_peak, first_crossing, summary
 
@@ -186,18 +188,12 @@ def _draw_mesh(
     ax.update_datalim(tris.reshape(-1, 2))
 
 
-def _selected_joints(ds: xr.Dataset, frame: int, threshold: float) -> np.ndarray:
-    """Mask of the joints with ``joint_damage >= threshold`` at ``frame`` (for a threshold of
-    1, ``joint_broken`` serves when ``joint_damage`` was not written)."""
-    if has(ds, "joint_damage"):
-        d = np.asarray(ds["joint_damage"].isel(time=frame).values, dtype=float)
-        return np.greater_equal(d, threshold, where=~np.isnan(d), out=np.zeros(d.shape, bool))
-    if threshold >= 1.0 and has(ds, "joint_broken"):
-        return np.asarray(ds["joint_broken"].isel(time=frame).values) == 1
-    raise MissingFieldError(["joint_damage"], "the fracture pattern")
-
-
-def _specimen_axes(ax: Axes) -> None:
+def _specimen_axes(ax: Axes, ds: xr.Dataset) -> None:
+    """Equal aspect in mm, with the pre-existing flaws drawn black (reference position)."""
+    segs = flaw_segments(ds)
+    if len(segs):
+        ax.add_collection(LineCollection(segs * 1e3, colors="black", linewidths=2.2,
+                                         capstyle="round", zorder=5))
     ax.set_aspect("equal")
     ax.autoscale_view()
     ax.set_xlabel("x [mm]")
@@ -233,20 +229,23 @@ def fracture_pattern(
     side: str = "mean",
     by_fragment: bool = True,
 ) -> Figure:
-    """Joints with ``joint_damage >= threshold`` at ``frame`` (default the last) on the
-    deformed mesh (displacements times ``scale``), coloured by damage type from blue
-    (shear) to orange (tensile); triangles pale, one colour per fragment.
+    """Joints broken or damaged at ``frame`` (default the last) on the deformed mesh
+    (displacements times ``scale``), coloured by damage type from blue (shear) to orange
+    (tensile); triangles pale, one colour per fragment; flaws black.
 
-    ``threshold = 1`` shows the broken joints (the seed's Figs. 7-12), ``0.1`` the damaged
-    ones (its Fig. 6). ``side``: ``"mean"`` draws a joint between the means of its A and
-    B nodes, ``"a"`` between its A nodes.
+    ``threshold = 1`` shows the broken joints (the seed's Figs. 7-12), ``0.1`` those with
+    damage >= 0.1 (its Fig. 6); see :func:`fdem_analysis.io.selected_joints`. ``side``:
+    ``"mean"`` draws a joint between the means of its A and B nodes, ``"a"`` between its
+    A nodes.
     """
     require(ds, "joint_damage_type", what="the fracture pattern")
+    require(ds, "joint_broken" if threshold >= 1.0 and has(ds, "joint_broken") else "joint_damage",
+            what="the fracture pattern")
     if n_frames(ds) == 0:
         raise MissingFieldError(["time (field frames)"], "the fracture pattern")
     i = frame_index(ds, frame)
     x, y = node_positions(ds, i, scale)
-    sel = _selected_joints(ds, i, threshold)
+    sel = selected_joints(ds, i, threshold)
     dtype = np.asarray(ds["joint_damage_type"].isel(time=i).values, dtype=float)
     w, h = _specimen_size(ds)
     height = 7.0
@@ -256,7 +255,7 @@ def fracture_pattern(
     segs = joint_segments(ds, x, y, side=side)[sel]
     lc = _draw_joints(ax, segs, dtype[sel], DAMAGE_TYPE_CMAP, Normalize(0.0, 1.0), lw=1.6)
     _damage_type_colorbar(fig, lc, ax, ds)
-    _specimen_axes(ax)
+    _specimen_axes(ax, ds)
     cls = damage_class(dtype[sel], *damage_thresholds(ds))
     counts = ", ".join(f"{int((cls == k).sum())} {n}" for k, n in enumerate(CLASS_COLOURS))
     what = "broken joints" if threshold >= 1.0 else f"joints with damage \u2265 {threshold:g}"
@@ -322,7 +321,7 @@ def damage_progression(
     lc_d = lc_t = tp = None
     for col, i in enumerate(idx):
         x, y = node_positions(ds, i, scale)
-        sel = _selected_joints(ds, i, threshold)
+        sel = selected_joints(ds, i, threshold)
         segs = joint_segments(ds, x, y)[sel]
         dmg = np.asarray(ds["joint_damage"].isel(time=i).values, dtype=float)[sel]
         dty = np.asarray(ds["joint_damage_type"].isel(time=i).values, dtype=float)[sel]
@@ -335,7 +334,7 @@ def damage_progression(
         axes[2, col].add_collection(tp)
         axes[0, col].set_title(frame_label(ds, i), fontsize=8)
         for row in range(3):
-            _specimen_axes(axes[row, col])
+            _specimen_axes(axes[row, col], ds)
             if col > 0:
                 axes[row, col].set_ylabel("")
             if row < 2:
@@ -444,7 +443,7 @@ def events_map(ds: xr.Dataset) -> Figure:
     sc = ax.scatter(ex, ey, s=size, c=ety, cmap=DAMAGE_TYPE_CMAP, vmin=0, vmax=1,
                     edgecolors="black", linewidths=0.3)
     fig.colorbar(sc, ax=ax, shrink=0.8, label="damage type (0 shear, 1 tensile)")
-    _specimen_axes(ax)
+    _specimen_axes(ax, ds)
     ax.set_title(f"{len(ex)} break events", fontsize=9)
     t = _series(ds, "event_time") * 1e3
     order = np.argsort(t, kind="stable")

@@ -3,12 +3,15 @@
 The binary is ``$FDEM_BIN`` or ``<repo>/target/release/fdem``; without it (or if it
 writes no ``result.nc``) the tests that need result files are skipped with the reason.
 The runs are coarse (a few seconds each): a Brazilian disc at h = 2.5 mm and two
-30 x 60 mm UCS specimens with one flaw at 45 and 75 degrees (``tests/cases/``).
+30 x 60 mm UCS specimens with one flaw at 45 and 75 degrees (``tests/cases/``); besides,
+a Brazilian disc at h = 5 mm with only the damage and broken fields, and a UCS run
+killed half-way.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -33,21 +36,29 @@ def fdem_binary() -> Path:
     return Path(env) if env else REPO / "target" / "release" / "fdem"
 
 
-def run_fdem(case: Path, out: Path, *extra: str) -> Path:
-    """Run ``fdem run CASE --out OUT --quiet EXTRA...``; returns OUT/result.nc."""
+def _command(case: Path, out: Path, *extra: str) -> list[str]:
     binary = fdem_binary()
     if not binary.is_file():
         pytest.skip(f"no fdem binary at {binary}: build it (cargo build --release) or set FDEM_BIN")
-    cmd = [str(binary), "run", str(case), "--out", str(out), "--quiet", *extra]
+    return [str(binary), "run", str(case), "--out", str(out), "--quiet", *extra]
+
+
+def _result(out: Path) -> Path:
+    result = out / "result.nc"
+    if not result.is_file():
+        pytest.skip(f"{fdem_binary()} wrote no result.nc (built before the NetCDF writer?)")
+    return result
+
+
+def run_fdem(case: Path, out: Path, *extra: str) -> Path:
+    """Run ``fdem run CASE --out OUT --quiet EXTRA...``; returns OUT/result.nc."""
+    cmd = _command(case, out, *extra)
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     if p.returncode != 0:
         pytest.fail(f"{' '.join(cmd)} failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")
-    result = out / "result.nc"
-    if not result.is_file():
-        pytest.skip(f"{binary} wrote no result.nc (built before the NetCDF writer?)")
     print(f"fdem run {case.name} {' '.join(extra)}: {time.perf_counter() - t0:.1f} s")
-    return result
+    return _result(out)
 
 
 @pytest.fixture(scope="session")
@@ -70,3 +81,34 @@ def run_dir(request: pytest.FixtureRequest, run_dirs: dict[str, Path]) -> Path:
 def result_path(run_dir: Path) -> Path:
     """Each run's result.nc in turn."""
     return run_dir / "result.nc"
+
+
+@pytest.fixture(scope="session")
+def few_fields_result(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """result.nc of a coarse Brazilian disc whose frames hold only damage and broken."""
+    out = tmp_path_factory.mktemp("few_fields")
+    case = REPO / "cases" / "brazilian.toml"
+    return run_fdem(case, out, "--element-size", "5e-3", "--fields", "damage,broken")
+
+
+@pytest.fixture(scope="session")
+def killed_result(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """result.nc of the 45-degree UCS run killed (SIGKILL) once it has written about 250
+    series rows (a dozen frames at the automatic intervals), before its peak."""
+    out = tmp_path_factory.mktemp("killed")
+    cmd = _command(CASES / "ucs_flaw_45.toml", out)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    series = out / "series.csv"
+    deadline = time.monotonic() + 120
+    try:
+        while proc.poll() is None and time.monotonic() < deadline:
+            if series.is_file() and series.read_text().count("\n") > 250:
+                break
+            time.sleep(0.05)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    if proc.returncode != -signal.SIGKILL:
+        pytest.fail(f"the run was to be killed but ended with {proc.returncode}")
+    return _result(out)

@@ -78,3 +78,24 @@ def test_non_fdem_file_exit_code(tmp_path: Path) -> None:
         p = cli(*args)
         assert p.returncode == 2
         assert "not a readable NetCDF file" in p.stderr
+
+
+def test_report_skips_figures_without_their_fields(few_fields_result: Path, tmp_path: Path) -> None:
+    p = cli("report", few_fields_result, "-o", tmp_path)
+    assert p.returncode == 0, p.stderr
+    skipped = {line.split()[1] for line in p.stdout.splitlines() if "skipped" in line}
+    assert skipped == {"fracture_pattern_broken.png", "fracture_pattern_damaged.png",
+                       "damage_progression.png"}
+    assert "joint_damage_type" in p.stdout and "output.fields" in p.stdout
+    for name in ("stress_strain.png", "crack_counts.png", "energies.png", "events.png",
+                 "summary.json"):
+        assert (tmp_path / name).is_file(), name
+    for name in skipped:
+        assert not (tmp_path / name).exists()
+
+
+def test_report_of_killed_run(killed_result: Path, tmp_path: Path) -> None:
+    p = cli("report", killed_result, "-o", tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "skipped" not in p.stdout
+    assert json.loads((tmp_path / "summary.json").read_text())["stop_reason"] is None

@@ -12,11 +12,15 @@ import xarray as xr
 from fdem_analysis import ResultFileError, open_result, ugrid_view
 from fdem_analysis.io import (
     EVENT_FLAGS,
+    damage_class,
     event_frames,
+    flaw_segments,
+    flaws,
     frame_flags,
     frame_index,
     joint_segments,
     node_positions,
+    selected_joints,
 )
 
 ENGINES = ("netcdf4", "h5netcdf")
@@ -146,3 +150,57 @@ def test_foreign_netcdf_file_raises(tmp_path: Path, engine: str) -> None:
     xr.Dataset({"t": ("x", np.arange(3.0))}).to_netcdf(p, engine=engine)
     with pytest.raises(ResultFileError, match="not an fdem result file"):
         open_result(p, engine=engine)
+
+
+def test_selected_joints_match_series(result_path: Path) -> None:
+    with open_result(result_path) as ds:
+        threshold = float(ds.attrs["damaged_threshold"])
+        events = ds["event_time"].values
+        for i in range(ds.sizes["time"]):
+            k = int(ds["frame_series_index"].values[i])
+            broken = selected_joints(ds, i, 1.0)
+            counts = [int(ds[f"broken_{c}"].values[k]) for c in ("tensile", "shear", "mixed")]
+            dtype = ds["joint_damage_type"].isel(time=i).values
+            classes = np.bincount(damage_class(dtype[broken]), minlength=3).tolist()
+            assert classes == counts, i
+            assert selected_joints(ds, i, threshold).sum() == ds["damaged_joints"].values[k]
+            assert (events <= ds["time"].values[i]).sum() == sum(counts)
+        # a joint can show damage 1 at one end point and still be intact
+        d = ds["joint_damage"].isel(time=-1).values
+        assert selected_joints(ds, -1, 1.0).sum() <= (d >= 1.0).sum()
+
+
+def test_flaws(run_dirs: dict[str, Path]) -> None:
+    with open_result(run_dirs["flaw45"] / "result.nc") as ds:
+        (f,) = flaws(ds)
+        assert f["angle_deg"] == 45.0 and f["length"] == 0.012
+        seg = flaw_segments(ds)[0]
+        assert np.isclose(np.hypot(*(seg[1] - seg[0])), 0.012)
+    with open_result(run_dirs["brazilian"] / "result.nc") as ds:
+        assert flaws(ds) == [] and flaw_segments(ds).shape == (0, 2, 2)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_few_fields_file(few_fields_result: Path, engine: str) -> None:
+    with open_result(few_fields_result, engine=engine) as ds:
+        assert "joint_damage" in ds and "joint_broken" in ds
+        for name in ("node_ux", "stress_xx", "stress_max_principal", "joint_damage_type",
+                     "fragment_id", "joint_break_time"):
+            assert name not in ds, name
+        x, y = node_positions(ds, -1)
+        np.testing.assert_array_equal(x, ds["node_x"].values)
+        assert ugrid_view(ds) is not None
+    from ugrid_checks.check import check_dataset
+
+    assert check_dataset(few_fields_result, print_summary=False).logger.N_FAILURES == 0
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_killed_run_file(killed_result: Path, engine: str) -> None:
+    with open_result(killed_result, engine=engine) as ds:
+        assert "stop_reason" not in ds.attrs and "summary_json" not in ds.attrs
+        assert ds.sizes["time"] >= 2
+        k = ds["frame_series_index"].values
+        assert k[-1] < ds.sizes["series_time"]
+        np.testing.assert_array_equal(ds["series_time"].values[k], ds["time"].values)
+        assert np.isfinite(ds["node_ux"].isel(time=-1).values).all()

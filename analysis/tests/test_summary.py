@@ -50,7 +50,8 @@ def test_disc_has_tensile_strength_only(run_dirs: dict[str, Path]) -> None:
         s = summary(ds)
         r = 0.0254
         assert ds.attrs["disc_radius_m"] == r
-        assert close(s["tensile_strength_pa"], 2 * s["peak_axial_force_n_per_m"] / (math.pi * 2 * r))
+        force = s["peak_axial_force_n_per_m"]
+        assert close(s["tensile_strength_pa"], 2 * force / (math.pi * 2 * r))
         # the seed's coarse-mesh range (cases/README.md: 11.3 MPa at h = 2.5 mm)
         assert 5e6 < s["tensile_strength_pa"] < 20e6
 
@@ -77,3 +78,23 @@ def test_series_equals_csv(run_dir: Path) -> None:
                                        rtol=1e-12, atol=0)
         for var in ("broken_tensile", "broken_shear", "broken_mixed", "damaged_joints"):
             np.testing.assert_array_equal(ds[var].values, [int(r[var]) for r in rows])
+
+
+def test_killed_run_summary(killed_result: Path) -> None:
+    with open_result(killed_result) as ds:
+        s = summary(ds)
+        assert rust_summary(ds) is None
+        stress = ds["axial_stress"].values
+        assert s["stop_reason"] is None
+        assert s["peak_axial_stress_pa"] == np.nanmax(stress)
+        assert s["peak_index"] == int(np.nanargmax(stress))
+        assert s["end_time_s"] == ds["series_time"].values[-1]
+
+
+def test_few_fields_summary(few_fields_result: Path) -> None:
+    rust = json.loads((few_fields_result.parent / "summary.json").read_text())
+    with open_result(few_fields_result) as ds:
+        s = summary(ds)
+    for key in FLOATS:
+        assert close(s[key], rust[key]), key
+    assert s["broken_joints"] == rust["broken_joints"]
