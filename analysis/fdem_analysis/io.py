@@ -108,6 +108,15 @@ def attr_float(ds: xr.Dataset, name: str, default: float = math.nan) -> float:
     return float(np.asarray(v).reshape(-1)[0])
 
 
+def run_title(ds: xr.Dataset) -> str:
+    """The case title with the element size the run used (``element_size_m``)."""
+    title = case_title(ds)
+    h = ds.attrs.get("element_size_m")
+    if isinstance(h, (int, float, np.floating)) and np.isfinite(h):
+        return f"{title}, h = {float(h) * 1e3:g} mm" if title else f"h = {float(h) * 1e3:g} mm"
+    return title
+
+
 def case_title(ds: xr.Dataset) -> str:
     """The case title (the ``title`` key of ``case_json``, else the ``title`` attribute)."""
     text = ds.attrs.get("case_json")

@@ -35,6 +35,7 @@ from .io import (
     PathLike,
     attr_float,
     case_title,
+    run_title,
     damage_class,
     damage_thresholds,
     event_frames,
@@ -100,7 +101,7 @@ def _specimen_size(ds: xr.Dataset) -> tuple[float, float]:
 
 
 def _fig_title(ds: xr.Dataset, what: str) -> str:
-    return f"{what}\n{case_title(ds)}"
+    return f"{what}\n{run_title(ds)}"
 
 
 # --- 1. stress-strain curve --------------------------------------------------------
@@ -261,7 +262,7 @@ def fracture_pattern(
     what = "broken joints" if threshold >= 1.0 else f"joints with damage \u2265 {threshold:g}"
     deformed = "" if has(ds, "node_ux", "node_uy") else " (reference mesh: no displacements)"
     ax.set_title(
-        f"{case_title(ds)}\n{what}: {int(sel.sum())} ({counts}){deformed}\n"
+        f"{run_title(ds)}\n{what}: {int(sel.sum())} ({counts}){deformed}\n"
         f"{frame_label(ds, i).replace(chr(10), ', ')}",
         fontsize=9,
     )
