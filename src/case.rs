@@ -230,7 +230,7 @@ impl Default for SolverSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSpec {
-    /// interval of the scalar series [s]; 0 = automatic (about 2000 samples to the stop rule)
+    /// interval of the scalar series [s]; 0 = automatic (about 10,000 samples to the estimated stop time)
     pub series_interval: f64,
     /// write `result.nc` (NetCDF-4, UGRID) beside `summary.json`
     pub netcdf: bool,

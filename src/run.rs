@@ -17,8 +17,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-/// Samples of the series when the interval is automatic.
-pub const AUTO_SAMPLES: f64 = 2000.0;
+/// Samples of the series up to the estimated stop time when the interval is automatic.
+/// Runs that stop on the post-peak rule end at 20-50 % of that estimate (Brazilian disc,
+/// UCS), so this gives them 2,000-5,000 samples, and always more than 1,000.
+pub const AUTO_SAMPLES: f64 = 10000.0;
 
 /// Default hard bound on the steps of one run.
 pub const DEFAULT_MAX_STEPS: u64 = 1_000_000_000;
@@ -1516,9 +1518,9 @@ mod tests {
         )
         .expect("run");
         assert_eq!(out.reason, StopReason::EndAxialStrain);
-        // about 2000 samples + the initial row (one more for rounding at most)
+        // AUTO_SAMPLES samples + the initial row (one more for rounding at most)
         let n = out.series.len();
-        assert!((2001..=2002).contains(&n), "{n}");
+        assert!((10001..=10002).contains(&n), "{n}");
         assert!(out.series.last().expect("row").axial_strain >= 1e-3);
     }
 

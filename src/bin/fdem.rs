@@ -315,29 +315,31 @@ fn cmd_run(a: RunArgs) -> Result<()> {
                 out.display()
             );
         }
+        let mut result_line = None;
         if let Some(w) = result_nc.take() {
             let path = w.path().to_path_buf();
             let stats = w.finish(&solver, Some(&outcome.summary))?;
-            if !a.quiet {
-                eprintln!(
-                    "result: {} ({:.1} MB, {} frames, {} series rows, {} events; writer busy \
-                     {:.2} s, capture {:.2} s, waiting {:.2} s)",
-                    path.display(),
-                    stats.file_bytes as f64 / 1e6,
-                    stats.frames,
-                    stats.series_rows,
-                    stats.events,
-                    stats.write_seconds,
-                    stats.capture_seconds,
-                    stats.blocked_seconds
-                );
-            }
+            result_line = Some(format!(
+                "result.nc:             {} ({:.1} MB, {} frames, {} series rows, {} events; \
+                 writer thread {:.2} s, frame capture {:.2} s, waiting {:.2} s)",
+                path.display(),
+                stats.file_bytes as f64 / 1e6,
+                stats.frames,
+                stats.series_rows,
+                stats.events,
+                stats.write_seconds,
+                stats.capture_seconds,
+                stats.blocked_seconds
+            ));
         }
         if let Some(e) = write_error {
             return Err(anyhow::Error::new(e).context("cannot write the series"));
         }
         if let Some(e) = solver_error {
             print_summary(&outcome.summary, &out);
+            if let Some(l) = &result_line {
+                println!("{l}");
+            }
             bail!(
                 "the solver failed at t = {:e} s: {e}; the series and summary so far are in {}",
                 outcome.summary.end_time_s,
@@ -355,6 +357,9 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             }
         }
         print_summary(&outcome.summary, &out);
+        if let Some(l) = &result_line {
+            println!("{l}");
+        }
         if outcome.reason == StopReason::Interrupted {
             eprintln!("interrupted: the series and summary so far are kept");
         }
