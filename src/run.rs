@@ -1120,7 +1120,7 @@ mod tests {
         ));
         assert!(close(
             sample_interval(&fallback, 0.0).expect("dt"),
-            0.01 / 2000.0,
+            0.01 / 10000.0,
             1e-12
         ));
         assert_eq!(sample_interval(&fallback, 1e-6).expect("dt"), 1e-6);
