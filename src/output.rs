@@ -843,7 +843,14 @@ impl Defs<'_> {
         if let Some(c) = chunk {
             v.set_chunking(c)?;
         }
-        if self.deflate > 0 && !dims.is_empty() {
+        // 1-D variables along an unlimited dimension (series, events, frame times) are
+        // left uncompressed: their last chunk is rewritten by every batch, and a
+        // compressed chunk that changes size moves to new file space, so a run killed
+        // before the next sync would leave the old index pointing at reused space. An
+        // uncompressed chunk keeps its place. Static data is written once, frame fields
+        // once per chunk: those are compressed.
+        let rewritten = chunk.is_some_and(|c| c.len() == 1);
+        if self.deflate > 0 && !dims.is_empty() && !rewritten {
             v.set_compression(self.deflate as i32, true)?;
         }
         put_attrs(&mut v, attrs)

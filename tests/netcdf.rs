@@ -282,63 +282,69 @@ fn f32_fields_and_field_selection() {
     assert_eq!(f64_attr(&f, "case.geometry.flaws.0.angle_deg"), 30.0);
 }
 
-/// A run killed with SIGKILL leaves a file that opens with every synced frame.
+/// A run killed with SIGKILL leaves a file that opens with every synced frame: killed at
+/// three points, every variable of the file reads whole.
 #[test]
 fn sigkill_leaves_a_readable_file() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let out = dir.path().join("killed");
-    let mut child = Command::new(FDEM)
-        .args(["run", "cases/brazilian.toml", "--element-size", "2.5e-3"])
-        .args([
-            "--threads",
-            "1",
-            "--quiet",
-            "--frame-interval",
-            "5e-6",
-            "--out",
-        ])
-        .arg(&out)
-        .current_dir(root())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("fdem starts");
-    // wait for 100 series rows (about 25 frames), then kill
-    let csv = out.join("series.csv");
-    let t0 = Instant::now();
-    loop {
-        let rows = std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count());
-        if rows > 100 {
-            break;
+    for (k, rows_before_kill) in [60, 150, 400].into_iter().enumerate() {
+        let out = dir.path().join(format!("killed{k}"));
+        let mut child = Command::new(FDEM)
+            .args(["run", "cases/brazilian.toml", "--element-size", "2.5e-3"])
+            .args([
+                "--threads",
+                "1",
+                "--quiet",
+                "--frame-interval",
+                "5e-6",
+                "--out",
+            ])
+            .arg(&out)
+            .current_dir(root())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("fdem starts");
+        let csv = out.join("series.csv");
+        let t0 = Instant::now();
+        loop {
+            let rows = std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count());
+            if rows > rows_before_kill {
+                break;
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(120),
+                "the run does not progress"
+            );
+            assert!(
+                child.try_wait().expect("wait").is_none(),
+                "the run ended too early"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        child.kill().expect("SIGKILL");
+        child.wait().expect("reaped");
+        let f = netcdf::open(out.join("result.nc")).expect("the killed run's file opens");
+        let nf = f.dimension_len("time").expect("time");
+        assert!(nf >= 2, "{nf} frames synced");
+        for v in f.variables() {
+            v.get_values::<f64, _>(..)
+                .unwrap_or_else(|e| panic!("kill {k}: {} does not read: {e}", v.name()));
+        }
+        let t = f64s(&f, "series_time");
+        let fsi = i32s(&f, "frame_series_index");
+        let ft = f64s(&f, "time");
+        assert_eq!(fsi.len(), nf);
+        for j in 0..nf {
+            assert_eq!(ft[j], t[fsi[j] as usize], "frame {j} has its series rows");
+            let ux: Vec<f32> = frame(&f, "node_ux", j);
+            assert!(ux.iter().all(|x| x.is_finite()));
         }
         assert!(
-            t0.elapsed() < Duration::from_secs(120),
-            "the run does not progress"
+            f.attribute("stop_reason").is_none(),
+            "the run did not finish"
         );
-        assert!(
-            child.try_wait().expect("wait").is_none(),
-            "the run ended too early"
-        );
-        std::thread::sleep(Duration::from_millis(20));
     }
-    child.kill().expect("SIGKILL");
-    child.wait().expect("reaped");
-    let f = netcdf::open(out.join("result.nc")).expect("the killed run's file opens");
-    let nf = f.dimension_len("time").expect("time");
-    assert!(nf >= 5, "{nf} frames synced");
-    let t = f64s(&f, "series_time");
-    let fsi = i32s(&f, "frame_series_index");
-    let ft = f64s(&f, "time");
-    assert_eq!(fsi.len(), nf);
-    for k in 0..nf {
-        assert_eq!(ft[k], t[fsi[k] as usize], "frame {k} has its series rows");
-        let ux: Vec<f32> = frame(&f, "node_ux", k);
-        assert!(ux.iter().all(|x| x.is_finite()));
-    }
-    assert!(
-        f.attribute("stop_reason").is_none(),
-        "the run did not finish"
-    );
 }
 
 /// An output path that cannot be created is refused with the path and the reason.
