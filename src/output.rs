@@ -18,6 +18,7 @@ use crate::model::Model;
 use crate::run::{SeriesRow, Summary};
 use crate::solver::{BreakEvent, Solver};
 use crate::state::BROKEN;
+use crate::step::{SHEAR_TYPE, TENSILE_TYPE};
 use netcdf::{AttributeValue, FileMut};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{channel, sync_channel, Receiver, SyncSender};
@@ -52,10 +53,6 @@ pub const MAX_HELD_FRAMES: usize = 16;
 
 /// Frames in flight between the solver and the writer thread, at most.
 const CHANNEL_FRAMES: usize = 4;
-
-/// Damage type at or above which a joint counts as tensile, and at or below which shear.
-const TENSILE_MIN: f64 = 0.75;
-const SHEAR_MAX: f64 = 0.25;
 
 /// An output that cannot be written: the file and what went wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -158,7 +155,6 @@ pub struct WriterStats {
 /// One sample as the frame scheduler sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampleInfo {
-    pub index: usize,
     pub time: f64,
     pub axial_stress: f64,
     pub broken: usize,
@@ -471,10 +467,6 @@ impl ResultWriter {
         &self.path
     }
 
-    pub fn options(&self) -> &ResultOptions {
-        &self.opts
-    }
-
     /// Record one series sample of `solver` (call it for every row of the run, the first
     /// at the start, with the solver at the row's time): the row, the new break events,
     /// and a frame when the scheduler asks for one.
@@ -486,7 +478,6 @@ impl ResultWriter {
         self.rows_seen += 1;
         self.rows.push(*row);
         let info = SampleInfo {
-            index,
             time: row.time,
             axial_stress: row.axial_stress,
             broken: row.broken_total(),
@@ -773,8 +764,8 @@ impl Header {
         put("softening_integral", model.softening_integral.into());
         put("mass_damping_per_s", model.mass_damping.into());
         put("damaged_threshold", model.damaged_threshold.into());
-        put("damage_type_tensile_min", TENSILE_MIN.into());
-        put("damage_type_shear_max", SHEAR_MAX.into());
+        put("damage_type_tensile_min", TENSILE_TYPE.into());
+        put("damage_type_shear_max", SHEAR_TYPE.into());
         put("contact_buffer_m", model.contact_buffer.into());
         put("series_interval_s", opts.series_interval.into());
         put("frame_interval_s", opts.frame_interval.into());
@@ -1500,9 +1491,9 @@ fn write_batch(
         let class: Vec<i8> = events
             .iter()
             .map(|e| {
-                if e.damage_type >= TENSILE_MIN {
+                if e.damage_type >= TENSILE_TYPE {
                     0
-                } else if e.damage_type <= SHEAR_MAX {
+                } else if e.damage_type <= SHEAR_TYPE {
                     1
                 } else {
                     2
@@ -1720,7 +1711,6 @@ mod tests {
 
     fn sample(index: usize, stress: f64, broken: usize) -> SampleInfo {
         SampleInfo {
-            index,
             time: index as f64,
             axial_stress: stress,
             broken,
