@@ -74,7 +74,8 @@ ensure_venv() {
     local stamp="$VENV/.fdem-analysis-stamp" want
     want=$(sha256sum analysis/pyproject.toml | cut -d' ' -f1)
     if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] &&
-        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest" \
+        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, fmpy" &&
+        [ -x "$VENV/bin/cmake" ] \
             >/dev/null 2>&1; then
         return 0
     fi
@@ -84,8 +85,18 @@ ensure_venv() {
     echo "$want" >"$stamp"
 }
 
-# ensure_all: everything the build and the tests need.
+# ensure_all: everything the build and the tests need: a C toolchain and libclang (the
+# static netCDF/HDF5 build and fmi-sys's bindgen), Rust, the virtual environment (which
+# carries CMake >= 3.26 for the netCDF build and fmpy), and CMAKE pointing at that CMake.
 ensure_all() {
-    ensure_packages pkg-config libnetcdf-dev
+    ensure_packages build-essential libclang-14-dev
     ensure_rust
+    ensure_venv
+    if [ -z "${CMAKE:-}" ]; then
+        case $VENV in
+        /*) CMAKE=$VENV/bin/cmake ;;
+        *) CMAKE=$PWD/$VENV/bin/cmake ;;
+        esac
+    fi
+    export CMAKE
 }

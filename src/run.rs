@@ -9,7 +9,7 @@
 use crate::case::{Case, Outline};
 use crate::mesh::MeshStats;
 use crate::solver::{BrokenCounts, Energies, Observables, Solver, SolverError};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fs::File;
 use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -116,6 +116,8 @@ pub enum StopReason {
     SolverError,
     /// writing the output failed
     OutputError,
+    /// the FMI master ended the simulation (`fmi2Terminate` / `fmi3Terminate`)
+    Terminated,
 }
 
 impl StopReason {
@@ -128,6 +130,7 @@ impl StopReason {
             StopReason::StepLimit => "step_limit",
             StopReason::SolverError => "solver_error",
             StopReason::OutputError => "output_error",
+            StopReason::Terminated => "terminated",
         }
     }
 }
@@ -139,7 +142,7 @@ impl std::fmt::Display for StopReason {
 }
 
 /// One sample of the scalar series.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct SeriesRow {
     /// simulated time [s]
     pub time: f64,
@@ -254,7 +257,7 @@ pub struct RunOutcome {
 }
 
 /// The peak of the axial stress.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Peak {
     /// index of the sample in the series
     pub index: usize,
@@ -485,7 +488,8 @@ pub fn progress_fraction(case: &Case, time: f64, strain: f64) -> f64 {
 /// stress of the first sample after the start, the current strain is past the peak's,
 /// at least [`POST_PEAK_MIN_SAMPLES`] samples have passed since the peak, and either a joint
 /// has broken or the stress has fallen for [`POST_PEAK_FALLING_SAMPLES`] consecutive samples.
-#[derive(Debug, Clone)]
+/// Serialisable: the FMU keeps it in its FMU state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PostPeakDetector {
     fraction: Option<f64>,
     start_time: f64,

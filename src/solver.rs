@@ -184,6 +184,10 @@ impl Solver {
         }
     }
 
+    /// The shared model (to build another solver on it with [`Solver::from_model`]).
+    pub fn model_arc(&self) -> Arc<Model> {
+        self.model.clone()
+    }
     pub fn model(&self) -> &Model {
         &self.model
     }
@@ -311,15 +315,27 @@ impl Solver {
     }
 
     pub fn observables(&self) -> Observables {
-        let st = &self.state;
-        let m = &self.model;
-        let force = 0.5 * (st.top_force + st.bottom_force);
-        let thr = m.damaged_threshold;
-        let damaged = st
+        let thr = self.model.damaged_threshold;
+        let damaged = self
+            .state
             .joint_damage
             .iter()
             .filter(|d| d[0].max(d[1]).max(d[2]) >= thr)
             .count();
+        Observables {
+            damaged_joints: damaged,
+            fragments: crate::energy::fragments(&self.model, &self.state).0,
+            ..self.loading_observables()
+        }
+    }
+
+    /// The observables that cost nothing to read (time, loading, broken counts, crack
+    /// lengths, inputs): [`Solver::observables`] with `damaged_joints` and `fragments` left
+    /// at 0, which need a pass over the joints and a union-find over the triangles.
+    pub fn loading_observables(&self) -> Observables {
+        let st = &self.state;
+        let m = &self.model;
+        let force = 0.5 * (st.top_force + st.bottom_force);
         Observables {
             time: st.time,
             steps: st.steps,
@@ -329,8 +345,8 @@ impl Solver {
             axial_strain: st.platen_travel / m.height,
             broken: st.broken,
             crack_length: st.crack_length,
-            damaged_joints: damaged,
-            fragments: crate::energy::fragments(m, st).0,
+            damaged_joints: 0,
+            fragments: 0,
             platen_velocity: st.platen_velocity,
             platen_friction: st.platen_friction,
         }

@@ -1,0 +1,164 @@
+//! Pieces shared by the FMI 2 and FMI 3 exports: the panic guard, C slices and strings,
+//! resource locations.
+
+use crate::instance::{Instance, Refusal, Res, Status};
+use std::ffi::{c_char, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+
+/// The message of a caught panic.
+pub fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".to_string()
+    }
+}
+
+/// Run `body` on the instance behind `ptr`: check the call is allowed in the current
+/// state (`allowed`, see [`crate::instance::mask`]), catch panics, log a refusal once,
+/// and give the status. A null instance gives Error (with nobody to log to).
+///
+/// # Safety
+/// `ptr` is null or a pointer this library returned from an instantiate function and
+/// not yet freed, used by one thread at a time (the standard's rule for masters).
+pub unsafe fn with_instance(
+    ptr: *mut std::ffi::c_void,
+    function: &str,
+    allowed: u32,
+    body: impl FnOnce(&mut Instance) -> Res,
+) -> Status {
+    if ptr.is_null() {
+        return Status::Error;
+    }
+    // SAFETY: see the function's contract
+    let inst = unsafe { &mut *(ptr as *mut Instance) };
+    let r = catch_unwind(AssertUnwindSafe(|| {
+        inst.check(function, allowed)?;
+        body(inst)
+    }));
+    match r {
+        Ok(Ok(())) => Status::Ok,
+        Ok(Err(e)) => inst.report(&e),
+        Err(p) => inst.poison(function, &panic_message(p.as_ref())),
+    }
+}
+
+/// A slice from a C array; null is fine only when `n` is 0.
+///
+/// # Safety
+/// `p` points at `n` valid values (or `n` is 0).
+pub unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Res<&'a [T]> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return Err(Refusal::error(format!("{what} is NULL with {n} values")));
+    }
+    // SAFETY: see the function's contract
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+/// A mutable slice from a C array; null is fine only when `n` is 0.
+///
+/// # Safety
+/// `p` points at `n` writable values (or `n` is 0).
+pub unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Res<&'a mut [T]> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return Err(Refusal::error(format!("{what} is NULL with {n} values")));
+    }
+    // SAFETY: see the function's contract
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
+}
+
+/// A Rust string from a C string (`None` for NULL); invalid UTF-8 is refused.
+///
+/// # Safety
+/// `p` is NULL or a NUL-terminated string.
+pub unsafe fn string(p: *const c_char, what: &str) -> Res<Option<String>> {
+    if p.is_null() {
+        return Ok(None);
+    }
+    // SAFETY: see the function's contract
+    let s = unsafe { CStr::from_ptr(p) };
+    s.to_str()
+        .map(|s| Some(s.to_string()))
+        .map_err(|_| Refusal::error(format!("{what} is not UTF-8")))
+}
+
+/// The C strings of an array of `n` pointers; a NULL entry is refused.
+///
+/// # Safety
+/// `p` points at `n` pointers, each NULL or NUL-terminated.
+pub unsafe fn strings(p: *const *const c_char, n: usize, what: &str) -> Res<Vec<String>> {
+    // SAFETY: see the function's contract
+    let ptrs = unsafe { slice(p, n, what)? };
+    ptrs.iter()
+        .enumerate()
+        // SAFETY: each entry is NULL or NUL-terminated
+        .map(|(i, &s)| match unsafe { string(s, what)? } {
+            Some(s) => Ok(s),
+            None => Err(Refusal::error(format!("{what}[{i}] is NULL"))),
+        })
+        .collect()
+}
+
+/// `fmuResourceLocation` of FMI 2: a `file:` URI (`file:///a/b`, `file:/a/b`,
+/// `file://localhost/a/b`), percent-encoded. A plain path is accepted too.
+pub fn resource_uri_to_path(uri: &str) -> Option<PathBuf> {
+    let rest = if let Some(r) = uri.strip_prefix("file://localhost/") {
+        format!("/{r}")
+    } else if let Some(r) = uri.strip_prefix("file:///") {
+        format!("/{r}")
+    } else if let Some(r) = uri.strip_prefix("file:/") {
+        format!("/{r}")
+    } else if uri.contains("://") {
+        return None;
+    } else {
+        uri.to_string()
+    };
+    let bytes = rest.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' && i + 2 < bytes.len() {
+            let hex = std::str::from_utf8(&bytes[i + 1..i + 3]).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    let s = String::from_utf8(out).ok()?;
+    Some(PathBuf::from(s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn file_uris() {
+        assert_eq!(
+            resource_uri_to_path("file:///tmp/a%20b/resources"),
+            Some(PathBuf::from("/tmp/a b/resources"))
+        );
+        assert_eq!(
+            resource_uri_to_path("file:/tmp/x/"),
+            Some(PathBuf::from("/tmp/x/"))
+        );
+        assert_eq!(
+            resource_uri_to_path("file://localhost/tmp/x"),
+            Some(PathBuf::from("/tmp/x"))
+        );
+        assert_eq!(resource_uri_to_path("http://host/x"), None);
+        assert_eq!(resource_uri_to_path("/plain/path"), Some(PathBuf::from("/plain/path")));
+        assert_eq!(resource_uri_to_path("file:///a%2"), Some(PathBuf::from("/a%2")));
+    }
+}
