@@ -179,11 +179,77 @@ pub struct MeshSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Loading {
-    /// top platen velocity, positive closes the platens [m s-1]
+    /// top platen velocity from the start, positive closes the platens [m s-1]
     pub platen_velocity: f64,
-    /// platen-specimen Coulomb friction coefficient [1]
+    /// platen-specimen Coulomb friction coefficient from the start [1]
     pub platen_friction: f64,
+    /// piecewise-constant changes of the inputs (`[[loading.schedule]]`), in strictly
+    /// increasing time; empty = the inputs above throughout
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub schedule: Vec<ScheduleEntry>,
     pub stop: StopRule,
+}
+
+/// One change of the platen inputs: from `time` on, the values given here (a value left
+/// out keeps the one in effect before).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScheduleEntry {
+    /// simulated time from which the entry holds, > 0 [s]
+    pub time: f64,
+    /// top platen velocity from `time` on, positive closes the platens [m s-1];
+    /// omitted = keep the previous value
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub platen_velocity: Option<f64>,
+    /// platen-specimen Coulomb friction coefficient from `time` on [1]; omitted = keep the
+    /// previous value
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub platen_friction: Option<f64>,
+}
+
+/// Python's `math.isclose(a, b)` with its defaults (`rel_tol = 1e-9`, `abs_tol = 0`): equal,
+/// or both finite and `|a - b| <= 1e-9 max(|a|, |b|)`. The co-simulation master (fmpy)
+/// compares communication points and input-event times with it, and the run driver
+/// mirrors that.
+pub fn isclose(a: f64, b: f64) -> bool {
+    if a == b {
+        return true;
+    }
+    if a.is_infinite() || b.is_infinite() {
+        return false;
+    }
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+}
+
+impl Loading {
+    /// The inputs in effect at time `t` [s]: (platen velocity [m s-1], platen friction [1]),
+    /// from the base values and every schedule entry whose time is before `t` or
+    /// [`isclose`] to it (a change at `T` holds from `T` on, as fmpy's after-event input).
+    pub fn inputs_at(&self, t: f64) -> (f64, f64) {
+        let mut v = self.platen_velocity;
+        let mut mu = self.platen_friction;
+        for e in &self.schedule {
+            if !(e.time < t || isclose(e.time, t)) {
+                break;
+            }
+            if let Some(x) = e.platen_velocity {
+                v = x;
+            }
+            if let Some(x) = e.platen_friction {
+                mu = x;
+            }
+        }
+        (v, mu)
+    }
+
+    /// The first schedule time strictly after `t` and not [`isclose`] to it [s] (fmpy's
+    /// `Input.nextEvent`), if any.
+    pub fn next_change_after(&self, t: f64) -> Option<f64> {
+        self.schedule
+            .iter()
+            .map(|e| e.time)
+            .find(|&time| time > t && !isclose(time, t))
+    }
 }
 
 /// When a run ends: whichever of the given rules is met first (at least one is required).
@@ -727,6 +793,44 @@ impl Case {
             )
         })?;
         non_negative("loading.platen_friction", l.platen_friction)?;
+        let mut previous: Option<f64> = None;
+        for (i, e) in l.schedule.iter().enumerate() {
+            let key = format!("loading.schedule[{i}]");
+            let time_key = format!("{key}.time");
+            positive(&time_key, e.time)?;
+            if let Some(p) = previous {
+                if e.time <= p || isclose(e.time, p) {
+                    return Err(Invalid::new(
+                        time_key,
+                        format!(
+                            "must be later than loading.schedule[{}].time = {p} (times \
+                             strictly increasing, not within 1e-9 relative), got {}",
+                            i - 1,
+                            e.time
+                        ),
+                    ));
+                }
+            }
+            previous = Some(e.time);
+            if e.platen_velocity.is_none() && e.platen_friction.is_none() {
+                return Err(Invalid::new(
+                    key,
+                    "needs at least one of platen_velocity, platen_friction",
+                ));
+            }
+            if let Some(v) = e.platen_velocity {
+                let v_key = format!("{key}.platen_velocity");
+                non_negative(&v_key, v).map_err(|e| {
+                    Invalid::new(
+                        e.key,
+                        format!("must be finite and >= 0 (positive closes the platens), got {v}"),
+                    )
+                })?;
+            }
+            if let Some(mu) = e.platen_friction {
+                non_negative(&format!("{key}.platen_friction"), mu)?;
+            }
+        }
         let s = &l.stop;
         if s.end_time.is_none() && s.end_axial_strain.is_none() && s.post_peak_fraction.is_none() {
             return Err(Invalid::new(

@@ -965,6 +965,7 @@ mod tests {
             loading: Loading {
                 platen_velocity: 0.1,
                 platen_friction: 0.1,
+                schedule: vec![],
                 stop,
             },
             solver: SolverSpec::default(),

@@ -55,6 +55,21 @@ post_peak_fraction = 0.5
 end_axial_strain = 0.01
 "#;
 
+/// [`BASE`] with a loading schedule of two entries (after its `[loading.stop]` table).
+fn scheduled() -> String {
+    format!(
+        "{BASE}
+[[loading.schedule]]
+time = 2e-4
+platen_velocity = 0.2
+
+[[loading.schedule]]
+time = 3e-4
+platen_friction = 0.3
+"
+    )
+}
+
 /// Replace the `n`-th (0-based) occurrence of `from` in `text` by `to`.
 fn replace_nth(text: &str, from: &str, to: &str, n: usize) -> String {
     let (start, _) = text
@@ -459,6 +474,120 @@ fn bad_inputs() -> Vec<Bad> {
         "(0, 1), got 1.5",
     );
 
+    let sched = scheduled();
+    let t = replace(&sched, "time = 3e-4", "time = 2e-4");
+    add(
+        "schedule times not increasing",
+        t.clone(),
+        "loading.schedule[1].time",
+        line_starting(&t, "time", 1),
+        "must be later than loading.schedule[0].time = 0.0002",
+    );
+
+    let t = replace(&sched, "time = 3e-4", "time = 1e-4");
+    add(
+        "schedule times decreasing",
+        t.clone(),
+        "loading.schedule[1].time",
+        line_starting(&t, "time", 1),
+        "strictly increasing",
+    );
+
+    // 1e-12 relative apart: distinct floats, but the same instant to fmpy's isclose
+    let t = replace(&sched, "time = 3e-4", "time = 2.0000000000002e-4");
+    add(
+        "schedule times isclose",
+        t.clone(),
+        "loading.schedule[1].time",
+        line_starting(&t, "time", 1),
+        "not within 1e-9 relative",
+    );
+
+    let t = replace(&sched, "time = 2e-4", "time = 0.0");
+    add(
+        "schedule time 0",
+        t.clone(),
+        "loading.schedule[0].time",
+        line_starting(&t, "time", 0),
+        "must be positive and finite, got 0",
+    );
+
+    let t = replace(&sched, "time = 2e-4", "time = -1e-4");
+    add(
+        "schedule time negative",
+        t.clone(),
+        "loading.schedule[0].time",
+        line_starting(&t, "time", 0),
+        "must be positive and finite, got -0.0001",
+    );
+
+    let t = replace(&sched, "platen_friction = 0.3", "platen_friction = nan");
+    add(
+        "schedule friction NaN",
+        t.clone(),
+        "loading.schedule[1].platen_friction",
+        line_starting(&t, "platen_friction", 1),
+        "must be finite and >= 0, got NaN",
+    );
+
+    let t = replace(&sched, "platen_friction = 0.3", "platen_friction = -0.1");
+    add(
+        "schedule friction negative",
+        t.clone(),
+        "loading.schedule[1].platen_friction",
+        line_starting(&t, "platen_friction", 1),
+        "must be finite and >= 0, got -0.1",
+    );
+
+    let t = replace(&sched, "platen_velocity = 0.2", "platen_velocity = -0.2");
+    add(
+        "schedule velocity negative",
+        t.clone(),
+        "loading.schedule[0].platen_velocity",
+        line_starting(&t, "platen_velocity", 1),
+        "positive closes the platens), got -0.2",
+    );
+
+    let t = replace(&sched, "platen_velocity = 0.2", "platen_velocity = inf");
+    add(
+        "schedule velocity inf",
+        t.clone(),
+        "loading.schedule[0].platen_velocity",
+        line_starting(&t, "platen_velocity", 1),
+        "got inf",
+    );
+
+    let t = replace(&sched, "platen_velocity = 0.2\n", "");
+    add(
+        "schedule entry empty",
+        t.clone(),
+        "loading.schedule[0]",
+        line_starting(&t, "[[loading.schedule]]", 0),
+        "needs at least one of platen_velocity, platen_friction",
+    );
+
+    let t = replace(
+        &sched,
+        "platen_friction = 0.3\n",
+        "platen_friction = 0.3\nramp = true\n",
+    );
+    add(
+        "schedule unknown key",
+        t.clone(),
+        "loading.schedule[1].ramp",
+        line_starting(&t, "ramp", 0),
+        "unknown field",
+    );
+
+    let t = replace(&sched, "time = 3e-4", "time = \"later\"");
+    add(
+        "schedule time not a number",
+        t.clone(),
+        "loading.schedule[1].time",
+        line_starting(&t, "time", 1),
+        "invalid type",
+    );
+
     add(
         "syntax error",
         replace(BASE, "cohesion = 55.4e6", "cohesion = 55.4e6 6"),
@@ -564,10 +693,88 @@ fn case_round_trips_through_toml() {
         Case::load(&case_path("ucs.toml")).expect("ucs.toml loads"),
         Case::load(&case_path("brazilian.toml")).expect("brazilian.toml loads"),
         Case::from_toml_str(BASE, "base.toml").expect("base is valid"),
+        Case::from_toml_str(&scheduled(), "scheduled.toml").expect("scheduled is valid"),
     ] {
         let text = toml::to_string(&case).expect("serialises");
         let back =
             Case::from_toml_str(&text, "round-trip.toml").unwrap_or_else(|e| panic!("{e}\n{text}"));
         assert_eq!(back, case, "{text}");
     }
+}
+
+#[test]
+fn schedule_parses() {
+    let case =
+        Case::from_toml_str(&scheduled(), "scheduled.toml").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        case.loading.schedule,
+        vec![
+            ScheduleEntry {
+                time: 2e-4,
+                platen_velocity: Some(0.2),
+                platen_friction: None,
+            },
+            ScheduleEntry {
+                time: 3e-4,
+                platen_velocity: None,
+                platen_friction: Some(0.3),
+            },
+        ]
+    );
+    // no schedule: an empty list, and none written back
+    let base = Case::from_toml_str(BASE, "base.toml").expect("base is valid");
+    assert!(base.loading.schedule.is_empty());
+    assert!(!toml::to_string(&base)
+        .expect("serialises")
+        .contains("schedule"));
+    let text = toml::to_string(&case).expect("serialises");
+    assert_eq!(text.matches("[[loading.schedule]]").count(), 2, "{text}");
+}
+
+#[test]
+fn isclose_is_pythons_math_isclose() {
+    // values checked against Python's math.isclose(a, b)
+    assert!(isclose(1.0, 1.0000000009));
+    assert!(!isclose(1.0, 1.000000001));
+    assert!(isclose(-1.0, -1.0000000005));
+    assert!(isclose(3e-4, 3e-4 * (1.0 + 1e-12)));
+    assert!(isclose(3e-4, 3e-4 * (1.0 - 1e-12)));
+    assert!(!isclose(3e-4, 3e-4 * (1.0 - 1e-8)));
+    assert!(isclose(3.0 * 1e-4, 3e-4));
+    assert!(!isclose(0.0, 1e-300));
+    assert!(isclose(f64::INFINITY, f64::INFINITY));
+    assert!(!isclose(f64::INFINITY, 1e308));
+    assert!(!isclose(f64::NAN, f64::NAN));
+}
+
+#[test]
+fn inputs_at_and_next_change_after() {
+    let case = Case::from_toml_str(&scheduled(), "scheduled.toml").expect("valid");
+    let l = &case.loading;
+    // base values until 2e-4; velocity 0.2 from 2e-4; friction 0.3 (velocity kept) from 3e-4
+    assert_eq!(l.inputs_at(0.0), (0.1, 0.5));
+    assert_eq!(l.inputs_at(1.5e-4), (0.1, 0.5));
+    assert_eq!(l.inputs_at(2e-4 * (1.0 - 1e-8)), (0.1, 0.5));
+    assert_eq!(l.inputs_at(2e-4), (0.2, 0.5));
+    assert_eq!(l.inputs_at(2.5e-4), (0.2, 0.5));
+    assert_eq!(l.inputs_at(3e-4 * (1.0 - 1e-8)), (0.2, 0.5));
+    // isclose: a change at 3e-4 is in effect just before and just after it
+    assert_eq!(l.inputs_at(3e-4 * (1.0 - 1e-12)), (0.2, 0.3));
+    assert_eq!(l.inputs_at(3e-4), (0.2, 0.3));
+    assert_eq!(l.inputs_at(3e-4 * (1.0 + 1e-12)), (0.2, 0.3));
+    assert_eq!(l.inputs_at(1.0), (0.2, 0.3));
+
+    assert_eq!(l.next_change_after(0.0), Some(2e-4));
+    assert_eq!(l.next_change_after(1e-4), Some(2e-4));
+    assert_eq!(l.next_change_after(2e-4 * (1.0 - 1e-12)), Some(3e-4));
+    assert_eq!(l.next_change_after(2e-4), Some(3e-4));
+    assert_eq!(l.next_change_after(3e-4 * (1.0 - 1e-8)), Some(3e-4));
+    // a change at 3e-4 is not "after" a time isclose to it
+    assert_eq!(l.next_change_after(3e-4 * (1.0 - 1e-12)), None);
+    assert_eq!(l.next_change_after(3e-4), None);
+    assert_eq!(l.next_change_after(1.0), None);
+
+    let base = Case::from_toml_str(BASE, "base.toml").expect("valid");
+    assert_eq!(base.loading.inputs_at(1.0), (0.1, 0.5));
+    assert_eq!(base.loading.next_change_after(0.0), None);
 }
