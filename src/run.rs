@@ -6,7 +6,7 @@
 //! [`brazilian_tensile_strength`], [`PostPeakDetector`]) so that it can be tested on
 //! synthetic series without a solver.
 
-use crate::case::{Case, Outline};
+use crate::case::{isclose, Case, Outline};
 use crate::mesh::MeshStats;
 use crate::solver::{BrokenCounts, Energies, Observables, Solver, SolverError};
 use serde::Serialize;
@@ -643,10 +643,17 @@ impl Model for Solver {
 ///
 /// Sets the platen inputs from the case, records a row at the current time and then one per
 /// sample interval (advancing with `advance_to`, landing exactly on each sample time and on
-/// the end time), calls `on_sample` with the solver for every row, and stops on the first
-/// of: end time reached, end axial strain reached, post-peak drop (see
-/// [`PostPeakDetector`]), the stop flag, or more than `opts.max_steps` steps. Must be
-/// called inside the rayon pool the solver should use.
+/// the end time) and one at every `loading.schedule` change time that falls between two
+/// sample times. Before each advance it sets the inputs in effect at the current time
+/// ([`Loading::inputs_at`](crate::case::Loading::inputs_at)), so a change at `T` acts on
+/// the step that starts at `T` and the row at `T` still shows the inputs held before it.
+/// The sample times are those of fmpy's co-simulation loop fed the same schedule as a
+/// piecewise input: `start + (k + 1) * interval` after `k` regular samples, or a change
+/// time strictly before that and not within 1e-9 relative of it
+/// ([`isclose`](crate::case::isclose)). It calls `on_sample` with the solver for every
+/// row, and stops on the first of: end time reached, end axial strain reached, post-peak
+/// drop (see [`PostPeakDetector`]), the stop flag, or more than `opts.max_steps` steps.
+/// Must be called inside the rayon pool the solver should use.
 ///
 /// On a solver error, returns [`RunError::Solver`] with the outcome up to the last good
 /// sample; when `on_sample` returns an error (an output that cannot be written), returns
@@ -697,7 +704,9 @@ fn run_model<M: Model>(
     let en0 = model.energies();
     let start_steps = obs0.steps;
     let start = obs0.time;
-    if let Err(e) = model.set_inputs(case.loading.platen_velocity, case.loading.platen_friction) {
+    let loading = &case.loading;
+    let (v0, mu0) = loading.inputs_at(start);
+    if let Err(e) = model.set_inputs(v0, mu0) {
         return Err(RunError::Solver {
             source: e,
             partial: Box::new(finish(series, StopReason::SolverError, en0, 0)),
@@ -721,13 +730,21 @@ fn run_model<M: Model>(
         return Ok(finish(series, StopReason::EndTime, energies, steps));
     }
 
+    // Communication points as fmpy's co-simulation loop takes them: the next regular point
+    // `start + (k + 1) * interval` (k = regular points reached so far), or a schedule
+    // change strictly before it and not `isclose` to it; the inputs in effect at the
+    // current point are set before each advance.
+    let mut now = start;
     let mut k: u64 = 0;
     let reason = loop {
         if opts.stop.load(Ordering::SeqCst) {
             break StopReason::Interrupted;
         }
-        k += 1;
-        let mut t = start + k as f64 * interval;
+        let regular = start + (k + 1) as f64 * interval;
+        let (mut t, on_regular) = match loading.next_change_after(now) {
+            Some(c) if c < regular && !isclose(c, regular) => (c, false),
+            _ => (regular, true),
+        };
         let mut at_end = false;
         if let Some(te) = end_time {
             // land exactly on the end time; absorb a last sliver shorter than 1e-9 interval
@@ -736,12 +753,23 @@ fn run_model<M: Model>(
                 at_end = true;
             }
         }
+        let (v, mu) = loading.inputs_at(now);
+        if let Err(e) = model.set_inputs(v, mu) {
+            return Err(RunError::Solver {
+                source: e,
+                partial: Box::new(finish(series, StopReason::SolverError, energies, steps)),
+            });
+        }
         if let Err(e) = model.advance_to(t) {
             return Err(RunError::Solver {
                 source: e,
                 partial: Box::new(finish(series, StopReason::SolverError, energies, steps)),
             });
         }
+        if on_regular {
+            k += 1;
+        }
+        now = t;
         let obs = model.observables();
         energies = model.energies();
         steps = obs.steps.saturating_sub(start_steps);
@@ -924,7 +952,9 @@ pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
 mod tests {
     use super::*;
     use crate::case::StopRule;
-    use crate::case::{Geometry, Loading, Material, MeshSpec, OutputSpec, Shape, SolverSpec};
+    use crate::case::{
+        Geometry, Loading, Material, MeshSpec, OutputSpec, ScheduleEntry, Shape, SolverSpec,
+    };
 
     fn row(strain: f64, stress: f64) -> SeriesRow {
         SeriesRow {
@@ -1386,6 +1416,10 @@ mod tests {
         e: f64,
         eps_peak: f64,
         fail_after: Option<f64>,
+        /// platen friction last set
+        mu: f64,
+        /// every advance: (velocity, friction, target time)
+        log: Vec<(f64, f64, f64)>,
     }
 
     impl Fake {
@@ -1399,6 +1433,8 @@ mod tests {
                 e: 50e9,
                 eps_peak: 2e-3,
                 fail_after: None,
+                mu: 0.0,
+                log: Vec::new(),
             }
         }
         fn strain(&self) -> f64 {
@@ -1415,8 +1451,12 @@ mod tests {
     }
 
     impl Model for Fake {
-        fn set_inputs(&mut self, v: f64, _mu: f64) -> Result<(), SolverError> {
+        fn set_inputs(&mut self, v: f64, mu: f64) -> Result<(), SolverError> {
+            if !mu.is_finite() {
+                return Err(SolverError::InvalidInput(format!("friction {mu}")));
+            }
             self.v = v;
+            self.mu = mu;
             Ok(())
         }
         fn advance_to(&mut self, t: f64) -> Result<(), SolverError> {
@@ -1430,6 +1470,7 @@ mod tests {
             let n = ((t - self.t) / self.dt).ceil().max(1.0) as u64;
             self.steps += n;
             self.t = t;
+            self.log.push((self.v, self.mu, t));
             Ok(())
         }
         fn observables(&self) -> Observables {
@@ -1442,6 +1483,8 @@ mod tests {
                 axial_force: s * 0.05,
                 axial_stress: s,
                 axial_strain: eps,
+                platen_velocity: self.v,
+                platen_friction: self.mu,
                 ..Observables::default()
             };
             if eps > self.eps_peak {
@@ -1621,6 +1664,132 @@ mod tests {
                 assert_eq!(partial.reason, StopReason::SolverError);
                 assert_eq!(partial.series.len(), 6);
                 assert_eq!(partial.summary.stop_reason, StopReason::SolverError);
+            }
+            other => panic!("unexpected {other}"),
+        }
+    }
+
+    fn entry(time: f64, v: Option<f64>, mu: Option<f64>) -> ScheduleEntry {
+        ScheduleEntry {
+            time,
+            platen_velocity: v,
+            platen_friction: mu,
+        }
+    }
+
+    fn end_time_case(end: f64) -> Case {
+        test_case(
+            Shape::Rectangle,
+            StopRule {
+                end_time: Some(end),
+                ..StopRule::default()
+            },
+        )
+    }
+
+    #[test]
+    fn run_without_schedule_advances_on_k_times_interval() {
+        let case = end_time_case(1e-3);
+        let opts = RunOptions {
+            series_interval: 3e-4,
+            ..RunOptions::default()
+        };
+        let mut fake = Fake::new();
+        run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| Ok(())).expect("run");
+        let want: Vec<(f64, f64, f64)> = [1.0 * 3e-4, 2.0 * 3e-4, 3.0 * 3e-4, 1e-3]
+            .iter()
+            .map(|&t| (0.1, 0.1, t))
+            .collect();
+        assert_eq!(fake.log, want);
+    }
+
+    /// The communication points of fmpy's loop with interval 1e-4, end 6e-4 and changes at
+    /// 1.5e-4 (between regular points), 2e-4 (= 2 * 1e-4 exactly) and 3e-4 (isclose to
+    /// 3 * 1e-4 = 3.0000000000000003e-4 but not equal), worked out by hand.
+    #[test]
+    fn run_follows_the_schedule_like_fmpy() {
+        assert_ne!(3.0 * 1e-4, 3e-4, "the test needs an inexact grid point");
+        let mut case = end_time_case(6e-4);
+        case.loading.schedule = vec![
+            entry(1.5e-4, Some(0.2), None),
+            entry(2e-4, Some(0.05), None),
+            entry(3e-4, None, Some(0.3)),
+        ];
+        let opts = RunOptions {
+            series_interval: 1e-4,
+            ..RunOptions::default()
+        };
+        let mut fake = Fake::new();
+        let mut sampled = Vec::new();
+        let out = run_model(&mut fake, &info(), &case, &opts, &mut |_, row, _| {
+            sampled.push(row.time);
+            Ok(())
+        })
+        .expect("run");
+        assert_eq!(out.reason, StopReason::EndTime);
+        assert_eq!(
+            fake.log,
+            vec![
+                (0.1, 0.1, 1e-4),
+                (0.1, 0.1, 1.5e-4),
+                (0.2, 0.1, 2e-4),
+                (0.05, 0.1, 3.0 * 1e-4),
+                (0.05, 0.3, 4e-4),
+                (0.05, 0.3, 5e-4),
+                (0.05, 0.3, 6e-4),
+            ]
+        );
+        let times: Vec<f64> = out.series.iter().map(|r| r.time).collect();
+        assert_eq!(
+            times,
+            [0.0, 1e-4, 1.5e-4, 2e-4, 3.0 * 1e-4, 4e-4, 5e-4, 6e-4]
+        );
+        assert_eq!(sampled, times);
+        // each row shows the inputs held over the step that ended there (row 0: Fake's
+        // initial inputs, read before the first set_inputs)
+        let v: Vec<f64> = out.series.iter().map(|r| r.platen_velocity).collect();
+        assert_eq!(v, [0.1, 0.1, 0.1, 0.2, 0.05, 0.05, 0.05, 0.05]);
+        let mu: Vec<f64> = out.series.iter().map(|r| r.platen_friction).collect();
+        assert_eq!(mu, [0.0, 0.1, 0.1, 0.1, 0.1, 0.3, 0.3, 0.3]);
+    }
+
+    #[test]
+    fn run_change_at_the_start_and_after_the_end() {
+        let mut case = end_time_case(5e-4);
+        case.loading.schedule = vec![
+            entry(1e-4 * (1.0 + 1e-12), None, Some(0.7)),
+            entry(2e-3, Some(1.0), None),
+        ];
+        let opts = RunOptions {
+            series_interval: 1e-4,
+            ..RunOptions::default()
+        };
+        let mut fake = Fake::new();
+        run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| Ok(())).expect("run");
+        // the first change isclose to the first regular point: no extra point, and it
+        // acts from that point on; the second lies past the end
+        let want: Vec<(f64, f64, f64)> = (1..=5)
+            .map(|k| (0.1, if k == 1 { 0.1 } else { 0.7 }, k as f64 * 1e-4))
+            .collect();
+        assert_eq!(fake.log, want);
+    }
+
+    #[test]
+    fn run_refused_scheduled_input_is_a_solver_error() {
+        let mut case = end_time_case(1e-3);
+        case.loading.schedule = vec![entry(2.5e-4, None, Some(f64::NAN))];
+        let opts = RunOptions {
+            series_interval: 1e-4,
+            ..RunOptions::default()
+        };
+        let mut fake = Fake::new();
+        let err = run_model(&mut fake, &info(), &case, &opts, &mut |_, _, _| Ok(()))
+            .expect_err("refused input");
+        match err {
+            RunError::Solver { partial, .. } => {
+                assert_eq!(partial.reason, StopReason::SolverError);
+                let times: Vec<f64> = partial.series.iter().map(|r| r.time).collect();
+                assert_eq!(times, [0.0, 1e-4, 2e-4, 2.5e-4]);
             }
             other => panic!("unexpected {other}"),
         }

@@ -225,6 +225,90 @@ fn run_writes_series_csv_and_summary_json() {
     assert_eq!(num("peak_axial_stress_pa"), peak);
 }
 
+/// `series.csv` of `dir` as rows of numbers (header checked).
+fn read_series(dir: &Path) -> Vec<Vec<f64>> {
+    let csv = std::fs::read_to_string(dir.join("series.csv")).expect("series.csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    assert_eq!(header, COLUMNS);
+    lines
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse::<f64>().unwrap_or_else(|e| panic!("{x:?}: {e}")))
+                .collect()
+        })
+        .collect()
+}
+
+fn column(name: &str) -> usize {
+    COLUMNS
+        .iter()
+        .position(|c| *c == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// A `[[loading.schedule]]` with one change between series samples (1.5e-4 s) and one on
+/// a sample (3e-4 s, the regular point 3 * 1e-4 = 3.0000000000000003e-4 within fmpy's
+/// isclose): the rows fall where fmpy's co-simulation loop puts its communication points,
+/// the input columns switch on the row after each change, and the platen travel is the
+/// integral of the scheduled velocity.
+#[test]
+fn run_follows_the_loading_schedule() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let case = edited_case(
+        dir.path(),
+        "scheduled.toml",
+        "end_time = 5e-4\n",
+        "end_time = 5e-4\n\n\
+         [[loading.schedule]]\ntime = 1.5e-4\nplaten_velocity = 0.2\n\n\
+         [[loading.schedule]]\ntime = 3e-4\nplaten_velocity = 0.05\nplaten_friction = 0.2\n\n\
+         [output]\nseries_interval = 1e-4\nnetcdf = false\n",
+    );
+    let out = dir.path().join("out");
+    run_ok(&case, &out, &[]);
+    let rows = read_series(&out);
+
+    let (t, d) = (column("time_s"), column("platen_displacement_m"));
+    let (v, mu) = (column("platen_velocity_m_per_s"), column("platen_friction"));
+    let times: Vec<f64> = rows.iter().map(|r| r[t]).collect();
+    // regular points k * 1e-4 (the float fmpy computes), the off-grid change exactly, and
+    // no separate row at 3e-4: it is isclose to the regular point 3 * 1e-4
+    assert_ne!(3.0 * 1e-4, 3e-4);
+    assert_eq!(times, [0.0, 1e-4, 1.5e-4, 2e-4, 3.0 * 1e-4, 4e-4, 5e-4]);
+    // a row shows the inputs held over the step that ended there: the row at a change
+    // time still has the old inputs, the next one the new
+    let vel: Vec<f64> = rows.iter().map(|r| r[v]).collect();
+    assert_eq!(vel, [0.1, 0.1, 0.1, 0.2, 0.2, 0.05, 0.05]);
+    let fric: Vec<f64> = rows.iter().map(|r| r[mu]).collect();
+    assert_eq!(fric, [0.5, 0.5, 0.5, 0.5, 0.5, 0.2, 0.2]);
+
+    // platen travel by hand: 0.1 m/s to 1.5e-4 s, 0.2 m/s to 3e-4 s, 0.05 m/s after
+    let travel = |t: f64| {
+        0.1 * t.min(1.5e-4) + 0.2 * (t.clamp(1.5e-4, 3e-4) - 1.5e-4) + 0.05 * (t.max(3e-4) - 3e-4)
+    };
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
+    assert_eq!(rows[0][d], 0.0);
+    for r in &rows[1..] {
+        assert!(
+            close(r[d], travel(r[t])),
+            "t = {:e}: travel {:e}, by hand {:e}",
+            r[t],
+            r[d],
+            travel(r[t])
+        );
+    }
+    // per segment: velocity * duration
+    let at = |time: f64| rows[times.iter().position(|&x| x == time).expect("row")][d];
+    assert!(close(at(1.5e-4), 0.1 * 1.5e-4));
+    assert!(close(at(3.0 * 1e-4) - at(1.5e-4), 0.2 * 1.5e-4));
+    assert!(close(at(5e-4) - at(3.0 * 1e-4), 0.05 * 2e-4));
+
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
+            .expect("parse");
+    assert_eq!(summary["stop_reason"], "end_time");
+}
+
 // ---------------------------------------------------------------------------------------
 // 7. malformed case files
 // ---------------------------------------------------------------------------------------
