@@ -207,7 +207,9 @@ const fn input(name: &'static str, vr: u32, unit: Unit, start: f64, min: Option<
         vr,
         ty: Type::Real,
         causality: Causality::Input,
-        variability: Variability::Continuous,
+        // piecewise constant: held over each communication step (zero-order hold), so a
+        // master does not interpolate them between its input samples
+        variability: Variability::Discrete,
         initial: None,
         unit: Some(unit),
         start: Start::Real(start),

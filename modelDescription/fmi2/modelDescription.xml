@@ -21,11 +21,11 @@
   <DefaultExperiment startTime="0" stopTime="6e-3" stepSize="1e-5"/>
   <ModelVariables>
     <!-- index 1 -->
-    <ScalarVariable name="platen_velocity" valueReference="1" description="velocity of the top platen, positive closes the platens (the platen displacement rate); held over each communication step" causality="input" variability="continuous">
+    <ScalarVariable name="platen_velocity" valueReference="1" description="velocity of the top platen, positive closes the platens (the platen displacement rate); held over each communication step" causality="input" variability="discrete">
       <Real unit="m/s" start="1e-1"/>
     </ScalarVariable>
     <!-- index 2 -->
-    <ScalarVariable name="platen_friction" valueReference="2" description="Coulomb friction coefficient between the platens and the specimen; held over each communication step" causality="input" variability="continuous">
+    <ScalarVariable name="platen_friction" valueReference="2" description="Coulomb friction coefficient between the platens and the specimen; held over each communication step" causality="input" variability="discrete">
       <Real unit="1" min="0" start="5e-1"/>
     </ScalarVariable>
     <!-- index 3 -->
