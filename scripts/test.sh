@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The tests: formatting, lints, release build, the test suite (release mode), bench build,
-# and the analysis package's pytest suite on result files the release binary writes.
+# packing the FMUs, and the analysis package's pytest suite (result files the release
+# binary writes, the FMUs driven by fmpy, the example masters).
 # Sets up what it needs on a fresh machine; exits non-zero when anything fails.
 set -euo pipefail
 # shellcheck source=scripts/common.sh
@@ -12,8 +13,11 @@ echo "== cargo fmt --all --check"
 cargo fmt --all --check
 echo "== cargo clippy --workspace --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets -- -D warnings
-echo "== cargo build --release"
-cargo build --release
+echo "== cargo build --release --workspace"
+cargo build --release --workspace
+echo "== pack the FMUs (target/fmu)"
+"$VENV/bin/python" scripts/pack_fmu.py target/release/libfdem_fmu.so \
+    target/release/fdem-fmu-describe target/fmu
 if has_nextest; then
     echo "== cargo nextest run --workspace --release"
     cargo nextest run --workspace --release
@@ -23,6 +27,7 @@ else
 fi
 echo "== cargo bench --no-run"
 cargo bench --no-run
-echo "== pytest analysis/tests (on files written by target/release/fdem)"
-FDEM_BIN="$PWD/target/release/fdem" "$VENV/bin/python" -m pytest -q analysis/tests
+echo "== pytest analysis/tests (on files written by target/release/fdem and the FMUs)"
+FDEM_BIN="$PWD/target/release/fdem" FDEM_FMU="$PWD/target/fmu/FdemSpecimen.fmu" \
+    "$VENV/bin/python" -m pytest -q analysis/tests
 echo "== all tests passed"

@@ -4,7 +4,9 @@
 //! packs them.
 
 use crate::log::CATEGORIES;
-use crate::vars::{Causality, Initial, Start, Type, Unit, Var, Variability, TIME_VAR, UNITS, VARIABLES};
+use crate::vars::{
+    Causality, Initial, Start, Type, Unit, Var, Variability, TIME_VAR, UNITS, VARIABLES,
+};
 use std::fmt::Write;
 
 /// Default experiment of both model descriptions: the UCS case to about its peak.
@@ -272,10 +274,16 @@ pub fn fmi3_xml() -> String {
         fmi3_variable(&mut s, v);
     }
     s.push_str("  </ModelVariables>\n  <ModelStructure>\n");
-    for v in VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
+    for v in VARIABLES
+        .iter()
+        .filter(|v| v.causality == Causality::Output)
+    {
         let _ = writeln!(s, "    <Output valueReference=\"{}\"/>", v.vr);
     }
-    for v in VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
+    for v in VARIABLES
+        .iter()
+        .filter(|v| v.causality == Causality::Output)
+    {
         let _ = writeln!(s, "    <InitialUnknown valueReference=\"{}\"/>", v.vr);
     }
     s.push_str("  </ModelStructure>\n</fmiModelDescription>\n");

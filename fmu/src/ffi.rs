@@ -158,7 +158,87 @@ mod tests {
             Some(PathBuf::from("/tmp/x"))
         );
         assert_eq!(resource_uri_to_path("http://host/x"), None);
-        assert_eq!(resource_uri_to_path("/plain/path"), Some(PathBuf::from("/plain/path")));
-        assert_eq!(resource_uri_to_path("file:///a%2"), Some(PathBuf::from("/a%2")));
+        assert_eq!(
+            resource_uri_to_path("/plain/path"),
+            Some(PathBuf::from("/plain/path"))
+        );
+        assert_eq!(
+            resource_uri_to_path("file:///a%2"),
+            Some(PathBuf::from("/a%2"))
+        );
+    }
+}
+
+#[cfg(test)]
+mod guard_tests {
+    use super::*;
+    use crate::instance::{mask, Phase};
+    use crate::log::{Callback, Logger};
+
+    fn instance() -> Box<Instance> {
+        Box::new(Instance::new(
+            Logger::new(Callback::None, std::ptr::null_mut(), "t", false),
+            None,
+        ))
+    }
+
+    #[test]
+    fn a_panic_becomes_error_and_the_error_state() {
+        let mut i = instance();
+        let p = &mut *i as *mut Instance as *mut std::ffi::c_void;
+        // SAFETY: p is a live instance, used by this thread only
+        let s = unsafe {
+            with_instance(p, "fmi2DoStep", mask::ALL, |_| -> Res {
+                panic!("deliberate")
+            })
+        };
+        assert_eq!(s, Status::Error);
+        assert_eq!(i.phase(), Phase::Error);
+        // only Reset, FreeInstance and the state calls work now
+        let p = &mut *i as *mut Instance as *mut std::ffi::c_void;
+        // SAFETY: as above
+        let s = unsafe {
+            with_instance(p, "fmi2EnterInitializationMode", mask::ENTER_INIT, |_| {
+                Ok(())
+            })
+        };
+        assert_eq!(s, Status::Error);
+        // SAFETY: as above
+        let s = unsafe { with_instance(p, "fmi2Reset", mask::ALL, |i| i.reset()) };
+        assert_eq!(s, Status::Ok);
+        assert_eq!(i.phase(), Phase::Instantiated);
+    }
+
+    #[test]
+    fn a_null_instance_is_an_error() {
+        // SAFETY: null is allowed
+        let s = unsafe { with_instance(std::ptr::null_mut(), "fmi2Reset", mask::ALL, |_| Ok(())) };
+        assert_eq!(s, Status::Error);
+    }
+
+    #[test]
+    fn illegal_call_sequence_names_the_function() {
+        let i = instance();
+        let e = i.check("fmi3DoStep", mask::DO_STEP).unwrap_err();
+        assert!(
+            e.message.starts_with("fmi3DoStep: illegal call sequence"),
+            "{}",
+            e.message
+        );
+        assert!(i
+            .check("fmi3EnterInitializationMode", mask::ENTER_INIT)
+            .is_ok());
+    }
+
+    #[test]
+    fn unknown_case_lists_the_shipped_ones() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases");
+        let e = crate::instance::resolve_case("nope", Some(&dir)).unwrap_err();
+        assert!(e.message.contains("brazilian, ucs"), "{}", e.message);
+        assert!(crate::instance::resolve_case("ucs", Some(&dir)).is_ok());
+        let e = crate::instance::resolve_case("ucs", None).unwrap_err();
+        assert!(e.message.contains("no resource location"), "{}", e.message);
+        let e = crate::instance::resolve_case("/no/such/case.toml", Some(&dir)).unwrap_err();
+        assert!(e.message.contains("/no/such/case.toml"), "{}", e.message);
     }
 }

@@ -87,11 +87,17 @@ pub unsafe extern "C" fn fmi2Instantiate(
             .unwrap_or_default();
         let log = Logger::new(callback, env, &name, loggingOn != 0);
         let fail = |msg: String| {
-            log.log(Status::Error, Category::Error, &format!("fmi2Instantiate: {msg}"));
+            log.log(
+                Status::Error,
+                Category::Error,
+                &format!("fmi2Instantiate: {msg}"),
+            );
             std::ptr::null_mut()
         };
         if fmuType != fmi2Type_fmi2CoSimulation {
-            return fail("this FMU supports co-simulation only (fmuType = fmi2CoSimulation)".into());
+            return fail(
+                "this FMU supports co-simulation only (fmuType = fmi2CoSimulation)".into(),
+            );
         }
         match string(fmuGUID, "fmuGUID") {
             Ok(Some(g)) if g == crate::GUID => {}
@@ -258,7 +264,11 @@ pub unsafe extern "C" fn fmi2SetReal(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2SetReal", mask::ALL, |i| {
-            i.set_real("fmi2SetReal", slice(vr, nvr, "vr")?, slice(value, nvr, "value")?)
+            i.set_real(
+                "fmi2SetReal",
+                slice(vr, nvr, "vr")?,
+                slice(value, nvr, "value")?,
+            )
         })
     }
 }
@@ -272,7 +282,11 @@ pub unsafe extern "C" fn fmi2SetInteger(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2SetInteger", mask::ALL, |i| {
-            i.set_integer("fmi2SetInteger", slice(vr, nvr, "vr")?, slice(value, nvr, "value")?)
+            i.set_integer(
+                "fmi2SetInteger",
+                slice(vr, nvr, "vr")?,
+                slice(value, nvr, "value")?,
+            )
         })
     }
 }
@@ -286,7 +300,10 @@ pub unsafe extern "C" fn fmi2SetBoolean(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2SetBoolean", mask::ALL, |i| {
-            let v: Vec<bool> = slice(value, nvr, "value")?.iter().map(|&b| b != 0).collect();
+            let v: Vec<bool> = slice(value, nvr, "value")?
+                .iter()
+                .map(|&b| b != 0)
+                .collect();
             i.set_boolean("fmi2SetBoolean", slice(vr, nvr, "vr")?, &v)
         })
     }
@@ -434,7 +451,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 }
 
 fn unsupported(function: &str, why: &str) -> Result<(), Refusal> {
-    Err(Refusal::error(format!("{function} is not supported: {why}")))
+    Err(Refusal::error(format!(
+        "{function} is not supported: {why}"
+    )))
 }
 
 #[no_mangle]
@@ -485,7 +504,10 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2GetRealOutputDerivatives", mask::ALL, |_| {
-            unsupported("fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0")
+            unsupported(
+                "fmi2GetRealOutputDerivatives",
+                "maxOutputDerivativeOrder is 0",
+            )
         })
     }
 }
@@ -499,7 +521,11 @@ pub unsafe extern "C" fn fmi2DoStep(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2DoStep", mask::DO_STEP, |i| {
-            i.do_step("fmi2DoStep", currentCommunicationPoint, communicationStepSize)
+            i.do_step(
+                "fmi2DoStep",
+                currentCommunicationPoint,
+                communicationStepSize,
+            )
         })
     }
 }
@@ -508,7 +534,10 @@ pub unsafe extern "C" fn fmi2DoStep(
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
     unsafe {
         call(c, "fmi2CancelStep", mask::ALL, |_| {
-            unsupported("fmi2CancelStep", "steps are synchronous (canRunAsynchronuously is false)")
+            unsupported(
+                "fmi2CancelStep",
+                "steps are synchronous (canRunAsynchronuously is false)",
+            )
         })
     }
 }

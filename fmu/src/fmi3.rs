@@ -38,7 +38,9 @@ unsafe fn call(
 }
 
 fn unsupported(function: &str, why: &str) -> Result<(), Refusal> {
-    Err(Refusal::error(format!("{function} is not supported: {why}")))
+    Err(Refusal::error(format!(
+        "{function} is not supported: {why}"
+    )))
 }
 
 #[no_mangle]
@@ -76,11 +78,18 @@ fn refuse_instantiate(
             .ok()
             .flatten()
             .unwrap_or_default();
-        let log = Logger::new(logMessage.map_or(Callback::None, Callback::Fmi3), env, &n, loggingOn);
+        let log = Logger::new(
+            logMessage.map_or(Callback::None, Callback::Fmi3),
+            env,
+            &n,
+            loggingOn,
+        );
         log.log(
             Status::Error,
             Category::Error,
-            &format!("{function}: this FMU supports co-simulation only (fmi3InstantiateCoSimulation)"),
+            &format!(
+                "{function}: this FMU supports co-simulation only (fmi3InstantiateCoSimulation)"
+            ),
         );
     }));
     std::ptr::null_mut()
@@ -172,7 +181,9 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
             Err(e) => return fail(e.message),
         }
         if eventModeUsed {
-            return fail("eventModeUsed = true: this FMU has no event mode (hasEventMode is false)".into());
+            return fail(
+                "eventModeUsed = true: this FMU has no event mode (hasEventMode is false)".into(),
+            );
         }
         let resources = match string(resourcePath, "resourcePath") {
             Ok(Some(p)) if !p.is_empty() => Some(PathBuf::from(p)),
@@ -206,19 +217,27 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     stopTime: fmi3Float64,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3EnterInitializationMode", mask::ENTER_INIT, |i| {
-            i.setup_experiment(startTime, stopTimeDefined.then_some(stopTime))?;
-            i.enter_initialization()
-        })
+        call(
+            instance,
+            "fmi3EnterInitializationMode",
+            mask::ENTER_INIT,
+            |i| {
+                i.setup_experiment(startTime, stopTimeDefined.then_some(stopTime))?;
+                i.enter_initialization()
+            },
+        )
     }
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3ExitInitializationMode", mask::EXIT_INIT, |i| {
-            i.exit_initialization()
-        })
+        call(
+            instance,
+            "fmi3ExitInitializationMode",
+            mask::EXIT_INIT,
+            |i| i.exit_initialization(),
+        )
     }
 }
 
@@ -233,7 +252,11 @@ pub unsafe extern "C" fn fmi3EnterEventMode(instance: fmi3Instance) -> fmi3Statu
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
-    unsafe { call(instance, "fmi3Terminate", mask::TERMINATE, |i| i.terminate()) }
+    unsafe {
+        call(instance, "fmi3Terminate", mask::TERMINATE, |i| {
+            i.terminate()
+        })
+    }
 }
 
 #[no_mangle]
@@ -538,12 +561,17 @@ pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
     _nDependencies: *mut usize,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3GetNumberOfVariableDependencies", mask::ALL, |_| {
-            unsupported(
-                "fmi3GetNumberOfVariableDependencies",
-                "the model description declares no dependencies",
-            )
-        })
+        call(
+            instance,
+            "fmi3GetNumberOfVariableDependencies",
+            mask::ALL,
+            |_| {
+                unsupported(
+                    "fmi3GetNumberOfVariableDependencies",
+                    "the model description declares no dependencies",
+                )
+            },
+        )
     }
 }
 
@@ -589,7 +617,10 @@ pub unsafe extern "C" fn fmi3GetFMUState(
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi3SetFMUState(instance: fmi3Instance, FMUState: fmi3FMUState) -> fmi3Status {
+pub unsafe extern "C" fn fmi3SetFMUState(
+    instance: fmi3Instance,
+    FMUState: fmi3FMUState,
+) -> fmi3Status {
     unsafe {
         call(instance, "fmi3SetFMUState", mask::SET_STATE, |i| {
             let s = FMUState as *const FmuState;
@@ -628,16 +659,21 @@ pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
     size: *mut usize,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3SerializedFMUStateSize", mask::SERIALIZE, |_| {
-            let s = FMUState as *const FmuState;
-            if s.is_null() || size.is_null() {
-                return Err(Refusal::error(
-                    "fmi3SerializedFMUStateSize: FMUState or size is NULL",
-                ));
-            }
-            *size = (*s).serialized_size()?;
-            Ok(())
-        })
+        call(
+            instance,
+            "fmi3SerializedFMUStateSize",
+            mask::SERIALIZE,
+            |_| {
+                let s = FMUState as *const FmuState;
+                if s.is_null() || size.is_null() {
+                    return Err(Refusal::error(
+                        "fmi3SerializedFMUStateSize: FMUState or size is NULL",
+                    ));
+                }
+                *size = (*s).serialized_size()?;
+                Ok(())
+            },
+        )
     }
 }
 
@@ -732,11 +768,23 @@ macro_rules! unsupported_0 {
     };
 }
 
-unsupported_0!(fmi3EnterConfigurationMode, "the FMU has no structural parameters");
-unsupported_0!(fmi3ExitConfigurationMode, "the FMU has no structural parameters");
-unsupported_0!(fmi3EvaluateDiscreteStates, "co-simulation without event mode");
+unsupported_0!(
+    fmi3EnterConfigurationMode,
+    "the FMU has no structural parameters"
+);
+unsupported_0!(
+    fmi3ExitConfigurationMode,
+    "the FMU has no structural parameters"
+);
+unsupported_0!(
+    fmi3EvaluateDiscreteStates,
+    "co-simulation without event mode"
+);
 unsupported_0!(fmi3EnterContinuousTimeMode, "model exchange only");
-unsupported_0!(fmi3EnterStepMode, "the FMU has no event mode, so it never leaves step mode");
+unsupported_0!(
+    fmi3EnterStepMode,
+    "the FMU has no event mode, so it never leaves step mode"
+);
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetIntervalDecimal(
@@ -937,9 +985,12 @@ pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(
     _nEventIndicators: *mut usize,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3GetNumberOfEventIndicators", mask::ALL, |_| {
-            unsupported("fmi3GetNumberOfEventIndicators", "model exchange only")
-        })
+        call(
+            instance,
+            "fmi3GetNumberOfEventIndicators",
+            mask::ALL,
+            |_| unsupported("fmi3GetNumberOfEventIndicators", "model exchange only"),
+        )
     }
 }
 
@@ -949,9 +1000,12 @@ pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
     _nContinuousStates: *mut usize,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3GetNumberOfContinuousStates", mask::ALL, |_| {
-            unsupported("fmi3GetNumberOfContinuousStates", "model exchange only")
-        })
+        call(
+            instance,
+            "fmi3GetNumberOfContinuousStates",
+            mask::ALL,
+            |_| unsupported("fmi3GetNumberOfContinuousStates", "model exchange only"),
+        )
     }
 }
 
@@ -984,7 +1038,11 @@ pub unsafe extern "C" fn fmi3DoStep(
 ) -> fmi3Status {
     unsafe {
         let s = with_instance(instance, "fmi3DoStep", mask::DO_STEP, |i| {
-            i.do_step("fmi3DoStep", currentCommunicationPoint, communicationStepSize)
+            i.do_step(
+                "fmi3DoStep",
+                currentCommunicationPoint,
+                communicationStepSize,
+            )
         });
         if !instance.is_null() {
             let _ = catch_unwind(AssertUnwindSafe(|| {
@@ -1099,4 +1157,3 @@ const _: fmi3ActivateModelPartitionTYPE = Some(fmi3ActivateModelPartition);
 
 /// Number of exported FMI 3 functions (each has a signature check above).
 pub const N_FUNCTIONS: usize = 75;
-

@@ -53,19 +53,13 @@ pub mod mask {
     pub const EXIT_INIT: u32 = Initialization as u32;
     pub const SET_PARAMETER: u32 = Instantiated as u32 | Initialization as u32;
     pub const SET_INPUT: u32 = Instantiated as u32 | Initialization as u32 | Step as u32;
-    pub const GET: u32 = Initialization as u32
-        | Step as u32
-        | StepFailed as u32
-        | Terminated as u32
-        | Error as u32;
+    pub const GET: u32 =
+        Initialization as u32 | Step as u32 | StepFailed as u32 | Terminated as u32 | Error as u32;
     pub const DO_STEP: u32 = Step as u32;
     pub const TERMINATE: u32 = Step as u32 | StepFailed as u32;
     pub const STATUS: u32 = Step as u32 | StepFailed as u32 | Terminated as u32;
-    pub const GET_STATE: u32 = Initialization as u32
-        | Step as u32
-        | StepFailed as u32
-        | Terminated as u32
-        | Error as u32;
+    pub const GET_STATE: u32 =
+        Initialization as u32 | Step as u32 | StepFailed as u32 | Terminated as u32 | Error as u32;
     pub const SET_STATE: u32 = GET_STATE;
     pub const FREE_STATE: u32 = ALL;
     pub const SERIALIZE: u32 = ALL;
@@ -370,7 +364,11 @@ impl Instance {
         let p = self.params.clone();
         let path = self.resolve_case()?;
         let text = std::fs::read_to_string(&path).map_err(|e| {
-            Refusal::error(format!("case {:?}: cannot read {}: {e}", p.case, path.display()))
+            Refusal::error(format!(
+                "case {:?}: cannot read {}: {e}",
+                p.case,
+                path.display()
+            ))
         })?;
         let mut case = Case::from_toml_str(&text, &path.display().to_string())
             .map_err(|e| Refusal::error(format!("case {:?}: {e}", p.case)))?;
@@ -399,9 +397,9 @@ impl Instance {
         let reused = cached.is_some();
         let mut solver = match cached {
             Some(m) => Solver::from_model(m),
-            None => pool
-                .install(|| Solver::new(&case))
-                .map_err(|e| Refusal::error(format!("case {:?}: cannot build the model: {e}", p.case)))?,
+            None => pool.install(|| Solver::new(&case)).map_err(|e| {
+                Refusal::error(format!("case {:?}: cannot build the model: {e}", p.case))
+            })?,
         };
         self.model_cache = Some((key, solver.model_arc()));
         solver.state_mut().time = self.start_time;
@@ -425,9 +423,8 @@ impl Instance {
         );
         let fraction = case.loading.stop.post_peak_fraction.unwrap_or(0.5);
         let mut detector = PostPeakDetector::new(Some(fraction), self.start_time);
-        let row0 = pool.install(|| {
-            SeriesRow::new(&solver.loading_observables(), &Energies::default())
-        });
+        let row0 =
+            pool.install(|| SeriesRow::new(&solver.loading_observables(), &Energies::default()));
         detector.observe(&row0);
         let record_interval = run::sample_interval(&case, case.output.series_interval)
             .map_err(|e| Refusal::error(format!("case {:?}: {e}", p.case)))?;
@@ -467,16 +464,14 @@ impl Instance {
         }
         let dir = PathBuf::from(dir);
         std::fs::create_dir_all(&dir).map_err(|e| {
-            Refusal::error(format!(
-                "output_dir: cannot create {}: {e}",
-                dir.display()
-            ))
+            Refusal::error(format!("output_dir: cannot create {}: {e}", dir.display()))
         })?;
         let mut case = r.case.clone();
         if field_interval > 0.0 {
             case.output.frame_interval = field_interval;
         }
-        let opts = ResultOptions::for_case(&case, r.record_interval, run::estimated_stop_time(&case));
+        let opts =
+            ResultOptions::for_case(&case, r.record_interval, run::estimated_stop_time(&case));
         let source = CaseSource {
             path: r.case_path.display().to_string(),
             text: std::fs::read_to_string(&r.case_path).unwrap_or_default(),
@@ -536,7 +531,9 @@ impl Instance {
                 "value reference {vr} is {} of type {:?}, not {ty:?}",
                 v.name, v.ty
             ))),
-            None => Err(Refusal::error(format!("unknown value reference {vr} ({ty:?})"))),
+            None => Err(Refusal::error(format!(
+                "unknown value reference {vr} ({ty:?})"
+            ))),
         }
     }
 
@@ -549,7 +546,11 @@ impl Instance {
                 return Err(Refusal::error(format!(
                     "{function}: {} is an {} and cannot be set",
                     v.name,
-                    if v.causality == Output { "output" } else { "independent variable" }
+                    if v.causality == Output {
+                        "output"
+                    } else {
+                        "independent variable"
+                    }
                 )))
             }
         };
@@ -676,10 +677,14 @@ impl Instance {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Res {
-        let need_outputs = vrs.iter().any(|&r| {
-            vars::find(r).is_some_and(|v| v.causality == vars::Causality::Output)
-        });
-        let out = if need_outputs { Some(self.outputs()?) } else { None };
+        let need_outputs = vrs
+            .iter()
+            .any(|&r| vars::find(r).is_some_and(|v| v.causality == vars::Causality::Output));
+        let out = if need_outputs {
+            Some(self.outputs()?)
+        } else {
+            None
+        };
         for (&r, slot) in vrs.iter().zip(values.iter_mut()) {
             self.var(r, Type::Real)?;
             let peak = || {
@@ -714,7 +719,11 @@ impl Instance {
 
     pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Res {
         let need_outputs = vrs.iter().any(|&r| r != vr::THREADS);
-        let out = if need_outputs { Some(self.outputs()?) } else { None };
+        let out = if need_outputs {
+            Some(self.outputs()?)
+        } else {
+            None
+        };
         let clamp = |n: usize| i32::try_from(n).unwrap_or(i32::MAX);
         for (&r, slot) in vrs.iter().zip(values.iter_mut()) {
             self.var(r, Type::Integer)?;

@@ -26,8 +26,14 @@ pub const CATEGORIES: [(&str, &str); 5] = [
         "logEvents",
         "model built, output opened and closed, failure of the specimen, state restored",
     ),
-    ("logStatusWarning", "calls that returned Warning, e.g. the NetCDF output stopped"),
-    ("logStatusDiscard", "steps that returned Discard: the solver found a non-finite state"),
+    (
+        "logStatusWarning",
+        "calls that returned Warning, e.g. the NetCDF output stopped",
+    ),
+    (
+        "logStatusDiscard",
+        "steps that returned Discard: the solver found a non-finite state",
+    ),
     (
         "logStatusError",
         "calls that returned Error: refused inputs, illegal call sequence, bad parameters",
@@ -156,7 +162,12 @@ impl Logger {
                     c"%s".as_ptr(),
                     msg.as_ptr(),
                 ),
-                Callback::Fmi3(f) => f(self.env, status_code(status), cat_name.as_ptr(), msg.as_ptr()),
+                Callback::Fmi3(f) => f(
+                    self.env,
+                    status_code(status),
+                    cat_name.as_ptr(),
+                    msg.as_ptr(),
+                ),
             }
         }
     }

@@ -201,7 +201,14 @@ const fn parameter(
     }
 }
 
-const fn input(name: &'static str, vr: u32, unit: Unit, start: f64, min: Option<f64>, d: &'static str) -> Var {
+const fn input(
+    name: &'static str,
+    vr: u32,
+    unit: Unit,
+    start: f64,
+    min: Option<f64>,
+    d: &'static str,
+) -> Var {
     Var {
         name,
         vr,
