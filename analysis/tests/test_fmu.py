@@ -580,3 +580,39 @@ def test_output_dir_that_cannot_be_created_is_an_error(unpacked, tmp_path):
         s.init()
     assert "output_dir" in s.log.text() and str(blocker / "sub") in s.log.text()
     s.free()
+
+
+def test_full_disk_stops_the_output_with_a_warning_and_the_run_goes_on(tmp_path):
+    # a file-size limit of 1.5 MB (RLIMIT_FSIZE) stands in for a full disk
+    out = tmp_path / "small"
+    script = f"""
+import resource, sys
+sys.path[:0] = {sys.path!r}
+from fmpy import extract, simulate_fmu
+d = extract({str(fmu_path(2))!r})  # before the limit: the library alone is 3 MB
+resource.setrlimit(resource.RLIMIT_FSIZE, (1_500_000, 1_500_000))
+msgs = []
+def logger(env, name, status, category, message):
+    msgs.append((status, message.decode()))
+r = simulate_fmu(d, stop_time=3e-4, output_interval=1e-5,
+                 start_values={{"element_size": 2.5e-3, "threads": 1, "output_dir": {str(out)!r},
+                                "field_interval": 2e-5}},
+                 logger=logger, debug_logging=False)
+print("rows", len(r), "stress", repr(r["axial_stress"][-1]))
+print("\\n".join(f"{{s}} {{m}}" for s, m in msgs))
+"""
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "rows 31" in p.stdout, p.stdout
+    assert re.search(r"^1 fmi2DoStep: NetCDF output stopped: .*result\.nc: no space left for frame", p.stdout, re.M), p.stdout
+    # every frame written before the limit reads back whole
+    from fdem_analysis import open_result
+
+    ds = open_result(out / "result.nc")
+    try:
+        n = ds.sizes["time"]
+        assert 1 <= n < 50
+        assert np.isfinite(ds["node_ux"].isel(time=n - 1).values).all()
+    finally:
+        ds.close()

@@ -486,20 +486,24 @@ impl Instance {
             Category::Events,
             &format!("writing {}", path.display()),
         );
-        Self::record(&self.log, r, true);
-        Ok(())
+        match Self::record(r, true) {
+            Some(w) => Err(Refusal {
+                status: Status::Warning,
+                message: w,
+            }),
+            None => Ok(()),
+        }
     }
 
-    /// Record a series row (and maybe a frame) when one is due.
-    fn record(log: &Logger, r: &mut Running, force: bool) {
+    /// Record a series row (and maybe a frame) when one is due. Gives the message when
+    /// the NetCDF output failed and stopped (the simulation goes on without it).
+    fn record(r: &mut Running, force: bool) -> Option<String> {
         let t = r.solver.time();
-        if r.writer.is_none() {
-            return;
-        }
+        r.writer.as_ref()?;
         let due = t > r.last_recorded
             && (force || t >= r.last_recorded + r.record_interval * (1.0 - 1e-9));
         if !due {
-            return;
+            return None;
         }
         let solver = &r.solver;
         let row = r
@@ -511,15 +515,11 @@ impl Instance {
             Some(w) => w.sample(solver, &row).err(),
             None => None,
         };
-        if let Some(e) = failed {
-            // keep simulating; the file keeps every frame written before
+        // keep simulating; the file keeps every frame written before
+        failed.map(|e| {
             r.writer = None;
-            log.log(
-                Status::Warning,
-                Category::Warning,
-                &format!("NetCDF output stopped: {e}; the simulation goes on without it"),
-            );
-        }
+            format!("NetCDF output stopped: {e}; the simulation goes on without it")
+        })
     }
 
     // ---------------------------------------------------------------- values
@@ -858,8 +858,14 @@ impl Instance {
                 ),
             );
         }
-        Self::record(&self.log, r, false);
-        Ok(())
+        match Self::record(r, false) {
+            // the step was taken; Warning tells the master the file stopped growing
+            Some(w) => Err(Refusal {
+                status: Status::Warning,
+                message: format!("{function}: {w}"),
+            }),
+            None => Ok(()),
+        }
     }
 
     /// FMI 2 `fmi2Terminated` status: true once a step was discarded for good.
@@ -883,10 +889,13 @@ impl Instance {
         let Some(r) = self.running.as_mut() else {
             return Ok(());
         };
+        if let Some(w) = Self::record(r, true) {
+            self.log.log(Status::Warning, Category::Warning, &w);
+            return Ok(());
+        }
         let Some(writer) = r.writer.take() else {
             return Ok(());
         };
-        Self::record(&self.log, r, true);
         let solver = &r.solver;
         let energies = r.pool.install(|| solver.energies());
         let info = ModelInfo::of(solver);
