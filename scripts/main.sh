@@ -1,6 +1,13 @@
 #!/usr/bin/env bash
-# The main job: build in release, run the uniaxial compression case at 2.5 mm into out/ucs
-# (series.csv, summary.json, result.nc) and write its figures into out/ucs/report.
-# Extra arguments go to `fdem run` (e.g. --threads 4).
+# The main job: build and pack the FMUs, then drive the default case (the shipped UCS
+# case at 2.5 mm, 0.1 m/s, platen friction 0.5) through the FMI 2.0 FMU with fmpy until
+# the specimen fails, writing out/ucs-fmu/fmu/result.nc (NetCDF) and summary.json, the
+# FMU's outputs (out/ucs-fmu/outputs.csv) and the report's figures (out/ucs-fmu/*.png).
+# Extra arguments go to analysis/examples/constant_velocity.py (e.g. --threads 4, --fmi3).
 set -euo pipefail
-exec "$(dirname "${BASH_SOURCE[0]}")/example.sh" ucs 2.5e-3 "$@"
+# shellcheck source=scripts/common.sh
+. "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+ensure_all
+"$(dirname "${BASH_SOURCE[0]}")/pack-fmu.sh"
+"$VENV/bin/python" analysis/examples/constant_velocity.py \
+    --element-size 2.5e-3 --out out/ucs-fmu "$@"
