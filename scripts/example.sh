@@ -20,7 +20,7 @@ fi
 case_file=cases/$name.toml
 [ -f "$case_file" ] || { echo "error: no case file $case_file" >&2; exit 2; }
 
-cargo build --release --bin fdem
+"${CARGO_BUILD[@]}"
 ./target/release/fdem run "$case_file" --element-size "$h" --out "out/$name" "$@"
 "$VENV/bin/python" -m fdem_analysis report "out/$name/result.nc" -o "out/$name/report"
 echo "result: out/$name/result.nc; figures: out/$name/report/"

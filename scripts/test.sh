@@ -11,10 +11,10 @@ ensure_venv
 
 echo "== cargo fmt --all --check"
 cargo fmt --all --check
-echo "== cargo clippy --workspace --all-targets -- -D warnings"
-cargo clippy --workspace --all-targets -- -D warnings
-echo "== cargo build --release --workspace"
-cargo build --release --workspace
+echo "== cargo clippy --workspace --all-targets --release -- -D warnings"
+cargo clippy --workspace --all-targets --release -- -D warnings
+echo "== ${CARGO_BUILD[*]}"
+"${CARGO_BUILD[@]}"
 echo "== pack the FMUs (target/fmu)"
 "$VENV/bin/python" scripts/pack_fmu.py target/release/libfdem_fmu.so \
     target/release/fdem-fmu-describe target/fmu
@@ -25,8 +25,8 @@ else
     echo "== cargo test --workspace --release"
     cargo test --workspace --release
 fi
-echo "== cargo bench --no-run"
-cargo bench --no-run
+echo "== cargo bench --workspace --no-run"
+cargo bench --workspace --no-run
 echo "== pytest analysis/tests (on files written by target/release/fdem and the FMUs)"
 FDEM_BIN="$PWD/target/release/fdem" FDEM_FMU="$PWD/target/fmu/FdemSpecimen.fmu" \
     "$VENV/bin/python" -m pytest -q analysis/tests
