@@ -72,6 +72,21 @@ fn base_unit(u: &Unit) -> String {
     }
 }
 
+/// `<UnitDefinitions>` of both versions.
+fn unit_definitions() -> String {
+    let mut s = String::from("  <UnitDefinitions>\n");
+    for u in UNITS {
+        let b = base_unit(&u);
+        if b.is_empty() {
+            let _ = writeln!(s, "    <Unit name=\"{}\"/>", esc(u.name));
+        } else {
+            let _ = writeln!(s, "    <Unit name=\"{}\">{b}</Unit>", esc(u.name));
+        }
+    }
+    s.push_str("  </UnitDefinitions>\n");
+    s
+}
+
 fn common_attributes(token_name: &str, version: &str) -> String {
     format!(
         "fmiVersion=\"{version}\" modelName=\"{id}\" {token_name}=\"{guid}\" description=\"{d}\" \
@@ -117,16 +132,7 @@ pub fn fmi2_xml() -> String {
          canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" providesDirectionalDerivative=\"false\"/>",
         crate::MODEL_IDENTIFIER
     );
-    s.push_str("  <UnitDefinitions>\n");
-    for u in UNITS {
-        let b = base_unit(&u);
-        if b.is_empty() {
-            let _ = writeln!(s, "    <Unit name=\"{}\"/>", esc(u.name));
-        } else {
-            let _ = writeln!(s, "    <Unit name=\"{}\">{b}</Unit>", esc(u.name));
-        }
-    }
-    s.push_str("  </UnitDefinitions>\n");
+    s.push_str(&unit_definitions());
     s.push_str(&log_categories());
     s.push_str(&default_experiment());
     s.push_str("  <ModelVariables>\n");
@@ -246,16 +252,8 @@ pub fn fmi3_xml() -> String {
          maxOutputDerivativeOrder=\"0\"/>",
         crate::MODEL_IDENTIFIER
     );
-    s.push_str("  <UnitDefinitions>\n");
-    for u in UNITS {
-        let b = base_unit(&u);
-        if b.is_empty() {
-            let _ = writeln!(s, "    <Unit name=\"{}\"/>", esc(u.name));
-        } else {
-            let _ = writeln!(s, "    <Unit name=\"{}\">{b}</Unit>", esc(u.name));
-        }
-    }
-    s.push_str("  </UnitDefinitions>\n  <TypeDefinitions>\n");
+    s.push_str(&unit_definitions());
+    s.push_str("  <TypeDefinitions>\n");
     for u in UNITS {
         let _ = writeln!(
             s,

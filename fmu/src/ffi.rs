@@ -242,3 +242,140 @@ mod guard_tests {
         assert!(e.message.contains("/no/such/case.toml"), "{}", e.message);
     }
 }
+
+/// The FMU-state calls, shared by FMI 2 and FMI 3 (`fmi2FMUstate` and `fmi3FMUState` are
+/// both `void*`, pointing at a boxed [`FmuState`]).
+pub mod state {
+    use super::slice;
+    use crate::instance::{FmuState, Instance, Refusal, Res};
+    use std::ffi::c_void;
+
+    /// `GetFMUstate`: a new state into a NULL slot, else overwrite the one there.
+    ///
+    /// # Safety
+    /// `slot` is NULL or points at NULL or at a state this library made.
+    pub unsafe fn get(i: &mut Instance, function: &str, slot: *mut *mut c_void) -> Res {
+        if slot.is_null() {
+            return Err(Refusal::error(format!(
+                "{function}: the FMU state pointer is NULL"
+            )));
+        }
+        // SAFETY: see the function's contract
+        unsafe {
+            let existing = *slot as *mut FmuState;
+            if existing.is_null() {
+                *slot = Box::into_raw(Box::new(i.get_state()?)) as *mut c_void;
+            } else {
+                i.get_state_into(&mut *existing)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// `SetFMUstate`.
+    ///
+    /// # Safety
+    /// `s` is NULL or a state this library made.
+    pub unsafe fn set(i: &mut Instance, function: &str, s: *mut c_void) -> Res {
+        let s = s as *const FmuState;
+        if s.is_null() {
+            return Err(Refusal::error(format!("{function}: the FMU state is NULL")));
+        }
+        // SAFETY: see the function's contract
+        i.set_state(unsafe { &*s })
+    }
+
+    /// `FreeFMUstate`: frees the state in the slot and sets the slot to NULL.
+    ///
+    /// # Safety
+    /// `slot` is NULL or points at NULL or at a state this library made.
+    pub unsafe fn free(slot: *mut *mut c_void) -> Res {
+        if slot.is_null() {
+            return Ok(());
+        }
+        // SAFETY: see the function's contract
+        unsafe {
+            let s = *slot as *mut FmuState;
+            if !s.is_null() {
+                drop(Box::from_raw(s));
+            }
+            *slot = std::ptr::null_mut();
+        }
+        Ok(())
+    }
+
+    /// `SerializedFMUstateSize`.
+    ///
+    /// # Safety
+    /// `s` is NULL or a state this library made; `size` is NULL or writable.
+    pub unsafe fn size(function: &str, s: *mut c_void, size: *mut usize) -> Res {
+        let s = s as *const FmuState;
+        if s.is_null() || size.is_null() {
+            return Err(Refusal::error(format!(
+                "{function}: the FMU state or size is NULL"
+            )));
+        }
+        // SAFETY: see the function's contract
+        unsafe { *size = (*s).serialized_size()? };
+        Ok(())
+    }
+
+    /// `SerializeFMUstate` into a buffer of `size` bytes.
+    ///
+    /// # Safety
+    /// `s` is NULL or a state this library made; `buf` points at `size` writable bytes.
+    pub unsafe fn serialize(function: &str, s: *mut c_void, buf: *mut u8, size: usize) -> Res {
+        let s = s as *const FmuState;
+        if s.is_null() {
+            return Err(Refusal::error(format!("{function}: the FMU state is NULL")));
+        }
+        // SAFETY: see the function's contract
+        let bytes = unsafe { (*s).serialize()? };
+        if size < bytes.len() {
+            return Err(Refusal::error(format!(
+                "{function}: the buffer has {size} bytes, the state needs {}",
+                bytes.len()
+            )));
+        }
+        // SAFETY: see the function's contract
+        let out = unsafe { super::slice_mut(buf, bytes.len(), "serializedState")? };
+        out.copy_from_slice(&bytes);
+        Ok(())
+    }
+
+    /// `DeSerializeFMUstate`: a new state into a NULL slot, else overwrite the one there.
+    ///
+    /// # Safety
+    /// `buf` points at `size` bytes; `slot` as for [`get`].
+    pub unsafe fn deserialize(
+        function: &str,
+        buf: *const u8,
+        size: usize,
+        slot: *mut *mut c_void,
+    ) -> Res {
+        if slot.is_null() {
+            return Err(Refusal::error(format!(
+                "{function}: the FMU state pointer is NULL"
+            )));
+        }
+        // SAFETY: see the function's contract
+        let st = FmuState::deserialize(unsafe { slice(buf, size, "serializedState")? })?;
+        // SAFETY: see the function's contract
+        unsafe {
+            let existing = *slot as *mut FmuState;
+            if existing.is_null() {
+                *slot = Box::into_raw(Box::new(st)) as *mut c_void;
+            } else {
+                *existing = st;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The refusal of a function this FMU does not support.
+pub fn unsupported(function: &str, why: &str) -> Res {
+    Err(Refusal::error(format!(
+        "{function} is not supported: {why}"
+    )))
+}

@@ -7,8 +7,10 @@
 #![allow(non_snake_case)]
 #![allow(clippy::missing_safety_doc)]
 
-use crate::ffi::{resource_uri_to_path, slice, slice_mut, string, strings, with_instance};
-use crate::instance::{mask, FmuState, Instance, Refusal, Status};
+use crate::ffi::{
+    resource_uri_to_path, slice, slice_mut, state, string, strings, unsupported, with_instance,
+};
+use crate::instance::{mask, Instance, Refusal, Status};
 use crate::log::{Callback, Category, Logger};
 use fmi_sys::fmi2::*;
 use std::ffi::c_char;
@@ -331,16 +333,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2GetFMUstate", mask::GET_STATE, |i| {
-            if FMUstate.is_null() {
-                return Err(Refusal::error("fmi2GetFMUstate: FMUstate is NULL"));
-            }
-            let existing = *FMUstate as *mut FmuState;
-            if existing.is_null() {
-                *FMUstate = Box::into_raw(Box::new(i.get_state()?)) as fmi2FMUstate;
-            } else {
-                i.get_state_into(&mut *existing)?;
-            }
-            Ok(())
+            state::get(i, "fmi2GetFMUstate", FMUstate)
         })
     }
 }
@@ -349,11 +342,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
     unsafe {
         call(c, "fmi2SetFMUstate", mask::SET_STATE, |i| {
-            let s = FMUstate as *const FmuState;
-            if s.is_null() {
-                return Err(Refusal::error("fmi2SetFMUstate: FMUstate is NULL"));
-            }
-            i.set_state(&*s)
+            state::set(i, "fmi2SetFMUstate", FMUstate)
         })
     }
 }
@@ -365,15 +354,7 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2FreeFMUstate", mask::FREE_STATE, |_| {
-            if FMUstate.is_null() {
-                return Ok(());
-            }
-            let s = *FMUstate as *mut FmuState;
-            if !s.is_null() {
-                drop(Box::from_raw(s));
-            }
-            *FMUstate = std::ptr::null_mut();
-            Ok(())
+            state::free(FMUstate)
         })
     }
 }
@@ -386,14 +367,7 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2SerializedFMUstateSize", mask::SERIALIZE, |_| {
-            let s = FMUstate as *const FmuState;
-            if s.is_null() || size.is_null() {
-                return Err(Refusal::error(
-                    "fmi2SerializedFMUstateSize: FMUstate or size is NULL",
-                ));
-            }
-            *size = (*s).serialized_size()?;
-            Ok(())
+            state::size("fmi2SerializedFMUstateSize", FMUstate, size)
         })
     }
 }
@@ -407,20 +381,12 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2SerializeFMUstate", mask::SERIALIZE, |_| {
-            let s = FMUstate as *const FmuState;
-            if s.is_null() {
-                return Err(Refusal::error("fmi2SerializeFMUstate: FMUstate is NULL"));
-            }
-            let bytes = (*s).serialize()?;
-            if size < bytes.len() {
-                return Err(Refusal::error(format!(
-                    "fmi2SerializeFMUstate: the buffer has {size} bytes, the state needs {}",
-                    bytes.len()
-                )));
-            }
-            let out = slice_mut(serializedState as *mut u8, bytes.len(), "serializedState")?;
-            out.copy_from_slice(&bytes);
-            Ok(())
+            state::serialize(
+                "fmi2SerializeFMUstate",
+                FMUstate,
+                serializedState as *mut u8,
+                size,
+            )
         })
     }
 }
@@ -434,26 +400,14 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2DeSerializeFMUstate", mask::SERIALIZE, |_| {
-            if FMUstate.is_null() {
-                return Err(Refusal::error("fmi2DeSerializeFMUstate: FMUstate is NULL"));
-            }
-            let bytes = slice(serializedState as *const u8, size, "serializedState")?;
-            let st = FmuState::deserialize(bytes)?;
-            let existing = *FMUstate as *mut FmuState;
-            if existing.is_null() {
-                *FMUstate = Box::into_raw(Box::new(st)) as fmi2FMUstate;
-            } else {
-                *existing = st;
-            }
-            Ok(())
+            state::deserialize(
+                "fmi2DeSerializeFMUstate",
+                serializedState as *const u8,
+                size,
+                FMUstate,
+            )
         })
     }
-}
-
-fn unsupported(function: &str, why: &str) -> Result<(), Refusal> {
-    Err(Refusal::error(format!(
-        "{function} is not supported: {why}"
-    )))
 }
 
 #[no_mangle]

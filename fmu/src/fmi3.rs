@@ -9,8 +9,8 @@
 #![allow(clippy::missing_safety_doc)]
 #![allow(clippy::too_many_arguments)]
 
-use crate::ffi::{slice, slice_mut, string, strings, with_instance};
-use crate::instance::{mask, FmuState, Instance, Refusal, Status};
+use crate::ffi::{slice, slice_mut, state, string, strings, unsupported, with_instance};
+use crate::instance::{mask, Instance, Refusal, Status};
 use crate::log::{Callback, Category, Logger};
 use fmi_sys::fmi3::*;
 use std::ffi::c_char;
@@ -35,12 +35,6 @@ unsafe fn call(
 ) -> fmi3Status {
     // SAFETY: c is null or one of our instances (the master's contract)
     code(unsafe { with_instance(c, function, allowed, body) })
-}
-
-fn unsupported(function: &str, why: &str) -> Result<(), Refusal> {
-    Err(Refusal::error(format!(
-        "{function} is not supported: {why}"
-    )))
 }
 
 #[no_mangle]
@@ -602,16 +596,7 @@ pub unsafe extern "C" fn fmi3GetFMUState(
 ) -> fmi3Status {
     unsafe {
         call(instance, "fmi3GetFMUState", mask::GET_STATE, |i| {
-            if FMUState.is_null() {
-                return Err(Refusal::error("fmi3GetFMUState: FMUState is NULL"));
-            }
-            let existing = *FMUState as *mut FmuState;
-            if existing.is_null() {
-                *FMUState = Box::into_raw(Box::new(i.get_state()?)) as fmi3FMUState;
-            } else {
-                i.get_state_into(&mut *existing)?;
-            }
-            Ok(())
+            state::get(i, "fmi3GetFMUState", FMUState)
         })
     }
 }
@@ -623,11 +608,7 @@ pub unsafe extern "C" fn fmi3SetFMUState(
 ) -> fmi3Status {
     unsafe {
         call(instance, "fmi3SetFMUState", mask::SET_STATE, |i| {
-            let s = FMUState as *const FmuState;
-            if s.is_null() {
-                return Err(Refusal::error("fmi3SetFMUState: FMUState is NULL"));
-            }
-            i.set_state(&*s)
+            state::set(i, "fmi3SetFMUState", FMUState)
         })
     }
 }
@@ -639,15 +620,7 @@ pub unsafe extern "C" fn fmi3FreeFMUState(
 ) -> fmi3Status {
     unsafe {
         call(instance, "fmi3FreeFMUState", mask::FREE_STATE, |_| {
-            if FMUState.is_null() {
-                return Ok(());
-            }
-            let s = *FMUState as *mut FmuState;
-            if !s.is_null() {
-                drop(Box::from_raw(s));
-            }
-            *FMUState = std::ptr::null_mut();
-            Ok(())
+            state::free(FMUState)
         })
     }
 }
@@ -663,16 +636,7 @@ pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
             instance,
             "fmi3SerializedFMUStateSize",
             mask::SERIALIZE,
-            |_| {
-                let s = FMUState as *const FmuState;
-                if s.is_null() || size.is_null() {
-                    return Err(Refusal::error(
-                        "fmi3SerializedFMUStateSize: FMUState or size is NULL",
-                    ));
-                }
-                *size = (*s).serialized_size()?;
-                Ok(())
-            },
+            |_| state::size("fmi3SerializedFMUStateSize", FMUState, size),
         )
     }
 }
@@ -686,20 +650,7 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
 ) -> fmi3Status {
     unsafe {
         call(instance, "fmi3SerializeFMUState", mask::SERIALIZE, |_| {
-            let s = FMUState as *const FmuState;
-            if s.is_null() {
-                return Err(Refusal::error("fmi3SerializeFMUState: FMUState is NULL"));
-            }
-            let bytes = (*s).serialize()?;
-            if size < bytes.len() {
-                return Err(Refusal::error(format!(
-                    "fmi3SerializeFMUState: the buffer has {size} bytes, the state needs {}",
-                    bytes.len()
-                )));
-            }
-            let out = slice_mut(serializedState, bytes.len(), "serializedState")?;
-            out.copy_from_slice(&bytes);
-            Ok(())
+            state::serialize("fmi3SerializeFMUState", FMUState, serializedState, size)
         })
     }
 }
@@ -713,17 +664,7 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
 ) -> fmi3Status {
     unsafe {
         call(instance, "fmi3DeserializeFMUState", mask::SERIALIZE, |_| {
-            if FMUState.is_null() {
-                return Err(Refusal::error("fmi3DeserializeFMUState: FMUState is NULL"));
-            }
-            let st = FmuState::deserialize(slice(serializedState, size, "serializedState")?)?;
-            let existing = *FMUState as *mut FmuState;
-            if existing.is_null() {
-                *FMUState = Box::into_raw(Box::new(st)) as fmi3FMUState;
-            } else {
-                *existing = st;
-            }
-            Ok(())
+            state::deserialize("fmi3DeserializeFMUState", serializedState, size, FMUState)
         })
     }
 }
