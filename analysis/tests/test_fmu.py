@@ -616,3 +616,33 @@ print("\\n".join(f"{{s}} {{m}}" for s, m in msgs))
         assert np.isfinite(ds["node_ux"].isel(time=n - 1).values).all()
     finally:
         ds.close()
+
+
+def test_two_instances_write_their_own_files_at_the_same_time(unpacked, tmp_path):
+    from fdem_analysis import open_result
+
+    def run(v, out, threaded_results=None):
+        s = Slave(unpacked, 2, name=f"w{v}", output_dir=str(out), field_interval=1e-4)
+        s.set(platen_velocity=v)
+        s.init()
+        s.step(40)
+        s.fmu.terminate()
+        s.free()
+
+    # alone, one after the other
+    for v in (0.1, 0.2):
+        run(v, tmp_path / f"alone{v}")
+    # at the same time from two threads: the netCDF library is serialised by the crate's lock
+    threads = [threading.Thread(target=run, args=(v, tmp_path / f"both{v}")) for v in (0.1, 0.2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for v in (0.1, 0.2):
+        a, b = open_result(tmp_path / f"alone{v}" / "result.nc"), open_result(tmp_path / f"both{v}" / "result.nc")
+        try:
+            np.testing.assert_array_equal(a["axial_stress"].values, b["axial_stress"].values)
+            np.testing.assert_array_equal(a["node_ux"].values, b["node_ux"].values)
+            assert b["platen_velocity"].values[-1] == v
+        finally:
+            a.close(), b.close()
