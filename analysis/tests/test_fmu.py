@@ -11,6 +11,7 @@ All runs use the shipped UCS case at h = 5 mm (700 triangles, dt = 4.39e-8 s).
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import re
@@ -82,17 +83,26 @@ class Log:
         return "\n".join(m for _, _, m in self.messages)
 
 
-def fmi2_callbacks(log: Log):
-    def logger(env, name, status, category, message):
+# fmpy's FMI 2 logger proxy (the C function that formats the printf-style message) keeps
+# ONE Python logger in a global: a second `addLoggerProxy` replaces the first, and a
+# freed ctypes thunk left there crashes the process at the next message. So there is one
+# callbacks struct for the whole module, made once and kept alive, and its logger hands
+# each message to the Log of the instance it names.
+_FMI2_LOGS: dict[str, Log] = {}
+
+
+def _fmi2_logger(env, name, status, category, message):
+    log = _FMI2_LOGS.get(name.decode())
+    if log is not None:
         log.messages.append((status, category.decode(), message.decode()))
 
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(logger)
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    # fmpy's C proxy formats the printf-style message before calling back into Python
-    addLoggerProxy(byref(cb))
-    return cb, logger
+
+_FMI2_CALLBACKS = fmi2CallbackFunctions()
+_FMI2_CALLBACKS.logger = fmi2CallbackLoggerTYPE(_fmi2_logger)
+_FMI2_CALLBACKS.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+_FMI2_CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+addLoggerProxy(byref(_FMI2_CALLBACKS))
+_NAMES = itertools.count()
 
 
 class Slave:
@@ -102,6 +112,7 @@ class Slave:
         md, d, vr = unpacked[version]
         self.version, self.vr, self.log = version, vr, Log()
         cls = FMU2Slave if version == 2 else FMU3Slave
+        name = f"{name}-{next(_NAMES)}"  # unique: the FMI 2 logger dispatches on it
         self.fmu = cls(
             guid=md.guid,
             unzipDirectory=d,
@@ -109,8 +120,8 @@ class Slave:
             instanceName=name,
         )
         if version == 2:
-            self._cb = fmi2_callbacks(self.log)
-            self.fmu.instantiate(callbacks=self._cb[0], loggingOn=logging_on)
+            _FMI2_LOGS[name] = self.log
+            self.fmu.instantiate(callbacks=_FMI2_CALLBACKS, loggingOn=logging_on)
         else:
             def logger(env, status, category, message):
                 self.log.messages.append((status, category.decode(), message.decode()))
