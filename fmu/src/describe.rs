@@ -87,6 +87,28 @@ fn unit_definitions() -> String {
     s
 }
 
+/// The ` min="..." start="..."` attributes of a variable; a String's start only when
+/// `string_start` (FMI 2 writes it as an attribute, FMI 3 as a `<Start>` element).
+fn min_and_start(v: &Var, string_start: bool) -> String {
+    let mut a = String::new();
+    if let Some(m) = v.min {
+        let _ = write!(a, " min=\"{}\"", num(m));
+    }
+    match v.start {
+        Start::Real(x) => {
+            let _ = write!(a, " start=\"{}\"", num(x));
+        }
+        Start::Integer(n) => {
+            let _ = write!(a, " start=\"{n}\"");
+        }
+        Start::Str(t) if string_start => {
+            let _ = write!(a, " start=\"{}\"", esc(t));
+        }
+        Start::Str(_) | Start::None => {}
+    }
+    a
+}
+
 fn common_attributes(token_name: &str, version: &str) -> String {
     format!(
         "fmiVersion=\"{version}\" modelName=\"{id}\" {token_name}=\"{guid}\" description=\"{d}\" \
@@ -152,21 +174,7 @@ pub fn fmi2_xml() -> String {
         if let Some(u) = v.unit {
             let _ = write!(attrs, " unit=\"{}\"", esc(u.name));
         }
-        if let Some(m) = v.min {
-            let _ = write!(attrs, " min=\"{}\"", num(m));
-        }
-        match v.start {
-            Start::Real(x) => {
-                let _ = write!(attrs, " start=\"{}\"", num(x));
-            }
-            Start::Integer(n) => {
-                let _ = write!(attrs, " start=\"{n}\"");
-            }
-            Start::Str(t) => {
-                let _ = write!(attrs, " start=\"{}\"", esc(t));
-            }
-            Start::None => {}
-        }
+        attrs.push_str(&min_and_start(v, true));
         let tag = match v.ty {
             Type::Real => "Real",
             Type::Integer => "Integer",
@@ -212,18 +220,8 @@ fn fmi3_variable(s: &mut String, v: &Var) {
     if let Some(u) = v.unit {
         let _ = write!(attrs, " declaredType=\"{}\"", u.quantity);
     }
-    if let Some(m) = v.min {
-        let _ = write!(attrs, " min=\"{}\"", num(m));
-    }
-    match v.start {
-        Start::Real(x) => {
-            let _ = write!(attrs, " start=\"{}\"", num(x));
-        }
-        Start::Integer(n) => {
-            let _ = write!(attrs, " start=\"{n}\"");
-        }
-        Start::Str(_) | Start::None => {}
-    }
+    // FMI 3 gives a String's start as a <Start> element, below
+    attrs.push_str(&min_and_start(v, false));
     if let Start::Str(t) = v.start {
         let _ = writeln!(
             s,
