@@ -1,18 +1,25 @@
-"""Command line: ``python -m fdem_analysis report|compare``.
+"""Command line: ``python -m fdem_analysis report|compare|sweep|report-sweep|paper``.
 
 * ``report RESULT.nc -o DIR`` writes every single-run figure as a PNG and the recomputed
   ``summary.json`` into DIR, one progress line per file;
 * ``compare A.nc B.nc ... -o DIR`` writes the cross-run figures (peak stress against flaw
-  angle, overlaid stress-strain curves) and a summary table (CSV and JSON).
+  angle, overlaid stress-strain curves) and a summary table (CSV and JSON);
+* ``sweep SWEEP.toml -o DIR`` runs a sweep on dask.distributed (:mod:`fdem_analysis.sweep`),
+  combines it into ``DIR/sweep.nc`` and draws its figures (``report-sweep``);
+* ``report-sweep DIR`` draws the figures of a sweep folder;
+* ``paper -o DIR`` runs the seed paper's whole study and writes ``DIR/REPORT.md``
+  (:mod:`fdem_analysis.paper`).
 
 A figure that needs a field the run did not write is skipped with a message. Exit codes:
-0 done (some figures possibly skipped), 2 bad arguments or a missing / non-fdem file.
+0 done (some figures possibly skipped), 1 a sweep with failed runs (named on stderr), 2 bad
+arguments, a bad sweep file or a missing / non-fdem file.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import math
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -25,6 +32,7 @@ from matplotlib.figure import Figure
 from . import plots
 from .io import MissingFieldError, ResultFileError, open_result
 from .summary import summary, to_json
+from .sweep import ClusterOptions, SweepError, load_sweep
 
 EXIT_USAGE = 2
 
@@ -84,7 +92,91 @@ def make_parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--out", type=Path, required=True, help="output folder")
     c.add_argument("--labels", nargs="+", default=None,
                    help="one label per run [default: the folder of each result.nc]")
+    _sweep_options(sub.add_parser(
+        "sweep", help="run a sweep of fdem runs on dask.distributed, combine it into "
+                      "sweep.nc and draw its figures"))
+    rs = sub.add_parser("report-sweep", help="the figures of a sweep folder")
+    rs.add_argument("folder", type=Path, help="the sweep folder (holds sweep.nc)")
+    rs.add_argument("-o", "--out", type=Path, default=None,
+                    help="output folder [default: FOLDER/figures]")
+    pp = sub.add_parser("paper", help="the seed paper's whole study: calibration runs, both "
+                                      "flaw sweeps, the figures and REPORT.md")
+    _cluster_options(pp)
+    pp.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    pp.add_argument("--cases", type=Path, default=None,
+                    help="the cases folder [default: the repository's cases/]")
+    pp.add_argument("--notes", type=Path, default=None,
+                    help="a Markdown file whose text goes into REPORT.md's discussion")
+    pp.add_argument("--publish", type=Path, default=None,
+                    help="also copy REPORT.md, its figures and tables into this folder "
+                         "(e.g. docs/paper)")
     return p
+
+
+def _cluster_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--element-size", type=float, default=None, metavar="H",
+                   help="element size of every run [m] [default: the cases' own]")
+    p.add_argument("--threads-per-run", type=int, default=1, metavar="T",
+                   help="threads of each fdem run [default: 1]")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="workers of the LocalCluster [default: cores / threads-per-run]")
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="an existing dask scheduler, e.g. tcp://host:8786 (the output "
+                            "folder must be on a filesystem its workers share)")
+    p.add_argument("--retries", type=int, default=2,
+                   help="times dask reruns a run whose worker died [default: 2]")
+    p.add_argument("--fdem", default=None, metavar="PATH",
+                   help="the fdem binary the workers run [default: $FDEM_BIN, else "
+                        "target/release/fdem of this repository, else fdem on PATH]")
+
+
+def _sweep_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("sweep", type=Path, help="the sweep file (or a case file: one run)")
+    p.add_argument("-o", "--out", type=Path, required=True, help="the sweep folder")
+    _cluster_options(p)
+    p.add_argument("--no-report", action="store_true", help="do not draw the figures")
+
+
+def _positive(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    if args.threads_per_run < 1:
+        parser.error(f"--threads-per-run must be >= 1, got {args.threads_per_run}")
+    if args.workers is not None and args.workers < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
+    if args.retries < 0:
+        parser.error(f"--retries must be >= 0, got {args.retries}")
+    h = args.element_size
+    if h is not None and not (math.isfinite(h) and h > 0):
+        parser.error(f"--element-size must be positive, got {h}")
+
+
+def _cluster(args: argparse.Namespace) -> ClusterOptions:
+    return ClusterOptions(scheduler=args.scheduler, workers=args.workers,
+                          threads_per_run=args.threads_per_run, retries=args.retries)
+
+
+def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    from . import paper
+    from .study import report_sweep, run_sweep_command
+
+    try:
+        if args.command == "report-sweep":
+            if not (args.folder / "sweep.nc").is_file():
+                print(f"fdem_analysis: error: {args.folder}: no sweep.nc (run the sweep "
+                      "first)", file=sys.stderr)
+                return EXIT_USAGE
+            report_sweep(args.folder, args.out, dpi=args.dpi)
+            return 0
+        _positive(parser, args)
+        if args.command == "sweep":
+            sweep = load_sweep(args.sweep)
+            return run_sweep_command(sweep, args.out, _cluster(args), args.fdem,
+                                     args.element_size, report=not args.no_report,
+                                     dpi=args.dpi)
+        return paper.main(args, _cluster(args))
+    except SweepError as e:
+        print(f"fdem_analysis: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 def _progress(k: int, n: int, name: str, note: str = "") -> None:
@@ -149,6 +241,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = make_parser()
     args = parser.parse_args(argv)
+    if args.command in ("sweep", "report-sweep", "paper"):
+        return _sweep_commands(parser, args)
     paths = [args.result] if args.command == "report" else list(args.results)
     if args.command == "compare" and args.labels is not None and len(args.labels) != len(paths):
         parser.error(f"--labels: {len(args.labels)} labels for {len(paths)} files")

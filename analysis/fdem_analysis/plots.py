@@ -239,6 +239,28 @@ def fracture_pattern(
     ``"mean"`` draws a joint between the means of its A and B nodes, ``"a"`` between its
     A nodes.
     """
+    w, h = _specimen_size(ds)
+    height = 7.0
+    fig = Figure(figsize=(min(12.0, height * w / h + 2.2), height + 0.6), layout="constrained")
+    ax = fig.add_subplot()
+    draw_fracture_pattern(ax, ds, frame, threshold, scale, side, by_fragment, colorbar=True)
+    return fig
+
+
+def draw_fracture_pattern(
+    ax: Axes,
+    ds: xr.Dataset,
+    frame: Frame = -1,
+    threshold: float = 1.0,
+    scale: float = 1.0,
+    side: str = "mean",
+    by_fragment: bool = True,
+    colorbar: bool = False,
+    title: str | None = None,
+) -> LineCollection:
+    """Draw the fracture pattern of :func:`fracture_pattern` into ``ax`` (with the damage
+    type colour bar if ``colorbar``); ``title`` replaces the default title. Returns the
+    joints' collection (for a shared colour bar)."""
     require(ds, "joint_damage_type", what="the fracture pattern")
     require(ds, "joint_broken" if threshold >= 1.0 and has(ds, "joint_broken") else "joint_damage",
             what="the fracture pattern")
@@ -248,25 +270,21 @@ def fracture_pattern(
     x, y = node_positions(ds, i, scale)
     sel = selected_joints(ds, i, threshold)
     dtype = np.asarray(ds["joint_damage_type"].isel(time=i).values, dtype=float)
-    w, h = _specimen_size(ds)
-    height = 7.0
-    fig = Figure(figsize=(min(12.0, height * w / h + 2.2), height + 0.6), layout="constrained")
-    ax = fig.add_subplot()
     _draw_mesh(ax, ds, i, x, y, by_fragment)
     segs = joint_segments(ds, x, y, side=side)[sel]
     lc = _draw_joints(ax, segs, dtype[sel], DAMAGE_TYPE_CMAP, Normalize(0.0, 1.0), lw=1.6)
-    _damage_type_colorbar(fig, lc, ax, ds)
+    if colorbar and ax.figure is not None:
+        _damage_type_colorbar(ax.figure, lc, ax, ds)  # type: ignore[arg-type]
     _specimen_axes(ax, ds)
     cls = damage_class(dtype[sel], *damage_thresholds(ds))
     counts = ", ".join(f"{int((cls == k).sum())} {n}" for k, n in enumerate(CLASS_COLOURS))
     what = "broken joints" if threshold >= 1.0 else f"joints with damage \u2265 {threshold:g}"
     deformed = "" if has(ds, "node_ux", "node_uy") else " (reference mesh: no displacements)"
-    ax.set_title(
-        f"{run_title(ds)}\n{what}: {int(sel.sum())} ({counts}){deformed}\n"
-        f"{frame_label(ds, i).replace(chr(10), ', ')}",
-        fontsize=9,
-    )
-    return fig
+    if title is None:
+        title = (f"{run_title(ds)}\n{what}: {int(sel.sum())} ({counts}){deformed}\n"
+                 f"{frame_label(ds, i).replace(chr(10), ', ')}")
+    ax.set_title(title, fontsize=9)
+    return lc
 
 
 # --- 3. damage progression (seed Fig. 6) -------------------------------------------
@@ -561,6 +579,7 @@ def flaw_angle_label(ds: xr.Dataset) -> str:
 
 __all__ = [
     "DAMAGE_TYPE_CMAP",
+    "draw_fracture_pattern",
     "crack_counts",
     "damage_progression",
     "energies",

@@ -1,0 +1,89 @@
+"""The seed paper's whole study in one command: ``python -m fdem_analysis paper -o DIR``.
+
+Runs, on one dask cluster, the calibration runs (``cases/ucs.toml``,
+``cases/brazilian.toml``) and both flaw sweeps (``cases/sweeps/single_flaw.toml``,
+``cases/sweeps/double_flaw.toml``), combines each sweep into its ``sweep.nc``, draws the
+seed's figures and writes ``DIR/REPORT.md`` (:mod:`fdem_analysis.report`), which sets our
+numbers beside the seed's. Layout::
+
+    DIR/calibration/ucs/, DIR/calibration/brazilian/     the calibration runs
+    DIR/single_flaw/, DIR/double_flaw/                   the sweep folders
+    DIR/figures/*.png                                    the report's figures
+    DIR/REPORT.md, DIR/study.json                        the report and its numbers
+
+Resumable like a sweep: finished runs are not run again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from .study import failed_runs, prepare_folder, print_failures, write_sweep_outputs
+from .sweep import ClusterOptions, SweepLock, default_binary, load_sweep, run_sweeps
+
+#: The groups of the study: (key, file under cases/, folder under DIR).
+GROUPS = (
+    ("ucs", "ucs.toml", "calibration"),
+    ("single_flaw", "sweeps/single_flaw.toml", "single_flaw"),
+    ("double_flaw", "sweeps/double_flaw.toml", "double_flaw"),
+    ("brazilian", "brazilian.toml", "calibration"),
+)
+
+
+def repo_cases() -> Path:
+    return Path(__file__).resolve().parents[2] / "cases"
+
+
+def _timing(out: Path, wall: float, runs_here: int) -> dict[str, Any]:
+    """``DIR/timing.json``: this invocation's wall time, and the sum over invocations
+    (a resumed study adds up)."""
+    path = out / "timing.json"
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        old = {"invocations": []}
+    old["invocations"].append({"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                               "wall_time_s": wall, "runs_run": runs_here})
+    old["total_wall_time_s"] = sum(i["wall_time_s"] for i in old["invocations"])
+    path.write_text(json.dumps(old, indent=2) + "\n", encoding="utf-8")
+    return old
+
+
+def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
+    """The ``paper`` command; returns the exit code."""
+    t0 = time.time()
+    cases = args.cases or repo_cases()
+    out: Path = args.out
+    groups = []
+    for key, rel, folder in GROUPS:
+        groups.append((key, load_sweep(cases / rel), out / folder))
+    binary = args.fdem or default_binary()
+    with SweepLock(out):
+        for key, sweep, folder in groups:
+            if sweep.axes:
+                prepare_folder(sweep, folder)
+        records = run_sweeps([(s, f) for _, s, f in groups], opts, binary=binary,
+                             element_size=args.element_size)
+        by_group: dict[str, list[dict[str, Any]]] = {}
+        k = 0
+        for key, sweep, _ in groups:
+            n = len(sweep.points())
+            by_group[key] = records[k:k + n]
+            k += n
+        for key, sweep, folder in groups:
+            if sweep.axes:
+                write_sweep_outputs(sweep, by_group[key], folder)
+        runs_here = sum(1 for r in records if r.get("status") == "done" and not r.get("reused"))
+        timing = _timing(out, time.time() - t0, runs_here)
+        from .report import write_report
+
+        write_report(out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
+                     timing=timing, dpi=args.dpi, notes=args.notes, publish=args.publish,
+                     element_size=args.element_size, threads_per_run=opts.threads_per_run,
+                     started=t0)
+    print_failures(records)
+    return 1 if failed_runs(records) else 0

@@ -1,0 +1,189 @@
+"""The ``sweep`` and ``report-sweep`` commands: a sweep run on dask, combined into
+``sweep.nc``, and its figures.
+
+Layout of a sweep folder ``DIR``::
+
+    DIR/sweep.toml            the sweep file as given (a copy)
+    DIR/<run name>/           one fdem run: case.toml, result.nc, summary.json, series.csv,
+                              fdem.log, sweep_run.json
+    DIR/sweep.nc              the combined results (fdem_analysis.sweepdata)
+    DIR/sweep_table.json      one row per run: status, error, wall time, peak
+    DIR/sweep_table.csv       the same, with the summary numbers, as CSV
+    DIR/figures/*.png         report-sweep's figures
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+import sys
+import time
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from . import plots, sweepplots
+from .io import open_result
+from .sweep import ClusterOptions, Sweep, SweepError, SweepLock, run_sweeps, write_table
+from .sweepdata import SCALARS, combine, open_sweep, run_folder, write_sweep_nc
+
+#: Figures of ``report-sweep``.
+SWEEP_FIGURES = ("stress_strain.png", "peak_stress.png", "fracture_patterns.png",
+                 "damage_shares.png", "progression.png")
+
+
+def write_sweep_outputs(sweep: Sweep, records: Sequence[dict[str, Any]], out: Path) -> xr.Dataset:
+    """``sweep.nc``, ``sweep_table.json`` and ``sweep_table.csv`` of a sweep in ``out``."""
+    ds = combine(sweep, records, root=out)
+    write_sweep_nc(ds, out / "sweep.nc")
+    write_table(records, out / "sweep_table.json")
+    dims = [a.name for a in sweep.axes]
+    cols = ["run", *dims, "status", "stop_reason", *SCALARS, "error"]
+    with open(out / "sweep_table.csv", "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        flat = ds.stack(run=dims) if dims else ds.expand_dims("run")
+        for k in range(flat.sizes["run"]):
+            r = flat.isel(run=k)
+            row = [str(r["run_name"].values.item())]
+            row += [r[d].values.item() for d in dims]
+            row += [str(r["status"].values.item()), str(r["stop_reason"].values.item())]
+            for name in SCALARS:
+                v = float(r[name].values)
+                row.append("" if not math.isfinite(v) else repr(v))
+            row.append(str(r["error"].values.item()))
+            w.writerow(row)
+    return ds
+
+
+def failed_runs(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [r for r in records if r.get("status") != "done"]
+
+
+def print_failures(records: Sequence[dict[str, Any]], stream: Any = None) -> None:
+    stream = stream or sys.stderr
+    bad = failed_runs(records)
+    if not bad:
+        return
+    print(f"fdem_analysis sweep: {len(bad)} run(s) failed:", file=stream)
+    for r in bad:
+        print(f"  {r.get('sweep')}/{r.get('name')}: {r.get('error')}", file=stream)
+
+
+def _same_sweep(a: str, b: str) -> bool:
+    try:
+        return tomllib.loads(a) == tomllib.loads(b)
+    except tomllib.TOMLDecodeError:
+        return a == b
+
+
+def prepare_folder(sweep: Sweep, out: Path) -> None:
+    """Create ``out`` and keep a copy of the sweep file as ``out/sweep.toml`` (a sweep
+    folder holds one sweep: a different sweep file there is refused)."""
+    out.mkdir(parents=True, exist_ok=True)
+    copy = out / "sweep.toml"
+    text = sweep.source.read_text(encoding="utf-8")
+    if copy.is_file() and not _same_sweep(copy.read_text(encoding="utf-8"), text):
+        raise SweepError(f"{out} holds another sweep (its sweep.toml differs from "
+                         f"{sweep.source}): choose another output folder")
+    if not copy.is_file():
+        copy.write_text(text, encoding="utf-8")
+
+
+def run_sweep_command(sweep: Sweep, out: Path, opts: ClusterOptions, binary: str | None,
+                      element_size: float | None, report: bool, dpi: int = 120) -> int:
+    """``python -m fdem_analysis sweep``: run, combine, draw; the exit code."""
+    t0 = time.time()
+    with SweepLock(out):
+        prepare_folder(sweep, out)
+        records = run_sweeps([(sweep, out)], opts, binary=binary, element_size=element_size)
+        write_sweep_outputs(sweep, records, out)
+    print(f"[sweep] wrote {out / 'sweep.nc'} and {out / 'sweep_table.csv'} "
+          f"({time.time() - t0:.0f} s in all)", flush=True)
+    if report and any(r.get("status") == "done" for r in records):
+        report_sweep(out, dpi=dpi)
+    print_failures(records)
+    return 1 if failed_runs(records) else 0
+
+
+def _progression_run(ds: xr.Dataset) -> dict[str, int] | None:
+    """Index of the run whose time progression is drawn: alpha = 45 (the seed's Figs. 6
+    and 15) when the first axis is ``alpha_deg``, else the middle run of the first axis."""
+    dims = list(ds["peak_axial_stress"].dims)
+    if not dims:
+        return {}
+    d = dims[0]
+    vals = np.asarray(ds[d].values)
+    idx = len(vals) // 2
+    if d == "alpha_deg" and np.issubdtype(vals.dtype, np.number) and np.any(vals == 45):
+        idx = int(np.nonzero(vals == 45)[0][0])
+    sel = {d: idx, **{e: 0 for e in dims[1:]}}
+    if str(ds["status"].isel(sel).values.item()) != "done":
+        done = np.nonzero(np.asarray(ds["status"].values == "done").ravel())[0]
+        if not len(done):
+            return None
+        flat = np.unravel_index(int(done[0]), ds["status"].shape)
+        sel = dict(zip(dims, (int(i) for i in flat)))
+    return sel
+
+
+def sweep_runs(ds: xr.Dataset, root: Path) -> list[tuple[str, Path]]:
+    """(label, result.nc) of every run of a sweep, in the order of its points."""
+    dims = list(ds["peak_axial_stress"].dims)
+    out = []
+    shape = ds["status"].shape
+    for flat in range(int(np.prod(shape)) if shape else 1):
+        idx = dict(zip(dims, (int(i) for i in np.unravel_index(flat, shape)))) if dims else {}
+        label = ", ".join(
+            (f"\u03b1 = {ds[d].values[i]}\u00b0" if d == "alpha_deg" else f"{d} = {ds[d].values[i]}")
+            for d, i in idx.items()) or str(ds["run_name"].values.item())
+        out.append((label, run_folder(ds, root, **idx) / "result.nc"))
+    return out
+
+
+def report_sweep(folder: Path, out: Path | None = None, dpi: int = 120,
+                 references: Sequence[sweepplots.Reference] = (),
+                 stream: Any = None) -> dict[str, Path]:
+    """The figures of the sweep in ``folder`` (its ``sweep.nc`` and runs) into
+    ``out`` (default ``folder/figures``); returns name -> path."""
+    stream = stream or sys.stdout
+    out = out or folder / "figures"
+    out.mkdir(parents=True, exist_ok=True)
+    ds = open_sweep(folder / "sweep.nc")
+    title = str(ds.attrs.get("sweep_title", ds.attrs.get("sweep_name", "")))
+    written: dict[str, Path] = {}
+
+    def save(name: str, fig: Any) -> None:
+        written[name] = plots.save(fig, out / name, dpi=dpi)
+        print(f"[report-sweep] {out / name}", file=stream, flush=True)
+
+    save("stress_strain.png", sweepplots.stress_strain_curves(
+        ds, title=f"Stress-strain curves: {title} (* = peak)"))
+    save("peak_stress.png", sweepplots.peak_vs_axis(
+        [(title, ds)], references, title=f"Peak axial stress: {title}"))
+    runs = [(label, path) for label, path in sweep_runs(ds, folder)]
+    save("fracture_patterns.png", sweepplots.fracture_grid(
+        runs, title=f"{title}: broken joints shortly after the peak "
+                    "(blue shear, orange tensile)"))
+    save("damage_shares.png", sweepplots.damage_shares(ds))
+    sel = _progression_run(ds)
+    if sel is not None:
+        path = run_folder(ds, folder, **sel) / "result.nc"
+        if path.is_file():
+            with open_result(path) as run:
+                save("progression.png", plots.damage_progression(run))
+    return written
+
+
+def copy_tree(src: Path, dst: Path) -> None:
+    """Copy the files of ``src`` into ``dst`` (created), replacing what is there."""
+    dst.mkdir(parents=True, exist_ok=True)
+    for p in src.iterdir():
+        if p.is_file():
+            shutil.copy2(p, dst / p.name)

@@ -1,0 +1,774 @@
+"""Parameter sweeps of ``fdem run`` on dask.distributed.
+
+A *sweep file* (TOML) names a base case and the case keys to vary::
+
+    name = "single_flaw"                 # optional: the sweep's name (default: file stem)
+    title = "Single flaw, ..."           # optional: run titles are this + the coordinates
+    base = "../single_flaw.toml"         # the base case, relative to the sweep file
+
+    [set]                                # optional: keys set in every run
+    "loading.platen_friction" = 0.5
+
+    [axes]                               # the keys to vary; several axes make a grid
+    "geometry.flaws[0].angle_deg" = { name = "alpha_deg", values = [0, 15, 30, 45] }
+    "loading.platen_velocity" = [0.05, 0.1]   # plain list: dimension named after the key
+
+Any key of the case file can be set or swept: a dotted path with ``[i]`` for the i-th
+entry of an array of tables (``geometry.flaws[1].centre``). Each run is the base case with
+the keys set (comments kept, ``tomlkit``), written to ``DIR/<run name>/case.toml`` and run
+by one ``fdem run`` into that folder. A case file can stand in for a sweep file: one run,
+named after the file.
+
+:func:`run_sweeps` submits the runs to a dask.distributed cluster (a ``LocalCluster`` by
+default, an existing scheduler by address), one run per worker thread, and shows the
+progress. A run whose folder already holds a finished run of the same case (its
+``summary.json`` has a finishing ``stop_reason`` and its ``case.toml`` is the same text) is
+not run again, so a killed sweep started again finishes only the rest. A failed run
+(``fdem`` exits non-zero: a bad case, a solver error; or its worker died more often than
+the retries allow) is recorded with its error and does not stop the others.
+"""
+
+from __future__ import annotations
+
+import copy
+import ctypes
+import fcntl
+import hashlib
+import itertools
+import json
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomlkit
+import tomlkit.items
+
+#: ``stop_reason`` values of a run that reached one of its stop rules.
+FINISHED_REASONS = frozenset({"post_peak", "end_time", "end_axial_strain", "step_limit"})
+
+#: Name of the per-run record the runner writes beside ``summary.json``.
+RUN_RECORD = "sweep_run.json"
+
+_KEY_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_-]*)(?:\[(\d+)\])?$")
+
+
+class SweepError(Exception):
+    """A sweep file that cannot be used; the message names the file and the key."""
+
+
+# --- keys and values ------------------------------------------------------------------
+
+
+def parse_key(key: str) -> list[str | int]:
+    """``"geometry.flaws[0].angle_deg"`` -> ``["geometry", "flaws", 0, "angle_deg"]``."""
+    parts: list[str | int] = []
+    for piece in key.split("."):
+        m = _KEY_PART.match(piece.strip())
+        if not m:
+            raise ValueError(f"{key!r}: {piece!r} is not a key (name or name[index])")
+        parts.append(m.group(1))
+        if m.group(2) is not None:
+            parts.append(int(m.group(2)))
+    return parts
+
+
+def set_key(doc: Any, key: str, value: Any, comment: str | None = None) -> None:
+    """Set ``key`` (see :func:`parse_key`) in the tomlkit document ``doc`` to ``value``,
+    with ``comment`` (if given) in place of the old value's comment.
+
+    Tables on the way are created when missing; an array index must exist. Raises
+    :class:`KeyError` naming the key when the path does not fit the document.
+    """
+    parts = parse_key(key)
+    if comment is not None and not isinstance(value, dict):
+        value = tomlkit.item(value)
+        value.comment(comment)
+    node = doc
+    for k, part in enumerate(parts[:-1]):
+        nxt = parts[k + 1]
+        if isinstance(part, int):
+            if not isinstance(node, list) or part >= len(node):
+                have = len(node) if isinstance(node, list) else 0
+                raise KeyError(f"{key}: index [{part}] out of range ({have} entries)")
+            node = node[part]
+            continue
+        if not hasattr(node, "__contains__") or not hasattr(node, "__getitem__"):
+            raise KeyError(f"{key}: {part!r} is inside a value, not a table")
+        if part not in node:
+            if isinstance(nxt, int):
+                raise KeyError(f"{key}: no array {part!r} in the base case")
+            node[part] = tomlkit.table()
+        node = node[part]
+    last = parts[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            raise KeyError(f"{key}: index [{last}] out of range")
+        node[last] = value
+    else:
+        if not hasattr(node, "__setitem__") or isinstance(node, list):
+            raise KeyError(f"{key}: {last!r} is inside a value, not a table")
+        node[last] = value
+
+
+def get_key(data: Any, key: str) -> Any:
+    """The value at ``key`` in plain parsed TOML data (``tomllib``), or ``None``."""
+    node = data
+    for part in parse_key(key):
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return node
+
+
+def format_value(v: Any) -> str:
+    """A short, exact text of an axis value for run names: ``45``, ``0.5``, ``1e-05``."""
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if v.is_integer() and abs(v) < 1e15:
+            return str(int(v))
+        return repr(v)
+    if isinstance(v, (list, tuple)):
+        return "x".join(format_value(x) for x in v)
+    return str(v)
+
+
+def _safe(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.+-]+", "-", text).strip("-") or "x"
+
+
+def default_axis_name(key: str) -> str:
+    """The dimension name of an axis without ``name``: the key with ``.``/``[i]`` as ``_``."""
+    return re.sub(r"[^A-Za-z0-9_]+", "_", key).strip("_")
+
+
+# --- sweep definitions ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept key: the case key, the dimension name and the values."""
+
+    key: str
+    name: str
+    values: tuple[Any, ...]
+
+
+@dataclass
+class RunSpec:
+    """One run of a sweep: its name, coordinates and the full case text."""
+
+    sweep: str
+    name: str
+    coords: dict[str, Any]
+    case_text: str
+    out: Path
+
+    @property
+    def label(self) -> str:
+        return f"{self.sweep}/{self.name}"
+
+
+@dataclass
+class Sweep:
+    """A parsed sweep file (or a single case file: no axes, one run)."""
+
+    name: str
+    title: str
+    source: Path
+    base: Path
+    base_text: str
+    axes: list[Axis] = field(default_factory=list)
+    fixed: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(a.values) for a in self.axes)
+
+    def points(self) -> list[dict[str, Any]]:
+        """The coordinates of every run, the last axis varying fastest."""
+        if not self.axes:
+            return [{}]
+        return [dict(zip((a.name for a in self.axes), combo))
+                for combo in itertools.product(*(a.values for a in self.axes))]
+
+    def run_name(self, coords: dict[str, Any]) -> str:
+        """``alpha_deg=45`` (``__`` between axes); the sweep's name for a single run."""
+        if not coords:
+            return _safe(self.name)
+        return "__".join(f"{_safe(k)}={_safe(format_value(v))}" for k, v in coords.items())
+
+    def case_text(self, coords: dict[str, Any], element_size: float | None = None) -> str:
+        """The case of the run at ``coords``: the base with ``[set]``, the axes' values, the
+        element size (if given) and a title naming the coordinates."""
+        doc = tomlkit.parse(self.base_text)
+        items = list(self.fixed.items())
+        items += [(a.key, coords[a.name]) for a in self.axes]
+        for key, value in items:
+            try:
+                set_key(doc, key, copy.deepcopy(value), comment=f"set by sweep {self.name}")
+            except (KeyError, ValueError) as e:
+                raise SweepError(f"{self.source}: {e.args[0]}") from None
+        if element_size is not None:
+            set_key(doc, "mesh.element_size", float(element_size),
+                    comment="h [m], set by the sweep's --element-size")
+        if coords:
+            where = ", ".join(f"{k} = {format_value(v)}" for k, v in coords.items())
+            doc["title"] = f"{self.title}, {where}"
+        return tomlkit.dumps(doc)
+
+    def runs(self, out: Path, element_size: float | None = None) -> list[RunSpec]:
+        """Every run of the sweep, with folders under ``out``."""
+        specs = []
+        for coords in self.points():
+            name = self.run_name(coords)
+            specs.append(RunSpec(self.name, name, coords, self.case_text(coords, element_size),
+                                 out / name))
+        return specs
+
+
+def _axis(source: Path, key: str, spec: Any) -> Axis:
+    if isinstance(spec, dict):
+        unknown = set(spec) - {"name", "values"}
+        if unknown:
+            raise SweepError(f"{source}: axes.{key!r}: unknown field(s) {sorted(unknown)}"
+                             " (an axis takes name and values)")
+        name = spec.get("name", default_axis_name(key))
+        values = spec.get("values")
+    else:
+        name, values = default_axis_name(key), spec
+    if not isinstance(values, list) or not values:
+        raise SweepError(f"{source}: axes.{key!r}: values must be a non-empty list")
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise SweepError(f"{source}: axes.{key!r}: name {name!r} must be an identifier")
+    if len({json.dumps(v, sort_keys=True) for v in values}) != len(values):
+        raise SweepError(f"{source}: axes.{key!r}: repeated values in {values}")
+    try:
+        parse_key(key)
+    except ValueError as e:
+        raise SweepError(f"{source}: axes: {e}") from None
+    return Axis(key, name, tuple(values))
+
+
+def load_sweep(path: Path | str) -> Sweep:
+    """Read a sweep file, or a case file (no ``base``: one run of that case).
+
+    Raises :class:`SweepError` naming the file and the field when it cannot be used.
+    """
+    source = Path(path)
+    try:
+        text = source.read_text(encoding="utf-8")
+    except OSError as e:
+        raise SweepError(f"{source}: cannot read: {e.strerror or e}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise SweepError(f"{source}: not valid TOML: {e}") from None
+    if "base" not in data:
+        if "material" in data and "geometry" in data:
+            title = data.get("title") if isinstance(data.get("title"), str) else source.stem
+            return Sweep(source.stem, title, source, source, text)
+        raise SweepError(f"{source}: neither a sweep file (no `base`) nor a case file")
+    unknown = set(data) - {"name", "title", "base", "set", "axes"}
+    if unknown:
+        raise SweepError(f"{source}: unknown key(s) {sorted(unknown)} (a sweep file takes "
+                         "name, title, base, [set] and [axes])")
+    if not isinstance(data["base"], str):
+        raise SweepError(f"{source}: base must be the path of a case file")
+    base = (source.parent / data["base"]).resolve()
+    try:
+        base_text = base.read_text(encoding="utf-8")
+        base_data = tomllib.loads(base_text)
+    except OSError as e:
+        raise SweepError(f"{source}: base {data['base']!r}: cannot read {base}: "
+                         f"{e.strerror or e}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise SweepError(f"{source}: base {base}: not valid TOML: {e}") from None
+    name = data.get("name", source.stem)
+    if not isinstance(name, str) or not name or _safe(name) != name:
+        raise SweepError(f"{source}: name {name!r} must be a plain folder name")
+    title = data.get("title", base_data.get("title", name))
+    axes_t = data.get("axes", {})
+    fixed = data.get("set", {})
+    if not isinstance(axes_t, dict) or not isinstance(fixed, dict):
+        raise SweepError(f"{source}: [axes] and [set] must be tables of \"key\" = value")
+    axes = [_axis(source, k, v) for k, v in axes_t.items()]
+    if len({a.name for a in axes}) != len(axes):
+        raise SweepError(f"{source}: two axes share a name: {[a.name for a in axes]}")
+    for k in fixed:
+        try:
+            parse_key(k)
+        except ValueError as e:
+            raise SweepError(f"{source}: set: {e}") from None
+    sweep = Sweep(name, str(title), source, base, base_text, axes, dict(fixed))
+    # every run's case must be buildable from the base (keys exist where they must)
+    for coords in sweep.points():
+        sweep.case_text(coords)
+    names = [sweep.run_name(c) for c in sweep.points()]
+    if len(set(names)) != len(names):
+        raise SweepError(f"{source}: two runs get the same folder name; give the axes "
+                         "values that differ in their text")
+    return sweep
+
+
+# --- one run (on a worker) ------------------------------------------------------------
+
+
+def _case_digest(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def same_case(a: str, b: str) -> bool:
+    """Whether two case texts hold the same case (the same TOML data; comments, layout and
+    the title aside)."""
+    try:
+        da, db = tomllib.loads(a), tomllib.loads(b)
+    except tomllib.TOMLDecodeError:
+        return a == b
+    da.pop("title", None)
+    db.pop("title", None)
+    return da == db
+
+
+def finished_record(out: Path, case_text: str) -> dict[str, Any] | None:
+    """The record of a finished run of ``case_text`` in ``out``, or ``None``.
+
+    Finished: ``summary.json`` exists with a :data:`FINISHED_REASONS` ``stop_reason``,
+    and ``case.toml`` holds the same case (:func:`same_case`). Raises :class:`SweepError` when the folder
+    holds a finished run of another case (it is never overwritten).
+    """
+    summary_path = out / "summary.json"
+    try:
+        summary = json.loads(summary_path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if summary.get("stop_reason") not in FINISHED_REASONS:
+        return None
+    try:
+        old = (out / "case.toml").read_text(encoding="utf-8")
+    except OSError:
+        old = None
+    if old is None or not same_case(old, case_text):
+        raise SweepError(
+            f"{out} holds a finished run of a different case (its case.toml differs from "
+            "this sweep's); it is not overwritten: choose another output folder or move it")
+    record: dict[str, Any] = {}
+    try:
+        record = json.loads((out / RUN_RECORD).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        pass
+    record.update({"status": "done", "summary": summary, "exit_code": 0, "error": None})
+    record.setdefault("wall_time_s", summary.get("wall_time_s"))
+    return record
+
+
+def _load_prctl() -> Any:
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+#: ``prctl(2)``, looked up once here: the child of a threaded worker must do no more than
+#: one call between fork and exec.
+_PRCTL = _load_prctl() if sys.platform.startswith("linux") else None
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: SIGKILL when the worker that started it dies (Linux),
+    so a killed worker leaves no ``fdem`` running into the run folder."""
+    if _PRCTL is not None:
+        _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+
+
+def _tail(path: Path, lines: int = 8) -> str:
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return ""
+    return "\n".join(t for t in text.strip().splitlines()[-lines:])
+
+
+def run_one(spec: dict[str, Any]) -> dict[str, Any]:
+    """Run one sweep entry (``spec`` from :func:`_task_spec`) and return its record.
+
+    Runs on a dask worker: writes ``case.toml``, runs ``fdem run case.toml --out DIR
+    --threads T --quiet`` with its output in ``fdem.log``, and returns ``{"status": "done"
+    | "failed", "summary", "error", "exit_code", "wall_time_s", "host", ...}``. A failed
+    ``fdem`` is a returned ``failed`` record, not an exception, so that dask does not
+    retry a deterministic failure; only a dying worker is retried.
+    """
+    out = Path(spec["out"])
+    case_text = spec["case_text"]
+    record = {"name": spec["name"], "sweep": spec["sweep"], "coords": spec["coords"],
+              "out": str(out), "host": os.uname().nodename, "pid": os.getpid()}
+    try:
+        done = finished_record(out, case_text)
+    except SweepError as e:
+        return {**record, "status": "failed", "error": str(e), "exit_code": None,
+                "summary": None, "wall_time_s": 0.0}
+    if done is not None:
+        return {**done, **record, "status": "done", "reused": True}
+    out.mkdir(parents=True, exist_ok=True)
+    case_path = out / "case.toml"
+    case_path.write_text(case_text, encoding="utf-8")
+    for stale in ("summary.json", RUN_RECORD):
+        (out / stale).unlink(missing_ok=True)
+    cmd = [spec["binary"], "run", str(case_path), "--out", str(out),
+           "--threads", str(spec["threads"]), "--quiet"]
+    t0 = time.time()
+    with open(out / "fdem.log", "w", encoding="utf-8") as log:
+        log.write("$ " + " ".join(cmd) + "\n")
+        log.flush()
+        try:
+            proc = subprocess.run(cmd, stdin=subprocess.DEVNULL, stdout=log,
+                                  stderr=subprocess.STDOUT, preexec_fn=_die_with_parent,
+                                  check=False)
+            code: int | None = proc.returncode
+            launch_error = None
+        except OSError as e:
+            code, launch_error = None, f"cannot start {spec['binary']}: {e.strerror or e}"
+    wall = time.time() - t0
+    summary = None
+    try:
+        summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        pass
+    record.update({"exit_code": code, "wall_time_s": wall, "summary": summary,
+                   "command": cmd, "started": t0, "reused": False})
+    reason = summary.get("stop_reason") if summary else None
+    if code == 0 and reason in FINISHED_REASONS:
+        record.update({"status": "done", "error": None})
+    else:
+        if launch_error:
+            error = launch_error
+        else:
+            how = (f"killed by signal {-code}" if code is not None and code < 0
+                   else f"exit code {code}")
+            error = f"fdem run failed ({how}, stop_reason {reason}): {_tail(out / 'fdem.log')}"
+        record.update({"status": "failed", "error": error})
+    (out / RUN_RECORD).write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    return record
+
+
+def _task_spec(spec: RunSpec, binary: str, threads: int) -> dict[str, Any]:
+    return {"sweep": spec.sweep, "name": spec.name, "coords": spec.coords,
+            "case_text": spec.case_text, "out": str(spec.out.resolve()),
+            "binary": binary, "threads": threads}
+
+
+# --- the driver -------------------------------------------------------------------------
+
+
+def default_binary() -> str:
+    """``$FDEM_BIN``, else ``target/release/fdem`` of this repository, else ``fdem`` on
+    PATH."""
+    env = os.environ.get("FDEM_BIN")
+    if env:
+        return str(Path(env).resolve())
+    repo = Path(__file__).resolve().parents[2]
+    local = repo / "target" / "release" / "fdem"
+    if local.is_file():
+        return str(local)
+    found = shutil.which("fdem")
+    return found or str(local)
+
+
+def _fmt_duration(seconds: float | None) -> str:
+    if seconds is None or not math.isfinite(seconds):
+        return "?"
+    s = int(round(max(seconds, 0.0)))
+    if s >= 3600:
+        return f"{s // 3600}h{s % 3600 // 60:02d}m"
+    if s >= 60:
+        return f"{s // 60}m{s % 60:02d}s"
+    return f"{s}s"
+
+
+class Progress:
+    """The terminal line: runs done / running / failed / waiting, elapsed and time left.
+
+    On a terminal the line is redrawn in place; otherwise a line is printed at every
+    change and at least every ``interval`` seconds.
+    """
+
+    def __init__(self, total: int, workers: int, stream: Any = None,
+                 interval: float = 30.0) -> None:
+        self.total = total
+        self.workers = max(1, workers)
+        self.stream = stream or sys.stdout
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.interval = interval
+        self.t0 = time.time()
+        self.durations: list[float] = []
+        self.done = self.failed = self.reused = 0
+        self.running: dict[str, float] = {}
+        self._last_text = ""
+        self._last_print = 0.0
+
+    def estimate_left(self) -> float | None:
+        """Seconds left: the mean wall time of the runs finished here, for each run
+        waiting and (less its elapsed time) each running, shared among the workers."""
+        if not self.durations:
+            return None
+        mean = sum(self.durations) / len(self.durations)
+        now = time.time()
+        waiting = self.total - self.done - self.failed - len(self.running)
+        work = waiting * mean + sum(max(mean - (now - t), 0.1 * mean)
+                                    for t in self.running.values())
+        return work / self.workers
+
+    def line(self) -> str:
+        waiting = self.total - self.done - self.failed - len(self.running)
+        reused = f" ({self.reused} already finished)" if self.reused else ""
+        return (f"[sweep] {self.done}/{self.total} done{reused}, {len(self.running)} running, "
+                f"{self.failed} failed, {waiting} waiting; elapsed "
+                f"{_fmt_duration(time.time() - self.t0)}, about "
+                f"{_fmt_duration(self.estimate_left())} left")
+
+    def show(self, force: bool = False) -> None:
+        text = self.line()
+        now = time.time()
+        changed = text.split("; elapsed")[0] != self._last_text.split("; elapsed")[0]
+        if self.tty:
+            self.stream.write("\r" + text.ljust(len(self._last_text)))
+            self.stream.flush()
+        elif changed or force or now - self._last_print >= self.interval:
+            print(text, file=self.stream, flush=True)
+            self._last_print = now
+        self._last_text = text
+
+    def message(self, text: str) -> None:
+        if self.tty:
+            self.stream.write("\r" + " " * len(self._last_text) + "\r")
+        print(text, file=self.stream, flush=True)
+        if self.tty:
+            self.show()
+
+    def close(self) -> None:
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+class SweepLock:
+    """An exclusive ``flock`` on ``DIR/.sweep.lock``, so that two sweeps never run into
+    one folder at once."""
+
+    def __init__(self, folder: Path) -> None:
+        self.path = folder / ".sweep.lock"
+        self.fd: int | None = None
+
+    def __enter__(self) -> SweepLock:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(self.fd)
+            self.fd = None
+            raise SweepError(f"{self.path.parent}: another sweep is running into this "
+                             "folder (it holds .sweep.lock)") from None
+        os.ftruncate(self.fd, 0)
+        os.write(self.fd, f"{os.getpid()}\n".encode())
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.fd is not None:
+            fcntl.flock(self.fd, fcntl.LOCK_UN)
+            os.close(self.fd)
+            self.fd = None
+
+
+@dataclass
+class ClusterOptions:
+    """Where the runs go: an existing scheduler, or a ``LocalCluster`` of ``workers``."""
+
+    scheduler: str | None = None
+    workers: int | None = None
+    threads_per_run: int = 1
+    retries: int = 2
+
+    def local_workers(self) -> int:
+        if self.workers is not None:
+            return max(1, self.workers)
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
+            os.cpu_count() or 1)
+        return max(1, cores // max(1, self.threads_per_run))
+
+
+def _connect(opts: ClusterOptions) -> tuple[Any, Any, int]:
+    """(client, cluster or None, worker thread count)."""
+    from distributed import Client, LocalCluster
+
+    if opts.scheduler:
+        try:
+            client = Client(opts.scheduler, timeout="30s")
+        except OSError as e:
+            raise SweepError(f"cannot reach the dask scheduler at {opts.scheduler}: {e}") from None
+        try:
+            client.wait_for_workers(1, timeout=60)
+        except TimeoutError:
+            client.close()
+            raise SweepError(f"the dask scheduler at {opts.scheduler} has no workers "
+                             "(start them with `dask worker ADDRESS --nthreads 1`)") from None
+        slots = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
+        return client, None, max(1, slots)
+    n = opts.local_workers()
+    # one thread per worker process: one fdem run at a time per worker; no dashboard
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           dashboard_address=None, memory_limit=0)
+    return Client(cluster), cluster, n
+
+
+def run_sweeps(
+    groups: Sequence[tuple[Sweep, Path]],
+    opts: ClusterOptions,
+    binary: str | None = None,
+    element_size: float | None = None,
+    stream: Any = None,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run every run of every ``(sweep, folder)`` on one cluster and return their records
+    (in the order of the sweeps and their points).
+
+    Runs already finished in their folders are not submitted. Records of failed runs have
+    ``status = "failed"`` and an ``error``; nothing raised by one run stops the others.
+    """
+    binary = binary or default_binary()
+    specs: list[RunSpec] = []
+    for sweep, out in groups:
+        specs.extend(sweep.runs(out, element_size))
+    if not Path(binary).is_file() and shutil.which(binary) is None:
+        raise SweepError(f"no fdem binary at {binary} (build it with `cargo build --release` "
+                         "or give --fdem)")
+    records: dict[str, dict[str, Any]] = {}
+    pending: list[RunSpec] = []
+    for s in specs:
+        try:
+            done = finished_record(s.out, s.case_text)
+        except SweepError as e:
+            records[s.label] = {"name": s.name, "sweep": s.sweep, "coords": s.coords,
+                                "out": str(s.out), "status": "failed", "error": str(e),
+                                "summary": None, "wall_time_s": 0.0, "exit_code": None}
+            continue
+        if done is not None:
+            records[s.label] = {**done, "name": s.name, "sweep": s.sweep, "coords": s.coords,
+                                "out": str(s.out), "reused": True}
+        else:
+            pending.append(s)
+    out_stream = stream or sys.stdout
+    n_reused = sum(1 for r in records.values() if r.get("reused"))
+    if n_reused:
+        print(f"[sweep] {n_reused} of {len(specs)} runs already finished: not run again",
+              file=out_stream, flush=True)
+    if not pending:
+        return [records[s.label] for s in specs]
+
+    from distributed import as_completed
+
+    client, cluster, slots = _connect(opts)
+    progress = Progress(len(specs), slots, stream=out_stream)
+    progress.done = n_reused
+    progress.reused = n_reused
+    progress.failed = sum(1 for r in records.values() if r["status"] == "failed")
+    where = opts.scheduler or f"LocalCluster of {slots} worker(s)"
+    progress.message(f"[sweep] {len(pending)} run(s) on {where}, {opts.threads_per_run} "
+                     f"thread(s) each, binary {binary}")
+    try:
+        futures = {}
+        for s in pending:
+            f = client.submit(run_one, _task_spec(s, binary, opts.threads_per_run),
+                              key=f"fdem-run-{s.label}-{_case_digest(s.case_text)[:12]}",
+                              pure=False, retries=opts.retries)
+            futures[f.key] = (f, s)
+        by_key = {k: s for k, (_, s) in futures.items()}
+        ac = as_completed([f for f, _ in futures.values()], with_results=False)
+        remaining = set(futures)
+        while remaining:
+            # who is running now (the scheduler's view), for the line and the estimate
+            try:
+                processing = {k for keys in client.processing().values() for k in keys}
+            except Exception:  # noqa: BLE001 - the view is only for display
+                processing = set()
+            now = time.time()
+            for k in remaining & processing:
+                progress.running.setdefault(k, now)
+            for k in list(progress.running):
+                # back in the queue (its worker died): waiting again
+                if k not in processing and futures[k][0].status == "pending":
+                    progress.running.pop(k)
+            progress.show()
+            batch = ac.next_batch(block=False)
+            if not batch:
+                time.sleep(0.5)
+                continue
+            for f in batch:
+                s = by_key[f.key]
+                remaining.discard(f.key)
+                started = progress.running.pop(f.key, None)
+                try:
+                    rec = f.result()
+                except Exception as e:  # noqa: BLE001 - e.g. KilledWorker after the retries
+                    rec = {"name": s.name, "sweep": s.sweep, "coords": s.coords,
+                           "out": str(s.out), "status": "failed", "summary": None,
+                           "exit_code": None, "wall_time_s": (time.time() - started)
+                           if started else None,
+                           "error": f"{type(e).__name__}: {e}"}
+                records[s.label] = rec
+                if rec["status"] == "done":
+                    progress.done += 1
+                    if not rec.get("reused") and rec.get("wall_time_s"):
+                        progress.durations.append(float(rec["wall_time_s"]))
+                    progress.message(f"[sweep] done   {s.label} in "
+                                     f"{_fmt_duration(rec.get('wall_time_s'))}"
+                                     f"{_peak_note(rec)}")
+                else:
+                    progress.failed += 1
+                    first = str(rec.get("error", "")).splitlines()[0] if rec.get("error") else ""
+                    progress.message(f"[sweep] FAILED {s.label}: {first}")
+                if on_record is not None:
+                    on_record(rec)
+        progress.show(force=True)
+    finally:
+        progress.close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return [records[s.label] for s in specs]
+
+
+def _peak_note(rec: dict[str, Any]) -> str:
+    s = rec.get("summary") or {}
+    peak = s.get("peak_axial_stress_pa")
+    return f", peak {peak / 1e6:.1f} MPa" if isinstance(peak, (int, float)) else ""
+
+
+def write_table(records: Iterable[dict[str, Any]], path: Path) -> None:
+    """The sweep table (``sweep_table.json``): one entry per run, with its error."""
+    rows = []
+    for r in records:
+        s = r.get("summary") or {}
+        rows.append({
+            "sweep": r.get("sweep"), "run": r.get("name"), "coords": r.get("coords"),
+            "status": r.get("status"), "error": r.get("error"),
+            "exit_code": r.get("exit_code"), "reused": bool(r.get("reused")),
+            "wall_time_s": r.get("wall_time_s"), "host": r.get("host"),
+            "peak_axial_stress_pa": s.get("peak_axial_stress_pa"),
+            "stop_reason": s.get("stop_reason"), "folder": r.get("out"),
+        })
+    path.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")

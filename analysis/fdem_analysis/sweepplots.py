@@ -1,0 +1,270 @@
+"""Figures of a sweep (``sweep.nc`` and the runs' ``result.nc``), in the seed's manner.
+
+* :func:`stress_strain_curves`: every run's stress-strain curve (the seed's Figs. 13, 21);
+* :func:`peak_vs_axis`: peak stress against the first axis, several sweeps and reference
+  values on one axes (Figs. 14, 22);
+* :func:`fracture_grid`: the fracture pattern of every run shortly after its peak, one
+  panel each (Figs. 7-12, 16-20);
+* :func:`damage_shares`: the tensile / shear / mixed share of the broken joints against the
+  first axis at the first breaks, the peak and the end.
+
+The time progression (Figs. 6, 15) is :func:`fdem_analysis.plots.damage_progression` of
+one run.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+from matplotlib import colormaps
+from matplotlib.figure import Figure
+
+from .io import DAMAGE_CLASSES, event_frames, frame_flags, n_frames, open_result
+from .plots import CLASS_COLOURS, _damage_type_colorbar, draw_fracture_pattern
+from .summary import find_peak
+
+#: Axis labels of known sweep dimensions.
+AXIS_LABELS = {"alpha_deg": "flaw inclination angle \u03b1 [\u00b0]"}
+
+
+def axis_label(name: str) -> str:
+    return AXIS_LABELS.get(name, name)
+
+
+def _first_dim(ds: xr.Dataset) -> str | None:
+    dims = [d for d in ds["peak_axial_stress"].dims]
+    return dims[0] if dims else None
+
+
+def _lines(ds: xr.Dataset) -> list[tuple[str, xr.Dataset]]:
+    """One 1-D slice per combination of the axes after the first, with a label."""
+    dims = list(ds["peak_axial_stress"].dims)
+    if len(dims) <= 1:
+        return [("", ds)]
+    rest = dims[1:]
+    out = []
+    for combo in itertools.product(*(range(ds.sizes[d]) for d in rest)):
+        sel = dict(zip(rest, combo))
+        part = ds.isel(sel)
+        label = ", ".join(f"{d} = {part[d].values.item()}" for d in rest)
+        out.append((label, part))
+    return out
+
+
+def after_peak_frame(ds: xr.Dataset) -> int:
+    """The frame "shortly after the peak" (the seed's Figs. 7-12): the first frame below
+    90 % of the peak (``post_peak_90``), else the first frame after the peak sample, else
+    the last frame."""
+    ev = event_frames(ds)
+    if "post_peak_90" in ev:
+        return ev["post_peak_90"]
+    peak = find_peak(ds)
+    if peak is not None and "frame_series_index" in ds:
+        idx = np.asarray(ds["frame_series_index"].values)
+        later = np.nonzero(idx > peak.index)[0]
+        if len(later):
+            return int(later[0])
+    return n_frames(ds) - 1
+
+
+def stress_strain_curves(ds: xr.Dataset, title: str | None = None,
+                         reference: tuple[str, np.ndarray, np.ndarray] | None = None) -> Figure:
+    """The stress-strain curve of every run of a sweep, coloured by the first axis, each
+    peak marked; ``reference`` = (label, strain, stress) draws one more curve in grey."""
+    fig = Figure(figsize=(7.5, 5), layout="constrained")
+    ax = fig.add_subplot()
+    dim = _first_dim(ds)
+    strain = np.asarray(ds["strain"].values) * 100
+    cmap = colormaps["viridis"]
+    if reference is not None:
+        label, e, s = reference
+        ax.plot(np.asarray(e) * 100, np.asarray(s) / 1e6, color="#888888", lw=1.2, ls="--",
+                label=label)
+    for suffix, part in _lines(ds):
+        n = part.sizes[dim] if dim else 1
+        for k in range(n):
+            run = part.isel({dim: k}) if dim else part
+            curve = np.asarray(run["axial_stress"].values, dtype=float)
+            if not np.isfinite(curve).any():
+                continue
+            value = run[dim].values.item() if dim else ""
+            colour = cmap(k / max(n - 1, 1))
+            name = f"{dim} = {value}" if dim else str(run["run_name"].values.item())
+            if suffix:
+                name += f" ({suffix})"
+            ax.plot(strain, curve / 1e6, color=colour, lw=1.3, label=name)
+            peak = float(run["peak_axial_stress"].values)
+            if math.isfinite(peak):
+                ax.plot(float(run["axial_strain_at_peak"].values) * 100, peak / 1e6, "*",
+                        ms=9, color=colour, mec="black", mew=0.4)
+    ax.set_xlabel("axial strain [%]")
+    ax.set_ylabel("axial stress [MPa]")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or f"Stress-strain curves: {ds.attrs.get('sweep_title', '')} (* = peak)",
+                 fontsize=10)
+    return fig
+
+
+@dataclass
+class Reference:
+    """Reference values on :func:`peak_vs_axis`: points (``x`` given) or a horizontal line
+    (``x`` None), e.g. the seed's quoted numbers."""
+
+    label: str
+    y: Sequence[float]
+    x: Sequence[float] | None = None
+    style: str = "--"
+    colour: str = "#555555"
+
+
+def peak_vs_axis(
+    sweeps: Sequence[tuple[str, xr.Dataset]],
+    references: Sequence[Reference] = (),
+    title: str | None = None,
+) -> Figure:
+    """Peak axial stress [MPa] against the first axis of each sweep (one line per sweep and
+    combination of its other axes), with ``references``; values annotated."""
+    fig = Figure(figsize=(7.5, 5), layout="constrained")
+    ax = fig.add_subplot()
+    markers = itertools.cycle("os^Dv<>")
+    xlabel = None
+    for name, ds in sweeps:
+        dim = _first_dim(ds)
+        if dim is None:
+            continue
+        xlabel = xlabel or axis_label(dim)
+        for suffix, part in _lines(ds):
+            x = np.asarray(part[dim].values, dtype=float)
+            y = np.asarray(part["peak_axial_stress"].values, dtype=float) / 1e6
+            label = f"{name} ({suffix})" if suffix else name
+            (line,) = ax.plot(x, y, marker=next(markers), ms=7, lw=1.4, label=label)
+            for xi, yi in zip(x, y):
+                if math.isfinite(yi):
+                    ax.annotate(f"{yi:.0f}", (xi, yi), xytext=(0, 7),
+                                textcoords="offset points", ha="center", fontsize=8,
+                                color=line.get_color())
+    for ref in references:
+        if ref.x is None:
+            ax.axhline(ref.y[0] / 1e6, color=ref.colour, ls=ref.style, lw=1.2,
+                       label=f"{ref.label} ({ref.y[0] / 1e6:.1f} MPa)")
+        else:
+            ax.plot(np.asarray(ref.x, dtype=float), np.asarray(ref.y, dtype=float) / 1e6,
+                    ls="none" if ref.style == "none" else ref.style, marker="x", ms=9,
+                    mew=2, color=ref.colour, label=ref.label)
+    ax.set_xlabel(xlabel or "")
+    if xlabel == axis_label("alpha_deg"):
+        ax.set_xlim(-5, 95)
+        ax.set_xticks(range(0, 91, 15))
+    ax.set_ylabel("peak axial stress [MPa]")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    ax.set_title(title or "Peak axial stress", fontsize=10)
+    return fig
+
+
+def fracture_grid(
+    runs: Sequence[tuple[str, Path]],
+    threshold: float = 1.0,
+    ncols: int | None = None,
+    title: str | None = None,
+    frame: int | str | None = None,
+) -> Figure:
+    """The fracture pattern of every run in one grid: broken joints (``threshold = 1``)
+    coloured by damage type, blue shear to orange tensile, flaws black, on the deformed
+    mesh at the frame shortly after the peak (:func:`after_peak_frame`) unless ``frame``
+    is given. ``runs`` = (label, result.nc)."""
+    n = len(runs)
+    ncols = ncols or min(n, 7)
+    nrows = max(1, math.ceil(n / ncols))
+    fig = Figure(figsize=(2.3 * ncols + 1.2, 4.6 * nrows + 0.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False).ravel())
+    lc = None
+    last_ds = None
+    for ax, (label, path) in zip(axes, runs):
+        if not Path(path).is_file():
+            ax.text(0.5, 0.5, f"{label}\n(no result)", ha="center", va="center",
+                    transform=ax.transAxes)
+            ax.set_axis_off()
+            continue
+        with open_result(path) as ds:
+            i = after_peak_frame(ds) if frame is None else frame
+            ds_i = i if isinstance(i, int) else 0
+            k = int(ds["frame_series_index"].values[ds_i]) if isinstance(i, int) else 0
+            stress = float(ds["axial_stress"].values[k]) / 1e6
+            peak = find_peak(ds)
+            ratio = stress / (peak.stress / 1e6) * 100 if peak and peak.stress > 0 else math.nan
+            flags = [f for f in frame_flags(ds)[ds_i] if f != "regular"]
+            sel_note = f"{stress:.0f} MPa ({ratio:.0f} % of peak)"
+            lc = draw_fracture_pattern(
+                ax, ds, i, threshold=threshold,
+                title=f"{label}\n{sel_note}" + (f"\n{', '.join(flags)}" if flags else ""))
+            ax.title.set_fontsize(8)
+            ax.set_xlabel("")
+            ax.set_ylabel("")
+            ax.tick_params(labelsize=6)
+            last_ds = ds.attrs.copy()
+    for ax in axes[n:]:
+        ax.set_axis_off()
+    if lc is not None and last_ds is not None:
+        proxy = xr.Dataset(attrs=last_ds)
+        _damage_type_colorbar(fig, lc, axes[:n], proxy)
+    what = "broken joints" if threshold >= 1.0 else f"damage \u2265 {threshold:g}"
+    fig.suptitle(title or f"Fracture patterns shortly after the peak ({what})", fontsize=10)
+    return fig
+
+
+def damage_shares(ds: xr.Dataset, title: str | None = None) -> Figure:
+    """Share of tensile, shear and mixed joints among the broken ones against the first
+    axis, one panel per stage (first breaks, peak, end)."""
+    stages = [str(s) for s in ds["stage"].values]
+    fig = Figure(figsize=(4.0 * len(stages) + 0.5, 4.2), layout="constrained")
+    axes = fig.subplots(1, len(stages), sharey=True, squeeze=False)[0]
+    dim = _first_dim(ds)
+    counts = ds["broken_by_stage"]
+    names = {"first_breaks": "first breaks", "peak": "at the peak", "end": "at the end"}
+    comment = str(counts.attrs.get("comment", ""))
+    for ax, st in zip(axes, stages):
+        for suffix, part in _lines(ds):
+            c = part["broken_by_stage"].sel(stage=st)
+            total = c.sum("damage_class")
+            x = np.asarray(part[dim].values, dtype=float) if dim else np.zeros(1)
+            for cls in DAMAGE_CLASSES:
+                share = np.asarray((c.sel(damage_class=cls) / total.where(total > 0)).values,
+                                   dtype=float) * 100
+                ax.plot(x, np.atleast_1d(share), marker="o", color=CLASS_COLOURS[cls],
+                        ls="-" if not suffix else "--", label=f"{cls}" + (
+                            f" ({suffix})" if suffix else ""))
+        n_total = np.asarray(counts.sel(stage=st).sum("damage_class").values).ravel()
+        finite = n_total[np.isfinite(n_total)]
+        rng = f"{int(finite.min())}-{int(finite.max())}" if finite.size else "?"
+        ax.set_title(f"{names.get(st, st)} ({rng} broken joints)", fontsize=9)
+        ax.set_xlabel(axis_label(dim) if dim else "")
+        if dim == "alpha_deg":
+            ax.set_xticks(range(0, 91, 15))
+        ax.set_ylim(0, 100)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("share of broken joints [%]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle((title or f"Damage type of the broken joints: {ds.attrs.get('sweep_title', '')}")
+                 + (f"\n{comment}" if comment else ""), fontsize=9)
+    return fig
+
+
+__all__ = [
+    "Reference",
+    "after_peak_frame",
+    "damage_shares",
+    "fracture_grid",
+    "peak_vs_axis",
+    "stress_strain_curves",
+]
