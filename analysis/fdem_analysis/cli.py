@@ -125,7 +125,9 @@ def _cluster_options(p: argparse.ArgumentParser) -> None:
                        help="an existing dask scheduler, e.g. tcp://host:8786 (the output "
                             "folder must be on a filesystem its workers share)")
     p.add_argument("--retries", type=int, default=2,
-                   help="times dask reruns a run whose worker died [default: 2]")
+                   help="times a run whose worker died is run again, then it fails "
+                        "(LocalCluster; a scheduler's own allowed-failures setting decides "
+                        "on it) [default: 2]")
     p.add_argument("--fdem", default=None, metavar="PATH",
                    help="the fdem binary the workers run [default: $FDEM_BIN, else "
                         "target/release/fdem of this repository, else fdem on PATH]")
@@ -177,6 +179,10 @@ def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -
     except SweepError as e:
         print(f"fdem_analysis: error: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("\nfdem_analysis: interrupted; the finished runs are kept: the same command "
+              "finishes the rest", file=sys.stderr)
+        return 130
 
 
 def _progress(k: int, n: int, name: str, note: str = "") -> None:

@@ -78,11 +78,10 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
             if sweep.axes:
                 write_sweep_outputs(sweep, by_group[key], folder)
         runs_here = sum(1 for r in records if r.get("status") == "done" and not r.get("reused"))
-        timing = _timing(out, time.time() - t0, runs_here)
         from .report import write_report
 
         write_report(out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
-                     timing=timing, dpi=args.dpi, notes=args.notes, publish=args.publish,
+                     timing=lambda: _timing(out, time.time() - t0, runs_here), dpi=args.dpi, notes=args.notes, publish=args.publish,
                      element_size=args.element_size, threads_per_run=opts.threads_per_run,
                      started=t0)
     print_failures(records)

@@ -15,7 +15,6 @@ Layout of a sweep folder ``DIR``::
 from __future__ import annotations
 
 import csv
-import json
 import math
 import shutil
 import sys

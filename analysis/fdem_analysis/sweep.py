@@ -22,8 +22,8 @@ named after the file.
 :func:`run_sweeps` submits the runs to a dask.distributed cluster (a ``LocalCluster`` by
 default, an existing scheduler by address), one run per worker thread, and shows the
 progress. A run whose folder already holds a finished run of the same case (its
-``summary.json`` has a finishing ``stop_reason`` and its ``case.toml`` is the same text) is
-not run again, so a killed sweep started again finishes only the rest. A failed run
+``summary.json`` has a finishing ``stop_reason`` and its ``case.toml`` holds the same case)
+is not run again, so a killed sweep started again finishes only the rest. A failed run
 (``fdem`` exits non-zero: a bad case, a solver error; or its worker died more often than
 the retries allow) is recorded with its error and does not stop the others.
 """
@@ -43,6 +43,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Sequence
@@ -51,7 +52,6 @@ from pathlib import Path
 from typing import Any
 
 import tomlkit
-import tomlkit.items
 
 #: ``stop_reason`` values of a run that reached one of its stop rules.
 FINISHED_REASONS = frozenset({"post_peak", "end_time", "end_axial_strain", "step_limit"})
@@ -424,6 +424,7 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     if done is not None:
         return {**done, **record, "status": "done", "reused": True}
     out.mkdir(parents=True, exist_ok=True)
+    _announce_start(spec)
     case_path = out / "case.toml"
     case_path.write_text(case_text, encoding="utf-8")
     for stale in ("summary.json", RUN_RECORD):
@@ -465,8 +466,23 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     return record
 
 
+#: The dask event topic on which a task says that its run has started.
+START_TOPIC = "fdem-sweep-start"
+
+
+def _announce_start(spec: dict[str, Any]) -> None:
+    """Tell the driver (dask's event log, :data:`START_TOPIC`) that the run starts now:
+    the scheduler's "processing" also counts tasks queued on a busy worker."""
+    try:
+        from distributed import get_worker
+
+        get_worker().log_event(START_TOPIC, {"label": spec.get("label"), "time": time.time()})
+    except (ImportError, ValueError, AttributeError):
+        pass  # not on a dask worker
+
+
 def _task_spec(spec: RunSpec, binary: str, threads: int) -> dict[str, Any]:
-    return {"sweep": spec.sweep, "name": spec.name, "coords": spec.coords,
+    return {"sweep": spec.sweep, "name": spec.name, "label": spec.label, "coords": spec.coords,
             "case_text": spec.case_text, "out": str(spec.out.resolve()),
             "binary": binary, "threads": threads}
 
@@ -517,6 +533,7 @@ class Progress:
         self.durations: list[float] = []
         self.done = self.failed = self.reused = 0
         self.running: dict[str, float] = {}
+        self.finishing = 0
         self._last_text = ""
         self._last_print = 0.0
 
@@ -527,13 +544,13 @@ class Progress:
             return None
         mean = sum(self.durations) / len(self.durations)
         now = time.time()
-        waiting = self.total - self.done - self.failed - len(self.running)
+        waiting = self.total - self.done - self.failed - len(self.running) - self.finishing
         work = waiting * mean + sum(max(mean - (now - t), 0.1 * mean)
                                     for t in self.running.values())
         return work / self.workers
 
     def line(self) -> str:
-        waiting = self.total - self.done - self.failed - len(self.running)
+        waiting = self.total - self.done - self.failed - len(self.running) - self.finishing
         reused = f" ({self.reused} already finished)" if self.reused else ""
         return (f"[sweep] {self.done}/{self.total} done{reused}, {len(self.running)} running, "
                 f"{self.failed} failed, {waiting} waiting; elapsed "
@@ -611,6 +628,13 @@ class ClusterOptions:
         return max(1, cores // max(1, self.threads_per_run))
 
 
+def _has_bokeh() -> bool:
+    """Whether the dashboard can be served (it needs bokeh, not a dependency here)."""
+    import importlib.util
+
+    return importlib.util.find_spec("bokeh") is not None
+
+
 def _connect(opts: ClusterOptions) -> tuple[Any, Any, int]:
     """(client, cluster or None, worker thread count)."""
     from distributed import Client, LocalCluster
@@ -628,10 +652,16 @@ def _connect(opts: ClusterOptions) -> tuple[Any, Any, int]:
                              "(start them with `dask worker ADDRESS --nthreads 1`)") from None
         slots = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
         return client, None, max(1, slots)
+    import dask
+
     n = opts.local_workers()
-    # one thread per worker process: one fdem run at a time per worker; no dashboard
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, memory_limit=0)
+    # one thread per worker process: one fdem run at a time per worker; the scheduler's
+    # HTTP server (the dashboard, with bokeh) on a free port; a run whose worker died is
+    # run again `retries` times, then fails with KilledWorker (dask counts every run
+    # assigned to a dying worker, those queued behind the running one too)
+    with dask.config.set({"distributed.scheduler.allowed-failures": opts.retries}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", memory_limit=0)
     return Client(cluster), cluster, n
 
 
@@ -681,14 +711,33 @@ def run_sweeps(
 
     from distributed import as_completed
 
+    # SIGTERM ends the sweep like Ctrl-C: the cluster is closed, its workers and their
+    # fdem runs stopped (a half-done run is run again next time)
+    if threading.current_thread() is threading.main_thread():
+        def _terminate(signum: int, frame: Any) -> None:
+            raise KeyboardInterrupt(f"signal {signum}")
+
+        old_term = signal.signal(signal.SIGTERM, _terminate)
+    else:
+        old_term = None
     client, cluster, slots = _connect(opts)
     progress = Progress(len(specs), slots, stream=out_stream)
     progress.done = n_reused
     progress.reused = n_reused
     progress.failed = sum(1 for r in records.values() if r["status"] == "failed")
     where = opts.scheduler or f"LocalCluster of {slots} worker(s)"
+    if cluster is not None and _has_bokeh():
+        where += f" (dashboard {client.dashboard_link})"
     progress.message(f"[sweep] {len(pending)} run(s) on {where}, {opts.threads_per_run} "
                      f"thread(s) each, binary {binary}")
+    started: dict[str, float] = {}
+
+    def on_start(event: Any) -> None:
+        _, msg = event
+        if isinstance(msg, dict) and msg.get("label"):
+            started[str(msg["label"])] = float(msg.get("time", time.time()))
+
+    client.subscribe_topic(START_TOPIC, on_start)
     try:
         futures = {}
         for s in pending:
@@ -700,36 +749,34 @@ def run_sweeps(
         ac = as_completed([f for f, _ in futures.values()], with_results=False)
         remaining = set(futures)
         while remaining:
-            # who is running now (the scheduler's view), for the line and the estimate
-            try:
-                processing = {k for keys in client.processing().values() for k in keys}
-            except Exception:  # noqa: BLE001 - the view is only for display
-                processing = set()
-            now = time.time()
-            for k in remaining & processing:
-                progress.running.setdefault(k, now)
-            for k in list(progress.running):
-                # back in the queue (its worker died): waiting again
-                if k not in processing and futures[k][0].status == "pending":
-                    progress.running.pop(k)
+            # running: started (the task's start event) and not completed
+            progress.finishing = 0
+            for k in remaining:
+                t = started.get(futures[k][1].label)
+                if futures[k][0].status != "pending":
+                    progress.running.pop(k, None)
+                    progress.finishing += 1  # completed, not yet collected
+                elif t is not None:
+                    progress.running[k] = t
             progress.show()
             batch = ac.next_batch(block=False)
             if not batch:
-                time.sleep(0.5)
+                time.sleep(1.0)
                 continue
             for f in batch:
                 s = by_key[f.key]
                 remaining.discard(f.key)
-                started = progress.running.pop(f.key, None)
+                t_start = progress.running.pop(f.key, None)
                 try:
                     rec = f.result()
                 except Exception as e:  # noqa: BLE001 - e.g. KilledWorker after the retries
                     rec = {"name": s.name, "sweep": s.sweep, "coords": s.coords,
                            "out": str(s.out), "status": "failed", "summary": None,
-                           "exit_code": None, "wall_time_s": (time.time() - started)
-                           if started else None,
+                           "exit_code": None, "wall_time_s": (time.time() - t_start)
+                           if t_start else None,
                            "error": f"{type(e).__name__}: {e}"}
                 records[s.label] = rec
+                progress.finishing = max(0, progress.finishing - 1)
                 if rec["status"] == "done":
                     progress.done += 1
                     if not rec.get("reused") and rec.get("wall_time_s"):
@@ -749,6 +796,8 @@ def run_sweeps(
         client.close()
         if cluster is not None:
             cluster.close()
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
     return [records[s.label] for s in specs]
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -219,7 +220,9 @@ def fracture_grid(
         proxy = xr.Dataset(attrs=last_ds)
         _damage_type_colorbar(fig, lc, axes[:n], proxy)
     what = "broken joints" if threshold >= 1.0 else f"damage \u2265 {threshold:g}"
-    fig.suptitle(title or f"Fracture patterns shortly after the peak ({what})", fontsize=10)
+    text = title or f"Fracture patterns shortly after the peak ({what})"
+    width = fig.get_figwidth()
+    fig.suptitle(textwrap.fill(text, max(30, int(width * 11))), fontsize=10)
     return fig
 
 

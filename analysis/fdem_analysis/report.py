@@ -1,0 +1,682 @@
+"""``REPORT.md`` of the seed paper's study (:mod:`fdem_analysis.paper`): our numbers beside
+the seed's, figure by figure, the seed's statements tested on our numbers with stated
+tolerances, the assumptions, and the wall time of every run.
+
+The seed's numbers are those its text quotes (``../shared/design/study.md``); the values of
+its figures are not in the text and are marked so. Every verdict is computed here from the
+numbers, by the rule printed beside it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from . import plots, sweepplots
+from .io import DAMAGE_CLASSES, open_result
+from .study import sweep_runs
+from .summary import summary
+from .sweep import Sweep
+from .sweepdata import open_sweep, run_folder
+
+# --- the seed's numbers (quoted in its text) --------------------------------------------
+
+SEED_UCS_SIM = 212.1e6  #: Fig. 4, text: UCS simulated [Pa]
+SEED_UCS_EXP = 209e6  #: Fig. 4, text: UCS measured by Lee & Jeon [Pa]
+SEED_BD_SIM = 9.9e6  #: Fig. 5, text: Brazilian tensile strength simulated [Pa]
+SEED_BD_EXP = 9.2e6  #: Fig. 5, text: measured [Pa]
+SEED_E = 55e9  #: Table 1: Young's modulus [Pa]
+SEED_DOUBLE_HIGH = 90e6  #: Fig. 22, text: double-flaw peak at alpha = 60-90 [Pa]
+SEED_SINGLE_0 = 90e6  #: text: the single flaw at alpha = 0 has the same peak [Pa]
+SEED_FAIL_STRAIN = 0.002  #: Fig. 21, text: catastrophic failure near 0.2 % strain
+
+#: Tolerances of the verdicts (stated in the report).
+TOL_VALUE = 0.15  #: a quoted value is matched within 15 %
+TOL_CALIBRATION = 0.05  #: calibration within 5 % of the seed's simulated value
+TOL_STRAIN = 0.25  #: "near 0.2 %" = within 25 % of 0.2 %
+RHO_TREND = 0.8  #: a rising trend: Spearman rank correlation >= 0.8
+
+
+def _mpa(v: float) -> str:
+    return "n/a" if v is None or not math.isfinite(v) else f"{v / 1e6:.1f}"
+
+
+def _pct(v: float, digits: int = 2) -> str:
+    return "n/a" if v is None or not math.isfinite(v) else f"{v * 100:.{digits}f}"
+
+
+def _share(v: float) -> str:
+    return "n/a" if v is None or not math.isfinite(v) else f"{v * 100:.0f} %"
+
+
+def _rel(ours: float, ref: float) -> str:
+    if ours is None or not (math.isfinite(ours) and ref):
+        return "n/a"
+    return f"{(ours - ref) / ref * 100:+.1f} %"
+
+
+def _dur(s: float | None) -> str:
+    if s is None or not math.isfinite(s):
+        return "n/a"
+    return f"{s / 60:.1f} min" if s >= 120 else f"{s:.0f} s"
+
+
+def spearman(x: Sequence[float], y: Sequence[float]) -> float:
+    """Spearman's rank correlation of finite pairs (ties get their mean rank)."""
+    xa, ya = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    ok = np.isfinite(xa) & np.isfinite(ya)
+    xa, ya = xa[ok], ya[ok]
+    if len(xa) < 3:
+        return math.nan
+
+    def ranks(v: np.ndarray) -> np.ndarray:
+        order = np.argsort(v, kind="stable")
+        r = np.empty(len(v))
+        r[order] = np.arange(len(v), dtype=float)
+        for u in np.unique(v):
+            m = v == u
+            r[m] = r[m].mean()
+        return r
+
+    rx, ry = ranks(xa), ranks(ya)
+    if rx.std() == 0 or ry.std() == 0:
+        return math.nan
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def linear_fit(x: Sequence[float], y: Sequence[float]) -> tuple[float, float, float]:
+    """(slope, intercept, R^2) of a least-squares line through the finite pairs."""
+    xa, ya = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    ok = np.isfinite(xa) & np.isfinite(ya)
+    xa, ya = xa[ok], ya[ok]
+    if len(xa) < 2:
+        return math.nan, math.nan, math.nan
+    slope, icpt = np.polyfit(xa, ya, 1)
+    res = ya - (slope * xa + icpt)
+    tot = ((ya - ya.mean()) ** 2).sum()
+    r2 = 1 - (res ** 2).sum() / tot if tot > 0 else math.nan
+    return float(slope), float(icpt), float(r2)
+
+
+@dataclass
+class Check:
+    """One statement of the seed, tested on our numbers."""
+
+    statement: str
+    source: str
+    measured: str
+    rule: str
+    verdict: str  # "agrees", "partly", "differs", "n/a"
+    why: str = ""
+
+
+def _verdict(ok: bool | None, partly: bool = False) -> str:
+    if ok is None:
+        return "n/a"
+    return "agrees" if ok else ("partly" if partly else "differs")
+
+
+# --- reading the study folder -----------------------------------------------------------
+
+
+@dataclass
+class SweepData:
+    key: str
+    sweep: Sweep
+    folder: Path
+    ds: xr.Dataset
+
+    def alpha(self) -> np.ndarray:
+        return np.asarray(self.ds["alpha_deg"].values, dtype=float)
+
+    def var(self, name: str) -> np.ndarray:
+        return np.asarray(self.ds[name].values, dtype=float)
+
+    def shares(self, stage: str) -> dict[str, np.ndarray]:
+        c = self.ds["broken_by_stage"].sel(stage=stage)
+        total = c.sum("damage_class")
+        return {cls: np.asarray((c.sel(damage_class=cls) / total.where(total > 0)).values,
+                                dtype=float) for cls in DAMAGE_CLASSES}
+
+
+def _calibration(folder: Path) -> dict[str, Any] | None:
+    path = folder / "result.nc"
+    if not path.is_file():
+        return None
+    with open_result(path) as ds:
+        s = summary(ds)
+    try:
+        rust = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        rust = {}
+    return {**s, "wall_time_s": rust.get("wall_time_s"), "steps": rust.get("steps", s["steps"]),
+            "triangle_steps_per_second": rust.get("triangle_steps_per_second"), "path": path}
+
+
+def _git(*args: str) -> str | None:
+    try:
+        p = subprocess.run(["git", *args], capture_output=True, text=True, timeout=10,
+                           cwd=Path(__file__).resolve().parents[2])
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return p.stdout.strip() if p.returncode == 0 else None
+
+
+def provenance() -> dict[str, Any]:
+    """The commit (and whether the tree had changes), machine and time."""
+    commit = _git("rev-parse", "HEAD")
+    dirty = _git("status", "--porcelain", "--untracked-files=no")
+    solver = _git("log", "-1", "--format=%H", "--", "src", "Cargo.toml", "Cargo.lock")
+    solver_dirty = _git("status", "--porcelain", "--untracked-files=no", "--", "src",
+                        "Cargo.toml", "Cargo.lock")
+    return {
+        "commit": commit,
+        "dirty": bool(dirty),
+        "solver_commit": solver,
+        "solver_dirty": bool(solver_dirty),
+        "host": platform.node(),
+        "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+        "cpu": _cpu_name(),
+        "date": time.strftime("%Y-%m-%d %H:%M %Z"),
+        "python": sys.version.split()[0],
+    }
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+# --- the figures ------------------------------------------------------------------------
+
+
+def _figures(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None],
+             figs: Path, dpi: int) -> dict[str, str]:
+    """Draw the report's figures into ``figs``; returns figure id -> file name."""
+    out: dict[str, str] = {}
+
+    def save(name: str, fig: Any) -> None:
+        plots.save(fig, figs / name, dpi=dpi)
+        out[name] = name
+
+    ucs = calib.get("ucs")
+    ref_curve = None
+    if ucs is not None:
+        with open_result(ucs["path"]) as ds:
+            ref_curve = ("intact UCS (ours)", np.asarray(ds["axial_strain"].values),
+                         np.asarray(ds["axial_stress"].values))
+            save("fig04_ucs_stress_strain.png", plots.stress_strain(ds))
+            save("fig04_ucs_fracture.png",
+                 plots.fracture_pattern(ds, sweepplots.after_peak_frame(ds), threshold=1.0))
+    br = calib.get("brazilian")
+    if br is not None:
+        with open_result(br["path"]) as ds:
+            save("fig05_brazilian_stress_strain.png", plots.stress_strain(ds))
+            save("fig05_brazilian_fracture.png",
+                 plots.fracture_pattern(ds, sweepplots.after_peak_frame(ds), threshold=1.0))
+    names = {"single_flaw": ("fig06", "fig07-12", "fig13"),
+             "double_flaw": ("fig15", "fig16-20", "fig21")}
+    for key, sd in study.items():
+        prog, grid, curves = names[key]
+        what = "single flaw" if key == "single_flaw" else "double flaw (\u03b1 = secondary)"
+        save(f"{curves}_{key}_stress_strain.png", sweepplots.stress_strain_curves(
+            sd.ds, title=f"Axial stress against strain, {what} (* = peak)",
+            reference=ref_curve))
+        save(f"{grid}_{key}_fracture_patterns.png", sweepplots.fracture_grid(
+            sweep_runs(sd.ds, sd.folder),
+            title=f"{what}: broken joints shortly after the peak (blue shear, orange tensile)"))
+        sel = {"alpha_deg": int(np.nonzero(sd.alpha() == 45)[0][0])} if np.any(
+            sd.alpha() == 45) else {"alpha_deg": sd.ds.sizes["alpha_deg"] // 2}
+        path = run_folder(sd.ds, sd.folder, **sel) / "result.nc"
+        if path.is_file():
+            with open_result(path) as ds:
+                save(f"{prog}_{key}_progression.png", plots.damage_progression(ds))
+        save(f"shares_{key}.png", sweepplots.damage_shares(
+            sd.ds, title=f"Damage type of the broken joints, {what}"))
+    refs = [sweepplots.Reference("seed text: single flaw \u2248 90 MPa at \u03b1 = 0",
+                                 [SEED_SINGLE_0], [0], style="none", colour="#1f77b4"),
+            sweepplots.Reference("seed text: double flaw \u2248 90 MPa at \u03b1 = 60-90",
+                                 [SEED_DOUBLE_HIGH] * 3, [60, 75, 90], style="none",
+                                 colour="#ff7f0e"),
+            sweepplots.Reference("seed: intact UCS, HOSS", [SEED_UCS_SIM], style=":")]
+    if ucs is not None:
+        refs.append(sweepplots.Reference("ours: intact UCS", [ucs["peak_axial_stress_pa"]],
+                                         style="--"))
+    save("fig14_22_peak_vs_alpha.png", sweepplots.peak_vs_axis(
+        [("single flaw (ours)" if k == "single_flaw" else "double flaw (ours)", sd.ds)
+         for k, sd in study.items()], refs,
+        title="Peak axial stress against flaw angle (seed Figs. 14 and 22)"))
+    return out
+
+
+# --- the checks -------------------------------------------------------------------------
+
+
+def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]) -> list[Check]:
+    out: list[Check] = []
+    ucs, br = calib.get("ucs"), calib.get("brazilian")
+    if ucs is not None:
+        p = ucs["peak_axial_stress_pa"]
+        out.append(Check(
+            "UCS 212.1 MPa (HOSS), 209 MPa measured", "Fig. 4, text",
+            f"{_mpa(p)} MPa ({_rel(p, SEED_UCS_SIM)} of HOSS, {_rel(p, SEED_UCS_EXP)} of the "
+            "experiment)", f"within {TOL_CALIBRATION:.0%} of HOSS",
+            _verdict(abs(p - SEED_UCS_SIM) <= TOL_CALIBRATION * SEED_UCS_SIM)))
+        e = ucs["youngs_modulus_pa"]
+        if e is not None:
+            out.append(Check(
+                "the specimen's modulus is the material's, E = 55 GPa", "Table 1",
+                f"secant modulus (20-50 % of the peak) {e / 1e9:.1f} GPa ({_rel(e, SEED_E)})",
+                f"within {TOL_CALIBRATION:.0%}",
+                _verdict(abs(e - SEED_E) <= TOL_CALIBRATION * SEED_E),
+                "the joints' penalty compliance (p = 10 E) softens the specimen by about "
+                "2E/p per element row: the issue 'Physical fidelity' fixes it"))
+    if br is not None and br.get("tensile_strength_pa") is not None:
+        t = br["tensile_strength_pa"]
+        out.append(Check(
+            "Brazilian 2P/(pi D) 9.9 MPa (HOSS), 9.2 MPa measured", "Fig. 5, text",
+            f"{_mpa(t)} MPa ({_rel(t, SEED_BD_SIM)} of HOSS, {_rel(t, SEED_BD_EXP)} of the "
+            "experiment)", f"within {TOL_CALIBRATION:.0%} of HOSS",
+            _verdict(abs(t - SEED_BD_SIM) <= TOL_CALIBRATION * SEED_BD_SIM)))
+    single, double = study.get("single_flaw"), study.get("double_flaw")
+    for sd, name in ((single, "single"), (double, "double")):
+        if sd is None:
+            continue
+        a, p = sd.alpha(), sd.var("peak_axial_stress")
+        rho = spearman(a, p)
+        slope, _, r2 = linear_fit(a, p / 1e6)
+        steps = np.diff(p[np.isfinite(p)])
+        ups = int((steps > 0).sum())
+        fig = "Fig. 14" if name == "single" else "Fig. 22"
+        if math.isfinite(rho):
+            ok, partly = rho >= RHO_TREND, rho >= 0.5
+        else:  # fewer than three angles: every step up
+            ok, partly = bool(len(steps)) and ups == len(steps), ups > 0
+        out.append(Check(
+            f"{name} flaw: the peak stress rises with alpha", f"{fig}, text",
+            f"Spearman rho = {rho:.2f}; {ups} of {len(steps)} steps up; "
+            f"{_mpa(np.nanmin(p))}-{_mpa(np.nanmax(p))} MPa",
+            f"rho >= {RHO_TREND} (every step up with fewer than 3 angles)",
+            _verdict(ok, partly=partly)))
+        if name == "single":
+            out.append(Check(
+                "single flaw: about linearly", "abstract",
+                f"linear fit {slope:.2f} MPa/deg, R^2 = {r2:.2f}", "R^2 >= 0.9",
+                _verdict(r2 >= 0.9, partly=r2 >= 0.7)))
+    if single is not None:
+        a, p = single.alpha(), single.var("peak_axial_stress")
+        if np.any(a == 0):
+            p0 = float(p[a == 0][0])
+            out.append(Check(
+                "single flaw at alpha = 0: about 90 MPa", "text (with Fig. 22)",
+                f"{_mpa(p0)} MPa ({_rel(p0, SEED_SINGLE_0)})", f"within {TOL_VALUE:.0%}",
+                _verdict(abs(p0 - SEED_SINGLE_0) <= TOL_VALUE * SEED_SINGLE_0)))
+            e0 = float(single.var("axial_strain_at_peak")[a == 0][0])
+            out.append(Check(
+                "single flaw at alpha = 0 fails near 0.2 % axial strain", "text (Fig. 21)",
+                f"peak at {_pct(e0, 3)} %", f"within {TOL_STRAIN:.0%} of 0.2 %",
+                _verdict(abs(e0 - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN)))
+        sh_end = single.shares("end")["shear"]
+        rho = spearman(a, sh_end)
+        out.append(Check(
+            "single flaw: more shear fracturing as alpha grows", "text (Figs. 7-12), discussion",
+            "shear share of the broken joints at the end: " + ", ".join(
+                f"{int(x)}: {s * 100:.0f} %" for x, s in zip(a, sh_end)) + f" (rho = {rho:.2f})",
+            f"rho >= {RHO_TREND}", _verdict(rho >= RHO_TREND, partly=rho >= 0.5)))
+        first = single.shares("first_breaks")
+        low = a < 60
+        ok = bool(np.all(first["tensile"][low] > first["shear"][low])) if low.any() else None
+        out.append(Check(
+            "single flaw: tensile fracture predominates early for alpha < 60", "discussion",
+            "first breaks, tensile / shear share: " + ", ".join(
+                f"{int(x)}: {t * 100:.0f} / {s * 100:.0f} %"
+                for x, t, s in zip(a[low], first["tensile"][low], first["shear"][low])),
+            "tensile > shear at every alpha < 60", _verdict(ok)))
+    if double is not None:
+        a, p = double.alpha(), double.var("peak_axial_stress")
+        hi = (a >= 60) & (a <= 90)
+        if hi.any():
+            vals = p[hi]
+            ok = bool(np.all(np.abs(vals - SEED_DOUBLE_HIGH) <= TOL_VALUE * SEED_DOUBLE_HIGH))
+            part = bool(np.any(np.abs(vals - SEED_DOUBLE_HIGH) <= TOL_VALUE * SEED_DOUBLE_HIGH))
+            out.append(Check(
+                "double flaw: about 90 MPa at alpha = 60-90", "Fig. 22, text",
+                ", ".join(f"{int(x)}: {_mpa(v)}" for x, v in zip(a[hi], vals)) + " MPa",
+                f"each within {TOL_VALUE:.0%} of 90 MPa", _verdict(ok, partly=part)))
+        e = double.var("axial_strain_at_peak")
+        ok = bool(np.all(np.abs(e - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN))
+        part = bool(np.any(np.abs(e - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN))
+        out.append(Check(
+            "double flaw: catastrophic failure near 0.2 % axial strain at every alpha",
+            "Fig. 21, text", f"peak at {_pct(np.nanmin(e), 3)}-{_pct(np.nanmax(e), 3)} %",
+            f"each within {TOL_STRAIN:.0%} of 0.2 %", _verdict(ok, partly=part)))
+        if single is not None:
+            sa, sp = single.alpha(), single.var("peak_axial_stress")
+            pairs = [(x, v, float(sp[sa == x][0])) for x, v in zip(a, p) if np.any(sa == x)]
+            below = [x for x, d, s in pairs if d < s]
+            out.append(Check(
+                "double flaw below single flaw at each alpha", "Fig. 22, text",
+                "double - single: " + ", ".join(f"{int(x)}: {(d - s) / 1e6:+.0f}"
+                                                for x, d, s in pairs) + " MPa",
+                "double < single at every alpha", _verdict(
+                    len(below) == len(pairs), partly=len(below) > 0)))
+    for sd, name in ((single, "single"), (double, "double")):
+        if sd is None:
+            continue
+        f, e = sd.shares("first_breaks"), sd.shares("end")
+        # the seed: "tensile fractures are generally (alpha < 60 for the single-crack
+        # specimens) more predominant than shear fractures in the early stages"
+        a = sd.alpha()
+        sel = a < 60 if name == "single" else np.ones(len(a), bool)
+        where = "alpha < 60" if name == "single" else "every alpha"
+        if not sel.any():
+            continue
+        early_t = bool(np.all(f["tensile"][sel] > f["shear"][sel]))
+        later_s = bool(np.all(e["shear"][sel] >= f["shear"][sel]))
+        out.append(Check(
+            f"{name} flaw: tensile cracks first, shear later ({where})",
+            "discussion, Figs. 6 and 15",
+            "tensile -> shear share, first breaks -> end: " + "; ".join(
+                f"{int(x)}: {t0 * 100:.0f} -> {t1 * 100:.0f} % / {s0 * 100:.0f} -> "
+                f"{s1 * 100:.0f} %" for x, t0, t1, s0, s1 in
+                zip(a[sel], f["tensile"][sel], e["tensile"][sel], f["shear"][sel],
+                    e["shear"][sel])),
+            f"tensile > shear among the first breaks and the shear share grows, at {where}",
+            _verdict(early_t and later_s, partly=early_t or later_s)))
+    return out
+
+
+# --- the report -------------------------------------------------------------------------
+
+
+def _flaw_table(sweep: Sweep) -> list[str]:
+    import tomllib
+
+    data = tomllib.loads(sweep.base_text)
+    rows = ["| flaw | centre (x, y) [mm] | length [mm] | aperture [mm] | angle |",
+            "|---|---|---|---|---|"]
+    swept = {a.key: a for a in sweep.axes}
+    for i, f in enumerate(data.get("geometry", {}).get("flaws", [])):
+        key = f"geometry.flaws[{i}].angle_deg"
+        ang = (f"alpha = {', '.join(str(v) for v in swept[key].values)} deg (swept)"
+               if key in swept else f"{f['angle_deg']:g} deg")
+        rows.append(f"| {i} | ({f['centre'][0] * 1e3:g}, {f['centre'][1] * 1e3:g}) | "
+                    f"{f['length'] * 1e3:g} | {f.get('aperture', 0.0) * 1e3:g} | {ang} |")
+    return rows
+
+
+def _material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) -> str:
+    """The specimen, material and loading of the flawed cases, read from the base case."""
+    import tomllib
+
+    sweep = next((s for s, _, _ in groups.values() if s.axes), None)
+    if sweep is None:
+        return ""
+    c = tomllib.loads(sweep.base_text)
+    m, g, ld = c["material"], c["geometry"], c["loading"]
+    stop = c["loading"].get("stop", {})
+    rule = (f"Runs stop when the stress falls below {stop['post_peak_fraction']:.0%} of its "
+            "peak." if "post_peak_fraction" in stop else "")
+    return (f"Specimen {g.get('width', 0) * 1e3:g} x {g.get('height', 0) * 1e3:g} mm, plane "
+            f"stress; E {m['youngs_modulus'] / 1e9:g} GPa, nu {m['poissons_ratio']:g}, f_t "
+            f"{m['tensile_strength'] / 1e6:g} MPa, c {m['cohesion'] / 1e6:g} MPa, phi "
+            f"{m['friction_angle_deg']:g} deg (the seed's Table 1); top platen at "
+            f"{ld['platen_velocity']:g} m/s, platen friction {ld['platen_friction']:g} (the "
+            f"seed's); G_I = {m['fracture_energy_i']:g} J/m2, G_II = "
+            f"{m['fracture_energy_ii']:g} J/m2, joint penalty "
+            f"{m['joint_penalty'] / m['youngs_modulus']:g} E, contact penalty "
+            f"{m['contact_penalty'] / m['youngs_modulus']:g} E and the rest are ours "
+            f"(`cases/README.md`). {rule}")
+
+
+def _sweep_table(sd: SweepData) -> list[str]:
+    a = sd.alpha()
+    rows = ["| alpha [deg] | peak [MPa] | strain at peak [%] | first break at [MPa] (% of peak) "
+            "| secant modulus [GPa] | broken at the end: tensile / shear / mixed | tensile "
+            "share: first breaks / peak / end | run status | wall time |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    sh = {st: sd.shares(st)["tensile"] for st in ("first_breaks", "peak", "end")}
+    peak, fb = sd.var("peak_axial_stress"), sd.var("first_break_stress")
+    for i, x in enumerate(a):
+        e = sd.var("youngs_modulus")[i]
+        ratio = fb[i] / peak[i] * 100 if peak[i] > 0 else math.nan
+        rows.append(
+            f"| {x:g} | {_mpa(peak[i])} | {_pct(sd.var('axial_strain_at_peak')[i], 3)} | "
+            f"{_mpa(fb[i])} ({ratio:.0f} %) | "
+            f"{'n/a' if not math.isfinite(e) else f'{e / 1e9:.1f}'} | "
+            f"{int(sd.var('broken_tensile')[i]) if math.isfinite(sd.var('broken_tensile')[i]) else 'n/a'} / "
+            f"{int(sd.var('broken_shear')[i]) if math.isfinite(sd.var('broken_shear')[i]) else 'n/a'} / "
+            f"{int(sd.var('broken_mixed')[i]) if math.isfinite(sd.var('broken_mixed')[i]) else 'n/a'} | "
+            f"{' / '.join(_share(sh[st][i]) for st in ('first_breaks', 'peak', 'end'))} | "
+            f"{sd.ds['status'].values[i]} | {_dur(sd.var('wall_time')[i])} |")
+    return rows
+
+
+def _timing_rows(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]) -> list[str]:
+    rows = ["| run | triangles | dt [ns] | steps | simulated [ms] | stop | wall time | "
+            "M triangle-steps/s |", "|---|---|---|---|---|---|---|---|"]
+    total = 0.0
+    for key, c in calib.items():
+        if c is None:
+            continue
+        w = c.get("wall_time_s") or math.nan
+        total += w if math.isfinite(w) else 0.0
+        rows.append(f"| calibration/{key} | {c['triangles']} | {c['dt_s'] * 1e9:.2f} | "
+                    f"{c['steps']} | {c['end_time_s'] * 1e3:.3f} | {c['stop_reason']} | "
+                    f"{_dur(w)} | {(c.get('triangle_steps_per_second') or math.nan) / 1e6:.2f} |")
+    for key, sd in study.items():
+        for i, x in enumerate(sd.alpha()):
+            w = sd.var("wall_time")[i]
+            total += w if math.isfinite(w) else 0.0
+            tri = sd.var("triangles")[i]
+            rows.append(
+                f"| {key}/alpha_deg={x:g} | {int(tri) if math.isfinite(tri) else 'n/a'} | "
+                f"{sd.var('dt')[i] * 1e9:.2f} | "
+                f"{int(sd.var('steps')[i]) if math.isfinite(sd.var('steps')[i]) else 'n/a'} | "
+                f"{sd.var('end_time')[i] * 1e3:.3f} | {sd.ds['stop_reason'].values[i]} | "
+                f"{_dur(w)} | {sd.var('triangle_steps_per_second')[i] / 1e6:.2f} |")
+    rows.append(f"| **sum of the runs** | | | | | | **{_dur(total)}** | |")
+    return rows
+
+
+def write_report(
+    out: Path,
+    groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]],
+    timing: dict[str, Any] | Callable[[], dict[str, Any]],
+    dpi: int = 110,
+    notes: Path | None = None,
+    publish: Path | None = None,
+    element_size: float | None = None,
+    threads_per_run: int = 1,
+    started: float | None = None,
+) -> Path:
+    """Draw the figures and write ``out/REPORT.md`` (and ``out/study.json``); with
+    ``publish``, copy the report, its figures and the sweep tables there."""
+    figs = out / "figures"
+    figs.mkdir(parents=True, exist_ok=True)
+    study: dict[str, SweepData] = {}
+    calib: dict[str, dict[str, Any] | None] = {}
+    h = element_size
+    for key, (sweep, folder, _records) in groups.items():
+        if sweep.axes:
+            if (folder / "sweep.nc").is_file():
+                study[key] = SweepData(key, sweep, folder, open_sweep(folder / "sweep.nc"))
+        else:
+            calib[key] = _calibration(folder / sweep.run_name({}))
+    for c in calib.values():
+        if c is not None and h is None:
+            h = c["element_size_m"]
+    figures = _figures(study, calib, figs, dpi)
+    checks = _checks(study, calib)
+    if callable(timing):  # measured now, after the figures: the whole command's time
+        timing = timing()
+    prov = provenance()
+    L: list[str] = []
+    hmm = f"{h * 1e3:g} mm" if h else "the cases' own"
+    L += [f"# The seed paper's study with fdem, h = {hmm}", ""]
+    L += ["Euser et al., *Simulation of fracture coalescence in granite via the combined "
+          "finite-discrete element method* (LANL's HOSS), reproduced with fdem: the "
+          "calibration runs (Figs. 4-5), the single-flaw sweep (Figs. 6-14) and the "
+          "double-flaw sweep (Figs. 15-22). Every number below is computed by "
+          "`python -m fdem_analysis paper` from the run folders; the seed's numbers are "
+          "those its text quotes (its figures' values are not in the text).", ""]
+    commit = prov["commit"] or "unknown"
+    dirty = " (with uncommitted changes)" if prov["dirty"] else ""
+    inv = timing.get("invocations", [])
+    L += ["## How this report was made", "",
+          f"- Command: `scripts/paper.sh {h if h else ''}` = `python -m fdem_analysis paper "
+          f"-o {out} --element-size {h}`.",
+          f"- Commit `{commit}`{dirty}; the solver (`src/`, `Cargo.lock`) as of commit "
+          f"`{prov['solver_commit'] or 'unknown'}`"
+          f"{' (with uncommitted changes)' if prov['solver_dirty'] else ''}; written "
+          f"{prov['date']} on `{prov['host']}` ({prov['cores']} cores, {prov['cpu']}).",
+          f"- Runs on a dask.distributed LocalCluster, one `fdem run` per worker, "
+          f"{threads_per_run} thread(s) each.",
+          f"- Wall time of the whole command: **{_dur(timing.get('total_wall_time_s'))}**"
+          + (f" over {len(inv)} invocations (a resumed study adds up; the last made "
+             f"{inv[-1].get('runs_run', 0)} runs)" if len(inv) > 1 else "")
+          + "; every run's wall time is in the last section.",
+          f"- Element size {hmm} (the seed: 1.0 mm). The study at 1 mm takes several hours "
+          "on 2 cores at today's speed (`scripts/paper.sh 1e-3`); the coarser mesh matters "
+          "for the strengths (the cohesive zone, about E G_I / f_t^2 = 16 mm, spans fewer "
+          "elements): the shipped cases at 1 mm give UCS 215.1 MPa and Brazilian 9.81 MPa "
+          "(README).", ""]
+    L += ["## What is assumed", "",
+          "The seed's Fig. 3 gives the flaw dimensions only in the figure, which we do not "
+          "have; Lee & Jeon's abstract says only that the flaws are open and that the "
+          "double-flaw specimen has a horizontal flaw with an inclined flaw underneath it. "
+          "**The flaw geometry below is our assumption**, not the seed's (`cases/README.md`); "
+          "every number is a key of `cases/single_flaw.toml` and `cases/double_flaw.toml`. "
+          "Nothing was tuned to the seed's flawed-specimen numbers: they are the test, not "
+          "the input.", ""]
+    for key, (sweep, _, _) in groups.items():
+        if sweep.axes:
+            L += [f"**{key.replace('_', ' ')}** ({sweep.base.name}):", ""]
+            L += _flaw_table(sweep) + [""]
+    L += [_material_text(groups), ""]
+    # 1. calibration
+    L += ["## 1. Calibration (seed Figs. 4 and 5)", "",
+          "| quantity | seed (HOSS) | experiment (Lee & Jeon) | ours | ours vs HOSS | ours vs "
+          "experiment |", "|---|---|---|---|---|---|"]
+    ucs, br = calib.get("ucs"), calib.get("brazilian")
+    if ucs is not None:
+        p = ucs["peak_axial_stress_pa"]
+        L.append(f"| UCS [MPa] | 212.1 | 209 | {_mpa(p)} | {_rel(p, SEED_UCS_SIM)} | "
+                 f"{_rel(p, SEED_UCS_EXP)} |")
+        e = ucs["youngs_modulus_pa"]
+        L.append(f"| modulus [GPa] (secant, 20-50 % of the peak) | n/a | 55 (Table 1 E) | "
+                 f"{'n/a' if e is None else f'{e / 1e9:.1f}'} | | "
+                 f"{'n/a' if e is None else _rel(e, SEED_E)} |")
+        L.append(f"| UCS strain at peak [%] | figure only | | "
+                 f"{_pct(ucs['axial_strain_at_peak'], 3)} | | |")
+    if br is not None and br.get("tensile_strength_pa") is not None:
+        t = br["tensile_strength_pa"]
+        L.append(f"| Brazilian 2P/(pi D) [MPa] | 9.9 | 9.2 | {_mpa(t)} | {_rel(t, SEED_BD_SIM)} | "
+                 f"{_rel(t, SEED_BD_EXP)} |")
+    L.append("")
+    for name, cap in (("fig04_ucs_stress_strain.png", "Fig. 4a: UCS stress-strain"),
+                      ("fig04_ucs_fracture.png", "Fig. 4b: UCS broken joints after the peak"),
+                      ("fig05_brazilian_stress_strain.png", "Fig. 5a: Brazilian disc"),
+                      ("fig05_brazilian_fracture.png", "Fig. 5b: Brazilian broken joints")):
+        if name in figures:
+            L.append(f"![{cap}](figures/{name})")
+    L.append("")
+    for key, fig_ids in (("single_flaw", ("Figs. 6-14", "fig06", "fig07-12", "fig13")),
+                         ("double_flaw", ("Figs. 15-22", "fig15", "fig16-20", "fig21"))):
+        sd = study.get(key)
+        if sd is None:
+            continue
+        n = 2 if key == "single_flaw" else 3
+        what = "Single flaw" if key == "single_flaw" else "Double flaw (alpha = the secondary flaw's angle)"
+        L += [f"## {n}. {what} (seed {fig_ids[0]})", ""]
+        if key == "single_flaw":
+            L += ["Seed: peak stress rising with alpha, about linearly (abstract), in line with "
+                  "Lee & Jeon's experiments (Fig. 14, values not in the text); about 90 MPa "
+                  "at alpha = 0 (text, with Fig. 22); failure near 0.2 % strain at alpha = 0; "
+                  "tensile wing cracks first at the tips, more shear as alpha grows, failure "
+                  "in shear at alpha = 75 (Fig. 11).", ""]
+        else:
+            L += ["Seed: peak stress rising with alpha and below the single flaw's at each "
+                  "alpha; about 90 MPa at alpha = 60-90 (text); catastrophic failure near "
+                  "0.2 % axial strain at every alpha (Fig. 21); tensile cracks first at the "
+                  "horizontal flaw's centre, shear later from the flaws' tips.", ""]
+        L += _sweep_table(sd) + [""]
+        L += ["'First breaks' = the first 20 break events of the run; the tensile, shear and "
+              "mixed classes are damage type >= 0.75, <= 0.25 and between (the seed's "
+              "orange / blue).", ""]
+        for name, cap in ((f"{fig_ids[3]}_{key}_stress_strain.png", f"{fig_ids[3]}: stress-strain"),
+                          ("fig14_22_peak_vs_alpha.png", "Figs. 14/22: peak against alpha"),
+                          (f"{fig_ids[2]}_{key}_fracture_patterns.png", f"{fig_ids[2]}: patterns"),
+                          (f"{fig_ids[1]}_{key}_progression.png", f"{fig_ids[1]}: progression at 45 deg"),
+                          (f"shares_{key}.png", "damage-type shares")):
+            if name in figures:
+                L.append(f"![{cap}](figures/{name})")
+                L.append("")
+    L += ["## 4. The seed's statements, tested on our numbers", "",
+          "| statement (seed) | where | ours | rule | verdict |", "|---|---|---|---|---|"]
+    for c in checks:
+        L.append(f"| {c.statement} | {c.source} | {c.measured} | {c.rule} | **{c.verdict}** |")
+    L.append("")
+    L += ["## 5. Where we differ from the seed, and why", ""]
+    differ = [c for c in checks if c.verdict in ("differs", "partly")]
+    if differ:
+        for c in differ:
+            L.append(f"- **{c.statement}** ({c.verdict}): {c.measured}." +
+                     (f" {c.why}." if c.why else ""))
+        L.append("")
+    else:
+        L += ["Every tested statement agrees within its tolerance.", ""]
+    if notes is not None and notes.is_file():
+        L += [notes.read_text(encoding="utf-8").strip(), ""]
+    L += ["## 6. Wall times", "", f"Whole command: {_dur(timing.get('total_wall_time_s'))}. "
+          "Each run: `fdem run` on one worker, its own `summary.json`.", ""]
+    L += _timing_rows(study, calib) + [""]
+    text = "\n".join(L).rstrip() + "\n"
+    (out / "REPORT.md").write_text(text, encoding="utf-8")
+    study_json = {
+        "provenance": prov, "timing": timing, "element_size_m": h,
+        "checks": [c.__dict__ for c in checks],
+        "calibration": {k: (None if v is None else {kk: vv for kk, vv in v.items() if kk != "path"})
+                        for k, v in calib.items()},
+    }
+    (out / "study.json").write_text(json.dumps(study_json, indent=2, default=str) + "\n",
+                                    encoding="utf-8")
+    print(f"[paper] wrote {out / 'REPORT.md'} ({len(figures)} figures)", flush=True)
+    if publish is not None:
+        publish.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(out / "REPORT.md", publish / "REPORT.md")
+        shutil.copy2(out / "study.json", publish / "study.json")
+        pf = publish / "figures"
+        if pf.exists():
+            shutil.rmtree(pf)
+        pf.mkdir()
+        for name in figures:
+            shutil.copy2(figs / name, pf / name)
+        for key, sd in study.items():
+            for t in ("sweep_table.csv", "sweep.nc"):
+                src = sd.folder / t
+                if src.is_file():
+                    shutil.copy2(src, publish / f"{key}_{t}")
+        print(f"[paper] published to {publish}", flush=True)
+    return out / "REPORT.md"
+
+
+__all__ = ["Check", "linear_fit", "spearman", "write_report"]

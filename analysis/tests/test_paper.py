@@ -1,0 +1,115 @@
+"""``python -m fdem_analysis paper`` on a small copy of the study (30 x 60 mm specimens,
+h = 5 mm, two single-flaw angles and one double-flaw angle): every run, the figures and a
+REPORT.md whose tables hold the runs' own numbers beside the seed's."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import tomlkit
+
+from fdem_analysis.report import linear_fit, spearman
+from fdem_analysis.sweep import set_key
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def fdem_binary() -> Path:
+    env = os.environ.get("FDEM_BIN")
+    return Path(env) if env else REPO / "target" / "release" / "fdem"
+
+
+def small_cases(dst: Path, single: list[int], double: list[int]) -> Path:
+    """The shipped cases and sweep files, made small: 30 x 60 mm, 10 mm flaws, h = 5 mm."""
+    (dst / "sweeps").mkdir(parents=True, exist_ok=True)
+
+    def edit(name: str, sets: dict) -> None:
+        doc = tomlkit.parse((REPO / "cases" / name).read_text())
+        for k, v in sets.items():
+            set_key(doc, k, v)
+        (dst / name).write_text(tomlkit.dumps(doc))
+
+    small = {"geometry.width": 0.03, "geometry.height": 0.06, "mesh.element_size": 5e-3}
+    edit("ucs.toml", small)
+    edit("brazilian.toml", {"mesh.element_size": 5e-3})
+    edit("single_flaw.toml", {**small, "geometry.flaws[0].length": 0.01})
+    edit("double_flaw.toml", {**small, "geometry.flaws[0].length": 0.01,
+                              "geometry.flaws[0].centre": [0.0, 0.006],
+                              "geometry.flaws[1].length": 0.01,
+                              "geometry.flaws[1].centre": [0.0025, -0.006]})
+    for s, vals in (("single_flaw", single), ("double_flaw", double)):
+        doc = tomlkit.parse((REPO / "cases" / "sweeps" / f"{s}.toml").read_text())
+        key = list(doc["axes"].keys())[0]
+        doc["axes"][key]["values"] = vals
+        (dst / "sweeps" / f"{s}.toml").write_text(tomlkit.dumps(doc))
+    return dst
+
+
+def test_spearman_and_fit() -> None:
+    assert spearman([0, 15, 30, 45], [1, 2, 3, 4]) == pytest.approx(1.0)
+    assert spearman([0, 15, 30, 45], [4, 3, 2, 1]) == pytest.approx(-1.0)
+    # ranks 1 2 3 4 against 1 3 2 4: 1 - 6 * 2 / (4 * 15) = 0.8
+    assert spearman([0, 1, 2, 3], [10, 30, 20, 40]) == pytest.approx(0.8)
+    slope, icpt, r2 = linear_fit([0, 1, 2], [1, 3, 5])
+    assert (slope, icpt, r2) == pytest.approx((2.0, 1.0, 1.0))
+
+
+def test_paper_on_small_cases(tmp_path: Path) -> None:
+    if not fdem_binary().is_file():
+        pytest.skip(f"no fdem binary at {fdem_binary()}")
+    cases = small_cases(tmp_path / "cases", single=[0, 90], double=[90])
+    out = tmp_path / "paper"
+    pub = tmp_path / "published"
+    cmd = [sys.executable, "-m", "fdem_analysis", "--dpi", "60", "paper", "-o", str(out),
+           "--cases", str(cases), "--workers", "2", "--fdem", str(fdem_binary()),
+           "--publish", str(pub)]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO)
+    assert p.returncode == 0, p.stdout + p.stderr
+    report = (out / "REPORT.md").read_text()
+    # every run's own number is in the report, beside the seed's
+    ucs = json.loads((out / "calibration" / "ucs" / "summary.json").read_text())
+    assert f"| UCS [MPa] | 212.1 | 209 | {ucs['peak_axial_stress_pa'] / 1e6:.1f} |" in report
+    br = json.loads((out / "calibration" / "brazilian" / "summary.json").read_text())
+    assert f"| 9.9 | 9.2 | {br['tensile_strength_pa'] / 1e6:.1f} |" in report
+    for sweep, alphas in (("single_flaw", (0, 90)), ("double_flaw", (90,))):
+        for a in alphas:
+            s = json.loads((out / sweep / f"alpha_deg={a}" / "summary.json").read_text())
+            assert f"| {a} | {s['peak_axial_stress_pa'] / 1e6:.1f} |" in report, (sweep, a)
+            assert f"| {sweep}/alpha_deg={a} |" in report
+    for needle in ("## What is assumed", "our assumption", "## 4. The seed's statements",
+                   "double flaw below single flaw at each alpha", "Wall time of the whole "
+                   "command", "sum of the runs", "Commit `"):
+        assert needle in report, needle
+    study = json.loads((out / "study.json").read_text())
+    verdicts = {c["statement"]: c["verdict"] for c in study["checks"]}
+    assert set(verdicts.values()) <= {"agrees", "partly", "differs", "n/a"}
+    # the verdict of "double below single" follows the numbers
+    ds_ = json.loads((out / "double_flaw" / "alpha_deg=90" / "summary.json").read_text())
+    ss_ = json.loads((out / "single_flaw" / "alpha_deg=90" / "summary.json").read_text())
+    below = ds_["peak_axial_stress_pa"] < ss_["peak_axial_stress_pa"]
+    assert verdicts["double flaw below single flaw at each alpha"] == (
+        "agrees" if below else "differs")
+    figs = sorted(p.name for p in (out / "figures").glob("*.png"))
+    for name in ("fig04_ucs_stress_strain.png", "fig05_brazilian_fracture.png",
+                 "fig06_single_flaw_progression.png", "fig07-12_single_flaw_fracture_patterns.png",
+                 "fig13_single_flaw_stress_strain.png", "fig14_22_peak_vs_alpha.png",
+                 "fig15_double_flaw_progression.png", "fig16-20_double_flaw_fracture_patterns.png",
+                 "fig21_double_flaw_stress_strain.png", "shares_single_flaw.png"):
+        assert name in figs, name
+        assert f"figures/{name}" in report
+        assert (pub / "figures" / name).is_file()
+    assert (pub / "REPORT.md").read_text() == report
+    assert (pub / "single_flaw_sweep_table.csv").is_file()
+    timing = json.loads((out / "timing.json").read_text())
+    assert len(timing["invocations"]) == 1 and timing["invocations"][0]["runs_run"] == 5
+    # again: nothing is run, the report is rewritten, the wall times add up
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "5 of 5 runs already finished" in p.stdout
+    timing = json.loads((out / "timing.json").read_text())
+    assert [i["runs_run"] for i in timing["invocations"]] == [5, 0]

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The seed paper's whole study in one command: the Brazilian and UCS calibration runs and
+# both flaw sweeps (cases/sweeps/single_flaw.toml, double_flaw.toml) at element size H,
+# run on a dask.distributed LocalCluster (one fdem run per core), then the paper's figures
+# and REPORT.md, which sets our numbers beside the seed's (fdem_analysis.paper).
+#
+#   scripts/paper.sh [H] [paper options]
+#
+# H [m] defaults to 1.25e-3, the finest mesh whose whole study runs in about an hour on
+# 2 cores (the seed's 1e-3 takes several hours). Output: out/paper-H/ (REPORT.md,
+# figures/, the run folders); FDEM_PAPER_OUT overrides it. Finished runs are not run
+# again, so a killed study started again finishes only the rest. Extra options go to
+# `python -m fdem_analysis paper`, e.g. --workers N, --scheduler tcp://host:8786,
+# --threads-per-run T, --notes docs/paper/NOTES.md --publish docs/paper (how
+# docs/paper/ was made).
+set -euo pipefail
+# shellcheck source=scripts/common.sh
+. "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+H=1.25e-3
+if [ $# -gt 0 ] && [[ $1 != -* ]]; then
+    H=$1
+    shift
+fi
+ensure_all
+echo "== ${CARGO_BUILD[*]}"
+"${CARGO_BUILD[@]}"
+OUT=${FDEM_PAPER_OUT:-out/paper-$H}
+echo "== python -m fdem_analysis paper -o $OUT --element-size $H $*"
+FDEM_BIN="$PWD/target/release/fdem" \
+    "$VENV/bin/python" -m fdem_analysis paper -o "$OUT" --element-size "$H" "$@"
