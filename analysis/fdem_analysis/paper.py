@@ -38,7 +38,7 @@ def repo_cases() -> Path:
     return Path(__file__).resolve().parents[2] / "cases"
 
 
-def _timing(out: Path, wall: float, runs_here: int) -> dict[str, Any]:
+def _timing(out: Path, wall: float, runs_here: int, started: float) -> dict[str, Any]:
     """``DIR/timing.json``: this invocation's wall time, and the sum over invocations
     (a resumed study adds up)."""
     path = out / "timing.json"
@@ -46,7 +46,8 @@ def _timing(out: Path, wall: float, runs_here: int) -> dict[str, Any]:
         old = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         old = {"invocations": []}
-    old["invocations"].append({"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    old["invocations"].append({"started": time.strftime("%Y-%m-%dT%H:%M:%S%z",
+                                                        time.localtime(started)),
                                "wall_time_s": wall, "runs_run": runs_here})
     old["total_wall_time_s"] = sum(i["wall_time_s"] for i in old["invocations"])
     path.write_text(json.dumps(old, indent=2) + "\n", encoding="utf-8")
@@ -81,7 +82,7 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
         from .report import write_report
 
         write_report(out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
-                     timing=lambda: _timing(out, time.time() - t0, runs_here), dpi=args.dpi, notes=args.notes, publish=args.publish,
+                     timing=lambda: _timing(out, time.time() - t0, runs_here, t0), dpi=args.dpi, notes=args.notes, publish=args.publish,
                      element_size=args.element_size, threads_per_run=opts.threads_per_run,
                      started=t0)
     print_failures(records)

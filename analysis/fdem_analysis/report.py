@@ -213,8 +213,8 @@ def _figures(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None
     """Draw the report's figures into ``figs``; returns figure id -> file name."""
     out: dict[str, str] = {}
 
-    def save(name: str, fig: Any) -> None:
-        plots.save(fig, figs / name, dpi=dpi)
+    def save(name: str, fig: Any, dpi_max: int | None = None) -> None:
+        plots.save(fig, figs / name, dpi=min(dpi, dpi_max) if dpi_max else dpi)
         out[name] = name
 
     ucs = calib.get("ucs")
@@ -248,7 +248,9 @@ def _figures(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None
         path = run_folder(sd.ds, sd.folder, **sel) / "result.nc"
         if path.is_file():
             with open_result(path) as ds:
-                save(f"{prog}_{key}_progression.png", plots.damage_progression(ds))
+                # a field on every triangle: a PNG of megabytes at the figures' dpi
+                save(f"{prog}_{key}_progression.png", plots.damage_progression(ds),
+                     dpi_max=70)
         save(f"shares_{key}.png", sweepplots.damage_shares(
             sd.ds, title=f"Damage type of the broken joints, {what}"))
     refs = [sweepplots.Reference("seed text: single flaw \u2248 90 MPa at \u03b1 = 0",
