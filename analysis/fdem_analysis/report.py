@@ -289,15 +289,17 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
                 f"secant modulus (20-50 % of the peak) {e / 1e9:.1f} GPa ({_rel(e, SEED_E)})",
                 f"within {TOL_CALIBRATION:.0%}",
                 _verdict(abs(e - SEED_E) <= TOL_CALIBRATION * SEED_E),
-                "the joints' penalty compliance (p = 10 E) softens the specimen by about "
-                "2E/p per element row: the issue 'Physical fidelity' fixes it"))
+                "The joints' penalty compliance (p = 10 E) softens the specimen by about "
+                "2E/p per element row; the issue 'Physical fidelity' fixes it"))
     if br is not None and br.get("tensile_strength_pa") is not None:
         t = br["tensile_strength_pa"]
         out.append(Check(
             "Brazilian 2P/(pi D) 9.9 MPa (HOSS), 9.2 MPa measured", "Fig. 5, text",
             f"{_mpa(t)} MPa ({_rel(t, SEED_BD_SIM)} of HOSS, {_rel(t, SEED_BD_EXP)} of the "
             "experiment)", f"within {TOL_CALIBRATION:.0%} of HOSS",
-            _verdict(abs(t - SEED_BD_SIM) <= TOL_CALIBRATION * SEED_BD_SIM)))
+            _verdict(abs(t - SEED_BD_SIM) <= TOL_CALIBRATION * SEED_BD_SIM),
+            "G_I is calibrated at h = 1 mm (9.81 MPa there, README); at a fixed G_I the "
+            "disc's strength depends on the element size"))
     single, double = study.get("single_flaw"), study.get("double_flaw")
     for sd, name in ((single, "single"), (double, "double")):
         if sd is None:
@@ -543,9 +545,11 @@ def write_report(
     commit = prov["commit"] or "unknown"
     dirty = " (with uncommitted changes)" if prov["dirty"] else ""
     inv = timing.get("invocations", [])
+    argv = " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith(
+        ("fdem_analysis", "__main__.py", "fdem-analysis")) else f"paper -o {out}"
     L += ["## How this report was made", "",
-          f"- Command: `scripts/paper.sh {h if h else ''}` = `python -m fdem_analysis paper "
-          f"-o {out} --element-size {h}`.",
+          f"- Command (this invocation): `python -m fdem_analysis {argv}`; "
+          f"`scripts/paper.sh {h if h else ''}` runs the same study.",
           f"- Commit `{commit}`{dirty}; the solver (`src/`, `Cargo.lock`) as of commit "
           f"`{prov['solver_commit'] or 'unknown'}`"
           f"{' (with uncommitted changes)' if prov['solver_dirty'] else ''}; written "
@@ -639,6 +643,9 @@ def write_report(
     L.append("")
     L += ["## 5. Where we differ from the seed, and why", ""]
     differ = [c for c in checks if c.verdict in ("differs", "partly")]
+    if differ and notes is not None and notes.is_file():
+        L += ["Each statement that does not fully agree, with what we measured; the "
+              "measurements that bound the comparison follow the list.", ""]
     if differ:
         for c in differ:
             L.append(f"- **{c.statement}** ({c.verdict}): {c.measured}." +
