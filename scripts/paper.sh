@@ -7,7 +7,7 @@
 #   scripts/paper.sh [H] [paper options]
 #
 # H [m] defaults to 1.25e-3, the finest mesh whose whole study runs in about an hour on
-# 2 cores (the seed's 1e-3 takes several hours). Output: out/paper-H/ (REPORT.md,
+# 2 cores (67 min measured; the seed's 1e-3 takes about 2.2 hours). Output: out/paper-H/ (REPORT.md,
 # figures/, the run folders); FDEM_PAPER_OUT overrides it. Finished runs are not run
 # again, so a killed study started again finishes only the rest. Extra options go to
 # `python -m fdem_analysis paper`, e.g. --workers N, --scheduler tcp://host:8786,

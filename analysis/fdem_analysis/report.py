@@ -451,6 +451,18 @@ def _material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) 
             f"(`cases/README.md`). {rule}")
 
 
+def _at_1mm(h: float | None, timing: dict[str, Any]) -> str:
+    """The estimated wall time of the study at the seed's 1 mm: the runs cost about
+    h^-3 (triangles h^-2, time step h)."""
+    total = timing.get("total_wall_time_s")
+    if not h or h <= 1.0e-3 * (1 + 1e-9) or not total:
+        return ""
+    est = total * (h / 1.0e-3) ** 3
+    return (f" At 1 mm the study would take about {_dur(est)} on this machine (this one's "
+            "time scaled by h^-3: triangles h^-2, time step h); `scripts/paper.sh 1e-3` "
+            "runs it.")
+
+
 def _sweep_table(sd: SweepData) -> list[str]:
     a = sd.alpha()
     rows = ["| alpha [deg] | peak [MPa] | strain at peak [%] | first break at [MPa] (% of peak) "
@@ -560,11 +572,10 @@ def write_report(
           + (f" over {len(inv)} invocations (a resumed study adds up; the last made "
              f"{inv[-1].get('runs_run', 0)} runs)" if len(inv) > 1 else "")
           + "; every run's wall time is in the last section.",
-          f"- Element size {hmm} (the seed: 1.0 mm). The study at 1 mm takes several hours "
-          "on 2 cores at today's speed (`scripts/paper.sh 1e-3`); the coarser mesh matters "
-          "for the strengths (the cohesive zone, about E G_I / f_t^2 = 16 mm, spans fewer "
-          "elements): the shipped cases at 1 mm give UCS 215.1 MPa and Brazilian 9.81 MPa "
-          "(README).", ""]
+          f"- Element size {hmm} (the seed: 1.0 mm)." + _at_1mm(h, timing) + " The coarser "
+          "mesh matters for the strengths (the cohesive zone, about E G_I / f_t^2 = 16 mm, "
+          "spans fewer elements): the shipped cases at 1 mm give UCS 215.1 MPa and "
+          "Brazilian 9.81 MPa (README).", ""]
     L += ["## What is assumed", "",
           "The seed's Fig. 3 gives the flaw dimensions only in the figure, which we do not "
           "have; Lee & Jeon's abstract says only that the flaws are open and that the "
