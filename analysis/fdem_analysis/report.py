@@ -178,7 +178,9 @@ def _git(*args: str) -> str | None:
 def provenance() -> dict[str, Any]:
     """The commit (and whether the tree had changes), machine and time."""
     commit = _git("rev-parse", "HEAD")
-    dirty = _git("status", "--porcelain", "--untracked-files=no")
+    # the report's own copies (docs/paper) do not make the code dirty
+    dirty = _git("status", "--porcelain", "--untracked-files=no", "--", ".",
+                 ":(exclude)docs/paper")
     solver = _git("log", "-1", "--format=%H", "--", "src", "Cargo.toml", "Cargo.lock")
     solver_dirty = _git("status", "--porcelain", "--untracked-files=no", "--", "src",
                         "Cargo.toml", "Cargo.lock")
@@ -451,10 +453,35 @@ def _material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) 
             f"(`cases/README.md`). {rule}")
 
 
+def _study_time(timing: dict[str, Any]) -> float | None:
+    """The wall time of the invocations that made runs (a study resumed after a kill adds
+    up); those that found every run finished only redrew the report."""
+    inv = timing.get("invocations", [])
+    runs = [i["wall_time_s"] for i in inv if i.get("runs_run", 0) > 0]
+    if runs:
+        return float(sum(runs))
+    return timing.get("total_wall_time_s")
+
+
+def _invocations_note(timing: dict[str, Any]) -> str:
+    inv = timing.get("invocations", [])
+    with_runs = [i for i in inv if i.get("runs_run", 0) > 0]
+    rest = [i for i in inv if i.get("runs_run", 0) == 0]
+    parts = []
+    if len(with_runs) > 1:
+        parts.append(f"over {len(with_runs)} invocations that made runs (a resumed study "
+                     "adds up)")
+    if with_runs and rest:
+        parts.append(f"{len(rest)} later invocation(s) found every run finished and only "
+                     f"redrew the report, in {_dur(sum(i['wall_time_s'] for i in rest))} "
+                     "in all")
+    return f" ({'; '.join(parts)})" if parts else ""
+
+
 def _at_1mm(h: float | None, timing: dict[str, Any]) -> str:
     """The estimated wall time of the study at the seed's 1 mm: the runs cost about
     h^-3 (triangles h^-2, time step h)."""
-    total = timing.get("total_wall_time_s")
+    total = _study_time(timing)
     if not h or h <= 1.0e-3 * (1 + 1e-9) or not total:
         return ""
     est = total * (h / 1.0e-3) ** 3
@@ -568,10 +595,8 @@ def write_report(
           f"{prov['date']} on `{prov['host']}` ({prov['cores']} cores, {prov['cpu']}).",
           f"- Runs on a dask.distributed LocalCluster, one `fdem run` per worker, "
           f"{threads_per_run} thread(s) each.",
-          f"- Wall time of the whole command: **{_dur(timing.get('total_wall_time_s'))}**"
-          + (f" over {len(inv)} invocations (a resumed study adds up; the last made "
-             f"{inv[-1].get('runs_run', 0)} runs)" if len(inv) > 1 else "")
-          + "; every run's wall time is in the last section.",
+          f"- Wall time of the whole command: **{_dur(_study_time(timing))}**"
+          + _invocations_note(timing) + "; every run's wall time is in the last section.",
           f"- Element size {hmm} (the seed: 1.0 mm)." + _at_1mm(h, timing) + " The coarser "
           "mesh matters for the strengths (the cohesive zone, about E G_I / f_t^2 = 16 mm, "
           "spans fewer elements): the shipped cases at 1 mm give UCS 215.1 MPa and "
@@ -666,7 +691,7 @@ def write_report(
         L += ["Every tested statement agrees within its tolerance.", ""]
     if notes is not None and notes.is_file():
         L += [notes.read_text(encoding="utf-8").strip(), ""]
-    L += ["## 6. Wall times", "", f"Whole command: {_dur(timing.get('total_wall_time_s'))}. "
+    L += ["## 6. Wall times", "", f"Whole command: {_dur(_study_time(timing))}. "
           "Each run: `fdem run` on one worker, its own `summary.json`.", ""]
     L += _timing_rows(study, calib) + [""]
     text = "\n".join(L).rstrip() + "\n"
