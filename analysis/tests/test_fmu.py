@@ -193,7 +193,8 @@ def test_fmu_layout(version):
     platform = "linux64" if version == 2 else "x86_64-linux"
     assert f"binaries/{platform}/FdemSpecimen.so" in names
     assert {"modelDescription.xml", "documentation/index.html",
-            "resources/ucs.toml", "resources/brazilian.toml"} <= names
+            "resources/ucs.toml", "resources/brazilian.toml", "resources/single_flaw.toml",
+            "resources/double_flaw.toml"} <= names
     assert all("\\" not in n for n in names)
 
 
@@ -516,7 +517,7 @@ def test_bad_case_is_an_error_naming_it(unpacked, version):
     with pytest.raises(FMICallException):
         s.init()
     text = s.log.text()
-    assert "no_such_case" in text and "brazilian, ucs" in text, text
+    assert "no_such_case" in text and "brazilian, double_flaw, single_flaw, ucs" in text, text
     s.free()
 
 

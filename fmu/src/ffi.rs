@@ -234,7 +234,12 @@ mod guard_tests {
     fn unknown_case_lists_the_shipped_ones() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases");
         let e = crate::instance::resolve_case("nope", Some(&dir)).unwrap_err();
-        assert!(e.message.contains("brazilian, ucs"), "{}", e.message);
+        assert!(
+            e.message
+                .contains("brazilian, double_flaw, single_flaw, ucs"),
+            "{}",
+            e.message
+        );
         assert!(crate::instance::resolve_case("ucs", Some(&dir)).is_ok());
         let e = crate::instance::resolve_case("ucs", None).unwrap_err();
         assert!(e.message.contains("no resource location"), "{}", e.message);

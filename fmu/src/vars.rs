@@ -264,7 +264,7 @@ pub const VARIABLES: [Var; 22] = [
         None,
         Start::Str(START_CASE),
         None,
-        "the case: the stem of a case file shipped in resources/ (ucs, brazilian) or the path of a case file (TOML)",
+        "the case: the stem of a case file shipped in resources/ (ucs, brazilian, single_flaw, double_flaw) or the path of a case file (TOML)",
     ),
     parameter(
         "element_size",

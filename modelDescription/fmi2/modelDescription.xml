@@ -29,7 +29,7 @@
       <Real unit="1" min="0" start="5e-1"/>
     </ScalarVariable>
     <!-- index 3 -->
-    <ScalarVariable name="case" valueReference="10" description="the case: the stem of a case file shipped in resources/ (ucs, brazilian) or the path of a case file (TOML)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="case" valueReference="10" description="the case: the stem of a case file shipped in resources/ (ucs, brazilian, single_flaw, double_flaw) or the path of a case file (TOML)" causality="parameter" variability="fixed" initial="exact">
       <String start="ucs"/>
     </ScalarVariable>
     <!-- index 4 -->

@@ -32,7 +32,7 @@
     <Float64 name="time" valueReference="0" description="simulated time" causality="independent" variability="continuous" declaredType="Time"/>
     <Float64 name="platen_velocity" valueReference="1" description="velocity of the top platen, positive closes the platens (the platen displacement rate); held over each communication step" causality="input" variability="discrete" declaredType="Velocity" start="1e-1"/>
     <Float64 name="platen_friction" valueReference="2" description="Coulomb friction coefficient between the platens and the specimen; held over each communication step" causality="input" variability="discrete" declaredType="Dimensionless" min="0" start="5e-1"/>
-    <String name="case" valueReference="10" description="the case: the stem of a case file shipped in resources/ (ucs, brazilian) or the path of a case file (TOML)" causality="parameter" variability="fixed" initial="exact">
+    <String name="case" valueReference="10" description="the case: the stem of a case file shipped in resources/ (ucs, brazilian, single_flaw, double_flaw) or the path of a case file (TOML)" causality="parameter" variability="fixed" initial="exact">
       <Start value="ucs"/>
     </String>
     <Float64 name="element_size" valueReference="11" description="target element size; 0 = the case's" causality="parameter" variability="fixed" initial="exact" declaredType="Length" min="0" start="0"/>
