@@ -1,5 +1,5 @@
 """``python -m fdem_analysis paper`` on a small copy of the study (30 x 60 mm specimens,
-h = 5 mm, two single-flaw angles and one double-flaw angle): every run, the figures and a
+10 x 2.5 mm slots, h = 5 mm, two single-flaw angles and one double-flaw angle): every run, the figures and a
 REPORT.md whose tables hold the runs' own numbers beside the seed's."""
 
 from __future__ import annotations
@@ -25,7 +25,8 @@ def fdem_binary() -> Path:
 
 
 def small_cases(dst: Path, single: list[int], double: list[int]) -> Path:
-    """The shipped cases and sweep files, made small: 30 x 60 mm, 10 mm flaws, h = 5 mm."""
+    """The shipped cases and sweep files, made small: 30 x 60 mm, 10 x 2.5 mm slots,
+    h = 5 mm."""
     (dst / "sweeps").mkdir(parents=True, exist_ok=True)
 
     def edit(name: str, sets: dict) -> None:
@@ -37,11 +38,15 @@ def small_cases(dst: Path, single: list[int], double: list[int]) -> Path:
     small = {"geometry.width": 0.03, "geometry.height": 0.06, "mesh.element_size": 5e-3}
     edit("ucs.toml", small)
     edit("brazilian.toml", {"mesh.element_size": 5e-3})
-    edit("single_flaw.toml", {**small, "geometry.flaws[0].length": 0.01})
+    # 2.5 mm apertures: the 1 mm slot ends would set a 3 times smaller time step
+    edit("single_flaw.toml", {**small, "geometry.flaws[0].length": 0.01,
+                              "geometry.flaws[0].aperture": 0.0025})
     edit("double_flaw.toml", {**small, "geometry.flaws[0].length": 0.01,
                               "geometry.flaws[0].centre": [0.0, 0.006],
+                              "geometry.flaws[0].aperture": 0.0025,
                               "geometry.flaws[1].length": 0.01,
-                              "geometry.flaws[1].centre": [0.0025, -0.006]})
+                              "geometry.flaws[1].centre": [0.0025, -0.006],
+                              "geometry.flaws[1].aperture": 0.0025})
     for s, vals in (("single_flaw", single), ("double_flaw", double)):
         doc = tomlkit.parse((REPO / "cases" / "sweeps" / f"{s}.toml").read_text())
         key = list(doc["axes"].keys())[0]
