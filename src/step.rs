@@ -138,13 +138,14 @@ fn tri_nodes(a: &[[f64; 2]], t: usize) -> [[f64; 2]; 3] {
     [a[3 * t], a[3 * t + 1], a[3 * t + 2]]
 }
 
-struct Clock<'a> {
-    timing: &'a mut Option<[f64; NSTAGES]>,
+/// Stage timer: laps into the workspace's per-stage totals when timing is on.
+struct Clock {
+    timing: Option<[f64; NSTAGES]>,
     last: Option<Instant>,
 }
 
-impl<'a> Clock<'a> {
-    fn new(timing: &'a mut Option<[f64; NSTAGES]>) -> Self {
+impl Clock {
+    fn start(timing: Option<[f64; NSTAGES]>) -> Self {
         let last = timing.is_some().then(Instant::now);
         Clock { timing, last }
     }
@@ -155,264 +156,232 @@ impl<'a> Clock<'a> {
             self.last = Some(now);
         }
     }
+    fn stop(self, ws: &mut Workspace) {
+        if self.timing.is_some() {
+            ws.timed_steps += 1;
+        }
+        ws.timing = self.timing;
+    }
 }
 
-/// Advance `st` by one step of size `dt`.
+/// Advance `st` by one step of size `dt`: the stages in order, each timed when timing is on.
 pub fn step(model: &Model, st: &mut State, ws: &mut Workspace, dt: f64) -> Result<(), SolverError> {
-    let mut timing = ws.timing.take();
-    let r = step_inner(model, st, ws, dt, &mut timing);
-    if timing.is_some() {
-        ws.timed_steps += 1;
+    let mut clock = Clock::start(ws.timing.take());
+    let js = JointsMut {
+        damage: &mut st.joint_damage,
+        kind: &mut st.joint_type,
+        status: &mut st.joint_status,
+        work: &mut st.joint_work,
+    };
+    let just_broken = joints(model, &st.x, &st.v, js, &mut ws.jf, &mut ws.part_joint, dt);
+    clock.lap(0);
+    if contact_detection_due(model, st, ws) {
+        detect_contacts(model, st, ws);
     }
-    ws.timing = timing;
+    clock.lap(1);
+    let contact_friction =
+        contact_forces(&model.contact_law, st, &mut ws.cf, &mut ws.part_contact, dt);
+    clock.lap(2);
+    let platen = platens(model, st, &mut ws.pf, dt);
+    clock.lap(3);
+    let r = triangles_integrate(model, st, ws, dt).map(|sums| {
+        apply_constraints(st, dt);
+        account(st, ws, &sums, contact_friction, &platen, dt);
+    });
+    clock.lap(4);
+    if r.is_ok() && just_broken > 0 {
+        fracture(model, st);
+    }
+    clock.lap(5);
+    clock.stop(ws);
     r
 }
 
-fn step_inner(
+/// The per-joint arrays of the state that the joint stage updates.
+struct JointsMut<'a> {
+    damage: &'a mut [[f64; 3]],
+    kind: &'a mut [f64],
+    status: &'a mut [u8],
+    work: &'a mut [f64],
+}
+
+/// Stage 1: cohesive forces of every intact joint into its force slots `jf`, irreversible
+/// damage and damage type, absorbed work; a joint that breaks gets status `JUST_BROKEN`
+/// and zero forces. Returns the number of joints that broke in this step.
+fn joints(
+    model: &Model,
+    x: &[[f64; 2]],
+    v: &[[f64; 2]],
+    js: JointsMut<'_>,
+    jf: &mut [[[f64; 2]; 4]],
+    part: &mut [u32],
+    dt: f64,
+) -> u32 {
+    let law = &model.joint_law;
+    (
+        jf.par_chunks_mut(CHUNK),
+        js.damage.par_chunks_mut(CHUNK),
+        js.kind.par_chunks_mut(CHUNK),
+        js.status.par_chunks_mut(CHUNK),
+        js.work.par_chunks_mut(CHUNK),
+        part.par_iter_mut(),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (jf, dmg, typ, status, work, part))| {
+            let j0 = c * CHUNK;
+            let mut broke = 0u32;
+            for k in 0..jf.len() {
+                if status[k] != INTACT {
+                    continue;
+                }
+                let j = j0 + k;
+                let nd = model.joints[j].nodes.map(|n| n as usize);
+                let xs = nd.map(|n| x[n]);
+                let vs = nd.map(|n| v[n]);
+                let r = joint_forces(law, &model.ranges[j], &xs, &vs, dmg[k]);
+                work[k] += r.power * dt;
+                let [dn, ds] = r.mid_dn_ds;
+                if r.damage[1] > dmg[k][1] && dn + ds > 0.0 {
+                    typ[k] = damage_type(dn, ds);
+                }
+                dmg[k] = r.damage;
+                if r.broken {
+                    if dn + ds > 0.0 {
+                        typ[k] = damage_type(dn, ds);
+                    }
+                    status[k] = JUST_BROKEN;
+                    jf[k] = [[0.0; 2]; 4];
+                    broke += 1;
+                } else {
+                    jf[k] = r.forces;
+                }
+            }
+            *part = broke;
+        });
+    part.iter().sum()
+}
+
+/// Stage 2's trigger: a joint broke, the travel bound since the last build exceeds half
+/// the buffer, or the slots are not built yet.
+fn contact_detection_due(model: &Model, st: &State, ws: &Workspace) -> bool {
+    st.contact_rebuild || st.contact_travel > 0.5 * model.contact_buffer || !ws.contact_ready
+}
+
+/// Stage 3: potential contact forces with Coulomb friction of every candidate pair into
+/// its force slots `cf`; updates the stored tangential forces. Returns the friction power
+/// [W m-1].
+fn contact_forces(
+    law: &ContactLaw,
+    st: &mut State,
+    cf: &mut [[[f64; 2]; 6]],
+    part: &mut [f64],
+    dt: f64,
+) -> f64 {
+    if st.contact_pairs.is_empty() {
+        return 0.0;
+    }
+    let (x, v) = (&st.x, &st.v);
+    let pairs = &st.contact_pairs;
+    (
+        cf.par_chunks_mut(CHUNK),
+        st.contact_tangential.par_chunks_mut(CHUNK),
+        part.par_iter_mut(),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (cf, tang, part))| {
+            let p0 = c * CHUNK;
+            let mut friction = 0.0;
+            for k in 0..cf.len() {
+                let [i, j] = pairs[p0 + k].map(|t| t as usize);
+                let (xi, xj) = (tri_nodes(x, i), tri_nodes(x, j));
+                let (vi, vj) = (tri_nodes(v, i), tri_nodes(v, j));
+                let out = pair_forces(law, dt, &xi, &vi, &xj, &vj, &mut tang[k]);
+                cf[k] = out.0;
+                friction += out.1;
+            }
+            *part = friction;
+        });
+    part.iter().sum()
+}
+
+/// What the platen stage hands to the accounts.
+struct PlatenSums {
+    /// normal forces on the top and bottom platen [N m-1]
+    top: f64,
+    bottom: f64,
+    /// power dissipated by platen friction [W m-1]
+    friction_power: f64,
+}
+
+/// Stage 4: rigid-platen penalty and Coulomb friction on every platen node, into the
+/// per-platen-node slots `pf`.
+fn platens(model: &Model, st: &mut State, pf: &mut [[f64; 2]], dt: f64) -> PlatenSums {
+    let mut sums = PlatenSums {
+        top: 0.0,
+        bottom: 0.0,
+        friction_power: 0.0,
+    };
+    if !st.platens_enabled {
+        pf.iter_mut().for_each(|f| *f = [0.0; 2]);
+        return sums;
+    }
+    let y_top = model.y_top0 - st.platen_travel;
+    let y_bot = model.y_bottom0;
+    let mu = st.platen_friction;
+    for (i, &n) in model.platen_nodes.iter().enumerate() {
+        let n = n as usize;
+        let k = model.platen_stiffness[i];
+        let py = st.x[n][1];
+        let vx = st.v[n][0];
+        let tang = &mut st.platen_tangential[i];
+        // top platen pushes down (-y), bottom platen up (+y)
+        let (nt, ft_top) = platen_contact(k, py - y_top, vx, dt, mu, &mut tang[0]);
+        let (nb, ft_bot) = platen_contact(k, y_bot - py, vx, dt, mu, &mut tang[1]);
+        pf[i] = [ft_top + ft_bot, nb - nt];
+        sums.top += nt;
+        sums.bottom += nb;
+        sums.friction_power -= (ft_top + ft_bot) * vx;
+    }
+    sums
+}
+
+/// Stage 5: per triangle (fused, since a triangle's forces depend only on its own three
+/// nodes, which no other triangle touches): stress and nodal forces, the gather of the
+/// joint, contact and platen slots of its nodes, mass damping and the central-difference
+/// update. Returns the step's reduced sums, or the error of a non-finite or inverted state.
+fn triangles_integrate(
     model: &Model,
     st: &mut State,
     ws: &mut Workspace,
     dt: f64,
-    timing: &mut Option<[f64; NSTAGES]>,
-) -> Result<(), SolverError> {
-    let mut clock = Clock::new(timing);
-
-    // 1. joints
-    {
-        let law = &model.joint_law;
-        let (x, v) = (&st.x, &st.v);
-        (
-            ws.jf.par_chunks_mut(CHUNK),
-            st.joint_damage.par_chunks_mut(CHUNK),
-            st.joint_type.par_chunks_mut(CHUNK),
-            st.joint_status.par_chunks_mut(CHUNK),
-            st.joint_work.par_chunks_mut(CHUNK),
-            ws.part_joint.par_iter_mut(),
-        )
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(c, (jf, dmg, typ, status, work, part))| {
-                let j0 = c * CHUNK;
-                let mut broke = 0u32;
-                for k in 0..jf.len() {
-                    if status[k] != INTACT {
-                        continue;
-                    }
-                    let j = j0 + k;
-                    let nd = model.joints[j].nodes;
-                    let xs = [
-                        x[nd[0] as usize],
-                        x[nd[1] as usize],
-                        x[nd[2] as usize],
-                        x[nd[3] as usize],
-                    ];
-                    let vs = [
-                        v[nd[0] as usize],
-                        v[nd[1] as usize],
-                        v[nd[2] as usize],
-                        v[nd[3] as usize],
-                    ];
-                    let r = joint_forces(law, &model.ranges[j], &xs, &vs, dmg[k]);
-                    work[k] += r.power * dt;
-                    let [dn, ds] = r.mid_dn_ds;
-                    if r.damage[1] > dmg[k][1] && dn + ds > 0.0 {
-                        typ[k] = damage_type(dn, ds);
-                    }
-                    dmg[k] = r.damage;
-                    if r.broken {
-                        if dn + ds > 0.0 {
-                            typ[k] = damage_type(dn, ds);
-                        }
-                        status[k] = JUST_BROKEN;
-                        jf[k] = [[0.0; 2]; 4];
-                        broke += 1;
-                    } else {
-                        jf[k] = r.forces;
-                    }
-                }
-                *part = broke;
-            });
-    }
-    let just_broken: u32 = ws.part_joint.iter().sum();
-    clock.lap(0);
-
-    // 2. contact detection
-    if st.contact_rebuild || st.contact_travel > 0.5 * model.contact_buffer || !ws.contact_ready {
-        detect_contacts(model, st, ws);
-    }
-    clock.lap(1);
-
-    // 3. contact forces
-    let mut contact_friction_power = 0.0;
-    if !st.contact_pairs.is_empty() {
-        let law = model.contact_law;
-        let (x, v) = (&st.x, &st.v);
-        let pairs = &st.contact_pairs;
-        (
-            ws.cf.par_chunks_mut(CHUNK),
-            st.contact_tangential.par_chunks_mut(CHUNK),
-            ws.part_contact.par_iter_mut(),
-        )
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(c, (cf, tang, part))| {
-                let p0 = c * CHUNK;
-                let mut friction = 0.0;
-                for k in 0..cf.len() {
-                    let [i, j] = pairs[p0 + k];
-                    let (i, j) = (i as usize, j as usize);
-                    let (xi, xj) = (tri_nodes(x, i), tri_nodes(x, j));
-                    let out = pair_forces(
-                        &law,
-                        dt,
-                        &xi,
-                        &tri_nodes(v, i),
-                        &xj,
-                        &tri_nodes(v, j),
-                        &mut tang[k],
-                    );
-                    cf[k] = out.0;
-                    friction += out.1;
-                }
-                *part = friction;
-            });
-        for p in &ws.part_contact {
-            contact_friction_power += p;
-        }
-    }
-    clock.lap(2);
-
-    // 4. platens (forces into the per-platen-node slots)
-    let (mut top, mut bottom) = (0.0, 0.0);
-    let mut platen_friction_power = 0.0;
-    if st.platens_enabled {
-        let y_top = model.y_top0 - st.platen_travel;
-        let y_bot = model.y_bottom0;
-        let mu = st.platen_friction;
-        for (i, &n) in model.platen_nodes.iter().enumerate() {
-            let n = n as usize;
-            let k = model.platen_stiffness[i];
-            let pf = &mut ws.pf[i];
-            let py = st.x[n][1];
-            let vx = st.v[n][0];
-            let tang = &mut st.platen_tangential[i];
-            // top platen pushes down (-y), bottom platen up (+y)
-            let (nt, ft_top) = platen_contact(k, py - y_top, vx, dt, mu, &mut tang[0]);
-            let (nb, ft_bot) = platen_contact(k, y_bot - py, vx, dt, mu, &mut tang[1]);
-            *pf = [ft_top + ft_bot, nb - nt];
-            top += nt;
-            bottom += nb;
-            platen_friction_power -= (ft_top + ft_bot) * vx;
-        }
-    } else {
-        ws.pf.iter_mut().for_each(|f| *f = [0.0; 2]);
-    }
-    st.top_force = top;
-    st.bottom_force = bottom;
-    st.external_work += top * st.platen_velocity * dt;
-    clock.lap(3);
-
-    // 5. triangles and integration, fused: a triangle's forces depend only on its own three
-    // nodes, which no other triangle touches
-    {
-        let alpha = model.mass_damping;
-        let law = &model.triangle_law;
-        let (jf, cf, pf) = (&ws.jf, &ws.cf, &ws.pf);
-        let (cs, cl) = (&ws.tri_contact_start, &ws.tri_contact_slots);
-        let has_contact = !st.contact_pairs.is_empty();
-        (
-            st.x.par_chunks_mut(3 * CHUNK),
-            st.v.par_chunks_mut(3 * CHUNK),
-            ws.f.par_chunks_mut(3 * CHUNK),
-            ws.part_int.par_iter_mut(),
-        )
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(c, (xc, vc, fc_tri, part))| {
-                let t0 = c * CHUNK;
-                let mut acc = IntPartial::default();
-                for lt in 0..xc.len() / 3 {
-                    let t = t0 + lt;
-                    let b = 3 * lt;
-                    let law_t = TriangleLaw {
-                        eta: model.tri_eta[t],
-                        ..*law
-                    };
-                    let r = triangle_forces(
-                        &law_t,
-                        &model.dm_inv[t],
-                        [xc[b], xc[b + 1], xc[b + 2]],
-                        [vc[b], vc[b + 1], vc[b + 2]],
-                    );
-                    acc.triangle_damping += r.damping_power;
-                    acc.bad |= r.jacobian.is_nan() || r.jacobian <= 0.0;
-                    let contact_slots = if has_contact {
-                        &cl[cs[t] as usize..cs[t + 1] as usize]
-                    } else {
-                        &cl[0..0]
-                    };
-                    for local in 0..3 {
-                        let k = b + local;
-                        let n = 3 * t + local;
-                        fc_tri[k] = r.forces[local];
-                        let mut fj = [0.0; 2];
-                        for &s in &model.node_joint_slots[n] {
-                            if s != NONE {
-                                let q = jf[(s >> 2) as usize][(s & 3) as usize];
-                                fj[0] += q[0];
-                                fj[1] += q[1];
-                            }
-                        }
-                        let mut fcon = [0.0; 2];
-                        for &s in contact_slots {
-                            let q = cf[(s >> 1) as usize][3 * (s & 1) as usize + local];
-                            fcon[0] += q[0];
-                            fcon[1] += q[1];
-                        }
-                        let mut fx = [
-                            r.forces[local][0] + fj[0] + fcon[0],
-                            r.forces[local][1] + fj[1] + fcon[1],
-                        ];
-                        let pi = model.node_platen[n];
-                        if pi != NONE {
-                            fx[0] += pf[pi as usize][0];
-                            fx[1] += pf[pi as usize][1];
-                        }
-                        let vel = &mut vc[k];
-                        if alpha > 0.0 {
-                            let m = model.mass[n];
-                            fx[0] -= alpha * m * vel[0];
-                            fx[1] -= alpha * m * vel[1];
-                            acc.mass_damping += alpha * m * (vel[0] * vel[0] + vel[1] * vel[1]);
-                        }
-                        let im = model.inv_mass[n] * dt;
-                        let v_old = *vel;
-                        vel[0] += im * fx[0];
-                        vel[1] += im * fx[1];
-                        let pos = &mut xc[k];
-                        pos[0] += dt * vel[0];
-                        pos[1] += dt * vel[1];
-                        // work of the forces at t_n over [t_n-1/2, t_n+1/2]: centred in time,
-                        // so it matches the potentials without a one-signed drift
-                        let va = [0.5 * (v_old[0] + vel[0]), 0.5 * (v_old[1] + vel[1])];
-                        acc.joints -= fj[0] * va[0] + fj[1] * va[1];
-                        acc.contacts -= fcon[0] * va[0] + fcon[1] * va[1];
-                        let s2 = vel[0] * vel[0] + vel[1] * vel[1];
-                        acc.bad |= !(s2.is_finite() && pos[0].is_finite() && pos[1].is_finite());
-                        acc.vmax2 = acc.vmax2.max(s2);
-                    }
-                }
-                *part = acc;
-            });
-    }
-    let mut vmax2: f64 = 0.0;
-    let (mut joint_power, mut contact_power) = (0.0, 0.0);
-    let mut damping_power = 0.0;
+) -> Result<IntPartial, SolverError> {
+    let slots = ForceSlots {
+        jf: &ws.jf,
+        cf: &ws.cf,
+        pf: &ws.pf,
+        contact_start: &ws.tri_contact_start,
+        contact_slots: &ws.tri_contact_slots,
+        has_contact: !st.contact_pairs.is_empty(),
+    };
+    (
+        st.x.par_chunks_mut(3 * CHUNK),
+        st.v.par_chunks_mut(3 * CHUNK),
+        ws.f.par_chunks_mut(3 * CHUNK),
+        ws.part_int.par_iter_mut(),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (xc, vc, fc, part))| {
+            *part = triangle_chunk(model, &slots, c * CHUNK, xc, vc, fc, dt);
+        });
+    let mut sums = IntPartial::default();
     for p in &ws.part_int {
-        damping_power += p.mass_damping + p.triangle_damping;
-        vmax2 = vmax2.max(p.vmax2);
-        joint_power += p.joints;
-        contact_power += p.contacts;
+        sums.mass_damping += p.mass_damping + p.triangle_damping;
+        sums.vmax2 = sums.vmax2.max(p.vmax2);
+        sums.joints += p.joints;
+        sums.contacts += p.contacts;
         if p.bad {
             return Err(non_finite(
                 st,
@@ -420,6 +389,109 @@ fn step_inner(
             ));
         }
     }
+    Ok(sums)
+}
+
+/// The force slots the integration gathers from.
+struct ForceSlots<'a> {
+    jf: &'a [[[f64; 2]; 4]],
+    cf: &'a [[[f64; 2]; 6]],
+    pf: &'a [[f64; 2]],
+    contact_start: &'a [u32],
+    contact_slots: &'a [u32],
+    has_contact: bool,
+}
+
+/// Stage 5 on one chunk of triangles starting at `t0` (`xc`, `vc`, `fc`: their nodes).
+fn triangle_chunk(
+    model: &Model,
+    slots: &ForceSlots<'_>,
+    t0: usize,
+    xc: &mut [[f64; 2]],
+    vc: &mut [[f64; 2]],
+    fc: &mut [[f64; 2]],
+    dt: f64,
+) -> IntPartial {
+    let alpha = model.mass_damping;
+    let law = &model.triangle_law;
+    let mut acc = IntPartial::default();
+    for lt in 0..xc.len() / 3 {
+        let t = t0 + lt;
+        let b = 3 * lt;
+        let law_t = TriangleLaw {
+            eta: model.tri_eta[t],
+            ..*law
+        };
+        let r = triangle_forces(
+            &law_t,
+            &model.dm_inv[t],
+            [xc[b], xc[b + 1], xc[b + 2]],
+            [vc[b], vc[b + 1], vc[b + 2]],
+        );
+        acc.triangle_damping += r.damping_power;
+        acc.bad |= r.jacobian.is_nan() || r.jacobian <= 0.0;
+        let contact_slots = if slots.has_contact {
+            &slots.contact_slots
+                [slots.contact_start[t] as usize..slots.contact_start[t + 1] as usize]
+        } else {
+            &slots.contact_slots[0..0]
+        };
+        for local in 0..3 {
+            let k = b + local;
+            let n = 3 * t + local;
+            fc[k] = r.forces[local];
+            let mut fj = [0.0; 2];
+            for &s in &model.node_joint_slots[n] {
+                if s != NONE {
+                    let q = slots.jf[(s >> 2) as usize][(s & 3) as usize];
+                    fj[0] += q[0];
+                    fj[1] += q[1];
+                }
+            }
+            let mut fcon = [0.0; 2];
+            for &s in contact_slots {
+                let q = slots.cf[(s >> 1) as usize][3 * (s & 1) as usize + local];
+                fcon[0] += q[0];
+                fcon[1] += q[1];
+            }
+            let mut fx = [
+                r.forces[local][0] + fj[0] + fcon[0],
+                r.forces[local][1] + fj[1] + fcon[1],
+            ];
+            let pi = model.node_platen[n];
+            if pi != NONE {
+                fx[0] += slots.pf[pi as usize][0];
+                fx[1] += slots.pf[pi as usize][1];
+            }
+            let vel = &mut vc[k];
+            if alpha > 0.0 {
+                let m = model.mass[n];
+                fx[0] -= alpha * m * vel[0];
+                fx[1] -= alpha * m * vel[1];
+                acc.mass_damping += alpha * m * (vel[0] * vel[0] + vel[1] * vel[1]);
+            }
+            let im = model.inv_mass[n] * dt;
+            let v_old = *vel;
+            vel[0] += im * fx[0];
+            vel[1] += im * fx[1];
+            let pos = &mut xc[k];
+            pos[0] += dt * vel[0];
+            pos[1] += dt * vel[1];
+            // work of the forces at t_n over [t_n-1/2, t_n+1/2]: centred in time,
+            // so it matches the potentials without a one-signed drift
+            let va = [0.5 * (v_old[0] + vel[0]), 0.5 * (v_old[1] + vel[1])];
+            acc.joints -= fj[0] * va[0] + fj[1] * va[1];
+            acc.contacts -= fcon[0] * va[0] + fcon[1] * va[1];
+            let s2 = vel[0] * vel[0] + vel[1] * vel[1];
+            acc.bad |= !(s2.is_finite() && pos[0].is_finite() && pos[1].is_finite());
+            acc.vmax2 = acc.vmax2.max(s2);
+        }
+    }
+    acc
+}
+
+/// Prescribed node velocities (tests, custom boundary conditions) override the update.
+fn apply_constraints(st: &mut State, dt: f64) {
     for c in &st.constraints {
         let n = c.node as usize;
         if let Some(vx) = c.vx {
@@ -431,27 +503,33 @@ fn step_inner(
             st.v[n][1] = vy;
         }
     }
-    st.damping_energy += damping_power * dt;
+}
+
+/// The step's energy accounts, platen forces and travel, contact travel bound and time.
+fn account(
+    st: &mut State,
+    ws: &mut Workspace,
+    sums: &IntPartial,
+    contact_friction_power: f64,
+    platen: &PlatenSums,
+    dt: f64,
+) {
+    st.top_force = platen.top;
+    st.bottom_force = platen.bottom;
+    st.external_work += platen.top * st.platen_velocity * dt;
+    st.damping_energy += sums.mass_damping * dt;
     // normal contact work: the contacts' total absorbed work (centred velocities) less
     // the friction part (counted per pair)
-    st.contact_work += (contact_power - contact_friction_power) * dt;
-    st.joint_work_total += joint_power * dt;
-    st.friction_energy += (contact_friction_power + platen_friction_power) * dt;
-    st.contact_travel += vmax2.sqrt() * dt;
+    st.contact_work += (sums.contacts - contact_friction_power) * dt;
+    st.joint_work_total += sums.joints * dt;
+    st.friction_energy += (contact_friction_power + platen.friction_power) * dt;
+    st.contact_travel += sums.vmax2.sqrt() * dt;
     st.platen_travel += st.platen_velocity * dt;
     st.time = match ws.land_time.take() {
         Some(t) => t,
         None => st.time + dt,
     };
     st.steps += 1;
-    clock.lap(4);
-
-    // 6. fracture
-    if just_broken > 0 {
-        fracture_update(model, st);
-    }
-    clock.lap(5);
-    Ok(())
 }
 
 /// One node against one rigid platen: penetration `d` [m], node tangential velocity `vx`
@@ -621,8 +699,8 @@ pub fn rebuild_contact_slots(model: &Model, st: &State, ws: &mut Workspace) {
     ws.contact_ready = true;
 }
 
-/// Turn this step's broken joints into free faces and events.
-fn fracture_update(model: &Model, st: &mut State) {
+/// Stage 6: this step's broken joints become free faces (contact rebuild) and events.
+fn fracture(model: &Model, st: &mut State) {
     for j in 0..model.n_joints() {
         if st.joint_status[j] != JUST_BROKEN {
             continue;
