@@ -1,12 +1,10 @@
 //! Physics verification tests: each against an analytic or hand-computed number.
 //!
-//! Material (tests/common granite_case): E = 55 GPa, nu = 0.15, rho = 2650 kg/m3,
+//! Material (tests/suite/common.rs, granite_case): E = 55 GPa, nu = 0.15, rho = 2650 kg/m3,
 //! f_t = 9.2 MPa, c = 55.4 MPa, phi = 35 deg, G_I = 30, G_II = 300 J/m2, p = p_c = 10 E.
 //! Formulas: /work/shared/design/fdem.md sections 2, 3, 4, 6.
 
-mod common;
-
-use common::granite_case;
+use crate::common::granite_case;
 use fdem::case::Case;
 use fdem::joint::{joint_forces, softening};
 use fdem::mesh::Mesh;

@@ -1,0 +1,12 @@
+//! The integration tests of the `fdem` crate, in one test binary (one link instead of
+//! seven: the release profile's link-time optimisation makes each binary cost tens of
+//! seconds to build). Each module is one former `tests/*.rs` file.
+
+mod case_files;
+mod cli;
+#[allow(dead_code)]
+mod common;
+mod flawed_meshes;
+mod integration;
+mod netcdf;
+mod verification;
