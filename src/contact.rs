@@ -131,6 +131,13 @@ pub fn contact_side(
 ) -> PairSide {
     let mut out = PairSide::default();
     let lam: [[f64; 3]; 3] = [bt.at(xc[0]), bt.at(xc[1]), bt.at(xc[2])];
+    // separated by the line of one target edge (all three contactor nodes on its outer
+    // side): every edge integral below is exactly zero (each edge's clip interval is
+    // empty), so skip them; the result is the same bits
+    if (0..3).any(|i| lam[0][i] < 0.0 && lam[1][i] < 0.0 && lam[2][i] < 0.0) {
+        *tangential = [0.0; 3];
+        return out;
+    }
     for k in 0..3 {
         let k1 = (k + 1) % 3;
         let (i0, i1) = edge_potential_integral(lam[k], lam[k1]);

@@ -498,6 +498,8 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
                 "steps": a.steps,
                 "memory_per_triangle_bytes": mem,
                 "dt_s": solver.dt(),
+                "contact_pairs": solver.state().contact_pairs.len(),
+                "free_edge_triangles": solver.state().tri_free.iter().filter(|&&b| b != 0).count(),
             });
             println!("{v}");
         } else {
@@ -529,6 +531,11 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
                 println!("{name:<24} {s:>12.4e} {share:>6.1}%");
             }
             println!("memory per triangle: {mem:.0} bytes");
+            println!(
+                "contact pairs: {} among {} free-edge triangles",
+                solver.state().contact_pairs.len(),
+                solver.state().tri_free.iter().filter(|&&b| b != 0).count()
+            );
         }
         Ok(())
     })
