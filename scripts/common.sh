@@ -85,11 +85,12 @@ ensure_venv() {
     echo "$want" >"$stamp"
 }
 
-# The cargo build of the scripts: the whole workspace with its tests and benches. The
-# dev-dependencies (the `fmi` importer of the FMU's tests) change the features of
-# shared crates (libc, serde, cc, ...), and every feature change rebuilds the static
-# netCDF/HDF5 (minutes), so the build, clippy, the tests and the FMU share one graph.
-CARGO_BUILD=(cargo build --release --workspace --all-targets)
+# The cargo build of the scripts: the whole workspace with its tests (not the criterion
+# bench: `cargo bench` builds it, and clippy checks it). The dev-dependencies (the `fmi`
+# importer of the FMU's tests) change the features of shared crates (libc, serde, cc,
+# ...), and every feature change rebuilds the static netCDF/HDF5 (minutes), so the build,
+# clippy, the tests and the FMU share one graph.
+CARGO_BUILD=(cargo build --release --workspace --lib --bins --tests)
 
 # ensure_all: everything the build and the tests need: a C toolchain and libclang (the
 # static netCDF/HDF5 build and fmi-sys's bindgen), Rust, the virtual environment (which

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The tests: formatting, lints, release build, the test suite (release mode), bench build,
-# packing the FMUs, and the analysis package's pytest suite (result files the release
+# The tests: formatting, lints (which check the bench too), release build, the test suite
+# (release mode), packing the FMUs, and the analysis package's pytest suite (result files the release
 # binary writes, the FMUs driven by fmpy, the example masters).
 # Sets up what it needs on a fresh machine; exits non-zero when anything fails.
 set -euo pipefail
@@ -25,8 +25,6 @@ else
     echo "== cargo test --workspace --release"
     cargo test --workspace --release
 fi
-echo "== cargo bench --workspace --no-run"
-cargo bench --workspace --no-run
 echo "== pytest analysis/tests (on files written by target/release/fdem and the FMUs)"
 FDEM_BIN="$PWD/target/release/fdem" FDEM_FMU="$PWD/target/fmu/FdemSpecimen.fmu" \
     "$VENV/bin/python" -m pytest -q analysis/tests

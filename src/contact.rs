@@ -74,7 +74,15 @@ pub fn edge_potential_integral(l0: [f64; 3], l1: [f64; 3]) -> (f64, f64) {
         }
     }
     let pts = &mut pts[..n];
-    pts.sort_unstable_by(f64::total_cmp);
+    // at most five points: an inlined insertion sort (the same order as a library sort by
+    // `total_cmp`, without its call)
+    for a in 1..n {
+        let mut b = a;
+        while b > 0 && pts[b - 1].total_cmp(&pts[b]).is_gt() {
+            pts.swap(b - 1, b);
+            b -= 1;
+        }
+    }
     let phi = |s: f64| {
         let a = l0[0] + s * (l1[0] - l0[0]);
         let b = l0[1] + s * (l1[1] - l0[1]);
