@@ -213,7 +213,7 @@ pub fn separations(x: &[[f64; 2]; 4], t: [f64; 2], n: [f64; 2]) -> ([f64; 3], [f
 }
 
 /// Forces, damage and power of one intact joint. `x`, `v`: a0, a1, b0, b1.
-#[inline]
+#[inline(always)]
 pub fn joint_forces(
     law: &JointLaw,
     r: &JointRanges,
@@ -264,6 +264,142 @@ pub fn joint_forces(
     }
 }
 
+/// Joints per lane group of [`joint_forces_elastic_x4`].
+pub const LANES: usize = 4;
+
+/// Forces on a0, a1, b0, b1 [N m-1] and absorbed power [W m-1] of each lane's joint.
+pub type ElasticLanes = ([[[f64; 2]; 4]; LANES], [f64; LANES]);
+
+#[inline(always)]
+fn lanes<F: Fn(usize) -> f64>(f: F) -> [f64; LANES] {
+    std::array::from_fn(f)
+}
+
+/// Forces and power of four intact, undamaged joints at once, when all twelve points
+/// stay inside their elastic range (no softening): `None` as soon as one point of one
+/// joint is past its elastic limit (or a number is not finite), for the caller to take
+/// [`joint_forces`] instead. Where it answers, it gives exactly the bits of
+/// [`joint_forces`] with zero damage history: the same operations in the same order, with
+/// the branches of [`point_law`] as selects, written over lanes so that the compiler can
+/// use the vector units. `x[l]`, `v[l]`: a0, a1, b0, b1 of joint `l`.
+#[inline(always)]
+pub fn joint_forces_elastic_x4(
+    law: &JointLaw,
+    r: [&JointRanges; LANES],
+    x: &[[[f64; 2]; 4]; LANES],
+    v: &[[[f64; 2]; 4]; LANES],
+) -> Option<ElasticLanes> {
+    const L: usize = LANES;
+    // frame
+    let dx = lanes(|l| 0.5 * ((x[l][1][0] + x[l][3][0]) - (x[l][0][0] + x[l][2][0])));
+    let dy = lanes(|l| 0.5 * ((x[l][1][1] + x[l][3][1]) - (x[l][0][1] + x[l][2][1])));
+    let len = lanes(|l| (dx[l] * dx[l] + dy[l] * dy[l]).sqrt());
+    let t0 = lanes(|l| dx[l] / len[l]);
+    let t1 = lanes(|l| dy[l] / len[l]);
+    let (n0, n1) = (t1, lanes(|l| -t0[l]));
+    // separations at end 0, end 1 and the midpoint
+    let d0x = lanes(|l| x[l][2][0] - x[l][0][0]);
+    let d0y = lanes(|l| x[l][2][1] - x[l][0][1]);
+    let d1x = lanes(|l| x[l][3][0] - x[l][1][0]);
+    let d1y = lanes(|l| x[l][3][1] - x[l][1][1]);
+    let oe0 = lanes(|l| d0x[l] * n0[l] + d0y[l] * n1[l]);
+    let oe1 = lanes(|l| d1x[l] * n0[l] + d1y[l] * n1[l]);
+    let se0 = lanes(|l| d0x[l] * t0[l] + d0y[l] * t1[l]);
+    let se1 = lanes(|l| d1x[l] * t0[l] + d1y[l] * t1[l]);
+    let om = lanes(|l| 0.5 * (oe0[l] + oe1[l]));
+    let sm = lanes(|l| 0.5 * (se0[l] + se1[l]));
+    let p = LaneRanges {
+        stiffness: lanes(|l| r[l].stiffness),
+        sp_per_fs: lanes(|l| r[l].sp_per_fs),
+        op: lanes(|l| r[l].op),
+        inv_op: lanes(|l| r[l].inv_op),
+    };
+    let mut elastic = true;
+    let (sg0, ta0) = elastic_points(law, &p, &oe0, &se0, &mut elastic);
+    let (sgm, tam) = elastic_points(law, &p, &om, &sm, &mut elastic);
+    let (sg1, ta1) = elastic_points(law, &p, &oe1, &se1, &mut elastic);
+    if !elastic {
+        return None;
+    }
+    let mut forces = [[[0.0; 2]; 4]; L];
+    let mut power = [0.0; L];
+    for l in 0..L {
+        let tr0 = [
+            sg0[l] * n0[l] + ta0[l] * t0[l],
+            sg0[l] * n1[l] + ta0[l] * t1[l],
+        ];
+        let trm = [
+            sgm[l] * n0[l] + tam[l] * t0[l],
+            sgm[l] * n1[l] + tam[l] * t1[l],
+        ];
+        let tr1 = [
+            sg1[l] * n0[l] + ta1[l] * t0[l],
+            sg1[l] * n1[l] + ta1[l] * t1[l],
+        ];
+        let w_end = r[l].length / 6.0;
+        let w_mid = r[l].length / 3.0;
+        let fe0 = [
+            w_end * tr0[0] + w_mid * trm[0],
+            w_end * tr0[1] + w_mid * trm[1],
+        ];
+        let fe1 = [
+            w_end * tr1[0] + w_mid * trm[0],
+            w_end * tr1[1] + w_mid * trm[1],
+        ];
+        forces[l] = [fe0, fe1, [-fe0[0], -fe0[1]], [-fe1[0], -fe1[1]]];
+        let vl = &v[l];
+        power[l] = fe0[0] * (vl[2][0] - vl[0][0])
+            + fe0[1] * (vl[2][1] - vl[0][1])
+            + fe1[0] * (vl[3][0] - vl[1][0])
+            + fe1[1] * (vl[3][1] - vl[1][1]);
+    }
+    Some((forces, power))
+}
+
+/// The per-lane numbers of [`elastic_points`].
+struct LaneRanges {
+    stiffness: [f64; LANES],
+    sp_per_fs: [f64; LANES],
+    op: [f64; LANES],
+    inv_op: [f64; LANES],
+}
+
+/// The elastic branch of [`point_law`] (z = softening(0) = 1) at one point of each lane:
+/// (normal, shear) stress; clears `elastic` where a point is past its elastic limit.
+#[inline(always)]
+fn elastic_points(
+    law: &JointLaw,
+    r: &LaneRanges,
+    o: &[f64; LANES],
+    s: &[f64; LANES],
+    elastic: &mut bool,
+) -> ([f64; LANES], [f64; LANES]) {
+    let z = 1.0;
+    let mut sigma = [0.0; LANES];
+    let mut tau = [0.0; LANES];
+    for l in 0..LANES {
+        let sigma_c = if o[l] < 0.0 {
+            r.stiffness[l] * o[l]
+        } else {
+            0.0
+        };
+        let fs = law.cohesion - sigma_c * law.tan_phi;
+        let sp = fs * r.sp_per_fs[l];
+        let sa = s[l].abs();
+        let (ex_n, ex_s) = (o[l] - r.op[l], sa - sp);
+        *elastic &= ex_n <= 0.0 && ex_s <= 0.0;
+        let xi = o[l] * r.inv_op[l];
+        sigma[l] = if o[l] < 0.0 {
+            sigma_c
+        } else {
+            (2.0 * xi - xi * xi) * z * law.ft
+        };
+        let eta = sa / sp;
+        tau[l] = ((2.0 * eta - eta * eta) * z * fs).copysign(s[l]);
+    }
+    (sigma, tau)
+}
+
 /// Recoverable energy of an intact joint [J m-1] (Simpson over the three points).
 pub fn joint_energy(law: &JointLaw, r: &JointRanges, x: &[[f64; 2]; 4], d: [f64; 3]) -> f64 {
     let (t, n, _) = frame(x[0], x[1], x[2], x[3]);
@@ -293,6 +429,80 @@ pub fn damage_type(dn: f64, ds: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lane kernel gives the bits of `joint_forces` (zero damage history) wherever it
+    /// answers, and declines exactly when a point is past its elastic limit.
+    #[test]
+    fn elastic_lanes_match_the_scalar_kernel_bitwise() {
+        let law = JointLaw {
+            ft: 9.2e6,
+            cohesion: 55.4e6,
+            tan_phi: 35f64.to_radians().tan(),
+            penalty: 5.5e11,
+        };
+        let z = softening_integral();
+        // a small xorshift generator: the same cases on every run
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut answered, mut declined) = (0, 0);
+        for _ in 0..4000 {
+            let mut ranges = Vec::new();
+            let mut xs = [[[0.0; 2]; 4]; LANES];
+            let mut vs = [[[0.0; 2]; 4]; LANES];
+            for l in 0..LANES {
+                let len = 0.6e-3 + 0.8e-3 * uniform();
+                let r = JointRanges::new(&law, len, 24.0, 300.0, z).expect("ranges");
+                // openings and slips up to about 1.3 times the elastic limits
+                let span = 1.3 * r.op;
+                let angle = std::f64::consts::TAU * uniform();
+                let (c, s) = (angle.cos(), angle.sin());
+                let local = |p: [f64; 2]| [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+                let o0 = span * (2.0 * uniform() - 1.0);
+                let o1 = span * (2.0 * uniform() - 1.0);
+                let s0 = 0.2 * span * (2.0 * uniform() - 1.0);
+                let s1 = 0.2 * span * (2.0 * uniform() - 1.0);
+                // side A on the midline's left, the normal from A into B is -y locally
+                xs[l] = [
+                    local([0.0, 0.0]),
+                    local([len, 0.0]),
+                    local([s0, -o0]),
+                    local([len + s1, -o1]),
+                ];
+                for node in vs[l].iter_mut() {
+                    *node = [2.0 * uniform() - 1.0, 2.0 * uniform() - 1.0];
+                }
+                ranges.push(r);
+            }
+            let refs = std::array::from_fn(|l| &ranges[l]);
+            let scalar: Vec<JointResponse> = (0..LANES)
+                .map(|l| joint_forces(&law, &ranges[l], &xs[l], &vs[l], [0.0; 3]))
+                .collect();
+            match joint_forces_elastic_x4(&law, refs, &xs, &vs) {
+                Some((forces, power)) => {
+                    answered += 1;
+                    for l in 0..LANES {
+                        assert!(scalar[l].damage.iter().all(|d| d.to_bits() == 0));
+                        let bits = |f: &[[f64; 2]; 4]| f.map(|p| p.map(f64::to_bits));
+                        assert_eq!(bits(&forces[l]), bits(&scalar[l].forces));
+                        assert_eq!(power[l].to_bits(), scalar[l].power.to_bits());
+                    }
+                }
+                None => {
+                    declined += 1;
+                    assert!(scalar.iter().any(|r| r.damage.iter().any(|&d| d > 0.0)));
+                }
+            }
+        }
+        assert!(
+            answered > 100 && declined > 100,
+            "{answered} answered, {declined} declined"
+        );
+    }
 
     #[test]
     fn softening_end_values_and_integral() {

@@ -19,7 +19,7 @@
 //! result is the same bits for any thread count.
 
 use crate::contact::{contact_side, Barycentric, ContactLaw, Grid};
-use crate::joint::{damage_type, joint_forces};
+use crate::joint::{damage_type, joint_forces, joint_forces_elastic_x4, LANES};
 use crate::model::{Model, NONE};
 use crate::solver::{BreakEvent, SolverError};
 use crate::state::{State, BROKEN, INTACT, JUST_BROKEN};
@@ -217,7 +217,6 @@ fn joints(
     part: &mut [u32],
     dt: f64,
 ) -> u32 {
-    let law = &model.joint_law;
     (
         jf.par_chunks_mut(CHUNK),
         js.damage.par_chunks_mut(CHUNK),
@@ -228,38 +227,205 @@ fn joints(
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (jf, dmg, typ, status, work, part))| {
-            let j0 = c * CHUNK;
-            let mut broke = 0u32;
-            for k in 0..jf.len() {
-                if status[k] != INTACT {
-                    continue;
-                }
-                let j = j0 + k;
-                let nd = model.joints[j].nodes.map(|n| n as usize);
-                let xs = nd.map(|n| x[n]);
-                let vs = nd.map(|n| v[n]);
-                let r = joint_forces(law, &model.ranges[j], &xs, &vs, dmg[k]);
-                work[k] += r.power * dt;
-                let [dn, ds] = r.mid_dn_ds;
-                if r.damage[1] > dmg[k][1] && dn + ds > 0.0 {
-                    typ[k] = damage_type(dn, ds);
-                }
-                dmg[k] = r.damage;
-                if r.broken {
-                    if dn + ds > 0.0 {
-                        typ[k] = damage_type(dn, ds);
-                    }
-                    status[k] = JUST_BROKEN;
-                    jf[k] = [[0.0; 2]; 4];
-                    broke += 1;
-                } else {
-                    jf[k] = r.forces;
-                }
-            }
-            *part = broke;
+        .for_each(|(c, (jf, damage, kind, status, work, part))| {
+            let chunk = JointChunk {
+                j0: c * CHUNK,
+                jf,
+                damage,
+                kind,
+                status,
+                work,
+            };
+            *part = joint_chunk(model, x, v, chunk, dt);
         });
     part.iter().sum()
+}
+
+/// One chunk of joints (from joint `j0`) with its slices of the per-joint arrays.
+struct JointChunk<'a> {
+    j0: usize,
+    jf: &'a mut [[[f64; 2]; 4]],
+    damage: &'a mut [[f64; 3]],
+    kind: &'a mut [f64],
+    status: &'a mut [u8],
+    work: &'a mut [f64],
+}
+
+/// Stage 1 on one chunk, by the faster of two paths that give the same bits: where at
+/// least three quarters of the chunk's joints are intact and undamaged (before the peak,
+/// nearly all), [`joint_chunk_lanes`], compiled for AVX2 where the CPU has it (run-time
+/// dispatch: the binary stays portable to any x86-64); elsewhere (around cracks) the
+/// joints one by one, [`joint_chunk_scalar`]. No build fuses multiplies and adds.
+#[inline]
+fn joint_chunk(model: &Model, x: &[[f64; 2]], v: &[[f64; 2]], c: JointChunk<'_>, dt: f64) -> u32 {
+    // branch-free count (clean and unclean joints mix at random around cracks)
+    let clean: usize = (0..c.jf.len()).map(|q| clean_joint(&c, q) as usize).sum();
+    if 16 * clean < 15 * c.jf.len() {
+        return joint_chunk_scalar(model, x, v, c, dt);
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above
+            return unsafe { joint_chunk_lanes_avx2(model, x, v, c, dt) };
+        }
+    }
+    joint_chunk_lanes(model, x, v, c, dt)
+}
+
+/// An intact joint without damage: a candidate for the lane kernel.
+#[inline(always)]
+fn clean_joint(c: &JointChunk<'_>, q: usize) -> bool {
+    let d = &c.damage[q];
+    (c.status[q] == INTACT) & (d[0].to_bits() | d[1].to_bits() | d[2].to_bits() == 0)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn joint_chunk_lanes_avx2(
+    model: &Model,
+    x: &[[f64; 2]],
+    v: &[[f64; 2]],
+    c: JointChunk<'_>,
+    dt: f64,
+) -> u32 {
+    joint_chunk_lanes(model, x, v, c, dt)
+}
+
+/// Stage 1 on one chunk, joint by joint through [`joint_forces`] (the chunk's slices as
+/// locals: the loop keeps them in registers).
+fn joint_chunk_scalar(
+    model: &Model,
+    x: &[[f64; 2]],
+    v: &[[f64; 2]],
+    c: JointChunk<'_>,
+    dt: f64,
+) -> u32 {
+    let JointChunk {
+        j0,
+        jf,
+        damage: dmg,
+        kind: typ,
+        status,
+        work,
+    } = c;
+    let law = &model.joint_law;
+    let mut broke = 0u32;
+    for k in 0..jf.len() {
+        if status[k] != INTACT {
+            continue;
+        }
+        let j = j0 + k;
+        let nd = model.joints[j].nodes.map(|n| n as usize);
+        let xs = nd.map(|n| x[n]);
+        let vs = nd.map(|n| v[n]);
+        let r = joint_forces(law, &model.ranges[j], &xs, &vs, dmg[k]);
+        work[k] += r.power * dt;
+        let [dn, ds] = r.mid_dn_ds;
+        if r.damage[1] > dmg[k][1] && dn + ds > 0.0 {
+            typ[k] = damage_type(dn, ds);
+        }
+        dmg[k] = r.damage;
+        if r.broken {
+            if dn + ds > 0.0 {
+                typ[k] = damage_type(dn, ds);
+            }
+            status[k] = JUST_BROKEN;
+            jf[k] = [[0.0; 2]; 4];
+            broke += 1;
+        } else {
+            jf[k] = r.forces;
+        }
+    }
+    broke
+}
+
+/// One joint through [`joint_forces`]: forces into its slots, damage, type, work; 1 if it
+/// broke in this step.
+#[inline(always)]
+fn one_joint(
+    model: &Model,
+    x: &[[f64; 2]],
+    v: &[[f64; 2]],
+    c: &mut JointChunk<'_>,
+    q: usize,
+    dt: f64,
+) -> u32 {
+    if c.status[q] != INTACT {
+        return 0;
+    }
+    let j = c.j0 + q;
+    let nd = model.joints[j].nodes.map(|n| n as usize);
+    let xs = nd.map(|n| x[n]);
+    let vs = nd.map(|n| v[n]);
+    let r = joint_forces(&model.joint_law, &model.ranges[j], &xs, &vs, c.damage[q]);
+    c.work[q] += r.power * dt;
+    let [dn, ds] = r.mid_dn_ds;
+    if r.damage[1] > c.damage[q][1] && dn + ds > 0.0 {
+        c.kind[q] = damage_type(dn, ds);
+    }
+    c.damage[q] = r.damage;
+    if r.broken {
+        if dn + ds > 0.0 {
+            c.kind[q] = damage_type(dn, ds);
+        }
+        c.status[q] = JUST_BROKEN;
+        c.jf[q] = [[0.0; 2]; 4];
+        1
+    } else {
+        c.jf[q] = r.forces;
+        0
+    }
+}
+
+/// Stage 1 on one chunk: groups of [`LANES`] intact, undamaged joints go through the
+/// lane kernel while all their points stay elastic; any other joint, and a group with a
+/// point past its elastic limit, through [`one_joint`].
+#[inline(always)]
+fn joint_chunk_lanes(
+    model: &Model,
+    x: &[[f64; 2]],
+    v: &[[f64; 2]],
+    mut c: JointChunk<'_>,
+    dt: f64,
+) -> u32 {
+    let law = &model.joint_law;
+    let n = c.jf.len();
+    let mut broke = 0u32;
+    let mut k = 0;
+    while k < n {
+        // the joints up to the first one that is not clean go one by one
+        let first_unclean = if k + LANES <= n {
+            (k..k + LANES).position(|q| !clean_joint(&c, q))
+        } else {
+            Some(n - k - 1)
+        };
+        if first_unclean.is_none() {
+            let j = c.j0 + k;
+            let nd: [[usize; 4]; LANES] =
+                std::array::from_fn(|l| model.joints[j + l].nodes.map(|q| q as usize));
+            let xs = nd.map(|q| q.map(|q| x[q]));
+            let vs = nd.map(|q| q.map(|q| v[q]));
+            let ranges = std::array::from_fn(|l| &model.ranges[j + l]);
+            if let Some((forces, power)) = joint_forces_elastic_x4(law, ranges, &xs, &vs) {
+                for (w, p) in c.work[k..k + LANES].iter_mut().zip(power) {
+                    *w += p * dt;
+                }
+                c.jf[k..k + LANES].copy_from_slice(&forces);
+                k += LANES;
+                continue;
+            }
+        }
+        let end = match first_unclean {
+            None => k + LANES,
+            Some(p) => k + p + 1,
+        };
+        for q in k..end {
+            broke += one_joint(model, x, v, &mut c, q, dt);
+        }
+        k = end;
+    }
+    broke
 }
 
 /// Stage 2's trigger: a joint broke, the travel bound since the last build exceeds half
