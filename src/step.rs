@@ -252,8 +252,8 @@ struct JointChunk<'a> {
 }
 
 /// Stage 1 on one chunk, by the faster of two paths that give the same bits: where at
-/// least three quarters of the chunk's joints are intact and undamaged (before the peak,
-/// nearly all), [`joint_chunk_lanes`], compiled for AVX2 where the CPU has it (run-time
+/// least 15 in 16 of the chunk's joints are intact and undamaged (before the peak, nearly
+/// all), [`joint_chunk_lanes`], compiled for AVX2 where the CPU has it (run-time
 /// dispatch: the binary stays portable to any x86-64); elsewhere (around cracks) the
 /// joints one by one, [`joint_chunk_scalar`]. No build fuses multiplies and adds.
 #[inline]
@@ -292,52 +292,17 @@ fn joint_chunk_lanes_avx2(
     joint_chunk_lanes(model, x, v, c, dt)
 }
 
-/// Stage 1 on one chunk, joint by joint through [`joint_forces`] (the chunk's slices as
-/// locals: the loop keeps them in registers).
+/// Stage 1 on one chunk, joint by joint through [`one_joint`].
 fn joint_chunk_scalar(
     model: &Model,
     x: &[[f64; 2]],
     v: &[[f64; 2]],
-    c: JointChunk<'_>,
+    mut c: JointChunk<'_>,
     dt: f64,
 ) -> u32 {
-    let JointChunk {
-        j0,
-        jf,
-        damage: dmg,
-        kind: typ,
-        status,
-        work,
-    } = c;
-    let law = &model.joint_law;
-    let mut broke = 0u32;
-    for k in 0..jf.len() {
-        if status[k] != INTACT {
-            continue;
-        }
-        let j = j0 + k;
-        let nd = model.joints[j].nodes.map(|n| n as usize);
-        let xs = nd.map(|n| x[n]);
-        let vs = nd.map(|n| v[n]);
-        let r = joint_forces(law, &model.ranges[j], &xs, &vs, dmg[k]);
-        work[k] += r.power * dt;
-        let [dn, ds] = r.mid_dn_ds;
-        if r.damage[1] > dmg[k][1] && dn + ds > 0.0 {
-            typ[k] = damage_type(dn, ds);
-        }
-        dmg[k] = r.damage;
-        if r.broken {
-            if dn + ds > 0.0 {
-                typ[k] = damage_type(dn, ds);
-            }
-            status[k] = JUST_BROKEN;
-            jf[k] = [[0.0; 2]; 4];
-            broke += 1;
-        } else {
-            jf[k] = r.forces;
-        }
-    }
-    broke
+    (0..c.jf.len())
+        .map(|q| one_joint(model, x, v, &mut c, q, dt))
+        .sum()
 }
 
 /// One joint through [`joint_forces`]: forces into its slots, damage, type, work; 1 if it
