@@ -279,6 +279,20 @@ pub struct SolverSpec {
     pub tangential_penalty_ratio: f64,
     /// joints with damage at or above this count as damaged [1]
     pub damaged_threshold: f64,
+    /// how the stable time step is found: "eigenvalue" (Lanczos on the assembled
+    /// operator, the default) or "gershgorin" (the node rows' bound, shorter)
+    pub stable_step: StableStepMethod,
+}
+
+/// How the stable time step is found (see `stability`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StableStepMethod {
+    /// the highest eigenvalue of the assembled operator, by Lanczos iterations
+    #[default]
+    Eigenvalue,
+    /// Gershgorin's bound of each node's rows (an upper bound of the eigenvalue)
+    Gershgorin,
 }
 
 impl Default for SolverSpec {
@@ -288,6 +302,7 @@ impl Default for SolverSpec {
             platen_penalty: 0.0,
             tangential_penalty_ratio: 0.1,
             damaged_threshold: 0.1,
+            stable_step: StableStepMethod::Eigenvalue,
         }
     }
 }

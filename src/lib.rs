@@ -12,6 +12,7 @@ pub mod model;
 pub mod output;
 pub mod run;
 pub mod solver;
+pub mod stability;
 pub mod state;
 pub mod step;
 pub mod triangle;

@@ -1,11 +1,12 @@
 //! The immutable model: the split mesh, the laws, every derived parameter, the stable
 //! time step. Built once from a case and a mesh; shared by clones of the state.
 
-use crate::case::Case;
+use crate::case::{Case, StableStepMethod};
 use crate::contact::ContactLaw;
 use crate::joint::{softening_integral, JointLaw, JointRanges};
 use crate::mesh::{EdgeKind, Mesh, MeshStats};
 use crate::solver::SolverError;
+use crate::stability::{critical_step, EdgeSpring, NodeSpring, StepOperator};
 use crate::triangle::{reference_inverse, stiffness_row_bounds, TriangleLaw};
 use serde::{Deserialize, Serialize};
 
@@ -73,8 +74,14 @@ pub struct Model {
     pub node_platen: Vec<u32>,
     /// contact search buffer [m]
     pub contact_buffer: f64,
-    /// stable time step [s]
+    /// time step [s]: `dt_safety` times the stable step of `solver.stable_step`
     pub dt: f64,
+    /// the Gershgorin bound of the stable step [s] (always at most the eigenvalue's)
+    #[serde(default)]
+    pub dt_gershgorin: f64,
+    /// the stable step from the operator's highest eigenvalue [s] (0 when not computed)
+    #[serde(default)]
+    pub dt_eigenvalue: f64,
     /// specimen height and width [m]
     pub height: f64,
     pub width: f64,
@@ -284,10 +291,34 @@ impl Model {
             let z = 0.5 * gamma / omega;
             dt_node = dt_node.min(2.0 / omega * ((1.0 + z * z).sqrt() - z));
         }
-        let dt = s.dt_safety * dt_node;
-        if !(dt.is_finite() && dt > 0.0) {
+        if !(dt_node.is_finite() && dt_node > 0.0) {
             return Err(bad("could not compute a finite stable time step"));
         }
+        let dt_eigen = match s.stable_step {
+            StableStepMethod::Gershgorin => 0.0,
+            StableStepMethod::Eigenvalue => {
+                let op = step_operator(
+                    case,
+                    &triangle_law,
+                    &contact_law,
+                    &StepOperatorInput {
+                        x0: &x0,
+                        mass: &mass,
+                        dm_inv: &dm_inv,
+                        area0: &area0,
+                        tri_eta: &tri_eta,
+                        joints: &joints,
+                        ranges: &ranges,
+                        tri_free0: &tri_free0,
+                        platen_nodes: &platen_nodes,
+                        platen_stiffness: &platen_stiffness,
+                    },
+                );
+                let c = critical_step(&op).map_err(|e| bad(&format!("stable time step: {e}")))?;
+                c.dt
+            }
+        };
+        let dt = s.dt_safety * if dt_eigen > 0.0 { dt_eigen } else { dt_node };
         let (y_top0, y_bottom0) = match case.geometry.outline() {
             crate::case::Outline::Rectangle { height, .. } => (0.5 * height, -0.5 * height),
             crate::case::Outline::Disc { radius } => (radius, -radius),
@@ -318,6 +349,8 @@ impl Model {
             node_platen,
             contact_buffer: 0.5 * h,
             dt,
+            dt_gershgorin: dt_node,
+            dt_eigenvalue: dt_eigen,
             height: case.geometry.specimen_height(),
             width: case.geometry.specimen_width(),
             y_top0,
@@ -332,4 +365,161 @@ impl Model {
 /// damping ratio times omega, i.e. gamma = alpha.
 fn model_mass_damping(alpha: f64) -> f64 {
     0.5 * alpha
+}
+
+/// The model's arrays that [`step_operator`] reads.
+pub(crate) struct StepOperatorInput<'a> {
+    x0: &'a [[f64; 2]],
+    mass: &'a [f64],
+    dm_inv: &'a [[f64; 4]],
+    area0: &'a [f64],
+    tri_eta: &'a [f64],
+    joints: &'a [JointTopo],
+    ranges: &'a [JointRanges],
+    tri_free0: &'a [u8],
+    platen_nodes: &'a [u32],
+    platen_stiffness: &'a [f64],
+}
+
+/// The stiffness and damping of every state the step can meet (see `stability`): each
+/// jointed edge as the stiffer of the intact joint (`p`) and its two faces in contact
+/// (`6 p_c L / h_t`), each free face in contact with a face like it, the platens.
+pub(crate) fn step_operator<'a>(
+    case: &Case,
+    triangle_law: &TriangleLaw,
+    contact_law: &ContactLaw,
+    d: &StepOperatorInput<'a>,
+) -> StepOperator<'a> {
+    let m = &case.material;
+    let contact_edge = |len: f64, area: f64| {
+        let h_t = 2.0 * area / len;
+        (6.0 * m.contact_penalty * len / h_t).max(contact_law.tangential_stiffness * len)
+    };
+    let mut edges = Vec::with_capacity(d.joints.len() + d.tri_free0.len());
+    for (jt, r) in d.joints.iter().zip(d.ranges) {
+        let area = d.area0[jt.tris[0] as usize].min(d.area0[jt.tris[1] as usize]);
+        edges.push(EdgeSpring {
+            a: [jt.nodes[0], jt.nodes[1]],
+            b: [jt.nodes[2], jt.nodes[3]],
+            k: m.joint_penalty.max(contact_edge(r.length, area)),
+        });
+    }
+    for (t, &bits) in d.tri_free0.iter().enumerate() {
+        for k in 0..3 {
+            if bits & (1 << k) != 0 {
+                let (a, b) = (3 * t + k, 3 * t + (k + 1) % 3);
+                let len =
+                    ((d.x0[b][0] - d.x0[a][0]).powi(2) + (d.x0[b][1] - d.x0[a][1]).powi(2)).sqrt();
+                edges.push(EdgeSpring {
+                    a: [a as u32, b as u32],
+                    b: [NONE, NONE],
+                    k: 2.0 * contact_edge(len, d.area0[t]),
+                });
+            }
+        }
+    }
+    let nodes = d
+        .platen_nodes
+        .iter()
+        .zip(d.platen_stiffness)
+        .map(|(&node, &k)| NodeSpring { node, k })
+        .collect();
+    StepOperator {
+        mass: d.mass,
+        law: *triangle_law,
+        dm_inv: d.dm_inv,
+        area0: d.area0,
+        tri_eta: d.tri_eta,
+        edges,
+        nodes,
+        mass_damping: m.mass_damping,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::mesh_geometry;
+    use nalgebra::DMatrix;
+
+    fn ucs_model(h: f64) -> Model {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/ucs.toml");
+        let case = Case::load(std::path::Path::new(path)).expect("case");
+        let mesh = mesh_geometry(&case.geometry, h).expect("mesh");
+        Model::build(&case, mesh, h).expect("model")
+    }
+
+    fn operator(model: &Model) -> StepOperator<'_> {
+        step_operator(
+            &model.case,
+            &model.triangle_law,
+            &model.contact_law,
+            &StepOperatorInput {
+                x0: &model.x0,
+                mass: &model.mass,
+                dm_inv: &model.dm_inv,
+                area0: &model.area0,
+                tri_eta: &model.tri_eta,
+                joints: &model.joints,
+                ranges: &model.ranges,
+                tri_free0: &model.tri_free0,
+                platen_nodes: &model.platen_nodes,
+                platen_stiffness: &model.platen_stiffness,
+            },
+        )
+    }
+
+    /// The operator column by column, as a dense matrix.
+    fn dense(op: &StepOperator, s: f64) -> DMatrix<f64> {
+        let n = op.dofs();
+        let mut a = DMatrix::zeros(n, n);
+        let (mut e, mut out, mut tmp) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        for j in 0..n {
+            e[j] = 1.0;
+            op.apply(s, &e, &mut out, &mut tmp);
+            e[j] = 0.0;
+            for i in 0..n {
+                a[(i, j)] = out[i];
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn eigenvalue_step_matches_a_dense_eigensolver() {
+        // the UCS specimen at h = 12 mm: about 100 triangles, 600 degrees of freedom
+        let model = ucs_model(12e-3);
+        let op = operator(&model);
+        let k = dense(&op, 0.0);
+        let asym = (&k - k.transpose()).abs().max() / k.abs().max();
+        assert!(asym < 1e-12, "operator not symmetric: {asym:e}");
+        let eig = k.clone().symmetric_eigen().eigenvalues;
+        assert!(
+            eig.min() > -1e-9 * eig.max(),
+            "operator not positive: {}",
+            eig.min()
+        );
+        let (lanczos, it) = op.lambda_max(0.0);
+        let exact = eig.max();
+        assert!(
+            (lanczos - exact).abs() < 1e-6 * exact,
+            "Lanczos {lanczos:e} after {it} iterations, dense {exact:e}"
+        );
+        // the step solves dt^2 lambda_max(K + 2 C / dt) = 4 (hand: the damped condition)
+        let c = critical_step(&op).expect("step");
+        let damped = dense(&op, 2.0 / c.dt).symmetric_eigen().eigenvalues.max();
+        let g = c.dt * c.dt * damped;
+        assert!((g - 4.0).abs() < 1e-5, "dt^2 lambda = {g}");
+        // viscous damping shortens the step below the undamped 2 / sqrt(lambda_K)
+        assert!(c.dt < 2.0 / exact.sqrt());
+        // Gershgorin's node rows bound the eigenvalue from above: its step is shorter
+        assert!(
+            model.dt_gershgorin < c.dt && c.dt < 2.5 * model.dt_gershgorin,
+            "Gershgorin {:e}, eigenvalue {:e}",
+            model.dt_gershgorin,
+            c.dt
+        );
+        assert_eq!(model.dt_eigenvalue, c.dt);
+        assert_eq!(model.dt, model.case.solver.dt_safety * c.dt);
+    }
 }

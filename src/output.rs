@@ -736,6 +736,10 @@ impl Header {
             flaws.first().map_or(f64::NAN, |f| f.angle_deg).into(),
         );
         put("dt_s", model.dt.into());
+        put("dt_gershgorin_s", model.dt_gershgorin.into());
+        if model.dt_eigenvalue > 0.0 {
+            put("dt_eigenvalue_s", model.dt_eigenvalue.into());
+        }
         put("element_size_m", model.h.into());
         put("n_triangles", (model.n_triangles() as i64).into());
         put("n_joints", (model.n_joints() as i64).into());

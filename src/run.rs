@@ -278,6 +278,9 @@ pub struct ModelInfo {
     pub joints: usize,
     /// [s]
     pub dt: f64,
+    /// Gershgorin's stable step, and the eigenvalue's (0 when not computed) [s]
+    pub dt_gershgorin: f64,
+    pub dt_eigenvalue: f64,
     pub mesh: MeshStats,
     pub threads: usize,
 }
@@ -289,6 +292,8 @@ impl ModelInfo {
             triangles: solver.n_triangles(),
             joints: solver.n_joints(),
             dt: solver.dt(),
+            dt_gershgorin: solver.model().dt_gershgorin,
+            dt_eigenvalue: solver.model().dt_eigenvalue,
             mesh: solver.mesh_stats().clone(),
             threads: rayon::current_num_threads(),
         }
@@ -321,8 +326,13 @@ pub struct Summary {
     pub joints: usize,
     /// steps taken in this run
     pub steps: u64,
-    /// [s]
+    /// the step in use [s]: `solver.dt_safety` times the stable step
     pub dt_s: f64,
+    /// the stable step from the operator's highest eigenvalue [s] (null with
+    /// `solver.stable_step = "gershgorin"`)
+    pub dt_eigenvalue_s: Option<f64>,
+    /// Gershgorin's bound of the stable step [s]
+    pub dt_gershgorin_s: f64,
     /// [s]
     pub end_time_s: f64,
     /// [m]
@@ -600,6 +610,8 @@ pub fn summarize(series: &[SeriesRow], inp: &SummaryInputs<'_>) -> Summary {
         joints: inp.model.joints,
         steps: inp.steps,
         dt_s: inp.model.dt,
+        dt_eigenvalue_s: (inp.model.dt_eigenvalue > 0.0).then_some(inp.model.dt_eigenvalue),
+        dt_gershgorin_s: inp.model.dt_gershgorin,
         end_time_s: last.time,
         element_size_m: inp.case.mesh.element_size,
         wall_time_s: inp.wall_time_s,
@@ -1330,6 +1342,8 @@ mod tests {
             triangles: 1000,
             joints: 1400,
             dt: 1e-8,
+            dt_gershgorin: 0.8e-8,
+            dt_eigenvalue: 1.25e-8,
             mesh: MeshStats::default(),
             threads: 2,
         };
@@ -1373,6 +1387,8 @@ mod tests {
             "joints",
             "steps",
             "dt_s",
+            "dt_eigenvalue_s",
+            "dt_gershgorin_s",
             "wall_time_s",
             "triangle_steps_per_second",
             "case",
@@ -1510,6 +1526,8 @@ mod tests {
             triangles: 10,
             joints: 12,
             dt: 1e-6,
+            dt_gershgorin: 1e-6,
+            dt_eigenvalue: 0.0,
             mesh: MeshStats::default(),
             threads: 1,
         }

@@ -90,12 +90,16 @@ def test_event_frames_follow_their_definitions(result_path: Path) -> None:
         assert ev["end"] == len(stress) - 1
         if (broken > 0).any():
             assert ev["first_break"] == int(np.argmax(broken > 0))
-        below = np.nonzero(stress < 0.9 * np.maximum.accumulate(stress))[0]
+        # docs/result-format.md: a drop counts at a sample with a broken joint only (an
+        # elastic start-up transient is not a peak)
+        below = np.nonzero((stress < 0.9 * np.maximum.accumulate(stress)) & (broken > 0))[0]
         first_drop = int(below[0]) if len(below) else len(stress)
         peak = int(np.argmax(stress[:first_drop]))
         assert ev["peak_stress"] == peak
         for name, frac in (("post_peak_90", 0.9), ("post_peak_70", 0.7)):
-            after = np.nonzero(stress[peak + 1:] < frac * stress[peak])[0]
+            after = np.nonzero(
+                (stress[peak + 1:] < frac * stress[peak]) & (broken[peak + 1:] > 0)
+            )[0]
             if len(after):
                 assert ev[name] == peak + 1 + int(after[0]), name
             else:
