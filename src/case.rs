@@ -279,6 +279,9 @@ pub struct SolverSpec {
     pub tangential_penalty_ratio: f64,
     /// joints with damage at or above this count as damaged [1]
     pub damaged_threshold: f64,
+    /// stiffen the triangles so that triangles and joints in series have the material's
+    /// E and nu (the joints' penalty adds a compliance of about 2 E / p); see `model`
+    pub compensate_joint_compliance: bool,
     /// how the stable time step is found: "eigenvalue" (Lanczos on the assembled
     /// operator, the default) or "gershgorin" (the node rows' bound, shorter)
     pub stable_step: StableStepMethod,
@@ -302,6 +305,7 @@ impl Default for SolverSpec {
             platen_penalty: 0.0,
             tangential_penalty_ratio: 0.1,
             damaged_threshold: 0.1,
+            compensate_joint_compliance: true,
             stable_step: StableStepMethod::Eigenvalue,
         }
     }

@@ -42,6 +42,7 @@ pub fn energies(model: &Model, st: &State) -> Energies {
         joint_energy(&model.joint_law, &model.ranges[j], &xs, st.joint_damage[j])
     };
     let elastic_joints = chunked_sum(model.n_joints(), joint_el);
+    let fracture = chunked_sum(model.n_joints(), |j| st.joint_dissipated[j]);
     let mut platen_springs = 0.0;
     if st.platens_enabled {
         let y_top = model.y_top0 - st.platen_travel;
@@ -58,7 +59,9 @@ pub fn energies(model: &Model, st: &State) -> Energies {
         elastic_triangles,
         elastic_joints,
         contact: st.contact_work + platen_springs,
-        fracture: st.joint_work_total - elastic_joints,
+        fracture,
+        // what the joints absorbed that is neither stored nor released by damage
+        joint_coupling: st.joint_work_total - elastic_joints - fracture,
         friction: st.friction_energy,
         damping: st.damping_energy,
     }

@@ -35,7 +35,17 @@ pub struct Model {
     pub mesh: Mesh,
     /// element size h [m]
     pub h: f64,
+    /// the triangles' law: E_t and nu_t compensated for the joints' compliance, or the
+    /// material's E and nu (`solver.compensate_joint_compliance`)
     pub triangle_law: TriangleLaw,
+    /// the triangles' Young's modulus and Poisson's ratio [Pa, 1]
+    #[serde(default)]
+    pub triangle_youngs_modulus: f64,
+    #[serde(default)]
+    pub triangle_poissons_ratio: f64,
+    /// c of the joints' compliance c sigma / p on this mesh: sum l^2 / (2 A) [1]
+    #[serde(default)]
+    pub joint_compliance: f64,
     pub joint_law: JointLaw,
     /// normal penalty and tangential stiffness; the friction is the case's rock friction
     pub contact_law: ContactLaw,
@@ -114,8 +124,6 @@ impl Model {
             return Err(bad("element size must be positive and finite"));
         }
         let (e, nu, rho) = (m.youngs_modulus, m.poissons_ratio, m.density);
-        // the viscosity of each triangle is set from its own size (below): eta_t = 2 h_t xi sqrt(E rho)
-        let triangle_law = TriangleLaw::plane_stress(e, nu, 0.0);
         let joint_law = JointLaw {
             ft: m.tensile_strength,
             cohesion: m.cohesion,
@@ -211,6 +219,37 @@ impl Model {
                 }
             }
         }
+        // The joints' penalty is a compliance in series with the triangles: under a
+        // uniform stress a joint of length l opens by [u] = (l / p) sigma n in both
+        // directions, which adds (1 / A) sum l^2 sym(sigma n (x) n) / p of strain, i.e.
+        // c sigma / p with c = sum l^2 / (2 A) for joints of every orientation (2 for the
+        // structured right-triangle mesh, about 1.73 for equilateral triangles). With
+        // k = c E / p, triangles of E_t = E / (1 - k), nu_t = nu / (1 - k) give the
+        // material's E and nu to the whole (the plane-stress compliance
+        // ((1 + nu) sigma - nu tr(sigma) I) / E plus c sigma / p).
+        let area_total: f64 = area0.iter().sum();
+        let joint_compliance =
+            ranges.iter().map(|r| r.length * r.length).sum::<f64>() / (2.0 * area_total);
+        let k = joint_compliance * e / m.joint_penalty;
+        let (e_t, nu_t) = if s.compensate_joint_compliance {
+            if k.is_nan() || k >= 1.0 - 2.0 * nu {
+                return Err(bad(&format!(
+                    "material.joint_penalty = {:e} Pa is too small to compensate the joints' \
+                     compliance: c E / p = {k:.3} (c = {joint_compliance:.3} on this mesh) must be \
+                     below 1 - 2 nu = {:.3}; raise the penalty or set \
+                     solver.compensate_joint_compliance = false",
+                    m.joint_penalty,
+                    1.0 - 2.0 * nu
+                )));
+            }
+            (e / (1.0 - k), nu / (1.0 - k))
+        } else {
+            (e, nu)
+        };
+        // the viscosity of each triangle is set from its own size (above) and the
+        // material's E: eta_t = 2 h_t xi sqrt(E rho)
+        let triangle_law = TriangleLaw::plane_stress(e_t, nu_t, 0.0);
+
         let mut node_joint_slots = vec![[NONE; 2]; 3 * nt];
         for (j, jt) in joints.iter().enumerate() {
             for (local, &node) in jt.nodes.iter().enumerate() {
@@ -327,6 +366,9 @@ impl Model {
             case: case.clone(),
             h,
             triangle_law,
+            triangle_youngs_modulus: e_t,
+            triangle_poissons_ratio: nu_t,
+            joint_compliance,
             joint_law,
             contact_law,
             mass_damping: m.mass_damping,

@@ -744,6 +744,15 @@ impl Header {
         put("n_triangles", (model.n_triangles() as i64).into());
         put("n_joints", (model.n_joints() as i64).into());
         put("joint_penalty_pa", model.joint_law.penalty.into());
+        put("joint_compliance_c", model.joint_compliance.into());
+        put(
+            "triangle_youngs_modulus_pa",
+            model.triangle_youngs_modulus.into(),
+        );
+        put(
+            "triangle_poissons_ratio",
+            model.triangle_poissons_ratio.into(),
+        );
         put("contact_penalty_pa", model.contact_law.penalty.into());
         let platen = if case.solver.platen_penalty > 0.0 {
             case.solver.platen_penalty
@@ -1004,7 +1013,7 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
 
     // --- series
     let sc: &[usize] = &[1024];
-    let series: [(&str, Kind, &str, &str); 22] = [
+    let series: [(&str, Kind, &str, &str); 23] = [
         (
             "series_time",
             Kind::F64,
@@ -1111,7 +1120,13 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
             "fracture_energy",
             Kind::F64,
             "J m-1",
-            "energy dissipated by the joints",
+            "energy released by joint damage (softening and breakage)",
+        ),
+        (
+            "joint_coupling_energy",
+            Kind::F64,
+            "J m-1",
+            "work of the joints neither stored nor released by damage (Mohr-Coulomb coupling, time integration)",
         ),
         (
             "friction_energy",
@@ -1442,7 +1457,7 @@ fn write_batch(
     let n = rows.len();
     if n > 0 {
         let r = first..first + n;
-        let f64s: [(&str, RowF64); 16] = [
+        let f64s: [(&str, RowF64); 17] = [
             ("series_time", |r| r.time),
             ("platen_displacement", |r| r.platen_displacement),
             ("platen_velocity", |r| r.platen_velocity),
@@ -1456,6 +1471,7 @@ fn write_batch(
             ("kinetic_energy", |r| r.kinetic),
             ("elastic_energy", |r| r.elastic),
             ("fracture_energy", |r| r.fracture),
+            ("joint_coupling_energy", |r| r.joint_coupling),
             ("friction_energy", |r| r.friction),
             ("damping_energy", |r| r.damping),
             ("external_work", |r| r.external_work),

@@ -46,10 +46,10 @@ axial_stress_pa,axial_strain,broken_tensile,broken_shear,broken_mixed,damaged_jo
 kinetic_energy_j_per_m,elastic_energy_j_per_m,fracture_energy_j_per_m,\
 friction_energy_j_per_m,damping_energy_j_per_m,external_work_j_per_m,\
 crack_length_tensile_m,crack_length_shear_m,crack_length_mixed_m,fragments,\
-platen_velocity_m_per_s,platen_friction,steps";
+platen_velocity_m_per_s,platen_friction,steps,joint_coupling_energy_j_per_m";
 
 /// Columns of `series.csv`.
-pub const SERIES_COLUMNS: usize = 22;
+pub const SERIES_COLUMNS: usize = 23;
 
 /// Errors of the run driver.
 #[derive(Debug, thiserror::Error)]
@@ -162,8 +162,11 @@ pub struct SeriesRow {
     pub kinetic: f64,
     /// elastic triangles + elastic joints + contact [J m-1]
     pub elastic: f64,
-    /// dissipated by fracture [J m-1]
+    /// released by joint damage (softening and breakage) [J m-1]
     pub fracture: f64,
+    /// the joints' work neither stored nor released by damage: the Mohr-Coulomb
+    /// coupling and time integration (`Energies::joint_coupling`) [J m-1]
+    pub joint_coupling: f64,
     /// dissipated by friction [J m-1]
     pub friction: f64,
     /// dissipated by damping [J m-1]
@@ -198,6 +201,7 @@ impl SeriesRow {
             kinetic: en.kinetic,
             elastic: en.elastic_triangles + en.elastic_joints + en.contact,
             fracture: en.fracture,
+            joint_coupling: en.joint_coupling,
             friction: en.friction,
             damping: en.damping,
             external_work: en.external_work,
@@ -847,6 +851,7 @@ fn row_to_csv(r: &SeriesRow) -> String {
         fmt_f64(r.platen_velocity),
         fmt_f64(r.platen_friction),
         r.steps.to_string(),
+        fmt_f64(r.joint_coupling),
     ]
     .join(",")
 }
@@ -959,6 +964,7 @@ pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
             steps: fields[21]
                 .parse::<u64>()
                 .map_err(|e| perr(n, format!("field 22: {e}")))?,
+            joint_coupling: f(22)?,
         });
     }
     Ok(rows)
@@ -1293,6 +1299,7 @@ mod tests {
                     kinetic: 1e-20 / (x + 1.0),
                     elastic: 7.0 / 9.0 * x,
                     fracture: 1e300,
+                    joint_coupling: -2.5e-7 * x,
                     friction: f64::MIN_POSITIVE,
                     damping: 0.0,
                     external_work: -0.0,

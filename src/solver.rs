@@ -83,8 +83,15 @@ pub struct Energies {
     pub elastic_joints: f64,
     /// net work of the contact and platen normal penalties (stored in the penalty springs)
     pub contact: f64,
-    /// dissipated by joint softening and breakage
+    /// released by joint damage: softening and breakage (never negative; zero until a
+    /// joint softens)
     pub fracture: f64,
+    /// the rest of the joints' work: absorbed, neither stored nor released by damage. The
+    /// Mohr-Coulomb coupling (the shear strength follows the normal stress, so the
+    /// pre-peak law derives from no potential) and the time integration of the joint
+    /// power; either sign
+    #[serde(default)]
+    pub joint_coupling: f64,
     /// dissipated by friction (rock-rock and platen)
     pub friction: f64,
     /// dissipated by viscous and mass damping
@@ -98,7 +105,8 @@ impl Energies {
     }
     /// |W_ext - (stored + dissipated)| / max(W_ext, stored + dissipated, tiny) [1]
     pub fn balance_error(&self) -> f64 {
-        let rhs = self.stored() + self.fracture + self.friction + self.damping;
+        let rhs =
+            self.stored() + self.fracture + self.joint_coupling + self.friction + self.damping;
         let scale = self.external_work.abs().max(rhs.abs()).max(1e-300);
         (self.external_work - rhs).abs() / scale
     }

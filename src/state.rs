@@ -47,6 +47,10 @@ pub struct State {
     pub joint_break_time: Vec<f64>,
     /// work absorbed by each joint so far [J m-1]
     pub joint_work: Vec<f64>,
+    /// energy each joint has released by damage (its stored energy at the separations of
+    /// the step before less after the damage grew, and all of it when it broke) [J m-1]
+    #[serde(default)]
+    pub joint_dissipated: Vec<f64>,
     pub events: Vec<BreakEvent>,
     pub broken: BrokenCounts,
     pub crack_length: CrackLengths,
@@ -94,6 +98,7 @@ impl State {
             joint_status: vec![INTACT; nj],
             joint_break_time: vec![-1.0; nj],
             joint_work: vec![0.0; nj],
+            joint_dissipated: vec![0.0; nj],
             events: Vec::new(),
             broken: BrokenCounts::default(),
             crack_length: CrackLengths::default(),
@@ -125,6 +130,7 @@ impl State {
             ("joint_status", self.joint_status.len(), nj),
             ("joint_break_time", self.joint_break_time.len(), nj),
             ("joint_work", self.joint_work.len(), nj),
+            ("joint_dissipated", self.joint_dissipated.len(), nj),
             ("tri_free", self.tri_free.len(), nt),
             (
                 "contact_tangential",

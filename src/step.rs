@@ -1,7 +1,7 @@
 //! One explicit step as a flat, ordered list of stages over explicit data:
 //!
 //! 1. `joints`: cohesive tractions, irreversible damage and breakage per joint, into
-//!    per-joint force slots;
+//!    per-joint force slots; the energy each joint's damage released;
 //! 2. `contact_detection`: the grid broad phase over free-edge triangles, only when the
 //!    travel bound since the last build exceeds half the buffer or a joint broke;
 //! 3. `contact_forces`: Munjiza potential contact with Coulomb friction per candidate pair,
@@ -19,7 +19,7 @@
 //! result is the same bits for any thread count.
 
 use crate::contact::{contact_side, Barycentric, ContactLaw, Grid};
-use crate::joint::{damage_type, joint_forces, joint_forces_elastic_x4, LANES};
+use crate::joint::{damage_type, joint_energy, joint_forces, joint_forces_elastic_x4, LANES};
 use crate::model::{Model, NONE};
 use crate::solver::{BreakEvent, SolverError};
 use crate::state::{State, BROKEN, INTACT, JUST_BROKEN};
@@ -172,6 +172,7 @@ pub fn step(model: &Model, st: &mut State, ws: &mut Workspace, dt: f64) -> Resul
         kind: &mut st.joint_type,
         status: &mut st.joint_status,
         work: &mut st.joint_work,
+        dissipated: &mut st.joint_dissipated,
     };
     let just_broken = joints(model, &st.x, &st.v, js, &mut ws.jf, &mut ws.part_joint, dt);
     clock.lap(0);
@@ -203,6 +204,7 @@ struct JointsMut<'a> {
     kind: &'a mut [f64],
     status: &'a mut [u8],
     work: &'a mut [f64],
+    dissipated: &'a mut [f64],
 }
 
 /// Stage 1: cohesive forces of every intact joint into its force slots `jf`, irreversible
@@ -223,11 +225,12 @@ fn joints(
         js.kind.par_chunks_mut(CHUNK),
         js.status.par_chunks_mut(CHUNK),
         js.work.par_chunks_mut(CHUNK),
+        js.dissipated.par_chunks_mut(CHUNK),
         part.par_iter_mut(),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (jf, damage, kind, status, work, part))| {
+        .for_each(|(c, (jf, damage, kind, status, work, dissipated, part))| {
             let chunk = JointChunk {
                 j0: c * CHUNK,
                 jf,
@@ -235,6 +238,7 @@ fn joints(
                 kind,
                 status,
                 work,
+                dissipated,
             };
             *part = joint_chunk(model, x, v, chunk, dt);
         });
@@ -249,6 +253,7 @@ struct JointChunk<'a> {
     kind: &'a mut [f64],
     status: &'a mut [u8],
     work: &'a mut [f64],
+    dissipated: &'a mut [f64],
 }
 
 /// Stage 1 on one chunk, by the faster of two paths that give the same bits: where at
@@ -325,6 +330,19 @@ fn one_joint(
     let vs = nd.map(|n| v[n]);
     let r = joint_forces(&model.joint_law, &model.ranges[j], &xs, &vs, c.damage[q]);
     c.work[q] += r.power * dt;
+    // the energy released by damage: the stored energy at these separations before less
+    // after (never negative: the stored energy falls with damage), all of it at breakage
+    let old = c.damage[q];
+    if r.broken || r.damage.iter().zip(&old).any(|(a, b)| a > b) {
+        let law = &model.joint_law;
+        let before = joint_energy(law, &model.ranges[j], &xs, old);
+        let after = if r.broken {
+            0.0
+        } else {
+            joint_energy(law, &model.ranges[j], &xs, r.damage)
+        };
+        c.dissipated[q] += before - after;
+    }
     let [dn, ds] = r.mid_dn_ds;
     if r.damage[1] > c.damage[q][1] && dn + ds > 0.0 {
         c.kind[q] = damage_type(dn, ds);

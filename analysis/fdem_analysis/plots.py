@@ -419,6 +419,8 @@ _ENERGIES = (
     ("friction_energy", "friction", "#8c564b"),
     ("damping_energy", "damping", "#9467bd"),
 )
+# in files since the joint-coupling split (older files fold it into "fracture")
+_COUPLING = ("joint_coupling_energy", "joint coupling (Mohr-Coulomb)", "#e377c2")
 
 
 def energies(ds: xr.Dataset) -> Figure:
@@ -426,10 +428,12 @@ def energies(ds: xr.Dataset) -> Figure:
     [J m-1] and their sum."""
     names = [n for n, _, _ in _ENERGIES]
     require(ds, *names, what="the energy plot")
+    terms = _ENERGIES + ((_COUPLING,) if has(ds, _COUPLING[0]) else ())
+    names = [n for n, _, _ in terms]
     t = _series(ds, "series_time") * 1e3
     fig = Figure(figsize=(7.5, 5), layout="constrained")
     ax = fig.add_subplot()
-    for name, label, colour in _ENERGIES:
+    for name, label, colour in terms:
         ax.plot(t, _series(ds, name), color=colour, lw=1.4, label=label)
     total = sum(_series(ds, n) for n in names[1:])
     ax.plot(t, total, color="#aaaaaa", lw=2.5, ls=":", label="stored + dissipated")

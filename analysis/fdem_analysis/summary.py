@@ -121,13 +121,16 @@ def _last_float(ds: xr.Dataset, name: str) -> float | None:
 
 def energy_balance_error(energies: dict[str, float | None]) -> float | None:
     """``|W_ext - (stored + dissipated)| / max(|W_ext|, |stored + dissipated|, 1e-300)``
-    from the series energies (``stored`` = kinetic + elastic)."""
+    from the series energies (``stored`` = kinetic + elastic; ``joint_coupling``, the
+    joints' work neither stored nor released by damage, counts as 0 in files that predate
+    it)."""
     keys = ("external_work", "kinetic", "elastic", "fracture", "friction", "damping")
     vals = [energies.get(k) for k in keys]
     if any(v is None for v in vals):
         return None
     w, kin, el, fr, fric, damp = (float(v) for v in vals)  # type: ignore[arg-type]
-    rhs = kin + el + fr + fric + damp
+    coupling = energies.get("joint_coupling")
+    rhs = kin + el + fr + fric + damp + (float(coupling) if coupling is not None else 0.0)
     scale = max(abs(w), abs(rhs), 1e-300)
     return abs(w - rhs) / scale
 
@@ -153,6 +156,7 @@ def summary(ds: xr.Dataset) -> dict[str, Any]:
         "kinetic": _last_float(ds, "kinetic_energy"),
         "elastic": _last_float(ds, "elastic_energy"),
         "fracture": _last_float(ds, "fracture_energy"),
+        "joint_coupling": _last_float(ds, "joint_coupling_energy"),
         "friction": _last_float(ds, "friction_energy"),
         "damping": _last_float(ds, "damping_energy"),
         "external_work": _last_float(ds, "external_work"),

@@ -96,14 +96,20 @@ def test_event_frames_follow_their_definitions(result_path: Path) -> None:
         first_drop = int(below[0]) if len(below) else len(stress)
         peak = int(np.argmax(stress[:first_drop]))
         assert ev["peak_stress"] == peak
-        for name, frac in (("post_peak_90", 0.9), ("post_peak_70", 0.7)):
-            after = np.nonzero(
-                (stress[peak + 1:] < frac * stress[peak]) & (broken[peak + 1:] > 0)
-            )[0]
-            if len(after):
-                assert ev[name] == peak + 1 + int(after[0]), name
-            else:
-                assert name not in ev, name
+        # post_peak_90 / 70: below that fraction of the running peak at a sample with a
+        # broken joint, once per peak (a later, higher peak, as a flawed specimen's after
+        # its flaw cracks, starts over); the first flagged frame of each
+        running, done, first = -np.inf, set(), {}
+        for i, (s, b) in enumerate(zip(stress, broken)):
+            if s > running:
+                running, done = s, set()
+                continue
+            for name, frac in (("post_peak_90", 0.9), ("post_peak_70", 0.7)):
+                if running > 0 and b > 0 and name not in done and s < frac * running:
+                    done.add(name)
+                    first.setdefault(name, i)
+        for name in ("post_peak_90", "post_peak_70"):
+            assert ev.get(name) == first.get(name), name
 
 
 def test_frame_fields(result_path: Path) -> None:

@@ -35,7 +35,7 @@ def test_summary_equals_rust(run_dir: Path) -> None:
     assert s["case"] == rust["case"]
     assert s["stop_reason"] == rust["stop_reason"]
     e, re = s["energies"], rust["energies"]
-    for key in ("kinetic", "fracture", "friction", "damping", "external_work"):
+    for key in ("kinetic", "fracture", "joint_coupling", "friction", "damping", "external_work"):
         assert close(e[key], re[key]), key
     assert close(e["elastic"], re["elastic_triangles"] + re["elastic_joints"] + re["contact"])
     assert close(s["energy_balance_error"], rust["energy_balance_error"], rel=1e-6)

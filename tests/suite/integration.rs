@@ -413,28 +413,36 @@ fn non_finite_blow_up_is_reported_and_state_restored() {
 #[test]
 fn ucs_fracture_energy_before_damage() {
     let (_, out, _) = ucs_run();
-    let undamaged_worst = out
+    // the energy released by damage never falls below zero (nor falls)
+    let mut last = 0.0;
+    for r in &out.series {
+        assert!(
+            r.fracture >= last,
+            "fracture energy {} after {last}",
+            r.fracture
+        );
+        last = r.fracture;
+    }
+    let undamaged_coupling = out
         .series
         .iter()
         .filter(|r| r.damaged_joints == 0 && r.external_work > 0.0)
-        .map(|r| r.fracture.abs() / r.external_work)
+        .map(|r| r.joint_coupling.abs() / r.external_work)
         .fold(0.0, f64::max);
-    let worst = out
-        .series
-        .iter()
-        .filter(|r| r.external_work > 0.0)
-        .map(|r| r.fracture / r.external_work)
-        .fold(0.0, f64::min);
     eprintln!(
-        "ucs phi = 35: worst |fracture| / W_ext undamaged {undamaged_worst:.3e}, most negative {worst:.3e}"
+        "ucs phi = 35: worst |joint coupling| / W_ext undamaged {undamaged_coupling:.3e}, \
+         final fracture {:.4e} J/m, coupling {:.4e} J/m",
+        last,
+        out.series.last().map_or(0.0, |r| r.joint_coupling)
     );
+    // the Mohr-Coulomb coupling's work before damage, reported as its own term
     assert!(
-        undamaged_worst < 2e-3,
-        "fracture energy {undamaged_worst:e} W_ext with no damaged joint"
+        undamaged_coupling < 2e-3,
+        "joint coupling {undamaged_coupling:e} W_ext with no damaged joint"
     );
-    assert!(worst > -2e-3, "fracture energy {worst:e} W_ext < 0");
 
-    // phi = 0: a potential law, so only the integration error remains
+    // zero until a joint softens, exactly; phi = 0: a potential law, so only the
+    // integration error remains in the coupling term
     let mut case = load("ucs.toml");
     case.geometry.width = Some(0.03);
     case.geometry.height = Some(0.06);
@@ -443,15 +451,21 @@ fn ucs_fracture_energy_before_damage() {
     let mut worst0: f64 = 0.0;
     for i in 1..=10 {
         solver.advance_to(i as f64 * 1e-4).expect("advance");
-        if solver.observables().damaged_joints > 0 {
+        let any_damage = solver
+            .state()
+            .joint_damage
+            .iter()
+            .any(|d| d.iter().any(|&x| x > 0.0));
+        let e = solver.energies();
+        if any_damage {
             break;
         }
-        let e = solver.energies();
-        worst0 = worst0.max(e.fracture.abs() / e.external_work);
+        assert_eq!(e.fracture, 0.0, "fracture energy before any damage");
+        worst0 = worst0.max(e.joint_coupling.abs() / e.external_work);
     }
-    eprintln!("ucs phi = 0: worst |fracture| / W_ext undamaged {worst0:.3e}");
+    eprintln!("ucs phi = 0: worst |joint coupling| / W_ext undamaged {worst0:.3e}");
     assert!(
         worst0 < 1e-4,
-        "phi = 0: fracture energy {worst0:e} W_ext with no damage"
+        "phi = 0: joint coupling {worst0:e} W_ext with no damage"
     );
 }

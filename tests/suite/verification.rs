@@ -144,7 +144,10 @@ fn max_rel_err(got: &[[f64; 3]], want: [f64; 3]) -> f64 {
 #[test]
 fn patch_test_uniform_deformation() {
     let el = 2e-3;
-    let case = granite_case(0.02, 0.01, el);
+    // the triangles' own law at the material's E and nu (no joint compliance compensation)
+    let case = case_with(0.02, 0.01, el, |c| {
+        c.solver.compensate_joint_compliance = false
+    });
     let meshes = [
         (
             "unstructured",
@@ -209,8 +212,14 @@ fn patch_test_uniform_deformation() {
 // ---------------------------------------------------------------- 2. bar in tension
 
 /// Quasi-static plane-stress bar 40 x 10 mm, h = 2 mm, pulled at the right end to strain
-/// 5e-5 and held until at rest. Returns (E_app, nu_app).
-fn bar_tension(p_over_e: f64) -> (f64, f64) {
+/// 5e-5 and held until at rest, with or without the joint compliance compensation.
+/// Returns (E_app, nu_app, the mesh's joint compliance c).
+fn bar_tension(p_over_e: f64, compensate: bool) -> (f64, f64, f64) {
+    bar_tension_on(p_over_e, compensate, false)
+}
+
+/// [`bar_tension`] on the structured mesh or (`unstructured`) the mesher's own.
+fn bar_tension_on(p_over_e: f64, compensate: bool, unstructured: bool) -> (f64, f64, f64) {
     let (l, w, el) = (0.04, 0.01, 2e-3);
     // mass damping alpha ~ omega_1 = pi c / (2 L) (fixed-free bar) damps the low modes,
     // the element viscosity the high ones; both vanish at rest, where we measure.
@@ -218,8 +227,22 @@ fn bar_tension(p_over_e: f64) -> (f64, f64) {
         c.material.joint_penalty = p_over_e * E;
         c.material.damping_ratio = 0.3;
         c.material.mass_damping = std::f64::consts::PI * (E / RHO).sqrt() / (2.0 * l);
+        c.solver.compensate_joint_compliance = compensate;
     });
-    let mesh = structured_rectangle(0.0, 0.0, l, w, 20, 5, 0.0).unwrap();
+    let mesh = if unstructured {
+        let mut g = case.geometry.clone();
+        g.width = Some(l);
+        g.height = Some(w);
+        let mut m = fdem::mesh::mesh_geometry(&g, el).unwrap();
+        // the mesher centres the rectangle; shift it to [0, l] x [0, w]
+        for v in m.vertices.iter_mut() {
+            v[0] += 0.5 * l;
+            v[1] += 0.5 * w;
+        }
+        m
+    } else {
+        structured_rectangle(0.0, 0.0, l, w, 20, 5, 0.0).unwrap()
+    };
     let mut s = Solver::from_mesh(&case, mesh).unwrap();
     s.state_mut().platens_enabled = false;
     let tol = 1e-9;
@@ -248,14 +271,14 @@ fn bar_tension(p_over_e: f64) -> (f64, f64) {
     let e_app = force / w / (u / l);
     let nu_app = -(dw / w) / (u / l);
     eprintln!(
-        "bar p = {p_over_e}E: E_app = {:.4} GPa, compliance E/E_app - 1 = {:.4}, nu_app = {:.4}, \
+        "bar p = {p_over_e}E, compensated {compensate}: E_app = {:.4} GPa, compliance E/E_app - 1 = {:.4}, nu_app = {:.4}, \
          strain {:.2e}, KE {kinetic:.1e}",
         e_app / 1e9,
         E / e_app - 1.0,
         nu_app,
         u / l
     );
-    (e_app, nu_app)
+    (e_app, nu_app, s.model().joint_compliance)
 }
 
 /// Least-squares line y = a + b x: returns (a, b).
@@ -270,29 +293,65 @@ fn fit_line(x: &[f64], y: &[f64]) -> (f64, f64) {
 
 #[test]
 fn bar_tension_apparent_modulus_and_poisson() {
+    // uncompensated: the joints' compliance is in series, 1/E_app = 1/E + C/p
     let ps = [10.0, 50.0, 100.0];
-    let res: Vec<(f64, f64)> = ps.iter().map(|&p| bar_tension(p)).collect();
-    // 1/E_app = 1/E + C/p: fit against 1/p
+    let res: Vec<(f64, f64, f64)> = ps.iter().map(|&p| bar_tension(p, false)).collect();
+    // fit against 1/p
     let inv_p: Vec<f64> = ps.iter().map(|p| 1.0 / (p * E)).collect();
     let inv_e: Vec<f64> = res.iter().map(|r| 1.0 / r.0).collect();
     let (a, c) = fit_line(&inv_p, &inv_e);
     let e_fit = 1.0 / a;
     let nus: Vec<f64> = res.iter().map(|r| r.1).collect();
     let (nu0, _) = fit_line(&inv_p, &nus);
+    // hand count of c = sum l^2 / (2 A) on the 20 x 5 cells of 2 mm: interior edges
+    // 80 horizontal and 95 vertical of 4 mm^2, 100 diagonals of 8 mm^2, over 2 x 400 mm^2
+    let c_mesh = res[0].2;
+    assert!((c_mesh - 1500.0 / 800.0).abs() < 1e-9, "c = {c_mesh}");
     eprintln!(
-        "bar fit: E = {:.4} GPa (err {:.2e}), C = {c:.3}, nu extrapolated = {nu0:.4} (err {:.2e}), \
-         nu at 100E = {:.4}",
+        "bar fit: E = {:.4} GPa (err {:.2e}), C = {c:.3} (mesh c = {c_mesh:.3}), \
+         nu extrapolated = {nu0:.4} (err {:.2e}), nu at 100E = {:.4}",
         e_fit / 1e9,
         e_fit / E - 1.0,
         nu0 / NU - 1.0,
         nus[2]
     );
     assert!((e_fit / E - 1.0).abs() < 0.02, "E from the fit {e_fit:e}");
+    // the fitted compliance is the mesh's c within 10 % (c assumes a uniform stress and
+    // joints of every orientation; this mesh's x-direction count is 780 / 400 = 1.95)
+    assert!(
+        (c / c_mesh - 1.0).abs() < 0.1,
+        "C = {c} against c = {c_mesh}"
+    );
     // nu is checked extrapolated to 1/p = 0 (at 100E the joints still lower it by ~2 %)
     assert!((nu0 / NU - 1.0).abs() < 0.02, "nu extrapolated {nu0}");
     assert!((nus[2] / NU - 1.0).abs() < 0.05, "nu at 100E {}", nus[2]);
     // the compliance falls with p
     assert!(res[0].0 < res[1].0 && res[1].0 < res[2].0);
+}
+
+#[test]
+fn bar_tension_compensated_has_the_material_modulus() {
+    // the shipped default: triangles stiffened by 1 / (1 - c E / p), so that the bar's
+    // apparent E and nu are the material's at the shipped penalty p = 10 E, on the
+    // structured mesh and on the mesher's own (where c = 1.73). What remains (-1.5 % and
+    // -1.7 % measured) is the joints' pre-peak curvature: at 2.75 MPa, 0.3 f_t, the
+    // tension branch's secant is 8 % below its initial slope p / l.
+    for unstructured in [false, true] {
+        let (e_app, nu_app, c) = bar_tension_on(10.0, true, unstructured);
+        let label = if unstructured {
+            "unstructured"
+        } else {
+            "structured"
+        };
+        assert!(
+            (e_app / E - 1.0).abs() < 0.02,
+            "{label} (c = {c}): E_app {e_app:e}"
+        );
+        assert!((nu_app / NU - 1.0).abs() < 0.05, "{label}: nu_app {nu_app}");
+    }
+    // and without it the unstructured bar is the 2 E / p softer one
+    let (e_raw, _, _) = bar_tension_on(10.0, false, true);
+    assert!(e_raw < 0.87 * E, "uncompensated E_app {e_raw:e}");
 }
 
 // ---------------------------------------------------------------- 3. P wave
@@ -366,7 +425,9 @@ fn tractions(s: &Solver, b: &[usize]) -> (f64, f64) {
     (-f[0] / l, -f[1] / l)
 }
 
-/// Drive B rigidly at (vx, vy) with A fixed until the joint breaks; returns work / l.
+/// Drive B rigidly at (vx, vy) with A fixed until the joint breaks; returns work / l and
+/// the break event's energy / l, after checking that the energy account's `fracture`
+/// (released by damage) is the work and is zero until the joint softens.
 fn break_joint(vx: f64, vy: f64, n_steps_hint: usize) -> (f64, f64) {
     let (mut s, a, b) = one_joint(1e-3);
     constrain(&mut s, &a, Some(0.0), Some(0.0));
@@ -379,12 +440,32 @@ fn break_joint(vx: f64, vy: f64, n_steps_hint: usize) -> (f64, f64) {
     let speed = travel / (n_steps_hint as f64 * s.dt());
     constrain(&mut s, &b, Some(vx * speed), Some(vy * speed));
     let mut steps = 0;
+    let mut last_fracture = 0.0;
     while s.state().joint_status[0] != BROKEN {
         s.step().unwrap();
         steps += 1;
         assert!(steps < 3 * n_steps_hint, "joint did not break");
+        let fracture = s.energies().fracture;
+        let softening = s.state().joint_damage[0].iter().any(|&d| d > 0.0);
+        assert!(
+            softening || fracture == 0.0,
+            "fracture energy {fracture:e} before any damage"
+        );
+        assert!(fracture >= last_fracture, "fracture energy fell");
+        last_fracture = fracture;
     }
     let ev = s.break_events()[0];
+    // single-mode paths on a potential law: all the work is released by damage
+    let en = s.energies();
+    let work = s.state().joint_work[0];
+    assert!(
+        (en.fracture / work - 1.0).abs() < 1e-3,
+        "fracture {:e} against the joint's work {work:e}",
+        en.fracture
+    );
+    // (the coupling term is not checked here: it comes from the total joint power of the
+    // integration stage, which sees the velocities before the constraints that drive
+    // every node of this test)
     eprintln!(
         "joint broke after {steps} steps, type {:.3}, work {:.4e} J/m, event energy {:.4e}",
         ev.damage_type,
