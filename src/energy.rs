@@ -42,7 +42,7 @@ pub fn energies(model: &Model, st: &State) -> Energies {
         joint_energy(&model.joint_law, &model.ranges[j], &xs, st.joint_damage[j])
     };
     let elastic_joints = chunked_sum(model.n_joints(), joint_el);
-    let fracture = chunked_sum(model.n_joints(), |j| st.joint_dissipated[j]);
+    let fracture = st.damage_released;
     let mut platen_springs = 0.0;
     if st.platens_enabled {
         let y_top = model.y_top0 - st.platen_travel;

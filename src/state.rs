@@ -47,10 +47,6 @@ pub struct State {
     pub joint_break_time: Vec<f64>,
     /// work absorbed by each joint so far [J m-1]
     pub joint_work: Vec<f64>,
-    /// energy each joint has released by damage (its stored energy at the separations of
-    /// the step before less after the damage grew, and all of it when it broke) [J m-1]
-    #[serde(default)]
-    pub joint_dissipated: Vec<f64>,
     pub events: Vec<BreakEvent>,
     pub broken: BrokenCounts,
     pub crack_length: CrackLengths,
@@ -75,6 +71,11 @@ pub struct State {
     pub contact_work: f64,
     /// work absorbed by all joints, with time-centred velocities [J m-1]
     pub joint_work_total: f64,
+    /// energy released by joint damage: per joint and step where its damage grew, its
+    /// stored energy at the step's separations before less after, and all of it when it
+    /// broke [J m-1]
+    #[serde(default)]
+    pub damage_released: f64,
     pub constraints: Vec<NodeConstraint>,
 }
 
@@ -98,7 +99,6 @@ impl State {
             joint_status: vec![INTACT; nj],
             joint_break_time: vec![-1.0; nj],
             joint_work: vec![0.0; nj],
-            joint_dissipated: vec![0.0; nj],
             events: Vec::new(),
             broken: BrokenCounts::default(),
             crack_length: CrackLengths::default(),
@@ -115,6 +115,7 @@ impl State {
             friction_energy: 0.0,
             contact_work: 0.0,
             joint_work_total: 0.0,
+            damage_released: 0.0,
             constraints: Vec::new(),
         }
     }
@@ -130,7 +131,6 @@ impl State {
             ("joint_status", self.joint_status.len(), nj),
             ("joint_break_time", self.joint_break_time.len(), nj),
             ("joint_work", self.joint_work.len(), nj),
-            ("joint_dissipated", self.joint_dissipated.len(), nj),
             ("tri_free", self.tri_free.len(), nt),
             (
                 "contact_tangential",

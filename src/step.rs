@@ -65,7 +65,7 @@ pub struct Workspace {
     ids: Vec<u32>,
     new_pairs: Vec<[u32; 2]>,
     new_tangential: Vec<[f64; 6]>,
-    part_joint: Vec<u32>,
+    part_joint: Vec<(u32, f64)>,
     part_contact: Vec<f64>,
     part_int: Vec<IntPartial>,
     /// the contact slots and CSR match `State::contact_pairs`
@@ -93,7 +93,7 @@ impl Workspace {
             ids: Vec::new(),
             new_pairs: Vec::new(),
             new_tangential: Vec::new(),
-            part_joint: vec![0; nj.div_ceil(CHUNK)],
+            part_joint: vec![(0, 0.0); nj.div_ceil(CHUNK)],
             part_contact: Vec::new(),
             part_int: vec![IntPartial::default(); nt.div_ceil(CHUNK)],
             contact_ready: false,
@@ -172,9 +172,10 @@ pub fn step(model: &Model, st: &mut State, ws: &mut Workspace, dt: f64) -> Resul
         kind: &mut st.joint_type,
         status: &mut st.joint_status,
         work: &mut st.joint_work,
-        dissipated: &mut st.joint_dissipated,
     };
-    let just_broken = joints(model, &st.x, &st.v, js, &mut ws.jf, &mut ws.part_joint, dt);
+    let (just_broken, released) =
+        joints(model, &st.x, &st.v, js, &mut ws.jf, &mut ws.part_joint, dt);
+    st.damage_released += released;
     clock.lap(0);
     if contact_detection_due(model, st, ws) {
         detect_contacts(model, st, ws);
@@ -204,33 +205,33 @@ struct JointsMut<'a> {
     kind: &'a mut [f64],
     status: &'a mut [u8],
     work: &'a mut [f64],
-    dissipated: &'a mut [f64],
 }
 
 /// Stage 1: cohesive forces of every intact joint into its force slots `jf`, irreversible
 /// damage and damage type, absorbed work; a joint that breaks gets status `JUST_BROKEN`
-/// and zero forces. Returns the number of joints that broke in this step.
+/// and zero forces. Returns the number of joints that broke in this step and the energy
+/// their damage released (summed per chunk, then over the chunks in order).
 fn joints(
     model: &Model,
     x: &[[f64; 2]],
     v: &[[f64; 2]],
     js: JointsMut<'_>,
     jf: &mut [[[f64; 2]; 4]],
-    part: &mut [u32],
+    part: &mut [(u32, f64)],
     dt: f64,
-) -> u32 {
+) -> (u32, f64) {
     (
         jf.par_chunks_mut(CHUNK),
         js.damage.par_chunks_mut(CHUNK),
         js.kind.par_chunks_mut(CHUNK),
         js.status.par_chunks_mut(CHUNK),
         js.work.par_chunks_mut(CHUNK),
-        js.dissipated.par_chunks_mut(CHUNK),
         part.par_iter_mut(),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (jf, damage, kind, status, work, dissipated, part))| {
+        .for_each(|(c, (jf, damage, kind, status, work, part))| {
+            let mut released = 0.0;
             let chunk = JointChunk {
                 j0: c * CHUNK,
                 jf,
@@ -238,11 +239,14 @@ fn joints(
                 kind,
                 status,
                 work,
-                dissipated,
+                released: &mut released,
             };
-            *part = joint_chunk(model, x, v, chunk, dt);
+            *part = (joint_chunk(model, x, v, chunk, dt), released);
         });
-    part.iter().sum()
+    (
+        part.iter().map(|p| p.0).sum(),
+        part.iter().map(|p| p.1).sum(),
+    )
 }
 
 /// One chunk of joints (from joint `j0`) with its slices of the per-joint arrays.
@@ -253,7 +257,8 @@ struct JointChunk<'a> {
     kind: &'a mut [f64],
     status: &'a mut [u8],
     work: &'a mut [f64],
-    dissipated: &'a mut [f64],
+    /// energy released by damage in this chunk so far [J m-1]
+    released: &'a mut f64,
 }
 
 /// Stage 1 on one chunk, by the faster of two paths that give the same bits: where at
@@ -341,7 +346,7 @@ fn one_joint(
         } else {
             joint_energy(law, &model.ranges[j], &xs, r.damage)
         };
-        c.dissipated[q] += before - after;
+        *c.released += before - after;
     }
     let [dn, ds] = r.mid_dn_ds;
     if r.damage[1] > c.damage[q][1] && dn + ds > 0.0 {
