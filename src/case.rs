@@ -86,6 +86,12 @@ pub struct Geometry {
     /// radius R of a disc [m]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radius: Option<f64>,
+    /// loading angle 2 alpha of a flattened disc [deg]: two parallel flats at the top and
+    /// bottom, each the chord of 2 alpha of the circle, on which the platens bear (Wang
+    /// et al. 2004; 20 deg or more starts the split at the centre). Absent or 0: a full
+    /// disc
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flat_angle_deg: Option<f64>,
     /// pre-existing flaws (any number)
     #[serde(default)]
     pub flaws: Vec<Flaw>,
@@ -123,11 +129,20 @@ impl Geometry {
         }
     }
 
-    /// Specimen height between the platens [m] (H, or 2R for a disc).
+    /// Half the loading angle of a flattened disc, alpha [rad] (0 for a full disc and for
+    /// a rectangle).
+    pub fn flat_half_angle(&self) -> f64 {
+        match self.shape {
+            Shape::Disc => 0.5 * self.flat_angle_deg.unwrap_or(0.0).to_radians(),
+            Shape::Rectangle => 0.0,
+        }
+    }
+
+    /// Specimen height between the platens [m] (H, or 2R cos(alpha) for a disc).
     pub fn specimen_height(&self) -> f64 {
         match self.outline() {
             Outline::Rectangle { height, .. } => height,
-            Outline::Disc { radius } => 2.0 * radius,
+            Outline::Disc { radius } => 2.0 * radius * self.flat_half_angle().cos(),
         }
     }
 
@@ -748,6 +763,15 @@ impl Case {
                 ));
             }
         }
+        if let Some(a) = g.flat_angle_deg {
+            if g.shape == Shape::Rectangle {
+                return Err(Invalid::new(
+                    "geometry.flat_angle_deg",
+                    "is not used by shape = \"rectangle\": remove it",
+                ));
+            }
+            in_range("geometry.flat_angle_deg", a, 0.0, true, 60.0, true)?;
+        }
         let outline = g.outline();
         let margin = FLAW_MARGIN_FRACTION
             * match outline {
@@ -766,7 +790,10 @@ impl Case {
                     Outline::Rectangle { width, height } => {
                         p[0].abs() <= 0.5 * width - margin && p[1].abs() <= 0.5 * height - margin
                     }
-                    Outline::Disc { radius } => p[0].hypot(p[1]) <= radius - margin,
+                    Outline::Disc { radius } => {
+                        p[0].hypot(p[1]) <= radius - margin
+                            && p[1].abs() <= radius * g.flat_half_angle().cos() - margin
+                    }
                 };
                 if !inside {
                     let bound = match outline {
@@ -775,9 +802,11 @@ impl Case {
                             0.5 * width - margin,
                             0.5 * height - margin
                         ),
-                        Outline::Disc { radius } => {
-                            format!("distance from the centre <= {:.6} m", radius - margin)
-                        }
+                        Outline::Disc { radius } => format!(
+                            "distance from the centre <= {:.6} m and |y| <= {:.6} m",
+                            radius - margin,
+                            radius * g.flat_half_angle().cos() - margin
+                        ),
                     };
                     return Err(Invalid::new(
                         key,

@@ -128,8 +128,9 @@ fn lerp(a: P, b: P, t: f64) -> P {
 enum Domain {
     /// half width, half height
     Rectangle { hw: f64, hh: f64 },
-    /// radius, number of polygon sides
-    Disc { r: f64, n: usize },
+    /// radius, number of polygon sides of the full circle, half loading angle of the
+    /// flats (0: none) [rad]
+    Disc { r: f64, n: usize, alpha: f64 },
 }
 
 impl Domain {
@@ -172,6 +173,7 @@ impl Domain {
                 Ok(Domain::Disc {
                     r,
                     n: (sides as usize).max(12),
+                    alpha: geom.flat_half_angle(),
                 })
             }
         }
@@ -181,7 +183,22 @@ impl Domain {
     fn corners(&self) -> Vec<P> {
         match *self {
             Domain::Rectangle { hw, hh } => vec![[-hw, -hh], [hw, -hh], [hw, hh], [-hw, hh]],
-            Domain::Disc { r, n } => (0..n)
+            Domain::Disc { r, n, alpha } if alpha > 0.0 => {
+                // two arcs of pi - 2 alpha joined by the flats (the straight sides from
+                // pi/2 - alpha to pi/2 + alpha and from 3 pi/2 - alpha to 3 pi/2 + alpha)
+                let pi = std::f64::consts::PI;
+                let arc = pi - 2.0 * alpha;
+                let m = ((arc / (2.0 * pi / n as f64)).ceil() as usize).max(2);
+                let mut out = Vec::with_capacity(2 * m + 2);
+                for start in [-(0.5 * pi - alpha), 0.5 * pi + alpha] {
+                    for i in 0..=m {
+                        let a = start + arc * i as f64 / m as f64;
+                        out.push([r * a.cos(), r * a.sin()]);
+                    }
+                }
+                out
+            }
+            Domain::Disc { r, n, .. } => (0..n)
                 .map(|i| {
                     let a = 2.0 * std::f64::consts::PI * (i as f64) / (n as f64);
                     [r * a.cos(), r * a.sin()]
@@ -194,7 +211,17 @@ impl Domain {
     fn area(&self) -> f64 {
         match *self {
             Domain::Rectangle { hw, hh } => 4.0 * hw * hh,
-            Domain::Disc { r, n } => {
+            Domain::Disc { alpha, .. } if alpha > 0.0 => {
+                // shoelace over the outline polygon
+                let c = self.corners();
+                0.5 * (0..c.len())
+                    .map(|i| {
+                        let (a, b) = (c[i], c[(i + 1) % c.len()]);
+                        a[0] * b[1] - b[0] * a[1]
+                    })
+                    .sum::<f64>()
+            }
+            Domain::Disc { r, n, .. } => {
                 0.5 * (n as f64) * r * r * (2.0 * std::f64::consts::PI / n as f64).sin()
             }
         }
@@ -205,7 +232,14 @@ impl Domain {
     fn clearance(&self, p: P) -> f64 {
         match *self {
             Domain::Rectangle { hw, hh } => (hw - p[0].abs()).min(hh - p[1].abs()),
-            Domain::Disc { r, n } => r * (std::f64::consts::PI / n as f64).cos() - norm(p),
+            Domain::Disc { r, n, alpha } => {
+                let round = r * (std::f64::consts::PI / n as f64).cos() - norm(p);
+                if alpha > 0.0 {
+                    round.min(r * alpha.cos() - p[1].abs())
+                } else {
+                    round
+                }
+            }
         }
     }
 }
@@ -660,6 +694,7 @@ mod tests {
             width: Some(w),
             height: Some(hgt),
             radius: None,
+            flat_angle_deg: None,
             flaws,
         }
     }
@@ -670,6 +705,7 @@ mod tests {
             width: None,
             height: None,
             radius: Some(r),
+            flat_angle_deg: None,
             flaws,
         }
     }
@@ -822,6 +858,55 @@ mod tests {
             // Euler: V - E + F = 1 for a disc-like domain
             let e = m.stats.interior_edges + m.stats.boundary_edges;
             assert_eq!(m.stats.vertices + m.stats.triangles, e + 1);
+        }
+    }
+
+    #[test]
+    fn flattened_disc_has_its_flats() {
+        let r = 0.0254;
+        let two_alpha = 20.0f64;
+        let alpha = 0.5 * two_alpha.to_radians();
+        let mut g = disc(r, vec![]);
+        g.flat_angle_deg = Some(two_alpha);
+        for h in [2.5e-3, 1e-3] {
+            let m = mesh_geometry(&g, h).expect("mesh");
+            let area = check(&m, h);
+            // the circle less two circular segments of angle 2 alpha: r^2 (2a - sin 2a) / 2
+            let exact = std::f64::consts::PI * r * r - r * r * (2.0 * alpha - (2.0 * alpha).sin());
+            assert!(
+                ((area - exact) / exact).abs() < 0.01,
+                "area {area} vs {exact}"
+            );
+            // the flats: boundary edges at y = +-R cos(alpha), |x| <= R sin(alpha), of
+            // total length 2 R sin(alpha) each
+            let y_flat = r * alpha.cos();
+            let (mut top, mut bottom) = (0.0, 0.0);
+            for (a, b) in boundary_edges(&m) {
+                assert!(
+                    a[1].abs() <= y_flat * (1.0 + 1e-12),
+                    "vertex {a:?} above the flat"
+                );
+                if a[1] == y_flat && b[1] == y_flat {
+                    top += norm(sub(b, a));
+                }
+                if a[1] == -y_flat && b[1] == -y_flat {
+                    bottom += norm(sub(b, a));
+                }
+            }
+            let chord = 2.0 * r * alpha.sin();
+            assert!(
+                (top - chord).abs() < 1e-9 * chord,
+                "top flat {top} vs {chord}"
+            );
+            assert!(
+                (bottom - chord).abs() < 1e-9 * chord,
+                "bottom flat {bottom}"
+            );
+            assert!(
+                m.stats.min_angle_deg > 25.0,
+                "min angle {}",
+                m.stats.min_angle_deg
+            );
         }
     }
 

@@ -360,7 +360,10 @@ impl Model {
         let dt = s.dt_safety * if dt_eigen > 0.0 { dt_eigen } else { dt_node };
         let (y_top0, y_bottom0) = match case.geometry.outline() {
             crate::case::Outline::Rectangle { height, .. } => (0.5 * height, -0.5 * height),
-            crate::case::Outline::Disc { radius } => (radius, -radius),
+            crate::case::Outline::Disc { radius } => {
+                let top = radius * case.geometry.flat_half_angle().cos();
+                (top, -top)
+            }
         };
         Ok(Model {
             case: case.clone(),

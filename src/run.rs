@@ -423,13 +423,27 @@ pub fn brazilian_tensile_strength(peak_force: f64, diameter: f64) -> f64 {
     2.0 * peak_force / (std::f64::consts::PI * diameter)
 }
 
-/// The Brazilian tensile strength of a case at a peak force: `Some` for a disc, `None`
-/// for a rectangle.
+/// Wang et al. (2004)'s factor k of a flattened Brazilian disc with loading angle
+/// `2 alpha`: the tensile stress at the centre when a crack starts there is
+/// `k 2 P / (pi D)`, `k = (2 cos^3 a + cos a + sin a / a)^2 / (8 (cos a + sin a / a))
+/// * a / sin a` (1 for a full disc, 0.96 at 2 alpha = 20 deg).
+pub fn flattened_disc_factor(alpha: f64) -> f64 {
+    if alpha <= 0.0 {
+        return 1.0;
+    }
+    let (c, s) = (alpha.cos(), alpha.sin());
+    let q = s / alpha;
+    (2.0 * c * c * c + c + q).powi(2) / (8.0 * (c + q)) / q
+}
+
+/// The Brazilian tensile strength of a case at a peak force: `Some` for a disc (with
+/// [`flattened_disc_factor`] for a flattened one), `None` for a rectangle.
 pub fn case_tensile_strength(case: &Case, peak_force: f64) -> Option<f64> {
     match case.geometry.outline() {
-        Outline::Disc { radius } if radius > 0.0 => {
-            Some(brazilian_tensile_strength(peak_force, 2.0 * radius))
-        }
+        Outline::Disc { radius } if radius > 0.0 => Some(
+            flattened_disc_factor(case.geometry.flat_half_angle())
+                * brazilian_tensile_strength(peak_force, 2.0 * radius),
+        ),
         _ => None,
     }
 }
@@ -1011,6 +1025,7 @@ mod tests {
                 width: Some(0.05),
                 height: Some(0.1),
                 radius: Some(0.025),
+                flat_angle_deg: None,
                 flaws: vec![],
             },
             mesh: MeshSpec { element_size: 1e-3 },
@@ -1340,6 +1355,19 @@ mod tests {
         let path = dir.path().join("no_such_dir").join("series.csv");
         let err = SeriesWriter::create(&path).expect_err("must fail");
         assert!(err.to_string().contains("no_such_dir"), "{err}");
+    }
+
+    #[test]
+    fn flattened_disc_factor_by_hand() {
+        assert_eq!(flattened_disc_factor(0.0), 1.0);
+        // 2 alpha = 20 deg: cos a = 0.984808, cos^3 a = 0.955112, sin a / a = 0.994931:
+        // 3.889963^2 / (8 * 1.979739) / 0.994931 = 15.131812 / 15.837912 / 0.994931
+        // = 0.960285
+        let k = flattened_disc_factor(10f64.to_radians());
+        assert!((k - 0.960285).abs() < 1e-5, "k = {k}");
+        // wider flats spread the load: k falls with the angle
+        let k30 = flattened_disc_factor(15f64.to_radians());
+        assert!(k30 < k && k30 > 0.9, "k(30 deg) = {k30}");
     }
 
     #[test]

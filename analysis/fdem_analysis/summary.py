@@ -97,14 +97,27 @@ def youngs_modulus(ds: xr.Dataset, peak: Peak | None = None) -> float | None:
     return secant_modulus(strain, stress, peak.stress)
 
 
+def flattened_disc_factor(alpha: float) -> float:
+    """Wang et al. (2004)'s ``k`` of a flattened disc of loading angle ``2 alpha`` [rad]
+    (1 for a full disc): ``(2 cos^3 a + cos a + sin a / a)^2 / (8 (cos a + sin a / a))
+    * a / sin a``, as the Rust ``run::flattened_disc_factor``."""
+    if not alpha > 0.0:
+        return 1.0
+    c, q = math.cos(alpha), math.sin(alpha) / alpha
+    return (2.0 * c * c * c + c + q) ** 2 / (8.0 * (c + q)) / q
+
+
 def tensile_strength(ds: xr.Dataset, peak: Peak | None = None) -> float | None:
-    """Brazilian tensile strength ``2 P / (pi D)`` for a disc (``D = 2 disc_radius_m``, ``P``
-    the axial force at the peak); ``None`` for other shapes."""
+    """Brazilian tensile strength ``k 2 P / (pi D)`` for a disc (``D = 2 disc_radius_m``,
+    ``P`` the axial force at the peak, ``k`` :func:`flattened_disc_factor` of the case's
+    ``geometry.flat_angle_deg``, 1 without flats); ``None`` for other shapes."""
     peak = peak or find_peak(ds)
     radius = attr_float(ds, "disc_radius_m")
     if peak is None or ds.attrs.get("shape") != "disc" or not radius > 0.0:
         return None
-    return 2.0 * peak.force / (math.pi * (2.0 * radius))
+    flat = attr_float(ds, "case.geometry.flat_angle_deg")
+    k = flattened_disc_factor(0.5 * math.radians(flat)) if flat is not None and flat > 0 else 1.0
+    return k * 2.0 * peak.force / (math.pi * (2.0 * radius))
 
 
 def _last_int(ds: xr.Dataset, name: str) -> int | None:

@@ -644,6 +644,25 @@ fn validate_names_the_key() {
 }
 
 #[test]
+fn flattened_disc_keys_are_checked() {
+    let mut disc = Case::load(&case_path("brazilian.toml")).expect("brazilian.toml loads");
+    disc.geometry.flat_angle_deg = Some(20.0);
+    disc.validate()
+        .expect("a 20 degree flattened disc is valid");
+    assert!(
+        (disc.geometry.specimen_height() - 2.0 * 0.0254 * 10f64.to_radians().cos()).abs() < 1e-15
+    );
+    disc.geometry.flat_angle_deg = Some(75.0);
+    let err = disc.validate().expect_err("flats over 60 degrees");
+    assert_eq!(err.key, "geometry.flat_angle_deg");
+    let mut rect = Case::from_toml_str(BASE, "base.toml").expect("base is valid");
+    rect.geometry.flat_angle_deg = Some(20.0);
+    let err = rect.validate().expect_err("flats on a rectangle");
+    assert_eq!(err.key, "geometry.flat_angle_deg");
+    assert!(err.to_string().contains("remove it"), "{err}");
+}
+
+#[test]
 fn fracture_energy_check_depends_on_element_size() {
     let case = Case::load(&case_path("ucs.toml")).expect("ucs.toml loads");
     // Mode II needs G_II > (2/3) c s_p = (4/3) h c^2 / p: 7.4 J/m2 at 1 mm, so 300 J/m2
