@@ -98,3 +98,11 @@ def test_few_fields_summary(few_fields_result: Path) -> None:
     for key in FLOATS:
         assert close(s[key], rust[key]), key
     assert s["broken_joints"] == rust["broken_joints"]
+
+
+def test_flattened_disc_factor_matches_the_hand_value() -> None:
+    from fdem_analysis.summary import flattened_disc_factor
+
+    assert flattened_disc_factor(0.0) == 1.0
+    # 2 alpha = 20 deg, by hand as in the Rust unit test run::flattened_disc_factor_by_hand
+    assert abs(flattened_disc_factor(math.radians(10.0)) - 0.960285) < 1e-5
