@@ -189,12 +189,22 @@ impl Domain {
                 let pi = std::f64::consts::PI;
                 let arc = pi - 2.0 * alpha;
                 let m = ((arc / (2.0 * pi / n as f64)).ceil() as usize).max(2);
+                // the flats' end points exactly at (+-R sin(alpha), +-R cos(alpha)), so that
+                // the points that split a flat are exactly collinear (a point one ulp off
+                // the line leaves a sliver between the hull and the outline that the
+                // refinement never finishes: h = 0.7 and 0.6 mm did not mesh)
+                let (sx, cy) = (r * alpha.sin(), r * alpha.cos());
                 let mut out = Vec::with_capacity(2 * m + 2);
-                for start in [-(0.5 * pi - alpha), 0.5 * pi + alpha] {
-                    for i in 0..=m {
+                for (start, ends) in [
+                    (-(0.5 * pi - alpha), [[sx, -cy], [sx, cy]]),
+                    (0.5 * pi + alpha, [[-sx, cy], [-sx, -cy]]),
+                ] {
+                    out.push(ends[0]);
+                    for i in 1..m {
                         let a = start + arc * i as f64 / m as f64;
                         out.push([r * a.cos(), r * a.sin()]);
                     }
+                    out.push(ends[1]);
                 }
                 out
             }
@@ -868,7 +878,9 @@ mod tests {
         let alpha = 0.5 * two_alpha.to_radians();
         let mut g = disc(r, vec![]);
         g.flat_angle_deg = Some(two_alpha);
-        for h in [2.5e-3, 1e-3] {
+        // 0.7 mm and 0.6 mm did not mesh while the flats' end points came from the sine and
+        // cosine of their angles (one ulp apart in y)
+        for h in [2.5e-3, 1e-3, 7e-4, 6e-4] {
             let m = mesh_geometry(&g, h).expect("mesh");
             let area = check(&m, h);
             // the circle less two circular segments of angle 2 alpha: r^2 (2a - sin 2a) / 2
