@@ -104,6 +104,100 @@ pub fn edge_potential_integral(l0: [f64; 3], l1: [f64; 3]) -> (f64, f64) {
     (i0, i1)
 }
 
+/// The part of the convex polygon `poly` on the left of the directed line `a -> b`
+/// (Sutherland-Hodgman), into `out`.
+fn clip_left(poly: &[[f64; 2]], a: [f64; 2], b: [f64; 2], out: &mut Vec<[f64; 2]>) {
+    out.clear();
+    let side = |p: [f64; 2]| (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+    for k in 0..poly.len() {
+        let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
+        let (sp, sq) = (side(p), side(q));
+        if sp >= 0.0 {
+            out.push(p);
+        }
+        if (sp >= 0.0) != (sq >= 0.0) {
+            let w = sp / (sp - sq);
+            out.push([p[0] + w * (q[0] - p[0]), p[1] + w * (q[1] - p[1])]);
+        }
+    }
+}
+
+/// Area and centroid of a polygon (counter-clockwise: positive area).
+fn area_centroid(poly: &[[f64; 2]]) -> (f64, [f64; 2]) {
+    let (mut a, mut cx, mut cy) = (0.0, 0.0, 0.0);
+    for k in 0..poly.len() {
+        let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
+        let cr = p[0] * q[1] - q[0] * p[1];
+        a += cr;
+        cx += (p[0] + q[0]) * cr;
+        cy += (p[1] + q[1]) * cr;
+    }
+    if a == 0.0 {
+        return (0.0, [0.0; 2]);
+    }
+    (0.5 * a, [cx / (3.0 * a), cy / (3.0 * a)])
+}
+
+/// `int phi_t dA` over the overlap of the contactor triangle `xc` with the target
+/// triangle `xt` [m2], `phi_t = 3 min(lambda)` the target's potential (1 at its centroid,
+/// 0 on its edges). The stored energy of one side of a contact is `p_c` times this: its
+/// force ([`contact_side`], `p_c` times the integral of `phi_t n` over the contactor's
+/// boundary inside the target) is minus its gradient for a rigid motion of the contactor.
+/// The target splits into the three triangles (centroid, edge), on each of which
+/// `phi_t = 3 lambda_k` (k the vertex opposite the edge) is linear, so the integral is
+/// exact: the area of the clipped overlap times `phi_t` at its centroid.
+pub fn overlap_potential(xc: &[[f64; 2]; 3], xt: &[[f64; 2]; 3]) -> f64 {
+    let Some(bt) = Barycentric::new(xt) else {
+        return 0.0;
+    };
+    let orient = |x: &[[f64; 2]; 3]| {
+        (x[1][0] - x[0][0]) * (x[2][1] - x[0][1]) - (x[2][0] - x[0][0]) * (x[1][1] - x[0][1])
+    };
+    // both counter-clockwise
+    let c = if orient(xc) >= 0.0 {
+        *xc
+    } else {
+        [xc[0], xc[2], xc[1]]
+    };
+    let t = if orient(xt) >= 0.0 {
+        *xt
+    } else {
+        [xt[0], xt[2], xt[1]]
+    };
+    let g = [
+        (t[0][0] + t[1][0] + t[2][0]) / 3.0,
+        (t[0][1] + t[1][1] + t[2][1]) / 3.0,
+    ];
+    let (mut a, mut b) = (Vec::with_capacity(9), Vec::with_capacity(9));
+    let mut total = 0.0;
+    for k in 0..3 {
+        // the sub-triangle (g, t[k+1], t[k+2]), counter-clockwise as t
+        let (p, q) = (t[(k + 1) % 3], t[(k + 2) % 3]);
+        a.clear();
+        a.extend_from_slice(&c);
+        clip_left(&a, g, p, &mut b);
+        clip_left(&b, p, q, &mut a);
+        clip_left(&a, q, g, &mut b);
+        if b.len() < 3 {
+            continue;
+        }
+        let (area, cen) = area_centroid(&b);
+        if area <= 0.0 {
+            continue;
+        }
+        let lam = bt.at(cen);
+        // lambda of the vertex t[k] of the ordered t, which is xt's vertex of the same
+        // position unless the order was flipped
+        let lk = if orient(xt) >= 0.0 {
+            lam[k]
+        } else {
+            lam[[0, 2, 1][k]]
+        };
+        total += area * 3.0 * lk.max(0.0);
+    }
+    total
+}
+
 /// Parameters of the contact law.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactLaw {
@@ -330,6 +424,77 @@ impl Grid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn overlap_potential_by_hand() {
+        let t = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        // a contactor covering the strip y < d of the target: by hand, int phi dA =
+        // int_0^d (1.5 y^2 + 3 y (1 - 3 y) + 1.5 y^2) dy = 1.5 d^2 - 2 d^3 (d <= 1/3)
+        for d in [0.01, 0.1, 0.3] {
+            let c = [[-3.0, d], [-3.0, -10.0], [10.0, d]];
+            let e = overlap_potential(&c, &t);
+            let hand = 1.5 * d * d - 2.0 * d * d * d;
+            assert!((e - hand).abs() < 1e-14, "d {d}: {e} vs {hand}");
+            // the orientation of either triangle does not matter
+            let cr = [c[0], c[2], c[1]];
+            let tr = [t[1], t[0], t[2]];
+            assert!((overlap_potential(&cr, &tr) - hand).abs() < 1e-14);
+        }
+        // a contactor holding the whole target: A / 3 (phi's mean over a triangle is 1/3)
+        let big = [[-5.0, -5.0], [10.0, -5.0], [-5.0, 10.0]];
+        assert!((overlap_potential(&big, &t) - 0.5 / 3.0).abs() < 1e-15);
+        // apart: zero
+        let far = [[2.0, 2.0], [3.0, 2.0], [2.0, 3.0]];
+        assert_eq!(overlap_potential(&far, &t), 0.0);
+    }
+
+    #[test]
+    fn contact_force_is_minus_the_gradient_of_the_overlap_potential() {
+        // a contactor moved rigidly, in small steps, into a fixed target and sideways:
+        // the work of the contact forces on it equals minus the change of
+        // p_c (int phi_t + int phi_c) over the overlap (both sides, as the solver's pair)
+        let law = ContactLaw {
+            penalty: 2.0,
+            tangential_stiffness: 0.0,
+            friction: 0.0,
+        };
+        let t = [[0.0, 0.0], [1.0, 0.0], [0.3, 0.9]];
+        let c0 = [[0.2, 0.05], [0.8, -0.5], [0.9, 0.3]];
+        let path = |s: f64| [0.05 * s, 0.12 * s];
+        let energy =
+            |c: &[[f64; 2]; 3]| law.penalty * (overlap_potential(c, &t) + overlap_potential(&t, c));
+        let at = |s: f64| {
+            let d = path(s);
+            c0.map(|p| [p[0] + d[0], p[1] + d[1]])
+        };
+        let zero = [[0.0; 2]; 3];
+        let n = 4000;
+        let mut work = 0.0;
+        for k in 0..n {
+            let sm = (k as f64 + 0.5) / n as f64;
+            let c = at(sm);
+            let bt = Barycentric::new(&t).expect("t");
+            let bc = Barycentric::new(&c).expect("c");
+            let mut tang = [0.0; 3];
+            let a = contact_side(&law, 1e-9, &c, &zero, &zero, &bt, &mut tang);
+            let b = contact_side(&law, 1e-9, &t, &zero, &zero, &bc, &mut tang);
+            // the force on the contactor: its own nodes in side a, the target's in side b
+            let mut f = [0.0; 2];
+            for i in 0..3 {
+                f[0] += a.forces[i][0] + b.forces[3 + i][0];
+                f[1] += a.forces[i][1] + b.forces[3 + i][1];
+            }
+            let d = [path(1.0)[0] / n as f64, path(1.0)[1] / n as f64];
+            work += f[0] * d[0] + f[1] * d[1];
+        }
+        let (e0, e1) = (energy(&at(0.0)), energy(&at(1.0)));
+        assert!(e1 > e0 && e0 > 0.0, "{e0} {e1}");
+        assert!(
+            (work + (e1 - e0)).abs() < 1e-6 * (e1 - e0),
+            "work {work} vs -dE {}",
+            -(e1 - e0)
+        );
+    }
 
     #[test]
     fn potential_integral_of_edge_through_centroid() {

@@ -1,5 +1,6 @@
 //! Energy bookkeeping and on-demand fields (computed at sample times, not every step).
 
+use crate::contact::overlap_potential;
 use crate::joint::joint_energy;
 use crate::model::Model;
 use crate::solver::Energies;
@@ -43,6 +44,13 @@ pub fn energies(model: &Model, st: &State) -> Energies {
     };
     let elastic_joints = chunked_sum(model.n_joints(), joint_el);
     let fracture = st.damage_released;
+    let pc = model.contact_law.penalty;
+    let contact_pairs = chunked_sum(st.contact_pairs.len(), |k| {
+        let [i, j] = st.contact_pairs[k].map(|t| t as usize);
+        let xi = [st.x[3 * i], st.x[3 * i + 1], st.x[3 * i + 2]];
+        let xj = [st.x[3 * j], st.x[3 * j + 1], st.x[3 * j + 2]];
+        pc * (overlap_potential(&xi, &xj) + overlap_potential(&xj, &xi))
+    });
     let mut platen_springs = 0.0;
     if st.platens_enabled {
         let y_top = model.y_top0 - st.platen_travel;
@@ -58,10 +66,12 @@ pub fn energies(model: &Model, st: &State) -> Energies {
         kinetic,
         elastic_triangles,
         elastic_joints,
-        contact: st.contact_work + platen_springs,
+        contact: contact_pairs + platen_springs,
         fracture,
         // what the joints absorbed that is neither stored nor released by damage
         joint_coupling: st.joint_work_total - elastic_joints - fracture,
+        // what the contact forces absorbed that their potential does not hold
+        contact_residual: st.contact_work - contact_pairs,
         friction: st.friction_energy,
         damping: st.damping_energy,
     }

@@ -1013,7 +1013,7 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
 
     // --- series
     let sc: &[usize] = &[1024];
-    let series: [(&str, Kind, &str, &str); 23] = [
+    let series: [(&str, Kind, &str, &str); 24] = [
         (
             "series_time",
             Kind::F64,
@@ -1127,6 +1127,12 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
             Kind::F64,
             "J m-1",
             "work of the joints neither stored nor released by damage (Mohr-Coulomb coupling, time integration)",
+        ),
+        (
+            "contact_residual_energy",
+            Kind::F64,
+            "J m-1",
+            "normal work of the contact forces not stored in the contact potential (Munjiza's force is its gradient for rigid motions only; time integration)",
         ),
         (
             "friction_energy",
@@ -1457,7 +1463,7 @@ fn write_batch(
     let n = rows.len();
     if n > 0 {
         let r = first..first + n;
-        let f64s: [(&str, RowF64); 17] = [
+        let f64s: [(&str, RowF64); 18] = [
             ("series_time", |r| r.time),
             ("platen_displacement", |r| r.platen_displacement),
             ("platen_velocity", |r| r.platen_velocity),
@@ -1472,6 +1478,7 @@ fn write_batch(
             ("elastic_energy", |r| r.elastic),
             ("fracture_energy", |r| r.fracture),
             ("joint_coupling_energy", |r| r.joint_coupling),
+            ("contact_residual_energy", |r| r.contact_residual),
             ("friction_energy", |r| r.friction),
             ("damping_energy", |r| r.damping),
             ("external_work", |r| r.external_work),

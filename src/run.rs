@@ -46,10 +46,11 @@ axial_stress_pa,axial_strain,broken_tensile,broken_shear,broken_mixed,damaged_jo
 kinetic_energy_j_per_m,elastic_energy_j_per_m,fracture_energy_j_per_m,\
 friction_energy_j_per_m,damping_energy_j_per_m,external_work_j_per_m,\
 crack_length_tensile_m,crack_length_shear_m,crack_length_mixed_m,fragments,\
-platen_velocity_m_per_s,platen_friction,steps,joint_coupling_energy_j_per_m";
+platen_velocity_m_per_s,platen_friction,steps,joint_coupling_energy_j_per_m,\
+contact_residual_energy_j_per_m";
 
 /// Columns of `series.csv`.
-pub const SERIES_COLUMNS: usize = 23;
+pub const SERIES_COLUMNS: usize = 24;
 
 /// Errors of the run driver.
 #[derive(Debug, thiserror::Error)]
@@ -167,6 +168,9 @@ pub struct SeriesRow {
     /// the joints' work neither stored nor released by damage: the Mohr-Coulomb
     /// coupling and time integration (`Energies::joint_coupling`) [J m-1]
     pub joint_coupling: f64,
+    /// the contact forces' normal work not stored in their potential
+    /// (`Energies::contact_residual`) [J m-1]
+    pub contact_residual: f64,
     /// dissipated by friction [J m-1]
     pub friction: f64,
     /// dissipated by damping [J m-1]
@@ -202,6 +206,7 @@ impl SeriesRow {
             elastic: en.elastic_triangles + en.elastic_joints + en.contact,
             fracture: en.fracture,
             joint_coupling: en.joint_coupling,
+            contact_residual: en.contact_residual,
             friction: en.friction,
             damping: en.damping,
             external_work: en.external_work,
@@ -318,8 +323,16 @@ pub struct Summary {
     pub peak_time_s: f64,
     /// secant modulus between 20 % and 50 % of the peak on the pre-peak branch [Pa]
     pub youngs_modulus_pa: Option<f64>,
-    /// Brazilian tensile strength 2 P / (pi D) (discs only) [Pa]
+    /// Brazilian tensile strength 2 P / (pi D) (k 2 P / (pi D) for a flattened disc) at
+    /// the peak force P (discs only) [Pa]
     pub tensile_strength_pa: Option<f64>,
+    /// the crack initiation ([`find_initiation`]: the first 1 % load drop after a joint
+    /// broke): its axial stress [Pa], time [s] and, for a disc, the tensile strength at
+    /// its force [Pa] (the flattened disc's strength, Wang et al. 2004); null without
+    /// such a drop
+    pub initiation_axial_stress_pa: Option<f64>,
+    pub initiation_time_s: Option<f64>,
+    pub initiation_tensile_strength_pa: Option<f64>,
     pub broken_joints: BrokenCounts,
     pub damaged_joints: usize,
     /// relative energy balance error at the end [1]
@@ -347,6 +360,42 @@ pub struct Summary {
     pub triangle_steps_per_second: f64,
     pub threads: usize,
     pub mesh: MeshStats,
+}
+
+/// A load drop of this fraction of the running maximum, after the first broken joint,
+/// marks the crack initiation ([`find_initiation`]).
+pub const INITIATION_DROP: f64 = 0.01;
+
+/// The crack initiation of a series, as a laboratory reads it off the load record: the
+/// first local maximum of the axial stress that is followed by a drop of at least
+/// [`INITIATION_DROP`] of it, counted from the first row with a broken joint on (drops
+/// before any joint breaks are the loading's own oscillations). The returned point is the
+/// running maximum at that drop (Wang et al. 2004's critical load of the flattened
+/// Brazilian disc). `None` if no such drop happens.
+pub fn find_initiation(series: &[SeriesRow]) -> Option<Peak> {
+    let mut best: Option<Peak> = None;
+    let mut broken = false;
+    for (index, r) in series.iter().enumerate() {
+        if r.axial_stress.is_nan() {
+            continue;
+        }
+        broken |= r.broken_total() > 0;
+        if let Some(p) = best {
+            if broken && p.stress > 0.0 && r.axial_stress < (1.0 - INITIATION_DROP) * p.stress {
+                return Some(p);
+            }
+        }
+        if best.is_none_or(|p| r.axial_stress > p.stress) {
+            best = Some(Peak {
+                index,
+                stress: r.axial_stress,
+                strain: r.axial_strain,
+                time: r.time,
+                force: r.axial_force,
+            });
+        }
+    }
+    None
 }
 
 /// The peak (largest axial stress, first occurrence) of a series; `None` if empty or if a
@@ -602,6 +651,7 @@ pub struct SummaryInputs<'a> {
 /// Reduce a series to its summary.
 pub fn summarize(series: &[SeriesRow], inp: &SummaryInputs<'_>) -> Summary {
     let peak = find_peak(series);
+    let initiation = find_initiation(series);
     let last = series.last().copied().unwrap_or_default();
     let tsps = if inp.wall_time_s > 0.0 {
         inp.model.triangles as f64 * inp.steps as f64 / inp.wall_time_s
@@ -616,6 +666,10 @@ pub fn summarize(series: &[SeriesRow], inp: &SummaryInputs<'_>) -> Summary {
         peak_time_s: peak.map_or(0.0, |p| p.time),
         youngs_modulus_pa: series_modulus(series),
         tensile_strength_pa: peak.and_then(|p| case_tensile_strength(inp.case, p.force)),
+        initiation_axial_stress_pa: initiation.map(|p| p.stress),
+        initiation_time_s: initiation.map(|p| p.time),
+        initiation_tensile_strength_pa: initiation
+            .and_then(|p| case_tensile_strength(inp.case, p.force)),
         broken_joints: BrokenCounts {
             tensile: last.broken_tensile,
             shear: last.broken_shear,
@@ -866,6 +920,7 @@ fn row_to_csv(r: &SeriesRow) -> String {
         fmt_f64(r.platen_friction),
         r.steps.to_string(),
         fmt_f64(r.joint_coupling),
+        fmt_f64(r.contact_residual),
     ]
     .join(",")
 }
@@ -979,6 +1034,7 @@ pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
                 .parse::<u64>()
                 .map_err(|e| perr(n, format!("field 22: {e}")))?,
             joint_coupling: f(22)?,
+            contact_residual: f(23)?,
         });
     }
     Ok(rows)
@@ -1128,6 +1184,32 @@ mod tests {
         assert_eq!(p.index, 1);
         assert_eq!(p.strain, 1.0);
         assert_eq!(p.force, 5.0 * 0.05);
+    }
+
+    #[test]
+    fn initiation_is_the_first_drop_after_a_break() {
+        // a 2 % dip at 4 MPa before any joint broke does not count; the first break at
+        // 8 MPa; 10 -> 9.95 (0.5 %) is no drop; 10.0 -> 9.89 (1.1 %) is: initiation at 10
+        // MPa (index 5), though the global peak (12 MPa) comes later
+        let s = [
+            row(0.0, 0.0),
+            row(1.0, 4e6),
+            row(2.0, 3.92e6),
+            broken(row(3.0, 8e6), 1),
+            broken(row(4.0, 9.95e6), 2),
+            broken(row(5.0, 10e6), 3),
+            broken(row(6.0, 9.95e6), 3),
+            broken(row(7.0, 9.89e6), 5),
+            broken(row(8.0, 12e6), 9),
+            broken(row(9.0, 3e6), 40),
+        ];
+        let p = find_initiation(&s).expect("initiation");
+        assert_eq!((p.index, p.stress, p.time), (5, 10e6, 5.0));
+        assert_eq!(find_peak(&s).expect("peak").index, 8);
+        // no break: no initiation, however large the drop; a break but no drop: none
+        let unbroken: Vec<SeriesRow> = s.iter().map(|r| broken(*r, 0)).collect();
+        assert!(find_initiation(&unbroken).is_none());
+        assert!(find_initiation(&s[..7]).is_none());
     }
 
     #[test]
@@ -1315,6 +1397,7 @@ mod tests {
                     elastic: 7.0 / 9.0 * x,
                     fracture: 1e300,
                     joint_coupling: -2.5e-7 * x,
+                    contact_residual: 3.5e-9 * x,
                     friction: f64::MIN_POSITIVE,
                     damping: 0.0,
                     external_work: -0.0,

@@ -81,7 +81,9 @@ pub struct Energies {
     pub elastic_triangles: f64,
     /// recoverable energy stored in intact joints
     pub elastic_joints: f64,
-    /// net work of the contact and platen normal penalties (stored in the penalty springs)
+    /// stored in the contact and platen normal penalties: Munjiza's potential of every
+    /// overlapping pair, `p_c` times the integral of both triangles' potentials over their
+    /// overlap (`contact::overlap_potential`), plus the platen springs; never negative
     pub contact: f64,
     /// released by joint damage: softening and breakage (never negative; zero until a
     /// joint softens)
@@ -92,6 +94,12 @@ pub struct Energies {
     /// power; either sign
     #[serde(default)]
     pub joint_coupling: f64,
+    /// the rest of the contact forces' normal work: absorbed, not stored in the contact
+    /// potential. Munjiza's distributed-potential force is the potential's gradient for
+    /// rigid motions only (the target's reaction acts at material points of a deforming
+    /// triangle), plus the time integration of the contact power; either sign
+    #[serde(default)]
+    pub contact_residual: f64,
     /// dissipated by friction (rock-rock and platen)
     pub friction: f64,
     /// dissipated by viscous and mass damping
@@ -105,8 +113,12 @@ impl Energies {
     }
     /// |W_ext - (stored + dissipated)| / max(W_ext, stored + dissipated, tiny) [1]
     pub fn balance_error(&self) -> f64 {
-        let rhs =
-            self.stored() + self.fracture + self.joint_coupling + self.friction + self.damping;
+        let rhs = self.stored()
+            + self.fracture
+            + self.joint_coupling
+            + self.contact_residual
+            + self.friction
+            + self.damping;
         let scale = self.external_work.abs().max(rhs.abs()).max(1e-300);
         (self.external_work - rhs).abs() / scale
     }

@@ -110,6 +110,40 @@ def make_parser() -> argparse.ArgumentParser:
     pp.add_argument("--publish", type=Path, default=None,
                     help="also copy REPORT.md, its figures and tables into this folder "
                          "(e.g. docs/paper)")
+    cv = sub.add_parser("convergence", help="mesh convergence of the Brazilian, UCS and "
+                                            "45-degree flaw tests (docs/convergence.md)")
+    _cluster_options(cv)
+    cv.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    cv.add_argument("--cases", type=Path, default=None,
+                    help="the cases folder [default: the repository's cases/]")
+    cv.add_argument("--publish", type=Path, default=None,
+                    help="also copy convergence.md, .json and .png into this folder "
+                         "(e.g. docs/convergence)")
+    ca = sub.add_parser("calibrate", help="fit f_t on the Brazilian disc, then G_II on the "
+                                          "UCS test, to the experiment (cases/README.md)")
+    ca.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    ca.add_argument("--cases", type=Path, default=None,
+                    help="the cases folder [default: the repository's cases/]")
+    ca.add_argument("--element-size", type=float, default=None, metavar="H",
+                    help="element size of every run [m] [default: the cases' own]")
+    ca.add_argument("--threads", type=int, default=None, metavar="T",
+                    help="threads of each fdem run [default: all cores]")
+    ca.add_argument("--brazilian-target", type=float, default=9.2e6, metavar="PA",
+                    help="measured Brazilian tensile strength [Pa] [default: 9.2e6]")
+    ca.add_argument("--ucs-target", type=float, default=209e6, metavar="PA",
+                    help="measured UCS [Pa] [default: 209e6]")
+    ca.add_argument("--brazilian-tolerance", type=float, default=0.01, metavar="REL",
+                    help="stop the Brazilian search within this relative error "
+                         "[default: 0.01]")
+    ca.add_argument("--ucs-tolerance", type=float, default=0.02, metavar="REL",
+                    help="stop the UCS search within this relative error [default: 0.02]")
+    ca.add_argument("--max-runs", type=int, default=6, metavar="N",
+                    help="runs per stage at most [default: 6]")
+    ca.add_argument("--start-tensile-strength", type=float, default=None, metavar="PA",
+                    help="f_t of the first Brazilian run [default: the case's]")
+    ca.add_argument("--fdem", default=None, metavar="PATH",
+                    help="the fdem binary [default: $FDEM_BIN, else target/release/fdem "
+                         "of this repository, else fdem on PATH]")
     return p
 
 
@@ -175,6 +209,10 @@ def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -
             return run_sweep_command(sweep, args.out, _cluster(args), args.fdem,
                                      args.element_size, report=not args.no_report,
                                      dpi=args.dpi)
+        if args.command == "convergence":
+            from . import convergence
+
+            return convergence.main(args, _cluster(args))
         return paper.main(args, _cluster(args))
     except SweepError as e:
         print(f"fdem_analysis: error: {e}", file=sys.stderr)
@@ -182,6 +220,29 @@ def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -
     except KeyboardInterrupt:
         print("\nfdem_analysis: interrupted; the finished runs are kept: the same command "
               "finishes the rest", file=sys.stderr)
+        return 130
+
+
+def _calibrate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    from . import calibrate
+
+    for name in ("brazilian_target", "ucs_target", "brazilian_tolerance", "ucs_tolerance",
+                 "element_size", "start_tensile_strength"):
+        v = getattr(args, name)
+        if v is not None and not (math.isfinite(v) and v > 0):
+            parser.error(f"--{name.replace('_', '-')} must be positive, got {v}")
+    if args.threads is not None and args.threads < 1:
+        parser.error(f"--threads must be >= 1, got {args.threads}")
+    if args.max_runs < 1:
+        parser.error(f"--max-runs must be >= 1, got {args.max_runs}")
+    try:
+        return calibrate.main(args)
+    except SweepError as e:
+        print(f"fdem_analysis: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("\nfdem_analysis: interrupted; the finished runs are kept: the same command "
+              "goes on from them", file=sys.stderr)
         return 130
 
 
@@ -247,8 +308,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = make_parser()
     args = parser.parse_args(argv)
-    if args.command in ("sweep", "report-sweep", "paper"):
+    if args.command in ("sweep", "report-sweep", "paper", "convergence"):
         return _sweep_commands(parser, args)
+    if args.command == "calibrate":
+        return _calibrate(parser, args)
     paths = [args.result] if args.command == "report" else list(args.results)
     if args.command == "compare" and args.labels is not None and len(args.labels) != len(paths):
         parser.error(f"--labels: {len(args.labels)} labels for {len(paths)} files")

@@ -421,6 +421,9 @@ _ENERGIES = (
 )
 # in files since the joint-coupling split (older files fold it into "fracture")
 _COUPLING = ("joint_coupling_energy", "joint coupling (Mohr-Coulomb)", "#e377c2")
+# in files since the contact potential split (older files hold the contacts' work in
+# "elastic")
+_RESIDUAL = ("contact_residual_energy", "contact residual (non-conservative)", "#17becf")
 
 
 def energies(ds: xr.Dataset) -> Figure:
@@ -428,7 +431,7 @@ def energies(ds: xr.Dataset) -> Figure:
     [J m-1] and their sum."""
     names = [n for n, _, _ in _ENERGIES]
     require(ds, *names, what="the energy plot")
-    terms = _ENERGIES + ((_COUPLING,) if has(ds, _COUPLING[0]) else ())
+    terms = _ENERGIES + tuple(t for t in (_COUPLING, _RESIDUAL) if has(ds, t[0]))
     names = [n for n, _, _ in terms]
     t = _series(ds, "series_time") * 1e3
     fig = Figure(figsize=(7.5, 5), layout="constrained")

@@ -47,6 +47,37 @@ def find_peak(ds: xr.Dataset) -> Peak | None:
     )
 
 
+#: A load drop of this fraction of the running maximum, after the first broken joint,
+#: marks the crack initiation (:func:`find_initiation`), as the Rust ``INITIATION_DROP``.
+INITIATION_DROP = 0.01
+
+
+def find_initiation(ds: xr.Dataset) -> Peak | None:
+    """The crack initiation, as the Rust ``run::find_initiation``: the running maximum of
+    ``axial_stress`` at the first sample that falls below ``(1 - INITIATION_DROP)`` of it,
+    counted from the first sample with a broken joint on; ``None`` without such a drop."""
+    stress = np.asarray(ds["axial_stress"].values, dtype=float)
+    broken = np.zeros(len(stress), dtype=np.int64)
+    for name in ("broken_tensile", "broken_shear", "broken_mixed"):
+        if has(ds, name):
+            broken = broken + np.asarray(ds[name].values, dtype=np.int64)
+    best: int | None = None
+    seen_break = False
+    for i, s in enumerate(stress):
+        if math.isnan(s):
+            continue
+        seen_break = seen_break or bool(broken[i] > 0)
+        if (best is not None and seen_break and stress[best] > 0.0
+                and s < (1.0 - INITIATION_DROP) * stress[best]):
+            return Peak(index=best, stress=float(stress[best]),
+                        strain=_value(ds, "axial_strain", best),
+                        time=float(ds["series_time"].values[best]),
+                        force=_value(ds, "axial_force", best))
+        if best is None or s > stress[best]:
+            best = i
+    return None
+
+
 def _value(ds: xr.Dataset, name: str, i: int) -> float:
     return float(ds[name].values[i]) if has(ds, name) else math.nan
 
@@ -135,15 +166,19 @@ def _last_float(ds: xr.Dataset, name: str) -> float | None:
 def energy_balance_error(energies: dict[str, float | None]) -> float | None:
     """``|W_ext - (stored + dissipated)| / max(|W_ext|, |stored + dissipated|, 1e-300)``
     from the series energies (``stored`` = kinetic + elastic; ``joint_coupling``, the
-    joints' work neither stored nor released by damage, counts as 0 in files that predate
-    it)."""
+    joints' work neither stored nor released by damage, and ``contact_residual``, the
+    contacts' work not stored in their potential, count as 0 in files that predate
+    them)."""
     keys = ("external_work", "kinetic", "elastic", "fracture", "friction", "damping")
     vals = [energies.get(k) for k in keys]
     if any(v is None for v in vals):
         return None
     w, kin, el, fr, fric, damp = (float(v) for v in vals)  # type: ignore[arg-type]
-    coupling = energies.get("joint_coupling")
-    rhs = kin + el + fr + fric + damp + (float(coupling) if coupling is not None else 0.0)
+    extra = 0.0
+    for key in ("joint_coupling", "contact_residual"):
+        v = energies.get(key)
+        extra += float(v) if v is not None else 0.0
+    rhs = kin + el + fr + fric + damp + extra
     scale = max(abs(w), abs(rhs), 1e-300)
     return abs(w - rhs) / scale
 
@@ -154,7 +189,8 @@ def summary(ds: xr.Dataset) -> dict[str, Any]:
 
     Same as Rust: ``case``, ``stop_reason`` (``None`` for a killed run's file),
     ``peak_axial_stress_pa``, ``axial_strain_at_peak``, ``peak_time_s`` (0 without a
-    peak), ``youngs_modulus_pa``, ``tensile_strength_pa``, ``broken_joints``,
+    peak), ``youngs_modulus_pa``, ``tensile_strength_pa``, ``initiation_axial_stress_pa``,
+    ``initiation_time_s``, ``initiation_tensile_strength_pa``, ``broken_joints``,
     ``damaged_joints``, ``end_time_s``, ``triangles``, ``joints``, ``dt_s``,
     ``element_size_m``, ``steps`` (from ``series_steps``), ``energy_balance_error``.
     Different: ``energies`` holds the series' energies at the last sample (``elastic`` is
@@ -163,6 +199,7 @@ def summary(ds: xr.Dataset) -> dict[str, Any]:
     ``flaw_count``, ``flaw_angle_deg``.
     """
     peak = find_peak(ds)
+    initiation = find_initiation(ds)
     n_series = int(ds.sizes.get("series_time", 0))
     times = np.asarray(ds["series_time"].values, dtype=float)
     energies = {
@@ -170,6 +207,7 @@ def summary(ds: xr.Dataset) -> dict[str, Any]:
         "elastic": _last_float(ds, "elastic_energy"),
         "fracture": _last_float(ds, "fracture_energy"),
         "joint_coupling": _last_float(ds, "joint_coupling_energy"),
+        "contact_residual": _last_float(ds, "contact_residual_energy"),
         "friction": _last_float(ds, "friction_energy"),
         "damping": _last_float(ds, "damping_energy"),
         "external_work": _last_float(ds, "external_work"),
@@ -188,6 +226,10 @@ def summary(ds: xr.Dataset) -> dict[str, Any]:
         "peak_time_s": peak.time if peak else 0.0,
         "youngs_modulus_pa": youngs_modulus(ds, peak),
         "tensile_strength_pa": tensile_strength(ds, peak),
+        "initiation_axial_stress_pa": initiation.stress if initiation else None,
+        "initiation_time_s": initiation.time if initiation else None,
+        "initiation_tensile_strength_pa": (tensile_strength(ds, initiation)
+                                           if initiation else None),
         "broken_joints": {
             "tensile": _last_int(ds, "broken_tensile") or 0,
             "shear": _last_int(ds, "broken_shear") or 0,

@@ -672,12 +672,15 @@ def run_sweeps(
     element_size: float | None = None,
     stream: Any = None,
     on_record: Callable[[dict[str, Any]], None] | None = None,
+    priority: Callable[[RunSpec], float] | None = None,
 ) -> list[dict[str, Any]]:
     """Run every run of every ``(sweep, folder)`` on one cluster and return their records
     (in the order of the sweeps and their points).
 
     Runs already finished in their folders are not submitted. Records of failed runs have
     ``status = "failed"`` and an ``error``; nothing raised by one run stops the others.
+    ``priority`` (a run's expected cost, say) orders the submission: the largest first, so
+    that the longest runs do not come last on an otherwise idle cluster.
     """
     binary = binary or default_binary()
     specs: list[RunSpec] = []
@@ -740,10 +743,12 @@ def run_sweeps(
     client.subscribe_topic(START_TOPIC, on_start)
     try:
         futures = {}
-        for s in pending:
+        if priority is not None:
+            pending.sort(key=priority, reverse=True)
+        for rank, s in enumerate(pending):
             f = client.submit(run_one, _task_spec(s, binary, opts.threads_per_run),
                               key=f"fdem-run-{s.label}-{_case_digest(s.case_text)[:12]}",
-                              pure=False, retries=opts.retries)
+                              pure=False, retries=opts.retries, priority=len(pending) - rank)
             futures[f.key] = (f, s)
         by_key = {k: s for k, (_, s) in futures.items()}
         ac = as_completed([f for f, _ in futures.values()], with_results=False)

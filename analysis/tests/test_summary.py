@@ -10,9 +10,11 @@ from pathlib import Path
 import numpy as np
 
 from fdem_analysis import open_result, rust_summary, summary
+from fdem_analysis.summary import flattened_disc_factor
 
 FLOATS = ("peak_axial_stress_pa", "axial_strain_at_peak", "peak_time_s", "youngs_modulus_pa",
-          "tensile_strength_pa", "end_time_s", "dt_s", "element_size_m")
+          "tensile_strength_pa", "initiation_axial_stress_pa", "initiation_time_s",
+          "initiation_tensile_strength_pa", "end_time_s", "dt_s", "element_size_m")
 COUNTS = ("damaged_joints", "triangles", "joints", "steps")
 
 
@@ -35,7 +37,8 @@ def test_summary_equals_rust(run_dir: Path) -> None:
     assert s["case"] == rust["case"]
     assert s["stop_reason"] == rust["stop_reason"]
     e, re = s["energies"], rust["energies"]
-    for key in ("kinetic", "fracture", "joint_coupling", "friction", "damping", "external_work"):
+    for key in ("kinetic", "fracture", "joint_coupling", "contact_residual", "friction",
+                "damping", "external_work"):
         assert close(e[key], re[key]), key
     assert close(e["elastic"], re["elastic_triangles"] + re["elastic_joints"] + re["contact"])
     assert close(s["energy_balance_error"], rust["energy_balance_error"], rel=1e-6)
@@ -51,7 +54,13 @@ def test_disc_has_tensile_strength_only(run_dirs: dict[str, Path]) -> None:
         r = 0.0254
         assert ds.attrs["disc_radius_m"] == r
         force = s["peak_axial_force_n_per_m"]
-        assert close(s["tensile_strength_pa"], 2 * force / (math.pi * 2 * r))
+        # the shipped disc is flattened (2 alpha = 20 deg): Wang et al.'s k = 0.9603
+        k = flattened_disc_factor(math.radians(10.0))
+        assert ds.attrs["case.geometry.flat_angle_deg"] == 20.0
+        assert close(s["tensile_strength_pa"], k * 2 * force / (math.pi * 2 * r))
+        # crack initiation: at or before the peak, with its own k 2 P_c / (pi D)
+        assert s["initiation_time_s"] is not None and s["initiation_time_s"] <= s["peak_time_s"]
+        assert s["initiation_tensile_strength_pa"] <= s["tensile_strength_pa"]
         # the seed's coarse-mesh range (cases/README.md: 11.3 MPa at h = 2.5 mm)
         assert 5e6 < s["tensile_strength_pa"] < 20e6
 

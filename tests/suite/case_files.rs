@@ -131,7 +131,12 @@ fn shipped_cases_load_and_validate() {
 
     let bd = Case::load(&case_path("brazilian.toml")).expect("brazilian.toml loads");
     assert_eq!(bd.geometry.outline(), Outline::Disc { radius: 0.0254 });
-    assert_eq!(bd.geometry.specimen_height(), 2.0 * 0.0254);
+    // the flattened disc (Wang et al. 2004), 2 alpha = 20 deg: height 2 R cos(alpha)
+    assert_eq!(bd.geometry.flat_angle_deg, Some(20.0));
+    assert!(
+        (bd.geometry.specimen_height() - 2.0 * 0.0254 * 10f64.to_radians().cos()).abs() < 1e-15
+    );
+    assert_eq!(bd.loading.stop.end_axial_strain, Some(0.002));
     assert_eq!(bd.material, ucs.material, "both cases use the same rock");
 }
 

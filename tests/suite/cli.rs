@@ -9,7 +9,7 @@ use serde_json::Value;
 const FDEM: &str = env!("CARGO_BIN_EXE_fdem");
 
 /// The documented columns of `series.csv` (README.md).
-const COLUMNS: [&str; 23] = [
+const COLUMNS: [&str; 24] = [
     "time_s",
     "platen_displacement_m",
     "axial_force_n_per_m",
@@ -33,6 +33,7 @@ const COLUMNS: [&str; 23] = [
     "platen_friction",
     "steps",
     "joint_coupling_energy_j_per_m",
+    "contact_residual_energy_j_per_m",
 ];
 
 fn root() -> &'static Path {

@@ -10,7 +10,8 @@ use fdem::case::Case;
 use fdem::run::{self, RunOptions, RunOutcome, StopReason};
 use fdem::{Solver, SolverError};
 
-/// Tensile strength of the granite (cases/*.toml, Table 1 of the seed paper) [Pa].
+/// Measured (Brazilian) tensile strength of the granite (Table 1 of the seed paper), the
+/// target of the calibrated cases [Pa].
 const F_T: f64 = 9.2e6;
 
 fn case_path(name: &str) -> PathBuf {
@@ -141,49 +142,58 @@ fn brazilian_disc_splits_along_loaded_diameter_in_tension() {
     );
 }
 
-/// The Brazilian strength 2P/(pi D) of the coarse disc (h = 2.5 mm).
+/// The Brazilian strength of the coarse flattened disc (h = 2.5 mm): the tensile strength
+/// at crack initiation, `k 2 P_c / (pi D)` (Wang et al. 2004), and the peak's.
 ///
-/// G_I is calibrated at the seed's h = 1 mm (next test). At 2.5 mm the cohesive zone
-/// (E G_I / f_t^2 = 16 mm) spans only a few elements and the disc is stronger: measured
-/// 11.3 MPa, +23 % on f_t = 9.2 MPa. Bound: above f_t and within 25 %.
+/// The material is calibrated at the seed's h = 1 mm (next test). At 2.5 mm the cohesive
+/// zone spans only a few elements: cases/README.md gives the mesh convergence. Bound:
+/// within 25 % of the measured 9.2 MPa, and the initiation no later than the peak.
 #[test]
 fn brazilian_tensile_strength_coarse() {
     let (_, out, _) = brazilian_run();
-    let ft = out
-        .summary
-        .tensile_strength_pa
-        .expect("disc tensile strength");
-    eprintln!("brazilian h = 2.5 mm: 2P/(pi D) = {:.3} MPa", ft * 1e-6);
+    let s = &out.summary;
+    let ft = s
+        .initiation_tensile_strength_pa
+        .expect("a crack initiation");
+    let peak = s.tensile_strength_pa.expect("disc tensile strength");
+    eprintln!(
+        "brazilian h = 2.5 mm: k 2P_c/(pi D) = {:.3} MPa at initiation, {:.3} MPa at the peak",
+        ft * 1e-6,
+        peak * 1e-6
+    );
+    assert!(ft <= peak);
     assert!(
-        ft > F_T && ft <= 1.25 * F_T,
-        "Brazilian tensile strength {:.3} MPa not in (9.2, 11.5] MPa",
+        (ft - F_T).abs() <= 0.25 * F_T,
+        "Brazilian tensile strength {:.3} MPa not within 25 % of 9.2 MPa",
         ft * 1e-6
     );
 }
 
-/// At the seed's h = 1 mm the Brazilian strength 2P/(pi D) is within 15 % of the measured
-/// f_t = 9.2 MPa (measured 9.81 MPa; the seed simulated 9.9 MPa). About 50 s on 2 cores.
+/// At the seed's h = 1 mm the flattened disc's tensile strength at crack initiation is
+/// the measured 9.2 MPa within 3 %: the calibration (`python -m fdem_analysis
+/// calibrate`, cases/README.md) measured 9.246 MPa with the shipped parameters. The run
+/// ends at 0.1 % strain, past the initiation (0.07 %).
 #[test]
-fn brazilian_tensile_strength_1mm_within_15_percent() {
-    let case = load("brazilian.toml");
+fn brazilian_tensile_strength_1mm_calibrated() {
+    let mut case = load("brazilian.toml");
+    case.loading.stop.end_axial_strain = Some(0.001);
     let (_, out, _) = run_case(&case, 1e-3);
-    let ft = out
-        .summary
-        .tensile_strength_pa
-        .expect("disc tensile strength");
+    let s = &out.summary;
+    let ft = s
+        .initiation_tensile_strength_pa
+        .expect("a crack initiation");
     eprintln!(
-        "brazilian h = 1 mm: 2P/(pi D) = {:.3} MPa, broken {:?}",
+        "brazilian h = 1 mm: k 2P_c/(pi D) = {:.3} MPa at initiation, broken {:?}",
         ft * 1e-6,
-        out.summary.broken_joints
+        s.broken_joints
     );
-    assert_eq!(out.reason, StopReason::PostPeak, "the disc must fail");
     assert!(
-        (ft - F_T).abs() <= 0.15 * F_T,
-        "Brazilian tensile strength {:.3} MPa not within 15 % of 9.2 MPa",
+        (ft - F_T).abs() <= 0.03 * F_T,
+        "Brazilian tensile strength {:.3} MPa not within 3 % of 9.2 MPa",
         ft * 1e-6
     );
     assert!(
-        out.summary.broken_joints.tensile > out.summary.broken_joints.shear,
+        s.broken_joints.tensile > s.broken_joints.shear,
         "the disc splits in tension"
     );
 }
@@ -270,7 +280,13 @@ fn ucs_energy_balance_before_peak() {
         .expect("peak sample in the series");
     // the rows carry the energies: W_ext vs stored + dissipated
     let err = |r: &run::SeriesRow| {
-        let rhs = r.kinetic + r.elastic + r.fracture + r.friction + r.damping;
+        let rhs = r.kinetic
+            + r.elastic
+            + r.fracture
+            + r.joint_coupling
+            + r.contact_residual
+            + r.friction
+            + r.damping;
         let scale = r.external_work.abs().max(rhs.abs()).max(1e-300);
         (r.external_work - rhs).abs() / scale
     };
@@ -295,6 +311,72 @@ fn ucs_energy_balance_before_peak() {
         "worst pre-peak energy balance error {worst:e}"
     );
     assert!(s.energy_balance_error.is_finite());
+}
+
+/// Through failure (the run goes on to its post-peak stop, fragments in contact): the
+/// contact energy, now the potential of the overlapping pairs, is never negative, the
+/// balance with every term (the joint coupling and the contacts' residual work included)
+/// stays below 1e-3 of the external work, and the residual is what the integrated contact
+/// work leaves beyond the potential, recomputed here from the state.
+#[test]
+fn ucs_contact_energy_and_balance_through_failure() {
+    let (solver, out, _) = ucs_run();
+    let peak = out.summary.peak_axial_stress_pa;
+    let last = out.series.last().expect("rows");
+    assert!(last.axial_stress < 0.6 * peak, "the run got past the peak");
+    let e = solver.energies();
+    assert!(e.contact >= 0.0, "contact energy {:e}", e.contact);
+    let hand = solver.state().contact_work - e.contact + {
+        // the platen springs are part of `contact` but not of `contact_work`
+        let m = solver.model();
+        let st = solver.state();
+        let y_top = m.y_top0 - st.platen_travel;
+        m.platen_nodes
+            .iter()
+            .enumerate()
+            .map(|(i, &n)| {
+                let y = st.x[n as usize][1];
+                let d = (y - y_top).max(0.0) + (m.y_bottom0 - y).max(0.0);
+                0.5 * m.platen_stiffness[i] * d * d
+            })
+            .sum::<f64>()
+    };
+    assert!(
+        (e.contact_residual - hand).abs() <= 1e-9 * e.external_work,
+        "residual {:e} vs {hand:e}",
+        e.contact_residual
+    );
+    let w_peak = out
+        .series
+        .iter()
+        .find(|r| r.axial_stress == peak)
+        .map_or(0.0, |r| r.external_work);
+    let mut worst: f64 = 0.0;
+    for r in out
+        .series
+        .iter()
+        .filter(|r| r.external_work > 1e-3 * w_peak)
+    {
+        let rhs = r.kinetic
+            + r.elastic
+            + r.fracture
+            + r.joint_coupling
+            + r.contact_residual
+            + r.friction
+            + r.damping;
+        worst = worst.max((r.external_work - rhs).abs() / r.external_work);
+    }
+    eprintln!(
+        "ucs through failure: contact {:.4e} J/m, residual {:.4e} J/m ({:.2e} of W), worst \
+         balance {worst:.3e}",
+        e.contact,
+        e.contact_residual,
+        e.contact_residual / e.external_work
+    );
+    assert!(
+        worst < 1e-3,
+        "worst balance error through failure {worst:e}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------

@@ -869,9 +869,8 @@ fn state_round_trip_and_clone() {
 // ---------------------------------------------------------------- energy bookkeeping bugs
 
 /// After two elastic blocks have collided and separated, nothing is stored in the contact
-/// penalty any more, so `energies().contact` (documented as the energy stored in the
-/// penalty springs) must be back near zero and KE + elastic + contact + dissipated must
-/// equal the initial kinetic energy.
+/// penalty any more, so `energies().contact` (the potential of the overlapping pairs) is
+/// zero, and KE + elastic + contact + dissipated equals the initial kinetic energy.
 #[test]
 fn collision_contact_energy_returns_to_zero_after_separation() {
     let (bw, el, gap) = (0.01, 2e-3, 1e-5);
@@ -921,12 +920,25 @@ fn collision_contact_energy_returns_to_zero_after_separation() {
         total,
         total / ke0 - 1.0
     );
+    // the contact energy is the potential of the overlapping pairs: the blocks no longer
+    // overlap; what is left is the triangles that share only a vertex inside a block
+    // (their node copies move apart by the joints' openings, about 1e-9 m here; measured
+    // 3e-7 of KE0)
     assert!(
-        e.contact.abs() < 0.02 * ke0,
+        (0.0..1e-5 * ke0).contains(&e.contact),
         "contact energy after separation {:e}",
         e.contact
     );
     assert!((total / ke0 - 1.0).abs() < 0.02);
+    // with the contacts' residual work, the balance closes to the integration's accuracy
+    let closed = total + e.contact_residual + e.joint_coupling;
+    eprintln!(
+        "collision bookkeeping: contact residual {:.4e} ({:+.2e} of KE0), closed {:+.2e}",
+        e.contact_residual,
+        e.contact_residual / ke0,
+        closed / ke0 - 1.0
+    );
+    assert!((closed / ke0 - 1.0).abs() < 1e-3);
 }
 
 /// A purely elastic oscillation (no damage anywhere) dissipates nothing in the joints:

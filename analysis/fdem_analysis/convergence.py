@@ -1,0 +1,169 @@
+"""Mesh convergence of the Brazilian, UCS and 45-degree single-flaw tests:
+``python -m fdem_analysis convergence -o DIR``.
+
+Runs the sweeps ``cases/sweeps/convergence_brazilian.toml``, ``convergence_ucs.toml``
+and ``convergence_flaw45.toml`` (the element size swept, the material the shipped
+cases') on one dask cluster, the finest meshes first so that the longest runs do not
+come last, then writes ``DIR/convergence.md`` (the table and the observed convergence),
+``DIR/convergence.json`` and ``DIR/figures/convergence.png``. Resumable like a sweep.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from .study import failed_runs, prepare_folder, print_failures, write_sweep_outputs
+from .sweep import ClusterOptions, RunSpec, SweepLock, default_binary, load_sweep, run_sweeps
+
+#: (key, sweep file under cases/sweeps/, summary key of the measure, its label)
+GROUPS = (
+    ("brazilian", "convergence_brazilian.toml", "initiation_tensile_strength_pa",
+     "Brazilian strength at crack initiation, k 2P_c/(pi D)"),
+    ("ucs", "convergence_ucs.toml", "peak_axial_stress_pa", "UCS peak axial stress"),
+    ("flaw45", "convergence_flaw45.toml", "peak_axial_stress_pa",
+     "45-degree single flaw, peak axial stress"),
+)
+
+
+def run_cost(spec: RunSpec) -> float:
+    """A run's relative cost for the order of submission: the specimen's area over h^3
+    (triangles ~ area / h^2, steps ~ 1 / h)."""
+    data = tomllib.loads(spec.case_text)
+    g, h = data["geometry"], float(data["mesh"]["element_size"])
+    if g.get("shape") == "disc":
+        area = math.pi * float(g["radius"]) ** 2
+    else:
+        area = float(g["width"]) * float(g["height"])
+    return area / h ** 3
+
+
+def observed(hs: list[float], values: list[float | None]) -> dict[str, Any]:
+    """The convergence seen in ``values`` against ``hs`` (any order): the spread of the
+    three finest about their mean, the change from each mesh to the next finer, and the
+    observed order ``p = ln(d_coarse / d_fine) / ln(r)`` of the three finest when they
+    converge monotonically with a constant refinement ratio ``r`` (else ``None``)."""
+    pts = sorted((h, v) for h, v in zip(hs, values) if v is not None and math.isfinite(v))
+    out: dict[str, Any] = {"changes": [], "order": None, "spread_finest3": None}
+    for (h0, v0), (h1, v1) in zip(pts, pts[1:]):
+        out["changes"].append({"from_h": h1, "to_h": h0, "relative": v0 / v1 - 1.0})
+    if len(pts) >= 3:
+        three = [v for _, v in pts[:3]]
+        mean = sum(three) / 3
+        out["spread_finest3"] = (max(three) - min(three)) / mean
+        (h0, f0), (h1, f1), (h2, f2) = pts[:3]
+        d_fine, d_coarse = f1 - f0, f2 - f1
+        r1, r2 = h1 / h0, h2 / h1
+        if d_fine * d_coarse > 0 and abs(r1 - r2) < 0.25 * r1 and abs(d_fine) > 0:
+            r = math.sqrt(r1 * r2)
+            out["order"] = math.log(d_coarse / d_fine) / math.log(r)
+    return out
+
+
+def _table(groups: list[dict[str, Any]]) -> str:
+    lines = ["| test | h [mm] | triangles | measure [MPa] | vs the finest | wall time [s] |",
+             "|---|---|---|---|---|---|"]
+    for g in groups:
+        finest = next((r["value"] for r in g["runs"] if r["value"] is not None), None)
+        for r in g["runs"]:
+            v = r["value"]
+            rel = (f"{100 * (v / finest - 1):+.1f} %" if v is not None and finest else "")
+            lines.append(f"| {g['key']} | {r['h_m'] * 1e3:g} | {r['triangles'] or ''} | "
+                         f"{'' if v is None else f'{v / 1e6:.2f}'} | {rel} | "
+                         f"{r['wall_time_s'] or 0:.0f} |")
+    lines.append("")
+    for g in groups:
+        o = g["observed"]
+        sp = o["spread_finest3"]
+        order = o["order"]
+        lines.append(
+            f"- {g['key']} ({g['label']}): the three finest meshes within "
+            f"{'' if sp is None else f'{100 * sp:.1f} %'} of each other; observed order "
+            f"{'not defined (not monotone)' if order is None else f'{order:.2f}'}.")
+    return "\n".join(lines) + "\n"
+
+
+def _figure(groups: list[dict[str, Any]], path: Path, dpi: int) -> None:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4.2 * len(groups), 3.8), layout="constrained")
+    axes = fig.subplots(1, len(groups), squeeze=False)[0]
+    for ax, g in zip(axes, groups):
+        pts = [(r["h_m"] * 1e3, r["value"] / 1e6) for r in g["runs"] if r["value"] is not None]
+        if pts:
+            hs, vs = zip(*pts)
+            ax.plot(hs, vs, "o-", color="#1f77b4")
+        if g.get("target"):
+            ax.axhline(g["target"] / 1e6, color="#d62728", ls="--", lw=1,
+                       label=f"measured {g['target'] / 1e6:g} MPa")
+            ax.legend(fontsize=8)
+        ax.set_xscale("log")
+        ax.invert_xaxis()
+        ax.set_xlabel("element size h [mm]")
+        ax.set_ylabel("MPa")
+        ax.set_title(g["label"], fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    fig.savefig(path, dpi=dpi)
+
+
+#: the measured values (Lee & Jeon 2011, via the seed) drawn in the figure
+TARGETS = {"brazilian": 9.2e6, "ucs": 209e6}
+
+
+def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
+    """The ``convergence`` command; the exit code."""
+    t0 = time.time()
+    cases: Path = args.cases or Path(__file__).resolve().parents[2] / "cases"
+    out: Path = args.out
+    sweeps = [(key, load_sweep(cases / "sweeps" / rel), out / key, measure, label)
+              for key, rel, measure, label in GROUPS]
+    binary = args.fdem or default_binary()
+    with SweepLock(out):
+        for _, sweep, folder, _, _ in sweeps:
+            prepare_folder(sweep, folder)
+        records = run_sweeps([(s, f) for _, s, f, _, _ in sweeps], opts, binary=binary,
+                             priority=run_cost)
+        groups = []
+        k = 0
+        for key, sweep, folder, measure, label in sweeps:
+            recs = records[k:k + len(sweep.points())]
+            k += len(sweep.points())
+            write_sweep_outputs(sweep, recs, folder)
+            runs = []
+            for coords, rec in zip(sweep.points(), recs):
+                s = rec.get("summary") or {}
+                runs.append({"h_m": float(coords["h_m"]), "value": s.get(measure),
+                             "triangles": s.get("triangles"), "steps": s.get("steps"),
+                             "wall_time_s": rec.get("wall_time_s"),
+                             "status": rec.get("status"),
+                             "youngs_modulus_pa": s.get("youngs_modulus_pa"),
+                             "energy_balance_error": s.get("energy_balance_error")})
+            runs.sort(key=lambda r: r["h_m"])
+            groups.append({"key": key, "label": label, "measure": measure,
+                           "target": TARGETS.get(key), "runs": runs,
+                           "observed": observed([r["h_m"] for r in runs],
+                                                [r["value"] for r in runs])})
+    wall = time.time() - t0
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    _figure(groups, out / "figures" / "convergence.png", args.dpi)
+    text = (f"Mesh convergence (`python -m fdem_analysis convergence`, {wall / 60:.0f} min "
+            f"of this invocation, {opts.threads_per_run} thread(s) per run):\n\n"
+            + _table(groups))
+    (out / "convergence.md").write_text(text, encoding="utf-8")
+    (out / "convergence.json").write_text(
+        json.dumps({"wall_time_s": wall, "groups": groups}, indent=2) + "\n",
+        encoding="utf-8")
+    if args.publish is not None:
+        args.publish.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(out / "convergence.md", args.publish / "convergence.md")
+        shutil.copy2(out / "convergence.json", args.publish / "convergence.json")
+        shutil.copy2(out / "figures" / "convergence.png", args.publish / "convergence.png")
+    print(text)
+    print_failures(records)
+    return 1 if failed_runs(records) else 0

@@ -1,0 +1,88 @@
+"""The calibration and convergence commands: their pure parts by hand, and a real
+calibration at h = 5 mm (small, fast runs) for the files, the coupled keys and the
+resume."""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from fdem_analysis import cli
+from fdem_analysis.calibrate import MAX_STEP_FACTOR, next_value, round_sig
+from fdem_analysis.convergence import observed
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_round_sig() -> None:
+    assert round_sig(6216543.2) == 6.217e6
+    assert round_sig(10.9638) == 10.96
+    assert round_sig(0.0) == 0.0
+
+
+def test_next_value_power_law_then_secant() -> None:
+    # one point, exponent 1: x (target / y)
+    assert math.isclose(next_value([(9.2e6, 12.7e6)], 9.2e6, 1e6, 5e7, 1.0),
+                        9.2e6 * 9.2 / 12.7, rel_tol=1e-12)
+    # exponent 0.25: x (target / y)^4
+    assert math.isclose(next_value([(300.0, 200e6)], 209e6, 1.0, 1e5, 0.25),
+                        300.0 * (209 / 200) ** 4, rel_tol=1e-12)
+    # two points on y = 2 x^0.5 (log-log slope 0.5): the secant lands on the target
+    pts = [(4.0, 4.0), (9.0, 6.0)]
+    assert math.isclose(next_value(pts, 5.0, 0.1, 100.0, 1.0), 6.25, rel_tol=1e-12)
+    # a flat response would throw the search far: the step is limited
+    assert math.isclose(next_value([(10.0, 5.0)], 50.0, 0.1, 1e9, 0.01),
+                        10.0 * MAX_STEP_FACTOR, rel_tol=1e-12)
+    # and kept in bounds
+    assert next_value([(10.0, 5.0)], 50.0, 0.1, 12.0, 1.0) == 12.0
+
+
+def test_observed_order_by_hand() -> None:
+    # f(h) = 10 + 2 h^2 at h = 0.5, 1, 2: changes 1.5 and 6, order ln(4)/ln(2) = 2
+    hs = [2.0, 0.5, 1.0]
+    vals = [10 + 2 * h * h for h in hs]
+    o = observed(hs, vals)
+    assert math.isclose(o["order"], 2.0, rel_tol=1e-12)
+    f = [10.5, 12.0, 18.0]
+    assert math.isclose(o["spread_finest3"], (18 - 10.5) / (sum(f) / 3), rel_tol=1e-12)
+    # not monotone: no order
+    assert observed([0.5, 1.0, 2.0], [10.0, 11.0, 10.5])["order"] is None
+
+
+def test_calibrate_runs_couples_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "cal"
+    argv = ["calibrate", "-o", str(out), "--element-size", "5e-3", "--threads", "1",
+            "--max-runs", "2", "--start-tensile-strength", "7e6", "--brazilian-tolerance", "0.5", "--ucs-tolerance", "0.5"]
+    code = cli.main(argv)
+    text = capsys.readouterr().out
+    result = json.loads((out / "calibration.json").read_text())
+    assert code == 0, text
+    assert "| stage | parameter |" in text and (out / "calibration.md").read_text() in text
+    b_case = tomllib.loads((REPO / "cases" / "brazilian.toml").read_text())["material"]
+    br, ucs = result["stages"]
+    assert br["key"] == "material.tensile_strength" and 1 <= len(br["runs"]) <= 2
+    assert br["runs"][0]["value"] == 7e6
+    for run in br["runs"]:
+        case = tomllib.loads((Path(run["folder"]) / "case.toml").read_text())
+        ft, gi = case["material"]["tensile_strength"], case["material"]["fracture_energy_i"]
+        # G_I follows f_t^2 (4 significant digits)
+        want = b_case["fracture_energy_i"] * (ft / b_case["tensile_strength"]) ** 2
+        assert math.isclose(gi, want, rel_tol=1e-3), (gi, want)
+        assert case["mesh"]["element_size"] == 5e-3
+        assert abs(run["measured"] / 9.2e6 - 1) == pytest.approx(abs(run["relative_error"]))
+    # the UCS runs carry stage 1's values
+    for run in ucs["runs"]:
+        case = tomllib.loads((Path(run["folder"]) / "case.toml").read_text())
+        for key, v in br["set"].items():
+            sec, name = key.split(".")
+            assert case[sec][name] == v
+    assert result["calibrated"]["material.tensile_strength"] == br["value"]
+    # a second invocation reuses every run
+    assert cli.main(argv) == 0
+    again = json.loads((out / "calibration.json").read_text())
+    assert all(r["reused"] for st in again["stages"] for r in st["runs"])
+    assert again["calibrated"] == result["calibrated"]
