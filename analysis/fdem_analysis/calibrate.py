@@ -16,9 +16,12 @@ experiment's:
    (cases/README.md): neither ``f_t`` alone (the long cohesive zone makes the strength
    nearly independent of it: 12.7 MPa at 9.2 MPa, 12.2 MPa at 6.7 MPa) nor ``G_I``
    alone (11.1 MPa at ``G_I`` = 8 J m-2) reaches 9.2 MPa;
-2. the UCS specimen (``cases/ucs.toml``) with stage 1's ``f_t``: ``G_II``
-   (``material.fracture_energy_ii``) so that the peak axial stress is the measured
-   209 MPa.
+2. the UCS specimen (``cases/ucs.toml``) with stage 1's ``f_t`` and ``G_I``: the
+   cohesion ``c`` (``material.cohesion``) so that the peak axial stress is the measured
+   209 MPa. Measured: the 1 mm UCS peak does not follow ``f_t`` (216.2 MPa at 9.2 MPa,
+   216.0 MPa at 6.2 MPa): the joints' Mohr-Coulomb strength ``2 c cos(phi) / (1 -
+   sin(phi))`` governs it;
+3. a check: stage 1's test again with every calibrated value.
 
 Every run is an ordinary ``fdem run`` in ``DIR/<stage>/<key>=<value>/`` (kept: a rerun of
 the command reuses the finished runs, so a killed calibration goes on where it stopped).
@@ -76,8 +79,8 @@ def stages(brazilian_target: float, ucs_target: float) -> tuple[Stage, Stage]:
               "initiation_tensile_strength_pa", brazilian_target,
               "Brazilian tensile strength at crack initiation", 1e-6, "MPa", 1e6, 50e6,
               (("material.fracture_energy_i", 2.0),)),
-        Stage("ucs", "ucs.toml", "material.fracture_energy_ii", "peak_axial_stress_pa",
-              ucs_target, "UCS peak axial stress", 1e-6, "MPa", 1.0, 1e5),
+        Stage("ucs", "ucs.toml", "material.cohesion", "peak_axial_stress_pa",
+              ucs_target, "UCS peak axial stress", 1e-6, "MPa", 1e6, 500e6),
     )
 
 
@@ -215,6 +218,11 @@ def table(result: dict[str, Any]) -> str:
                 + ", ".join(f"{v:.4g}" for v in r["set"].values()) + f"{chosen} | "
                 f"{r['measured'] / 1e6:.2f} MPa | {st['target'] / 1e6:.1f} MPa | "
                 f"{100 * r['relative_error']:+.1f} % |")
+    chk = result.get("check")
+    if chk:
+        lines.append(f"| check | all of the above | | {chk['measured'] / 1e6:.2f} MPa | "
+                     f"{result['stages'][0]['target'] / 1e6:.1f} MPa | "
+                     f"{100 * chk['relative_error']:+.1f} % |")
     lines.append("")
     for st in result["stages"]:
         verdict = "within" if st["met"] else "NOT within"
@@ -243,18 +251,29 @@ def main(args: argparse.Namespace) -> int:
         base_u = tomllib.loads((cases / ucs.case).read_text(encoding="utf-8"))
         if args.element_size is None:
             result["element_size_m"] = float(base_b["mesh"]["element_size"])
-        # strength ~ f_t (exponent 1); peak ~ G_II^(1/4) as a first guess (mostly set by
-        # cohesion and friction), then the secant's own slope
+        # strength ~ f_t (exponent 1); UCS peak ~ c (exponent 1: the joints'
+        # Mohr-Coulomb strength 2 c cos(phi) / (1 - sin(phi)) governs it), then the
+        # secant's own slope
         st1 = run_stage(brazilian, cases, out, {},
                         args.start_tensile_strength or _get(base_b, brazilian.key),
                         1.0, args.brazilian_tolerance, args.max_runs, binary, threads,
                         args.element_size, sys.stdout)
         result["stages"].append(st1)
         fixed = dict(st1["set"])
-        st2 = run_stage(ucs, cases, out, fixed, _get(base_u, ucs.key), 0.25,
+        st2 = run_stage(ucs, cases, out, fixed, _get(base_u, ucs.key), 1.0,
                         args.ucs_tolerance, args.max_runs, binary, threads, args.element_size,
                         sys.stdout)
         result["stages"].append(st2)
+        # the check: stage 1's test again with every calibrated value (stage 2's
+        # parameter may move it a little)
+        every = {**st1["set"], **st2["set"]}
+        check_stage = Stage("brazilian_check", brazilian.case, st2["key"], brazilian.measure,
+                            brazilian.target, brazilian.what, 1e-6, "MPa", 0.0, math.inf)
+        chk = run_stage(check_stage, cases, out, dict(st1["set"]), st2["value"], 1.0, math.inf,
+                        1, binary, threads, args.element_size, sys.stdout)
+        result["check"] = {"set": every, "measured": chk["measured"],
+                           "relative_error": chk["relative_error"],
+                           "folder": chk["runs"][0]["folder"]}
     result["wall_time_s"] = time.time() - t0
     result["calibrated"] = {k: v for st in result["stages"] for k, v in st["set"].items()}
     (out / "calibration.json").write_text(json.dumps(result, indent=2) + "\n",

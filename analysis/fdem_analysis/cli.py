@@ -116,11 +116,14 @@ def make_parser() -> argparse.ArgumentParser:
     cv.add_argument("-o", "--out", type=Path, required=True, help="output folder")
     cv.add_argument("--cases", type=Path, default=None,
                     help="the cases folder [default: the repository's cases/]")
+    cv.add_argument("--min-element-size", type=float, default=None, metavar="H",
+                    help="leave out the meshes finer than H [m] (a shorter study)")
     cv.add_argument("--publish", type=Path, default=None,
                     help="also copy convergence.md, .json and .png into this folder "
                          "(e.g. docs/convergence)")
-    ca = sub.add_parser("calibrate", help="fit f_t on the Brazilian disc, then G_II on the "
-                                          "UCS test, to the experiment (cases/README.md)")
+    ca = sub.add_parser("calibrate", help="fit f_t (and G_I) on the Brazilian disc, then the "
+                                          "cohesion on the UCS test, to the experiment "
+                                          "(cases/README.md)")
     ca.add_argument("-o", "--out", type=Path, required=True, help="output folder")
     ca.add_argument("--cases", type=Path, default=None,
                     help="the cases folder [default: the repository's cases/]")
@@ -135,8 +138,9 @@ def make_parser() -> argparse.ArgumentParser:
     ca.add_argument("--brazilian-tolerance", type=float, default=0.01, metavar="REL",
                     help="stop the Brazilian search within this relative error "
                          "[default: 0.01]")
-    ca.add_argument("--ucs-tolerance", type=float, default=0.02, metavar="REL",
-                    help="stop the UCS search within this relative error [default: 0.02]")
+    ca.add_argument("--ucs-tolerance", type=float, default=0.03, metavar="REL",
+                    help="stop the UCS search within this relative error [default: 0.03; "
+                         "each 1 mm UCS run takes 10-40 min on 2 cores]")
     ca.add_argument("--max-runs", type=int, default=6, metavar="N",
                     help="runs per stage at most [default: 6]")
     ca.add_argument("--start-tensile-strength", type=float, default=None, metavar="PA",

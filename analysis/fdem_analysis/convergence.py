@@ -16,11 +16,13 @@ import math
 import shutil
 import time
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from .study import failed_runs, prepare_folder, print_failures, write_sweep_outputs
-from .sweep import ClusterOptions, RunSpec, SweepLock, default_binary, load_sweep, run_sweeps
+from .sweep import (ClusterOptions, RunSpec, SweepError, SweepLock, default_binary, load_sweep,
+                    run_sweeps)
 
 #: (key, sweep file under cases/sweeps/, summary key of the measure, its label)
 GROUPS = (
@@ -66,6 +68,25 @@ def observed(hs: list[float], values: list[float | None]) -> dict[str, Any]:
     return out
 
 
+def first_breaks(folder: Path, summary: dict[str, Any], n: int = 10) -> dict[str, Any] | None:
+    """Where a disc starts to break: the largest ``|y| / R`` of its first ``n`` break
+    events (``R`` the radius; the disc's centre is the origin) and their mean damage
+    type (1 tensile), from the run's ``result.nc``; ``None`` without events."""
+    from .io import open_result
+
+    try:
+        with open_result(folder / "result.nc") as ds:
+            if "event_y" not in ds or ds.sizes.get("event", 0) == 0:
+                return None
+            r = float(ds.attrs["disc_radius_m"])
+            y = ds["event_y"].values[:n]
+            kind = ds["event_damage_type"].values[:n]
+            return {"max_abs_y_over_r": float(abs(y).max() / r),
+                    "mean_damage_type": float(kind.mean()), "events": int(len(y))}
+    except (OSError, KeyError, ValueError):
+        return None
+
+
 def _table(groups: list[dict[str, Any]]) -> str:
     lines = ["| test | h [mm] | triangles | measure [MPa] | vs the finest | wall time [s] |",
              "|---|---|---|---|---|---|"]
@@ -74,8 +95,11 @@ def _table(groups: list[dict[str, Any]]) -> str:
         for r in g["runs"]:
             v = r["value"]
             rel = (f"{100 * (v / finest - 1):+.1f} %" if v is not None and finest else "")
+            fb = r.get("first_breaks")
+            where = (f" (first {fb['events']} breaks: |y| <= {fb['max_abs_y_over_r']:.2f} R, "
+                     f"type {fb['mean_damage_type']:.2f})" if fb else "")
             lines.append(f"| {g['key']} | {r['h_m'] * 1e3:g} | {r['triangles'] or ''} | "
-                         f"{'' if v is None else f'{v / 1e6:.2f}'} | {rel} | "
+                         f"{'' if v is None else f'{v / 1e6:.2f}'}{where} | {rel} | "
                          f"{r['wall_time_s'] or 0:.0f} |")
     lines.append("")
     for g in groups:
@@ -118,11 +142,22 @@ TARGETS = {"brazilian": 9.2e6, "ucs": 209e6}
 
 def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
     """The ``convergence`` command; the exit code."""
+    if getattr(args, "element_size", None) is not None:
+        raise SweepError("convergence sweeps the element size itself: --element-size does "
+                         "not apply (--min-element-size leaves out the finest meshes)")
     t0 = time.time()
     cases: Path = args.cases or Path(__file__).resolve().parents[2] / "cases"
     out: Path = args.out
-    sweeps = [(key, load_sweep(cases / "sweeps" / rel), out / key, measure, label)
-              for key, rel, measure, label in GROUPS]
+    sweeps = []
+    for key, rel, measure, label in GROUPS:
+        sweep = load_sweep(cases / "sweeps" / rel)
+        limit = getattr(args, "min_element_size", None)
+        if limit is not None:
+            # the meshes finer than the limit are left out (a shorter, coarser study)
+            axis = sweep.axes[0]
+            keep = tuple(v for v in axis.values if float(v) >= limit * (1 - 1e-9))
+            sweep = replace(sweep, axes=[replace(axis, values=keep)])
+        sweeps.append((key, sweep, out / key, measure, label))
     binary = args.fdem or default_binary()
     with SweepLock(out):
         for _, sweep, folder, _, _ in sweeps:
@@ -138,12 +173,15 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
             runs = []
             for coords, rec in zip(sweep.points(), recs):
                 s = rec.get("summary") or {}
+                first = (first_breaks(Path(rec["out"]), s) if key == "brazilian"
+                         and rec.get("status") == "done" else None)
                 runs.append({"h_m": float(coords["h_m"]), "value": s.get(measure),
                              "triangles": s.get("triangles"), "steps": s.get("steps"),
                              "wall_time_s": rec.get("wall_time_s"),
                              "status": rec.get("status"),
                              "youngs_modulus_pa": s.get("youngs_modulus_pa"),
-                             "energy_balance_error": s.get("energy_balance_error")})
+                             "energy_balance_error": s.get("energy_balance_error"),
+                             "first_breaks": first})
             runs.sort(key=lambda r: r["h_m"])
             groups.append({"key": key, "label": label, "measure": measure,
                            "target": TARGETS.get(key), "runs": runs,

@@ -62,6 +62,16 @@ def _share(v: float) -> str:
     return "n/a" if v is None or not math.isfinite(v) else f"{v * 100:.0f} %"
 
 
+def brazilian_strength(summary: dict[str, Any] | None) -> float | None:
+    """The Brazilian strength of a run's summary: the tensile strength at crack
+    initiation where the summary has one (the flattened disc's, Wang et al. 2004), else
+    the peak's 2P/(pi D)."""
+    if summary is None:
+        return None
+    t = summary.get("initiation_tensile_strength_pa")
+    return t if t is not None else summary.get("tensile_strength_pa")
+
+
 def _rel(ours: float, ref: float) -> str:
     if ours is None or not (math.isfinite(ours) and ref):
         return "n/a"
@@ -291,17 +301,19 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
                 f"secant modulus (20-50 % of the peak) {e / 1e9:.1f} GPa ({_rel(e, SEED_E)})",
                 f"within {TOL_CALIBRATION:.0%}",
                 _verdict(abs(e - SEED_E) <= TOL_CALIBRATION * SEED_E),
-                "The joints' penalty compliance (p = 10 E) softens the specimen by about "
-                "2E/p per element row; the issue 'Physical fidelity' fixes it"))
-    if br is not None and br.get("tensile_strength_pa") is not None:
-        t = br["tensile_strength_pa"]
+                "The joints' penalty compliance is compensated in the triangles' constants "
+                "(cases/README.md)"))
+    t = brazilian_strength(br)
+    if t is not None:
         out.append(Check(
             "Brazilian 2P/(pi D) 9.9 MPa (HOSS), 9.2 MPa measured", "Fig. 5, text",
             f"{_mpa(t)} MPa ({_rel(t, SEED_BD_SIM)} of HOSS, {_rel(t, SEED_BD_EXP)} of the "
             "experiment)", f"within {TOL_CALIBRATION:.0%} of HOSS",
             _verdict(abs(t - SEED_BD_SIM) <= TOL_CALIBRATION * SEED_BD_SIM),
-            "G_I is calibrated at h = 1 mm (9.81 MPa there, README); at a fixed G_I the "
-            "disc's strength depends on the element size"))
+            "Ours is the flattened disc's k 2P_c/(pi D) at crack initiation (Wang et al. "
+            "2004; the seed's full disc crushes under flat platens first here), calibrated "
+            "to the measured 9.2 MPa at h = 1 mm (cases/README.md); it depends on the "
+            "element size"))
     single, double = study.get("single_flaw"), study.get("double_flaw")
     for sd, name in ((single, "single"), (double, "double")):
         if sd is None:
@@ -629,8 +641,8 @@ def write_report(
                  f"{'n/a' if e is None else _rel(e, SEED_E)} |")
         L.append(f"| UCS strain at peak [%] | figure only | | "
                  f"{_pct(ucs['axial_strain_at_peak'], 3)} | | |")
-    if br is not None and br.get("tensile_strength_pa") is not None:
-        t = br["tensile_strength_pa"]
+    t = brazilian_strength(br)
+    if t is not None:
         L.append(f"| Brazilian 2P/(pi D) [MPa] | 9.9 | 9.2 | {_mpa(t)} | {_rel(t, SEED_BD_SIM)} | "
                  f"{_rel(t, SEED_BD_EXP)} |")
     L.append("")

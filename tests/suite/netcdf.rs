@@ -93,6 +93,10 @@ fn var_text_attr(f: &netcdf::File, var: &str, name: &str) -> String {
 fn result_file_reads_back_exactly() {
     let mut case = load("cases/brazilian.toml").with_element_size(2.5e-3);
     case.output.precision = "f64".into();
+    // the full disc, which fails once: one peak frame (the flattened disc's halves carry
+    // more load after the split, so it has two confirmed peaks and two of their frames)
+    case.geometry.flat_angle_deg = None;
+    case.loading.stop.end_axial_strain = Some(0.01);
     let dir = tempfile::tempdir().expect("tempdir");
     let (solver, out, path) = run_with_writer(&case, dir.path());
     let f = netcdf::open(&path).expect("opens");
