@@ -204,9 +204,13 @@ def run_stage(stage: Stage, cases: Path, out: Path, fixed: dict[str, Any], start
 
 def table(result: dict[str, Any]) -> str:
     """The Markdown table of the calibration for cases/README.md."""
+    runs = [r for st in result["stages"] for r in st["runs"]]
+    total = sum(r.get("wall_time_s") or 0.0 for r in runs)
+    total += (result.get("check") or {}).get("wall_time_s") or 0.0
     lines = [f"Calibration at h = {result['element_size_m'] * 1e3:g} mm "
-             f"(`python -m fdem_analysis calibrate`, {result['wall_time_s'] / 60:.0f} min on "
-             f"{result['threads']} threads):", "",
+             f"(`python -m fdem_analysis calibrate`; the runs took {total / 60:.0f} min in all "
+             f"on {result['threads']} threads, this invocation {result['wall_time_s'] / 60:.0f}"
+             " min):", "",
              "| stage | parameter | value | measured | target | error |",
              "|---|---|---|---|---|---|"]
     for st in result["stages"]:
@@ -273,7 +277,8 @@ def main(args: argparse.Namespace) -> int:
                         1, binary, threads, args.element_size, sys.stdout)
         result["check"] = {"set": every, "measured": chk["measured"],
                            "relative_error": chk["relative_error"],
-                           "folder": chk["runs"][0]["folder"]}
+                           "folder": chk["runs"][0]["folder"],
+                           "wall_time_s": chk["runs"][0]["wall_time_s"]}
     result["wall_time_s"] = time.time() - t0
     result["calibrated"] = {k: v for st in result["stages"] for k, v in st["set"].items()}
     (out / "calibration.json").write_text(json.dumps(result, indent=2) + "\n",
