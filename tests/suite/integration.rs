@@ -238,7 +238,9 @@ fn ucs_fails_with_plausible_peak_and_mixed_fracture() {
         s.steps,
         wall
     );
-    assert!((mc - 212.8e6).abs() < 0.1e6, "MC UCS {mc}");
+    // by hand, with the calibrated c = 53.6 MPa and phi = 35 deg:
+    // 2 * 53.6 * 0.819152 / (1 - 0.573576) = 205.93 MPa
+    assert!((mc - 205.93e6).abs() < 0.1e6, "MC UCS {mc}");
     assert_eq!(out.reason, StopReason::PostPeak, "the specimen must fail");
     assert_eq!(s.stop_reason, StopReason::PostPeak);
     assert!(
