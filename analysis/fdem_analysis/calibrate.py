@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from .sweep import (RunSpec, Sweep, SweepError, SweepLock, _task_spec, default_binary,
-                    load_sweep, run_one)
+                    get_key, load_sweep, run_one)
 
 
 @dataclass(frozen=True)
@@ -120,10 +120,12 @@ def next_value(points: list[tuple[float, float]], target: float, lower: float,
 
 
 def _get(data: dict[str, Any], key: str) -> float:
-    node: Any = data
-    for part in key.split("."):
-        node = node[part]
-    return float(node)
+    """The number at ``key`` of a parsed case; a :class:`SweepError` naming the key when
+    the case has none."""
+    v = get_key(data, key)
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        raise SweepError(f"the case has no number at {key!r} to calibrate")
+    return float(v)
 
 
 def stage_items(stage: Stage, base: dict[str, Any], value: float) -> dict[str, float]:
