@@ -80,7 +80,10 @@ def test_paper_on_small_cases(tmp_path: Path) -> None:
     ucs = json.loads((out / "calibration" / "ucs" / "summary.json").read_text())
     assert f"| UCS [MPa] | 212.1 | 209 | {ucs['peak_axial_stress_pa'] / 1e6:.1f} |" in report
     br = json.loads((out / "calibration" / "brazilian" / "summary.json").read_text())
-    assert f"| 9.9 | 9.2 | {br['tensile_strength_pa'] / 1e6:.1f} |" in report
+    # the flattened disc's strength at crack initiation where there is one, else the peak's
+    t = br["initiation_tensile_strength_pa"]
+    t = br["tensile_strength_pa"] if t is None else t
+    assert f"| 9.9 | 9.2 | {t / 1e6:.1f} |" in report
     for sweep, alphas in (("single_flaw", (0, 90)), ("double_flaw", (90,))):
         for a in alphas:
             s = json.loads((out / sweep / f"alpha_deg={a}" / "summary.json").read_text())
