@@ -386,13 +386,7 @@ pub fn find_initiation(series: &[SeriesRow]) -> Option<Peak> {
             }
         }
         if best.is_none_or(|p| r.axial_stress > p.stress) {
-            best = Some(Peak {
-                index,
-                stress: r.axial_stress,
-                strain: r.axial_strain,
-                time: r.time,
-                force: r.axial_force,
-            });
+            best = Some(Peak::at(index, r));
         }
     }
     None
@@ -407,16 +401,23 @@ pub fn find_peak(series: &[SeriesRow]) -> Option<Peak> {
             continue;
         }
         if best.is_none_or(|p| r.axial_stress > p.stress) {
-            best = Some(Peak {
-                index,
-                stress: r.axial_stress,
-                strain: r.axial_strain,
-                time: r.time,
-                force: r.axial_force,
-            });
+            best = Some(Peak::at(index, r));
         }
     }
     best
+}
+
+impl Peak {
+    /// The series row `r` (at `index`) as a peak.
+    fn at(index: usize, r: &SeriesRow) -> Peak {
+        Peak {
+            index,
+            stress: r.axial_stress,
+            strain: r.axial_strain,
+            time: r.time,
+            force: r.axial_force,
+        }
+    }
 }
 
 /// Strain at which the stress first reaches `level` from below, interpolated linearly

@@ -271,6 +271,17 @@ fn ucs_fails_with_plausible_peak_and_mixed_fracture() {
     );
 }
 
+/// Every term of a series row's energy account but the external work [J m-1].
+fn stored_and_dissipated(r: &run::SeriesRow) -> f64 {
+    r.kinetic
+        + r.elastic
+        + r.fracture
+        + r.joint_coupling
+        + r.contact_residual
+        + r.friction
+        + r.damping
+}
+
 #[test]
 fn ucs_energy_balance_before_peak() {
     let (_, out, _) = ucs_run();
@@ -282,13 +293,7 @@ fn ucs_energy_balance_before_peak() {
         .expect("peak sample in the series");
     // the rows carry the energies: W_ext vs stored + dissipated
     let err = |r: &run::SeriesRow| {
-        let rhs = r.kinetic
-            + r.elastic
-            + r.fracture
-            + r.joint_coupling
-            + r.contact_residual
-            + r.friction
-            + r.damping;
+        let rhs = stored_and_dissipated(r);
         let scale = r.external_work.abs().max(rhs.abs()).max(1e-300);
         (r.external_work - rhs).abs() / scale
     };
@@ -359,13 +364,7 @@ fn ucs_contact_energy_and_balance_through_failure() {
         .iter()
         .filter(|r| r.external_work > 1e-3 * w_peak)
     {
-        let rhs = r.kinetic
-            + r.elastic
-            + r.fracture
-            + r.joint_coupling
-            + r.contact_residual
-            + r.friction
-            + r.damping;
+        let rhs = stored_and_dissipated(r);
         worst = worst.max((r.external_work - rhs).abs() / r.external_work);
     }
     eprintln!(
