@@ -207,6 +207,8 @@ def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -
                 return EXIT_USAGE
             report_sweep(args.folder, args.out, dpi=args.dpi)
             return 0
+        if args.command == "calibrate":
+            return _calibrate(parser, args)
         _positive(parser, args)
         if args.command == "sweep":
             sweep = load_sweep(args.sweep)
@@ -239,15 +241,7 @@ def _calibrate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
         parser.error(f"--threads must be >= 1, got {args.threads}")
     if args.max_runs < 1:
         parser.error(f"--max-runs must be >= 1, got {args.max_runs}")
-    try:
-        return calibrate.main(args)
-    except SweepError as e:
-        print(f"fdem_analysis: error: {e}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("\nfdem_analysis: interrupted; the finished runs are kept: the same command "
-              "goes on from them", file=sys.stderr)
-        return 130
+    return calibrate.main(args)
 
 
 def _progress(k: int, n: int, name: str, note: str = "") -> None:
@@ -312,10 +306,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = make_parser()
     args = parser.parse_args(argv)
-    if args.command in ("sweep", "report-sweep", "paper", "convergence"):
+    if args.command in ("sweep", "report-sweep", "paper", "convergence", "calibrate"):
         return _sweep_commands(parser, args)
-    if args.command == "calibrate":
-        return _calibrate(parser, args)
     paths = [args.result] if args.command == "report" else list(args.results)
     if args.command == "compare" and args.labels is not None and len(args.labels) != len(paths):
         parser.error(f"--labels: {len(args.labels)} labels for {len(paths)} files")
