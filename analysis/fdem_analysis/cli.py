@@ -116,8 +116,11 @@ def make_parser() -> argparse.ArgumentParser:
     cv.add_argument("-o", "--out", type=Path, required=True, help="output folder")
     cv.add_argument("--cases", type=Path, default=None,
                     help="the cases folder [default: the repository's cases/]")
-    cv.add_argument("--min-element-size", type=float, default=None, metavar="H",
-                    help="leave out the meshes finer than H [m] (a shorter study)")
+    cv.add_argument("--min-element-size", action="append", default=None,
+                    metavar="[TEST=]H",
+                    help="leave out the meshes finer than H [m] (a shorter study); "
+                         "TEST=H for one test only (brazilian, ucs, flaw45); repeatable, "
+                         "e.g. --min-element-size 1e-3 --min-element-size brazilian=5e-4")
     cv.add_argument("--publish", type=Path, default=None,
                     help="also copy convergence.md, .json and .png into this folder "
                          "(e.g. docs/convergence)")

@@ -140,6 +140,29 @@ def _figure(groups: list[dict[str, Any]], path: Path, dpi: int) -> None:
 TARGETS = {"brazilian": 9.2e6, "ucs": 209e6}
 
 
+def parse_limits(items: list[str] | None) -> dict[str, float]:
+    """The ``--min-element-size`` options: ``{test key: H}``, the key ``""`` for the
+    options without ``TEST=`` (every test); a later option overrides an earlier one.
+    Raises :class:`SweepError` naming a bad option."""
+    keys = [g[0] for g in GROUPS]
+    out: dict[str, float] = {}
+    for item in items or []:
+        key, _, text = item.rpartition("=")
+        key = key.strip()
+        if key and key not in keys:
+            raise SweepError(f"--min-element-size {item}: unknown test {key!r} "
+                             f"(one of {', '.join(keys)})")
+        try:
+            h = float(text)
+        except ValueError:
+            h = math.nan
+        if not (math.isfinite(h) and h > 0):
+            raise SweepError(f"--min-element-size {item}: the element size must be a "
+                             "positive number of metres")
+        out[key] = h
+    return out
+
+
 def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
     """The ``convergence`` command; the exit code."""
     if getattr(args, "element_size", None) is not None:
@@ -148,10 +171,11 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
     t0 = time.time()
     cases: Path = args.cases or Path(__file__).resolve().parents[2] / "cases"
     out: Path = args.out
+    limits = parse_limits(getattr(args, "min_element_size", None))
     sweeps = []
     for key, rel, measure, label in GROUPS:
         sweep = load_sweep(cases / "sweeps" / rel)
-        limit = getattr(args, "min_element_size", None)
+        limit = limits.get(key, limits.get(""))
         if limit is not None:
             # the meshes finer than the limit are left out (a shorter, coarser study)
             axis = sweep.axes[0]

@@ -13,7 +13,8 @@ import pytest
 
 from fdem_analysis import cli
 from fdem_analysis.calibrate import MAX_STEP_FACTOR, next_value, round_sig
-from fdem_analysis.convergence import observed
+from fdem_analysis.convergence import observed, parse_limits
+from fdem_analysis.sweep import SweepError
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -51,6 +52,17 @@ def test_observed_order_by_hand() -> None:
     assert math.isclose(o["spread_finest3"], (18 - 10.5) / (sum(f) / 3), rel_tol=1e-12)
     # not monotone: no order
     assert observed([0.5, 1.0, 2.0], [10.0, 11.0, 10.5])["order"] is None
+
+
+def test_min_element_size_per_test() -> None:
+    assert parse_limits(None) == {}
+    assert parse_limits(["1e-3", "brazilian=5e-4"]) == {"": 1e-3, "brazilian": 5e-4}
+    assert parse_limits(["ucs=2e-3", "ucs=1e-3"]) == {"ucs": 1e-3}
+    with pytest.raises(SweepError, match="unknown test 'disc'"):
+        parse_limits(["disc=1e-3"])
+    for bad in ("ucs=", "-1e-3", "nan", "ucs=abc"):
+        with pytest.raises(SweepError, match="positive number"):
+            parse_limits([bad])
 
 
 def test_calibrate_runs_couples_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
