@@ -20,9 +20,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from .study import failed_runs, prepare_folder, print_failures, write_sweep_outputs
-from .sweep import (ClusterOptions, RunSpec, SweepError, SweepLock, default_binary, load_sweep,
-                    run_sweeps)
+from .study import (failed_runs, prepare_folder, print_failures, run_cost,
+                    write_sweep_outputs)
+from .sweep import ClusterOptions, SweepError, SweepLock, default_binary, load_sweep, run_sweeps
 
 #: (key, sweep file under cases/sweeps/, summary key of the measure, its label)
 GROUPS = (
@@ -32,18 +32,6 @@ GROUPS = (
     ("flaw45", "convergence_flaw45.toml", "peak_axial_stress_pa",
      "45-degree single flaw, peak axial stress"),
 )
-
-
-def run_cost(spec: RunSpec) -> float:
-    """A run's relative cost for the order of submission: the specimen's area over h^3
-    (triangles ~ area / h^2, steps ~ 1 / h)."""
-    data = tomllib.loads(spec.case_text)
-    g, h = data["geometry"], float(data["mesh"]["element_size"])
-    if g.get("shape") == "disc":
-        area = math.pi * float(g["radius"]) ** 2
-    else:
-        area = float(g["width"]) * float(g["height"])
-    return area / h ** 3
 
 
 def observed(hs: list[float], values: list[float | None]) -> dict[str, Any]:

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .study import failed_runs, prepare_folder, print_failures, write_sweep_outputs
+from .study import failed_runs, prepare_folder, print_failures, run_cost, write_sweep_outputs
 from .sweep import ClusterOptions, SweepLock, default_binary, load_sweep, run_sweeps
 
 #: The groups of the study: (key, file under cases/, folder under DIR).
@@ -67,8 +67,9 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
         for key, sweep, folder in groups:
             if sweep.axes:
                 prepare_folder(sweep, folder)
+        # the costliest runs first, so that the longest do not come last
         records = run_sweeps([(s, f) for _, s, f in groups], opts, binary=binary,
-                             element_size=args.element_size)
+                             element_size=args.element_size, priority=run_cost)
         by_group: dict[str, list[dict[str, Any]]] = {}
         k = 0
         for key, sweep, _ in groups:

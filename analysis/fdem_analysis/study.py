@@ -29,7 +29,8 @@ import xarray as xr
 
 from . import plots, sweepplots
 from .io import open_result
-from .sweep import ClusterOptions, Sweep, SweepError, SweepLock, run_sweeps, write_table
+from .sweep import (ClusterOptions, RunSpec, Sweep, SweepError, SweepLock, run_sweeps,
+                    write_table)
 from .sweepdata import SCALARS, combine, open_sweep, run_folder, write_sweep_nc
 
 #: Figures of ``report-sweep``.
@@ -186,3 +187,15 @@ def copy_tree(src: Path, dst: Path) -> None:
     for p in src.iterdir():
         if p.is_file():
             shutil.copy2(p, dst / p.name)
+
+
+def run_cost(spec: RunSpec) -> float:
+    """A run's relative cost for the order of submission: the specimen's area over h^3
+    (triangles ~ area / h^2, steps ~ 1 / h)."""
+    data = tomllib.loads(spec.case_text)
+    g, h = data["geometry"], float(data["mesh"]["element_size"])
+    if g.get("shape") == "disc":
+        area = math.pi * float(g["radius"]) ** 2
+    else:
+        area = float(g["width"]) * float(g["height"])
+    return area / h ** 3

@@ -14,7 +14,8 @@ import pytest
 from fdem_analysis import cli
 from fdem_analysis.calibrate import MAX_STEP_FACTOR, next_value, round_sig
 from fdem_analysis.convergence import observed, parse_limits
-from fdem_analysis.sweep import SweepError
+from fdem_analysis.study import run_cost
+from fdem_analysis.sweep import RunSpec, SweepError
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -63,6 +64,17 @@ def test_min_element_size_per_test() -> None:
     for bad in ("ucs=", "-1e-3", "nan", "ucs=abc"):
         with pytest.raises(SweepError, match="positive number"):
             parse_limits([bad])
+
+
+def test_run_cost_by_hand() -> None:
+    def spec(text: str) -> RunSpec:
+        return RunSpec("s", "r", {}, text, Path("."))
+
+    rect = spec('[geometry]\nwidth = 0.06\nheight = 0.12\n[mesh]\nelement_size = 1e-3\n')
+    disc = spec('[geometry]\nshape = "disc"\nradius = 0.0254\n[mesh]\nelement_size = 5e-4\n')
+    assert math.isclose(run_cost(rect), 0.06 * 0.12 / 1e-9, rel_tol=1e-12)
+    assert math.isclose(run_cost(disc), math.pi * 0.0254 ** 2 / 1.25e-10, rel_tol=1e-12)
+    assert run_cost(disc) > run_cost(rect)
 
 
 def test_calibrate_runs_couples_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
