@@ -74,8 +74,7 @@ ensure_venv() {
     local stamp="$VENV/.fdem-analysis-stamp" want
     want=$(sha256sum analysis/pyproject.toml | cut -d' ' -f1)
     if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] &&
-        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, fmpy, distributed, tomlkit" &&
-        [ -x "$VENV/bin/cmake" ] \
+        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, fmpy, distributed, tomlkit" \
             >/dev/null 2>&1; then
         return 0
     fi
@@ -92,13 +91,32 @@ ensure_venv() {
 # clippy, the tests and the FMU share one graph.
 CARGO_BUILD=(cargo build --release --workspace --lib --bins --tests)
 
+# ensure_cmake: CMake >= 3.26 in $VENV/bin, a tool of the Rust build only (the static
+# netCDF/HDF5 of netcdf-src; .cargo/config.toml points at it), not a dependency of the
+# analysis package. Debian 12 has 3.25, so it comes from the Python registry.
+ensure_cmake() {
+    if "$VENV/bin/python" - >/dev/null 2>&1 <<'PY'
+import re, subprocess, sys
+out = subprocess.run([sys.prefix + "/bin/cmake", "--version"], capture_output=True, text=True).stdout
+m = re.search(r"(\d+)\.(\d+)", out)
+sys.exit(0 if m and (int(m[1]), int(m[2])) >= (3, 26) else 1)
+PY
+    then
+        return 0
+    fi
+    echo "ensure_cmake: installing CMake >= 3.26 into $VENV (the netCDF/HDF5 build)" >&2
+    "$VENV/bin/python" -m pip install --quiet "cmake>=3.26"
+}
+
 # ensure_all: everything the build and the tests need: a C toolchain and libclang (the
-# static netCDF/HDF5 build and fmi-sys's bindgen), Rust, the virtual environment (which
-# carries CMake >= 3.26 for the netCDF build and fmpy), and CMAKE pointing at that CMake.
+# static netCDF/HDF5 build and fmi-sys's bindgen), Rust, the virtual environment (the
+# analysis package and fmpy), CMake >= 3.26 for the netCDF build (ensure_cmake), and
+# CMAKE pointing at that CMake.
 ensure_all() {
     ensure_packages build-essential libclang-14-dev
     ensure_rust
     ensure_venv
+    ensure_cmake
     if [ -z "${CMAKE:-}" ]; then
         case $VENV in
         /*) CMAKE=$VENV/bin/cmake ;;
