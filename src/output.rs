@@ -51,6 +51,33 @@ pub const SERIES_BATCH: usize = 256;
 /// Frames held back while a peak candidate is unconfirmed, at most.
 pub const MAX_HELD_FRAMES: usize = 16;
 
+/// The files a run writes into its output directory (`fdem run`; the FMU writes the
+/// first and the last).
+pub const RUN_FILES: [&str; 3] = ["result.nc", "series.csv", "summary.json"];
+
+/// Which of [`RUN_FILES`] already exist in `dir` (none when `dir` does not exist).
+pub fn run_files_in(dir: &Path) -> Vec<&'static str> {
+    RUN_FILES
+        .into_iter()
+        .filter(|f| dir.join(f).symlink_metadata().is_ok())
+        .collect()
+}
+
+/// The refusal to write a run into `dir` when it holds a run's files already (`None`
+/// when it holds none): the message names the folder, the files and `how` to overwrite.
+pub fn refuse_overwrite(dir: &Path, how: &str) -> Option<String> {
+    let found = run_files_in(dir);
+    if found.is_empty() {
+        return None;
+    }
+    Some(format!(
+        "{} already holds the files of a run ({}); they are not overwritten: {how}, or \
+         choose another output directory",
+        dir.display(),
+        found.join(", ")
+    ))
+}
+
 /// Frames in flight between the solver and the writer thread, at most.
 const CHANNEL_FRAMES: usize = 4;
 
@@ -1735,6 +1762,27 @@ fn writer_thread(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_folder_with_a_runs_files_is_refused_by_name() {
+        let dir = std::env::temp_dir().join(format!("fdem-refuse-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        // a folder that does not exist, and an empty one, hold no run
+        assert!(refuse_overwrite(&dir, "pass --overwrite").is_none());
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        std::fs::write(dir.join("notes.txt"), "mine").expect("write");
+        assert!(refuse_overwrite(&dir, "pass --overwrite").is_none());
+        std::fs::write(dir.join("summary.json"), "{}").expect("write");
+        std::fs::write(dir.join("result.nc"), "").expect("write");
+        assert_eq!(run_files_in(&dir), vec!["result.nc", "summary.json"]);
+        let m = refuse_overwrite(&dir, "pass --overwrite").expect("refused");
+        assert!(m.contains(&dir.display().to_string()), "{m}");
+        assert!(
+            m.contains("result.nc, summary.json") && m.contains("pass --overwrite"),
+            "{m}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     fn sample(index: usize, stress: f64, broken: usize) -> SampleInfo {
         SampleInfo {

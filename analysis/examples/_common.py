@@ -70,6 +70,10 @@ def add_fmu_arguments(p: argparse.ArgumentParser, step: float = 1e-5) -> None:
                         "[default: 2.5e-3]")
     g.add_argument("--threads", type=int, default=0,
                    help="FMU parameter threads; 0 = all cores [default: 0]")
+    g.add_argument("--overwrite", action="store_true",
+                   help="FMU parameter overwrite: replace the result.nc and summary.json "
+                        "of an earlier run in the output folder (without it, such a folder "
+                        "is refused)")
     g.add_argument("--step", type=float, default=step,
                    help=f"communication step [s] [default: {step:g}]")
 
@@ -96,7 +100,27 @@ def parameters(args: argparse.Namespace, output_dir: Path | None = None) -> dict
     }
     if output_dir is not None:
         values["output_dir"] = str(Path(output_dir).resolve())
+        values["overwrite"] = bool(getattr(args, "overwrite", False))
     return values
+
+
+#: the files the FMU writes into its output_dir
+RUN_FILES = ("result.nc", "summary.json")
+
+
+def refuse_overwrite(args: argparse.Namespace, *output_dirs: Path) -> str | None:
+    """The message refusing to run when one of ``output_dirs`` holds a run's files and
+    ``--overwrite`` is not given (the FMU would refuse too, at its initialisation); else
+    ``None``."""
+    if getattr(args, "overwrite", False):
+        return None
+    for d in output_dirs:
+        found = [f for f in RUN_FILES if (Path(d) / f).exists()]
+        if found:
+            return (f"{d} already holds the files of a run ({', '.join(found)}); they are "
+                    "not overwritten: pass --overwrite to replace them, or choose another "
+                    "--out")
+    return None
 
 
 def n_steps(stop_time: float, step: float) -> int:

@@ -108,6 +108,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return common.EXIT_USAGE
     out = args.out
     run_dir = out / "fmu"
+    refused = common.refuse_overwrite(args, run_dir)
+    if refused:
+        print(f"error: {refused}", file=sys.stderr)
+        return common.EXIT_USAGE
     out.mkdir(parents=True, exist_ok=True)
 
     t0 = time.perf_counter()

@@ -213,6 +213,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return common.EXIT_USAGE
     out = args.out
+    refused = common.refuse_overwrite(args, *(run_dir(out, mu) for mu in frictions))
+    if refused:
+        print(f"error: {refused}", file=sys.stderr)
+        return common.EXIT_USAGE
     out.mkdir(parents=True, exist_ok=True)
     jobs = min(args.jobs, len(frictions))
     if args.threads == 0 and jobs > 1:

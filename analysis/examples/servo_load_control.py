@@ -283,6 +283,8 @@ class Slave:
             vr = [self.vr[name]]
             if isinstance(x, str):
                 self.fmu.setString(vr, [x])
+            elif isinstance(x, bool):
+                self.fmu.setBoolean(vr, [x])
             elif isinstance(x, int):
                 (self.fmu.setInt32 if self.fmi3 else self.fmu.setInteger)(vr, [x])
             else:
@@ -480,6 +482,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return common.EXIT_USAGE
     out = args.out
+    refused = common.refuse_overwrite(args, out / "fmu") if args.write_result else None
+    if refused:
+        print(f"error: {refused}", file=sys.stderr)
+        return common.EXIT_USAGE
     out.mkdir(parents=True, exist_ok=True)
 
     t0 = time.perf_counter()

@@ -91,14 +91,39 @@ def _table(groups: list[dict[str, Any]]) -> str:
                          f"{r['wall_time_s'] or 0:.0f} |")
     lines.append("")
     for g in groups:
-        o = g["observed"]
-        sp = o["spread_finest3"]
-        order = o["order"]
-        lines.append(
-            f"- {g['key']} ({g['label']}): the three finest meshes within "
-            f"{'' if sp is None else f'{100 * sp:.1f} %'} of each other; observed order "
-            f"{'not defined (not monotone)' if order is None else f'{order:.2f}'}.")
+        lines.append(f"- {g['key']} ({g['label']}): {describe(g['observed'])}")
     return "\n".join(lines) + "\n"
+
+
+#: observed orders outside this range are reported as not asymptotic
+ORDER_RANGE = (0.5, 6.0)
+
+
+def describe(o: dict[str, Any]) -> str:
+    """One sentence on :func:`observed`'s numbers: the spread of the three finest, the
+    change of the last refinement, and the observed order only where the changes shrink
+    steadily (an order in :data:`ORDER_RANGE`); a negative order (changes that grow as the
+    mesh refines) or a huge one (a last change near zero) is not an asymptotic range."""
+    sp, order, changes = o["spread_finest3"], o["order"], o["changes"]
+    parts = []
+    if sp is not None:
+        parts.append(f"the three finest meshes within {100 * sp:.1f} % of each other")
+    if changes:
+        c = changes[0]
+        parts.append(f"the last refinement ({c['from_h'] * 1e3:g} to {c['to_h'] * 1e3:g} mm) "
+                     f"changed it by {100 * c['relative']:+.1f} %")
+    if order is None:
+        parts.append("no observed order (the three finest are not monotone, or their "
+                     "refinement ratios differ)")
+    elif ORDER_RANGE[0] <= order <= ORDER_RANGE[1]:
+        parts.append(f"observed order {order:.2f}")
+    elif order < 0:
+        parts.append(f"no asymptotic order: the changes grow as the mesh refines "
+                     f"(formal order {order:.2f})")
+    else:
+        parts.append(f"no asymptotic order: the last change is small against the one "
+                     f"before (formal order {order:.2f})")
+    return "; ".join(parts) + "."
 
 
 def _figure(groups: list[dict[str, Any]], path: Path, dpi: int) -> None:

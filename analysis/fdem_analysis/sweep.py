@@ -407,7 +407,8 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     """Run one sweep entry (``spec`` from :func:`_task_spec`) and return its record.
 
     Runs on a dask worker: writes ``case.toml``, runs ``fdem run case.toml --out DIR
-    --threads T --quiet`` with its output in ``fdem.log``, and returns ``{"status": "done"
+    --threads T --quiet --overwrite`` (a finished run is never run again: it is reused,
+    or refused when it is another case's) with its output in ``fdem.log``, and returns ``{"status": "done"
     | "failed", "summary", "error", "exit_code", "wall_time_s", "host", ...}``. A failed
     ``fdem`` is a returned ``failed`` record, not an exception, so that dask does not
     retry a deterministic failure; only a dying worker is retried.
@@ -429,8 +430,10 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     case_path.write_text(case_text, encoding="utf-8")
     for stale in ("summary.json", RUN_RECORD):
         (out / stale).unlink(missing_ok=True)
+    # --overwrite: the folder holds no finished run (finished_record above), so what
+    # files it holds are an unfinished run's of this sweep, which this run replaces
     cmd = [spec["binary"], "run", str(case_path), "--out", str(out),
-           "--threads", str(spec["threads"]), "--quiet"]
+           "--threads", str(spec["threads"]), "--quiet", "--overwrite"]
     t0 = time.time()
     with open(out / "fdem.log", "w", encoding="utf-8") as log:
         log.write("$ " + " ".join(cmd) + "\n")

@@ -13,7 +13,7 @@ import pytest
 
 from fdem_analysis import cli
 from fdem_analysis.calibrate import MAX_STEP_FACTOR, next_value, round_sig
-from fdem_analysis.convergence import observed, parse_limits
+from fdem_analysis.convergence import describe, observed, parse_limits
 from fdem_analysis.study import run_cost
 from fdem_analysis.sweep import RunSpec, SweepError
 
@@ -53,6 +53,14 @@ def test_observed_order_by_hand() -> None:
     assert math.isclose(o["spread_finest3"], (18 - 10.5) / (sum(f) / 3), rel_tol=1e-12)
     # not monotone: no order
     assert observed([0.5, 1.0, 2.0], [10.0, 11.0, 10.5])["order"] is None
+    text = describe(o)
+    assert "observed order 2.00" in text and "changed it by -12.5 %" in text
+    # changes that grow as the mesh refines: a negative formal order, not asymptotic
+    grow = describe(observed([1e-3, 1.5e-3, 2.5e-3], [107.58, 105.28, 104.82]))
+    assert "the changes grow as the mesh refines" in grow, grow
+    # a last change near zero: a huge formal order, not asymptotic either
+    flat = describe(observed([0.5e-3, 0.7e-3, 1e-3], [10.19, 10.16, 9.24]))
+    assert "small against the one before" in flat, flat
 
 
 def test_min_element_size_per_test() -> None:

@@ -110,6 +110,20 @@ def test_constant_velocity(fmu: Path, tmp_path: Path, capsys: pytest.CaptureFixt
     assert fmpy_out["axial_stress"][-1] > 10e6
     assert fmpy_out["platen_velocity"].min() == fmpy_out["platen_velocity"].max() == 0.1
 
+    # a second call into the same folder is refused, naming it and --overwrite; the
+    # first run's files stay; with --overwrite it runs again
+    before = (out / "fmu" / "result.nc").read_bytes()
+    code, _ = run_main(constant_velocity, "--fmu", fmu, "--element-size", H,
+                       "--stop-time", "1e-4", "--out", out)
+    err = capsys.readouterr().err
+    assert code == _common.EXIT_USAGE
+    assert str(out / "fmu") in err and "--overwrite" in err, err
+    assert (out / "fmu" / "result.nc").read_bytes() == before
+    code, _ = run_main(constant_velocity, "--fmu", fmu, "--element-size", H,
+                       "--stop-time", "1e-4", "--out", out, "--overwrite")
+    assert code == 0, capsys.readouterr()
+    assert _common.read_csv(out / "outputs.csv")["time"][-1] == pytest.approx(1e-4)
+
 
 # ---------------------------------------------------------------- servo
 

@@ -148,7 +148,7 @@ class Slave:
         if name in ("broken_joints_tensile", "broken_joints_shear", "broken_joints_mixed",
                     "damaged_joints", "fragments", "threads"):
             return (self.fmu.getInteger if self.version == 2 else self.fmu.getInt32)(r)[0]
-        if name == "failed":
+        if name in ("failed", "overwrite"):
             return self.fmu.getBoolean(r)[0]
         return (self.fmu.getReal if self.version == 2 else self.fmu.getFloat64)(r)[0]
 
@@ -582,6 +582,33 @@ def test_output_dir_gets_result_nc_and_summary(unpacked, version, tmp_path):
         assert ds.sizes["time"] >= 4
     finally:
         ds.close()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_output_dir_of_a_finished_run_is_refused_unless_overwrite(unpacked, version, tmp_path):
+    out = tmp_path / "run"
+    s = Slave(unpacked, version, output_dir=str(out)).init()
+    s.step(5)
+    s.fmu.terminate()
+    s.free()
+    before = {f: (out / f).read_bytes() for f in ("result.nc", "summary.json")}
+    # a second instance into the same folder: an Error at the end of initialisation,
+    # the reason logged (the folder, its files, the parameter), the files untouched
+    s = Slave(unpacked, version, output_dir=str(out))
+    with pytest.raises(FMICallException):
+        s.init()
+    log = s.log.text()
+    assert str(out) in log and "result.nc, summary.json" in log and "overwrite" in log, log
+    assert {f: (out / f).read_bytes() for f in before} == before
+    # the documented recovery: Reset, set overwrite = true, and the run replaces them
+    s.fmu.reset()
+    s.set(element_size=H, threads=1, output_dir=str(out), overwrite=True)
+    s.init()
+    assert s.get("overwrite")
+    s.step(10)
+    s.fmu.terminate()
+    s.free()
+    assert (out / "summary.json").read_bytes() != before["summary.json"]
 
 
 def test_output_dir_that_cannot_be_created_is_an_error(unpacked, tmp_path):

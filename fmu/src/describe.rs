@@ -101,6 +101,9 @@ fn min_and_start(v: &Var, string_start: bool) -> String {
         Start::Integer(n) => {
             let _ = write!(a, " start=\"{n}\"");
         }
+        Start::Bool(b) => {
+            let _ = write!(a, " start=\"{b}\"");
+        }
         Start::Str(t) if string_start => {
             let _ = write!(a, " start=\"{}\"", esc(t));
         }
@@ -320,6 +323,7 @@ pub fn index_html() -> String {
         let start = match v.start {
             Start::Real(x) => num(x),
             Start::Integer(n) => n.to_string(),
+            Start::Bool(b) => b.to_string(),
             Start::Str(t) => format!("\"{}\"", esc(t)),
             Start::None => String::new(),
         };

@@ -91,6 +91,8 @@ pub struct Params {
     pub output_dir: String,
     pub field_interval: f64,
     pub threads: i32,
+    /// replace an earlier run's files in `output_dir`
+    pub overwrite: bool,
 }
 
 impl Default for Params {
@@ -105,6 +107,7 @@ impl Default for Params {
             output_dir: String::new(),
             field_interval: real(vr::FIELD_INTERVAL),
             threads: 0,
+            overwrite: false,
         }
     }
 }
@@ -456,6 +459,7 @@ impl Instance {
     fn open_output(&mut self) -> Res {
         let dir = self.params.output_dir.clone();
         let field_interval = self.params.field_interval;
+        let overwrite = self.params.overwrite;
         let Some(r) = self.running.as_mut() else {
             return Ok(());
         };
@@ -463,6 +467,11 @@ impl Instance {
             return Ok(());
         }
         let dir = PathBuf::from(dir);
+        if !overwrite {
+            if let Some(m) = fdem::output::refuse_overwrite(&dir, "set overwrite = true") {
+                return Err(Refusal::error(format!("output_dir: {m}")));
+            }
+        }
         std::fs::create_dir_all(&dir).map_err(|e| {
             Refusal::error(format!("output_dir: cannot create {}: {e}", dir.display()))
         })?;
@@ -618,10 +627,17 @@ impl Instance {
         Ok(())
     }
 
-    pub fn set_boolean(&mut self, function: &str, vrs: &[u32], _values: &[bool]) -> Res {
+    pub fn set_boolean(&mut self, function: &str, vrs: &[u32], values: &[bool]) -> Res {
         for &r in vrs {
             let v = self.var(r, Type::Boolean)?;
             self.check_settable(function, v)?;
+        }
+        for (&r, &x) in vrs.iter().zip(values) {
+            match r {
+                // the model does not depend on it: no rebuild
+                vr::OVERWRITE => self.params.overwrite = x,
+                _ => unreachable_vr(r)?,
+            }
         }
         Ok(())
     }
@@ -744,13 +760,14 @@ impl Instance {
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Res {
-        if !vrs.is_empty() {
+        if vrs.contains(&vr::FAILED) {
             self.ensure_running()?;
         }
         for (&r, slot) in vrs.iter().zip(values.iter_mut()) {
             self.var(r, Type::Boolean)?;
             *slot = match r {
                 vr::FAILED => self.running.as_ref().is_some_and(|r| r.dynamic.failed),
+                vr::OVERWRITE => self.params.overwrite,
                 _ => unreachable_vr(r)?,
             };
         }

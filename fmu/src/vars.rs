@@ -42,6 +42,7 @@ pub enum Start {
     None,
     Real(f64),
     Integer(i32),
+    Bool(bool),
     Str(&'static str),
 }
 
@@ -137,6 +138,7 @@ pub mod vr {
     pub const OUTPUT_DIR: u32 = 12;
     pub const FIELD_INTERVAL: u32 = 13;
     pub const THREADS: u32 = 14;
+    pub const OVERWRITE: u32 = 15;
     pub const AXIAL_FORCE: u32 = 20;
     pub const AXIAL_STRESS: u32 = 21;
     pub const AXIAL_STRAIN: u32 = 22;
@@ -240,7 +242,7 @@ pub const TIME_VAR: Var = Var {
 };
 
 /// Every variable but time, in model-description order.
-pub const VARIABLES: [Var; 22] = [
+pub const VARIABLES: [Var; 23] = [
     input(
         "platen_velocity",
         vr::PLATEN_VELOCITY,
@@ -301,6 +303,15 @@ pub const VARIABLES: [Var; 22] = [
         Start::Integer(0),
         Some(0.0),
         "solver threads of this instance; 0 = all cores",
+    ),
+    parameter(
+        "overwrite",
+        vr::OVERWRITE,
+        Type::Boolean,
+        None,
+        Start::Bool(false),
+        None,
+        "replace the result.nc and summary.json of an earlier run in output_dir; false = an output_dir holding either is refused (Error from fmi2ExitInitializationMode / fmi3ExitInitializationMode, the reason logged)",
     ),
     output("axial_force", vr::AXIAL_FORCE, Type::Real, Some(N_PER_M), "force on the platens per unit thickness, mean of top and bottom, compression positive"),
     output("axial_stress", vr::AXIAL_STRESS, Type::Real, Some(PA), "axial force / specimen width, compression positive"),

@@ -41,6 +41,7 @@
     </String>
     <Float64 name="field_interval" valueReference="13" description="interval of the field frames in result.nc; 0 = the case's output.frame_interval, or about 100 frames to the case's estimated stop time" causality="parameter" variability="fixed" initial="exact" declaredType="Time" min="0" start="0"/>
     <Int32 name="threads" valueReference="14" description="solver threads of this instance; 0 = all cores" causality="parameter" variability="fixed" initial="exact" min="0" start="0"/>
+    <Boolean name="overwrite" valueReference="15" description="replace the result.nc and summary.json of an earlier run in output_dir; false = an output_dir holding either is refused (Error from fmi2ExitInitializationMode / fmi3ExitInitializationMode, the reason logged)" causality="parameter" variability="fixed" initial="exact" start="false"/>
     <Float64 name="axial_force" valueReference="20" description="force on the platens per unit thickness, mean of top and bottom, compression positive" causality="output" variability="continuous" initial="calculated" declaredType="ForcePerThickness"/>
     <Float64 name="axial_stress" valueReference="21" description="axial force / specimen width, compression positive" causality="output" variability="continuous" initial="calculated" declaredType="Stress"/>
     <Float64 name="axial_strain" valueReference="22" description="platen displacement / specimen height" causality="output" variability="continuous" initial="calculated" declaredType="Dimensionless"/>

@@ -7,7 +7,7 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use fdem::case::Case;
-use fdem::output::{CaseSource, ResultOptions, ResultWriter};
+use fdem::output::{self, CaseSource, ResultOptions, ResultWriter};
 use fdem::run::{self, progress_fraction, RunError, RunOptions, SeriesWriter, StopReason, Summary};
 use fdem::solver::Solver;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -57,6 +57,10 @@ struct RunArgs {
     /// do not write DIR/result.nc
     #[arg(long)]
     no_netcdf: bool,
+    /// replace the files of an earlier run in DIR (without it, a DIR holding result.nc,
+    /// series.csv or summary.json is refused)
+    #[arg(long)]
+    overwrite: bool,
     /// interval of the field frames in result.nc [s] (0 = about 100 frames)
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     frame_interval: Option<f64>,
@@ -205,7 +209,13 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     apply_output_args(&mut case, &a)?;
     let case_text = std::fs::read_to_string(&a.case).unwrap_or_default();
     let out = a.out.clone().unwrap_or_else(|| default_out_dir(&a.case));
-    // outputs first: an unwritable directory fails before any meshing or stepping
+    // outputs first: an unwritable directory, or one holding an earlier run, fails
+    // before any meshing or stepping
+    if !a.overwrite {
+        if let Some(m) = output::refuse_overwrite(&out, "pass --overwrite to replace them") {
+            bail!("{m}");
+        }
+    }
     std::fs::create_dir_all(&out)
         .with_context(|| format!("cannot create the output directory {}", out.display()))?;
     let series_path = out.join("series.csv");

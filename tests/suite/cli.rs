@@ -120,6 +120,50 @@ fn run_without_netcdf_writes_no_result_file() {
 }
 
 #[test]
+fn a_second_run_into_a_finished_runs_folder_is_refused_without_overwrite() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let case = test_case("tiny.toml");
+    run_ok(&case, &out, &[]);
+    let files = ["result.nc", "series.csv", "summary.json"];
+    let before: Vec<Vec<u8>> = files
+        .iter()
+        .map(|f| std::fs::read(out.join(f)).expect("a run's file"))
+        .collect();
+    // refused, naming the folder and the flag, and nothing of the first run is touched
+    let o = fdem(&["run", path_str(&case), "--out", path_str(&out), "--quiet"]);
+    let err = text(&o.stderr);
+    assert!(!o.status.success(), "a second run must be refused");
+    assert!(
+        err.contains(path_str(&out)) && err.contains("--overwrite"),
+        "{err}"
+    );
+    assert!(err.contains("result.nc, series.csv, summary.json"), "{err}");
+    for (f, b) in files.iter().zip(&before) {
+        assert_eq!(&std::fs::read(out.join(f)).expect("kept"), b, "{f} changed");
+    }
+    // a folder holding only series.csv (a killed run) is refused too
+    let partial = dir.path().join("partial");
+    std::fs::create_dir_all(&partial).expect("mkdir");
+    std::fs::write(partial.join("series.csv"), "time_s\n").expect("write");
+    let o = fdem(&[
+        "run",
+        path_str(&case),
+        "--out",
+        path_str(&partial),
+        "--quiet",
+    ]);
+    assert!(!o.status.success() && text(&o.stderr).contains("series.csv"));
+    // with --overwrite, the run replaces the files (the summary is written again)
+    std::fs::write(out.join("summary.json"), "{}").expect("write");
+    run_ok(&case, &out, &["--overwrite"]);
+    let s: Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary"))
+            .expect("json");
+    assert!(s.get("peak_axial_stress_pa").is_some(), "{s}");
+}
+
+#[test]
 fn bad_output_options_are_refused_by_name() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("out");

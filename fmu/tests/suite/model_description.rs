@@ -97,6 +97,13 @@ fn start_integer(v: &Var) -> Option<i32> {
     }
 }
 
+fn start_bool(v: &Var) -> Option<bool> {
+    match v.start {
+        Start::Bool(b) => Some(b),
+        _ => None,
+    }
+}
+
 fn start_str(v: &Var) -> Option<&'static str> {
     match v.start {
         Start::Str(s) => Some(s),
@@ -238,7 +245,7 @@ fn fmi2_variables_match_the_table() {
                 assert_eq!(n.start, start_integer(v), "{at}: start");
             }
             (s2::ScalarVariableElement::Boolean(b), Type::Boolean) => {
-                assert_eq!(b.start, None, "{at}: start");
+                assert_eq!(b.start, start_bool(v), "{at}: start");
             }
             (s2::ScalarVariableElement::String, Type::String) => {
                 assert_eq!(
@@ -266,6 +273,7 @@ fn fmi2_variables_match_the_table() {
             match v.start {
                 Start::Real(x) => assert_eq!(s.parse::<f64>().ok(), Some(x), "{at}: start text"),
                 Start::Integer(n) => assert_eq!(s.parse::<i32>().ok(), Some(n), "{at}: start text"),
+                Start::Bool(b) => assert_eq!(s.parse::<bool>().ok(), Some(b), "{at}: start text"),
                 Start::Str(t) => assert_eq!(s, t, "{at}: start text"),
                 Start::None => panic!("{at}: start = {s:?}, the table has none"),
             }
@@ -514,7 +522,11 @@ fn fmi3_variables_match_the_table() {
                     "{at}: variability"
                 );
                 assert_eq!(b.initial, fmi3_initial(v.initial), "{at}: initial");
-                assert!(b.start.is_none(), "{at}: start");
+                assert_eq!(
+                    b.start.as_deref().and_then(|s| s.first().copied()),
+                    start_bool(v),
+                    "{at}: start"
+                );
                 assert!(v.min.is_none() && v.unit.is_none(), "{at}");
             }
             (s3::Variable::String(s), Type::String) => {
