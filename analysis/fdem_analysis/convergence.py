@@ -31,7 +31,37 @@ GROUPS = (
     ("ucs", "convergence_ucs.toml", "peak_axial_stress_pa", "UCS peak axial stress"),
     ("flaw45", "convergence_flaw45.toml", "peak_axial_stress_pa",
      "45-degree single flaw, peak axial stress"),
+    ("brazilian_realizations", "convergence_brazilian_realizations.toml",
+     "initiation_tensile_strength_pa", "Brazilian strength, mesh realisations"),
 )
+
+#: the group whose runs are further meshes of the Brazilian group's resolutions
+REALIZATIONS = "brazilian_realizations"
+
+#: a realisation belongs to the nominal h within this relative distance
+REALIZATION_BAND = 0.04
+
+
+def realization_stats(nominal: list[dict[str, Any]],
+                      others: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """At each nominal h (runs ``nominal``) with at least one realisation among ``others``
+    within :data:`REALIZATION_BAND`: the values of all its meshes, their mean, sample
+    standard deviation (n - 1), minimum and maximum."""
+    out = []
+    for r in nominal:
+        h = r["h_m"]
+        members = [x for x in [r, *others] if x["value"] is not None
+                   and abs(x["h_m"] / h - 1) <= REALIZATION_BAND]
+        if len(members) < 2 or r["value"] is None:
+            continue
+        vals = [x["value"] for x in members]
+        mean = sum(vals) / len(vals)
+        std = math.sqrt(sum((v - mean) ** 2 for v in vals) / (len(vals) - 1))
+        out.append({"h_m": h, "n": len(vals), "mean": mean, "std": std,
+                    "min": min(vals), "max": max(vals),
+                    "meshes": [{"h_m": x["h_m"], "value": x["value"],
+                                "first_breaks": x.get("first_breaks")} for x in members]})
+    return out
 
 
 def observed(hs: list[float], values: list[float | None]) -> dict[str, Any]:
@@ -56,6 +86,10 @@ def observed(hs: list[float], values: list[float | None]) -> dict[str, Any]:
     return out
 
 
+#: the loading region of the disc for :func:`first_breaks`: |y| > PLATEN_ZONE R
+PLATEN_ZONE = 0.8
+
+
 def first_breaks(folder: Path, summary: dict[str, Any], n: int = 10) -> dict[str, Any] | None:
     """Where a disc starts to break: the largest ``|y| / R`` of its first ``n`` break
     events (``R`` the radius; the disc's centre is the origin) and their mean damage
@@ -67,10 +101,19 @@ def first_breaks(folder: Path, summary: dict[str, Any], n: int = 10) -> dict[str
             if "event_y" not in ds or ds.sizes.get("event", 0) == 0:
                 return None
             r = float(ds.attrs["disc_radius_m"])
-            y = ds["event_y"].values[:n]
+            y_all = ds["event_y"].values
+            t_all = ds["event_time"].values
+            y = y_all[:n]
             kind = ds["event_damage_type"].values[:n]
+            t_init = summary.get("initiation_time_s")
+            # breaks near the platens (|y| > PLATEN_ZONE R) up to the crack initiation
+            near = abs(y_all) > PLATEN_ZONE * r
+            if t_init is not None:
+                near &= t_all <= float(t_init)
             return {"max_abs_y_over_r": float(abs(y).max() / r),
-                    "mean_damage_type": float(kind.mean()), "events": int(len(y))}
+                    "first_abs_y_over_r": float(abs(y[0]) / r),
+                    "mean_damage_type": float(kind.mean()), "events": int(len(y)),
+                    "platen_breaks_before_initiation": int(near.sum())}
     except (OSError, KeyError, ValueError):
         return None
 
@@ -79,19 +122,49 @@ def _table(groups: list[dict[str, Any]]) -> str:
     lines = ["| test | h [mm] | triangles | measure [MPa] | vs the finest | wall time [s] |",
              "|---|---|---|---|---|---|"]
     for g in groups:
+        if g["key"] == REALIZATIONS:
+            continue  # in the realisations table below
         finest = next((r["value"] for r in g["runs"] if r["value"] is not None), None)
         for r in g["runs"]:
             v = r["value"]
             rel = (f"{100 * (v / finest - 1):+.1f} %" if v is not None and finest else "")
             fb = r.get("first_breaks")
-            where = (f" (first {fb['events']} breaks: |y| <= {fb['max_abs_y_over_r']:.2f} R, "
-                     f"type {fb['mean_damage_type']:.2f})" if fb else "")
+            where = (f" (first break at \\|y\\| = {fb['first_abs_y_over_r']:.2f} R, first "
+                     f"{fb['events']} within {fb['max_abs_y_over_r']:.2f} R, type "
+                     f"{fb['mean_damage_type']:.2f}; "
+                     f"{fb['platen_breaks_before_initiation']} at \\|y\\| > {PLATEN_ZONE:g} R "
+                     "before the initiation)" if fb else "")
             lines.append(f"| {g['key']} | {r['h_m'] * 1e3:g} | {r['triangles'] or ''} | "
                          f"{'' if v is None else f'{v / 1e6:.2f}'}{where} | {rel} | "
                          f"{r['wall_time_s'] or 0:.0f} |")
     lines.append("")
     for g in groups:
-        lines.append(f"- {g['key']} ({g['label']}): {describe(g['observed'])}")
+        if g["key"] != REALIZATIONS:
+            lines.append(f"- {g['key']} ({g['label']}): {describe(g['observed'])}")
+    stats = next((g.get("realizations") for g in groups if g["key"] == "brazilian"), None)
+    if stats:
+        lines += ["", "Brazilian strength over mesh realisations (the nominal mesh and the "
+                  f"meshes within {100 * REALIZATION_BAND:g} % of its h; each is another "
+                  "unstructured mesh of that resolution):", "",
+                  "| nominal h [mm] | meshes | values [MPa] (h [mm]) | mean [MPa] | std [MPa] | "
+                  "range [MPa] | first breaks |", "|---|---|---|---|---|---|---|"]
+        for st in stats:
+            vals = ", ".join(f"{m['value'] / 1e6:.2f} ({m['h_m'] * 1e3:g})"
+                             for m in sorted(st["meshes"], key=lambda m: m["h_m"]))
+            fbs = [m["first_breaks"] for m in st["meshes"] if m.get("first_breaks")]
+            where = (f"first at \\|y\\| <= {max(f['first_abs_y_over_r'] for f in fbs):.2f} R; "
+                     f"{sum(f['platen_breaks_before_initiation'] for f in fbs)} at the platens "
+                     "before the initiation" if fbs else "")
+            lines.append(f"| {st['h_m'] * 1e3:g} | {st['n']} | {vals} | "
+                         f"{st['mean'] / 1e6:.2f} | {st['std'] / 1e6:.2f} "
+                         f"({100 * st['std'] / st['mean']:.1f} %) | "
+                         f"{st['min'] / 1e6:.2f}-{st['max'] / 1e6:.2f} | {where} |")
+        means = [st["mean"] for st in stats]
+        if len(means) >= 2:
+            m = sum(means) / len(means)
+            hs = ", ".join(f"{st['h_m'] * 1e3:g}" for st in stats)
+            lines += ["", f"- The means at h = {hs} mm are within "
+                      f"{100 * (max(means) - min(means)) / m:.1f} % of each other."]
     return "\n".join(lines) + "\n"
 
 
@@ -129,16 +202,28 @@ def describe(o: dict[str, Any]) -> str:
 def _figure(groups: list[dict[str, Any]], path: Path, dpi: int) -> None:
     from matplotlib.figure import Figure
 
+    extra = {g["key"]: g for g in groups}.get(REALIZATIONS)
+    groups = [g for g in groups if g["key"] != REALIZATIONS]
     fig = Figure(figsize=(4.2 * len(groups), 3.8), layout="constrained")
     axes = fig.subplots(1, len(groups), squeeze=False)[0]
     for ax, g in zip(axes, groups):
         pts = [(r["h_m"] * 1e3, r["value"] / 1e6) for r in g["runs"] if r["value"] is not None]
         if pts:
             hs, vs = zip(*pts)
-            ax.plot(hs, vs, "o-", color="#1f77b4")
+            ax.plot(hs, vs, "o-", color="#1f77b4", label="nominal meshes")
+        if g["key"] == "brazilian" and extra is not None:
+            more = [(r["h_m"] * 1e3, r["value"] / 1e6) for r in extra["runs"]
+                    if r["value"] is not None]
+            if more:
+                ax.plot(*zip(*more), "o", color="#7f7f7f", ms=4, label="other realisations")
+            for st in g.get("realizations") or []:
+                ax.errorbar(st["h_m"] * 1e3, st["mean"] / 1e6, yerr=st["std"] / 1e6,
+                            fmt="s", color="#2ca02c", capsize=4, ms=6,
+                            label="mean +- std" if st is g["realizations"][0] else None)
         if g.get("target"):
             ax.axhline(g["target"] / 1e6, color="#d62728", ls="--", lw=1,
                        label=f"measured {g['target'] / 1e6:g} MPa")
+        if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8)
         ax.set_xscale("log")
         ax.invert_xaxis()
@@ -210,7 +295,7 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
             runs = []
             for coords, rec in zip(sweep.points(), recs):
                 s = rec.get("summary") or {}
-                first = (first_breaks(Path(rec["out"]), s) if key == "brazilian"
+                first = (first_breaks(Path(rec["out"]), s) if key.startswith("brazilian")
                          and rec.get("status") == "done" else None)
                 runs.append({"h_m": float(coords["h_m"]), "value": s.get(measure),
                              "triangles": s.get("triangles"), "steps": s.get("steps"),
@@ -224,11 +309,18 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
                            "target": TARGETS.get(key), "runs": runs,
                            "observed": observed([r["h_m"] for r in runs],
                                                 [r["value"] for r in runs])})
+    by_key = {g["key"]: g for g in groups}
+    if "brazilian" in by_key and REALIZATIONS in by_key:
+        by_key["brazilian"]["realizations"] = realization_stats(
+            by_key["brazilian"]["runs"], by_key[REALIZATIONS]["runs"])
     wall = time.time() - t0
     (out / "figures").mkdir(parents=True, exist_ok=True)
     _figure(groups, out / "figures" / "convergence.png", args.dpi)
-    text = (f"Mesh convergence (`python -m fdem_analysis convergence`, {wall / 60:.0f} min "
-            f"of this invocation, {opts.threads_per_run} thread(s) per run):\n\n"
+    run_wall = sum(r["wall_time_s"] or 0.0 for g in groups for r in g["runs"])
+    text = (f"Mesh convergence (`python -m fdem_analysis convergence`; the runs took "
+            f"{run_wall / 60:.0f} min in all, one after another, this invocation "
+            f"{wall / 60:.0f} min; {opts.threads_per_run} thread(s) per run unless "
+            "reused):\n\n"
             + _table(groups))
     (out / "convergence.md").write_text(text, encoding="utf-8")
     (out / "convergence.json").write_text(

@@ -13,7 +13,7 @@ import pytest
 
 from fdem_analysis import cli
 from fdem_analysis.calibrate import MAX_STEP_FACTOR, next_value, round_sig
-from fdem_analysis.convergence import describe, observed, parse_limits
+from fdem_analysis.convergence import describe, observed, parse_limits, realization_stats
 from fdem_analysis.study import run_cost
 from fdem_analysis.sweep import RunSpec, SweepError
 
@@ -61,6 +61,23 @@ def test_observed_order_by_hand() -> None:
     # a last change near zero: a huge formal order, not asymptotic either
     flat = describe(observed([0.5e-3, 0.7e-3, 1e-3], [10.19, 10.16, 9.24]))
     assert "small against the one before" in flat, flat
+
+
+def test_realization_stats_by_hand() -> None:
+    def run(h: float, v: float | None) -> dict:
+        return {"h_m": h, "value": v}
+
+    nominal = [run(0.7e-3, 10.0), run(1e-3, 9.0), run(2.5e-3, 8.0)]
+    others = [run(0.68e-3, 8.0), run(0.72e-3, 9.0), run(0.97e-3, 9.5), run(1.03e-3, None),
+              run(1.2e-3, 1.0)]
+    st = realization_stats(nominal, others)
+    # 2.5 mm has no realisation; 1.03 mm has no value; 1.2 mm is 20 % away: not counted
+    assert [x["h_m"] for x in st] == [0.7e-3, 1e-3]
+    a, b = st
+    assert (a["n"], a["mean"], a["min"], a["max"]) == (3, 9.0, 8.0, 10.0)
+    assert math.isclose(a["std"], 1.0, rel_tol=1e-12)  # sample std of 8, 9, 10
+    assert b["n"] == 2 and math.isclose(b["mean"], 9.25) and math.isclose(
+        b["std"], math.sqrt(0.125), rel_tol=1e-12)
 
 
 def test_min_element_size_per_test() -> None:
