@@ -83,6 +83,18 @@ pub enum MeshError {
         "mesher: element size too fine: about {estimated} triangles (limit {limit}); use a larger h"
     )]
     TooFine { estimated: usize, limit: usize },
+    #[error(
+        "mesher: the outline ({width:e} x {height:e} m) spans about {cells:.3e} cells of the \
+         element size h = {h:e} m (limit {limit:.0e}): too large a specimen, or too thin a \
+         one for this h"
+    )]
+    TooManyCells {
+        width: f64,
+        height: f64,
+        h: f64,
+        cells: f64,
+        limit: f64,
+    },
 }
 
 /// Largest mesh the mesher accepts.
@@ -176,6 +188,14 @@ impl Domain {
                     alpha: geom.flat_half_angle(),
                 })
             }
+        }
+    }
+
+    /// Width and height of the outline's bounding box [m].
+    fn extent(&self) -> [f64; 2] {
+        match *self {
+            Domain::Rectangle { hw, hh } => [2.0 * hw, 2.0 * hh],
+            Domain::Disc { r, .. } => [2.0 * r, 2.0 * r],
         }
     }
 
@@ -472,6 +492,22 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
     let estimated = area / (EQUILATERAL_AREA * h * h);
     if estimated.is_nan() || estimated > MAX_TRIANGLES as f64 {
         return Err(too_fine(estimated));
+    }
+    // the outline's extent in cells of h: the boundary points and the search structures
+    // scale with it, which the area misses for a thin specimen meshed coarser than it is
+    // thick (found by the case-mutation test: a 1e12 x 0.12 m rectangle at h = 8e3 m
+    // asked for 26 GB)
+    let [width, height] = domain.extent();
+    let cells = (width / h + 1.0) * (height / h + 1.0);
+    let limit = 4.0 * MAX_TRIANGLES as f64;
+    if cells.is_nan() || cells > limit {
+        return Err(MeshError::TooManyCells {
+            width,
+            height,
+            h,
+            cells,
+            limit,
+        });
     }
 
     // constraint geometry: outline, slots and cracks, split at h
@@ -1094,6 +1130,19 @@ mod tests {
             mesh_geometry(&g, 1e-7),
             Err(MeshError::TooFine { .. })
         ));
+        // a thin, huge specimen meshed coarser than it is thick: few triangles by area,
+        // but 1.2e8 cells of h along it (the case-mutation test's find; it asked for 26 GB)
+        let thin = rect(1e12, 0.12, vec![]);
+        match mesh_geometry(&thin, 8.3e3) {
+            Err(e @ MeshError::TooManyCells { .. }) => {
+                let m = e.to_string();
+                assert!(
+                    m.contains("1e12 x 1.2e-1 m") && m.contains("h = 8.3e3 m"),
+                    "{m}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
         // missing / invalid dimensions
         let mut bad = g.clone();
         bad.height = None;

@@ -3,6 +3,7 @@
 //! seconds to build). Each module is one former `tests/*.rs` file.
 
 mod case_files;
+mod case_mutations;
 mod cli;
 #[allow(dead_code)]
 mod common;
