@@ -74,13 +74,13 @@ ensure_venv() {
     local stamp="$VENV/.fdem-analysis-stamp" want
     want=$(sha256sum analysis/pyproject.toml | cut -d' ' -f1)
     if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] &&
-        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, fmpy, distributed, tomlkit" \
+        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, fmpy, distributed, tomlkit, vtkmodules" \
             >/dev/null 2>&1; then
         return 0
     fi
     echo "ensure_venv: installing the analysis package into $VENV" >&2
     "$VENV/bin/python" -m pip install --quiet --upgrade pip
-    "$VENV/bin/python" -m pip install --quiet -e "analysis[test,ugrid]"
+    "$VENV/bin/python" -m pip install --quiet -e "analysis[test,ugrid,vtk]"
     echo "$want" >"$stamp"
 }
 
@@ -106,6 +106,12 @@ PY
     fi
     echo "ensure_cmake: installing CMake >= 3.26 into $VENV (the netCDF/HDF5 build)" >&2
     "$VENV/bin/python" -m pip install --quiet "cmake>=3.26"
+}
+
+# ensure_offscreen_gl: the Mesa EGL and software OpenGL drivers that the vtk wheel loads at
+# run time to render without a display (fdem_analysis.paraview's pictures and its test).
+ensure_offscreen_gl() {
+    ensure_packages libegl1 libegl-mesa0 libgl1-mesa-dri
 }
 
 # ensure_all: everything the build and the tests need: a C toolchain and libclang (the

@@ -8,6 +8,7 @@ set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 ensure_all
 ensure_venv
+ensure_offscreen_gl
 
 echo "== cargo fmt --all --check"
 cargo fmt --all --check

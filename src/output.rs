@@ -300,6 +300,69 @@ pub struct Frame {
     pub damage_type: Vec<f64>,
     pub broken: Vec<i8>,
     pub break_time: Vec<f64>,
+    /// per face: the largest `damage` of its joints (with `damage`)
+    pub face_damage: Vec<f64>,
+    /// per face: the damage type of its most damaged joint, NaN below the damaged
+    /// threshold (with `damage_type`)
+    pub face_damage_type: Vec<f64>,
+    /// per face: its broken joints, 0..3 (with `broken`)
+    pub face_broken: Vec<i8>,
+}
+
+/// The crack state of the faces, from their joints: what a face-mesh viewer (ParaView's
+/// UGRID reader reads the first mesh only) needs to show the fracture pattern.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FaceCracks {
+    /// the largest damage of the face's joints (0 for a face without joints)
+    pub damage: Vec<f64>,
+    /// the damage type of the face's most damaged joint (the first of equals, in joint
+    /// order) when that damage is at least `threshold`, else NaN
+    pub damage_type: Vec<f64>,
+    /// the number of the face's joints that are broken
+    pub broken: Vec<i8>,
+}
+
+/// [`FaceCracks`] of `n_face` faces from the joints' faces (A, B), damage (1 when
+/// broken), damage type and broken flags.
+pub fn face_cracks(
+    n_face: usize,
+    joint_faces: &[[u32; 2]],
+    damage: &[f64],
+    damage_type: &[f64],
+    broken: &[bool],
+    threshold: f64,
+) -> FaceCracks {
+    let mut out = FaceCracks {
+        damage: vec![0.0; n_face],
+        damage_type: vec![f64::NAN; n_face],
+        broken: vec![0; n_face],
+    };
+    // the joint that gave each face its damage (to take its type)
+    let mut from: Vec<Option<usize>> = vec![None; n_face];
+    for (j, faces) in joint_faces.iter().enumerate() {
+        let d = damage.get(j).copied().unwrap_or(0.0);
+        for &t in faces {
+            let t = t as usize;
+            if t >= n_face {
+                continue;
+            }
+            if d > out.damage[t] {
+                out.damage[t] = d;
+                from[t] = Some(j);
+            }
+            if broken.get(j).copied().unwrap_or(false) {
+                out.broken[t] += 1;
+            }
+        }
+    }
+    for (t, j) in from.iter().enumerate() {
+        if let Some(j) = *j {
+            if out.damage[t] >= threshold {
+                out.damage_type[t] = damage_type.get(j).copied().unwrap_or(f64::NAN);
+            }
+        }
+    }
+    out
 }
 
 /// Principal stresses (max, min) of a plane stress state (xx, yy, xy).
@@ -352,8 +415,9 @@ pub fn capture_frame(solver: &Solver, fields: &FieldSet, series_index: usize) ->
     }
     let broken = |j: usize| st.joint_status[j] == BROKEN;
     let nj = model.n_joints();
-    if fields.damage {
-        f.damage = (0..nj)
+    if fields.damage || fields.damage_type || fields.broken {
+        // joint damage (1 when broken), then the faces' crack state from it
+        let damage: Vec<f64> = (0..nj)
             .map(|j| {
                 if broken(j) {
                     1.0
@@ -363,6 +427,26 @@ pub fn capture_frame(solver: &Solver, fields: &FieldSet, series_index: usize) ->
                 }
             })
             .collect();
+        let faces: Vec<[u32; 2]> = model.joints.iter().map(|j| j.tris).collect();
+        let is_broken: Vec<bool> = (0..nj).map(broken).collect();
+        let c = face_cracks(
+            model.mesh.triangles.len(),
+            &faces,
+            &damage,
+            &st.joint_type,
+            &is_broken,
+            model.damaged_threshold,
+        );
+        if fields.damage {
+            f.face_damage = c.damage;
+            f.damage = damage;
+        }
+        if fields.damage_type {
+            f.face_damage_type = c.damage_type;
+        }
+        if fields.broken {
+            f.face_broken = c.broken;
+        }
     }
     if fields.damage_type {
         f.damage_type = st.joint_type.clone();
@@ -1340,6 +1424,38 @@ fn define(file: &mut FileMut, h: &Header) -> NcResult<()> {
         ]);
         d.var("joint_broken", tj, Kind::I8, Some(cj), &a)?;
     }
+    // the crack state on the face mesh (for viewers that read one mesh)
+    if f.damage {
+        d.var(
+            "face_crack_damage",
+            tf,
+            Kind::Field,
+            Some(cf),
+            &face(
+                "1",
+                "largest joint_damage of the triangle's joints (its cracked edges)",
+            ),
+        )?;
+    }
+    if f.damage_type {
+        d.var(
+            "face_crack_type",
+            tf,
+            Kind::Field,
+            Some(cf),
+            &face(
+                "1",
+                "joint_damage_type of the triangle's most damaged joint, 0 pure shear to \
+                 1 pure tension; NaN while that damage is below damaged_threshold",
+            ),
+        )?;
+    }
+    if f.broken {
+        let mut a = face("1", "number of the triangle's joints that are broken");
+        a.retain(|(k, _)| *k != "units");
+        a.push(("valid_range", vec![0i8, 3].into()));
+        d.var("face_broken_joints", tf, Kind::I8, Some(cf), &a)?;
+    }
     if f.break_time {
         d.var(
             "joint_break_time",
@@ -1594,6 +1710,11 @@ fn write_frame(file: &mut FileMut, double: bool, index: usize, f: &Frame) -> NcR
         put_field(name, v)?;
     }
     put_field("joint_damage_type", &f.damage_type)?;
+    put_field("face_crack_damage", &f.face_damage)?;
+    put_field("face_crack_type", &f.face_damage_type)?;
+    if !f.face_broken.is_empty() {
+        var(file, "face_broken_joints")?.put_values(&f.face_broken, (i.clone(), ..))?;
+    }
     if !f.fragment.is_empty() {
         var(file, "fragment_id")?.put_values(&f.fragment, (i.clone(), ..))?;
     }
@@ -1669,8 +1790,15 @@ fn frame_bytes(f: &Frame, double: bool) -> u64 {
         + f.s_max.len()
         + f.s_min.len()
         + f.damage.len()
-        + f.damage_type.len();
-    (floats * w + f.fragment.len() * 4 + f.broken.len() + f.break_time.len() * 8 + 64) as u64
+        + f.damage_type.len()
+        + f.face_damage.len()
+        + f.face_damage_type.len();
+    (floats * w
+        + f.fragment.len() * 4
+        + f.broken.len()
+        + f.face_broken.len()
+        + f.break_time.len() * 8
+        + 64) as u64
 }
 
 fn writer_thread(
@@ -1895,5 +2023,27 @@ mod tests {
         assert_eq!(principal_stresses([3.0, 1.0, 0.0]), (3.0, 1.0));
         let (a, b) = principal_stresses([0.0, 0.0, 2.0]);
         assert!((a - 2.0).abs() < 1e-15 && (b + 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn face_cracks_of_a_hand_made_strip() {
+        // four faces in a row, joints 0-1, 1-2, 2-3 and a joint naming an unknown face
+        let faces = [[0, 1], [1, 2], [2, 3], [3, 9]];
+        let damage = [0.05, 1.0, 0.4, 0.4];
+        let kind = [0.2, 0.9, 0.1, 0.7];
+        let broken = [false, true, false, false];
+        let c = face_cracks(4, &faces, &damage, &kind, &broken, 0.1);
+        assert_eq!(c.damage, vec![0.05, 1.0, 1.0, 0.4]);
+        // face 0: damage 0.05 is below the threshold, so no type
+        assert!(c.damage_type[0].is_nan());
+        assert_eq!(&c.damage_type[1..3], &[0.9, 0.9]);
+        // face 3: joints 2 and 3 tie at 0.4, the first in joint order gives the type
+        assert_eq!(c.damage_type[3], 0.1);
+        assert_eq!(c.broken, vec![0, 1, 1, 0]);
+        // a face with no joint at all
+        let lone = face_cracks(1, &[], &[], &[], &[], 0.1);
+        assert_eq!(lone.damage, vec![0.0]);
+        assert!(lone.damage_type[0].is_nan());
+        assert_eq!(lone.broken, vec![0]);
     }
 }

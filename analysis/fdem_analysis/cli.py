@@ -1,4 +1,4 @@
-"""Command line: ``python -m fdem_analysis report|compare|sweep|report-sweep|paper``.
+"""Command line: ``python -m fdem_analysis report|compare|sweep|report-sweep|paper|paraview``.
 
 * ``report RESULT.nc -o DIR`` writes every single-run figure as a PNG and the recomputed
   ``summary.json`` into DIR, one progress line per file;
@@ -8,7 +8,9 @@
   combines it into ``DIR/sweep.nc`` and draws its figures (``report-sweep``);
 * ``report-sweep DIR`` draws the figures of a sweep folder;
 * ``paper -o DIR`` runs the seed paper's whole study and writes ``DIR/REPORT.md``
-  (:mod:`fdem_analysis.paper`).
+  (:mod:`fdem_analysis.paper`);
+* ``paraview RESULT.nc -o PNG`` renders a frame as ParaView shows it (VTK's UGRID reader,
+  Calculator, Warp By Vector; :mod:`fdem_analysis.paraview`, docs/paraview.md).
 
 A figure that needs a field the run did not write is skipped with a message. Exit codes:
 0 done (some figures possibly skipped), 1 a sweep with failed runs (named on stderr), 2 bad
@@ -125,6 +127,20 @@ def make_parser() -> argparse.ArgumentParser:
     cv.add_argument("--publish", type=Path, default=None,
                     help="also copy convergence.md, .json and .png into this folder "
                          "(e.g. docs/convergence)")
+    pv = sub.add_parser("paraview", help="a frame as ParaView shows it (VTK's UGRID reader, "
+                                         "warped, coloured by a face field), off screen")
+    pv.add_argument("result", type=Path, help="the run's result.nc")
+    pv.add_argument("-o", "--out", type=Path, required=True, help="the PNG to write")
+    pv.add_argument("--frame", type=_frame, default=-1,
+                    help="frame: index or flag, e.g. peak_stress [default: -1, the last]")
+    pv.add_argument("--colour", default="face_crack_type",
+                    help="the face field to colour by: face_crack_type, face_crack_damage, "
+                         "face_broken_joints, stress_min_principal, stress_max_principal, "
+                         "fragment_id [default: face_crack_type]")
+    pv.add_argument("--scale", type=float, default=1.0,
+                    help="Warp By Vector's scale factor [default: 1]")
+    pv.add_argument("--size", default="900x1100", metavar="WxH",
+                    help="picture size in pixels [default: 900x1100]")
     ca = sub.add_parser("calibrate", help="fit f_t (and G_I) on the Brazilian disc, then the "
                                           "cohesion on the UCS test, to the experiment "
                                           "(cases/README.md)")
@@ -306,12 +322,35 @@ def compare(datasets: Sequence[xr.Dataset], paths: Sequence[Path], labels: Seque
     _progress(4, n, "compare_summary.json")
 
 
+def _paraview(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    from . import paraview
+
+    try:
+        w, h = (int(v) for v in args.size.lower().split("x"))
+        if w < 16 or h < 16:
+            raise ValueError
+    except ValueError:
+        parser.error(f"--size must be WxH in pixels (each >= 16), got {args.size!r}")
+    try:
+        png = paraview.screenshot(args.result, args.out, frame=args.frame,
+                                  colour=args.colour, scale=args.scale, size=(w, h))
+    except (FileNotFoundError, ResultFileError, KeyError, IndexError, ValueError,
+            paraview.VtkMissingError) as e:
+        msg = e.args[0] if isinstance(e, KeyError) and e.args else str(e)
+        print(f"fdem_analysis: error: {str(msg).splitlines()[0]}", file=sys.stderr)
+        return EXIT_USAGE
+    print(png)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = make_parser()
     args = parser.parse_args(argv)
     if args.command in ("sweep", "report-sweep", "paper", "convergence", "calibrate"):
         return _sweep_commands(parser, args)
+    if args.command == "paraview":
+        return _paraview(parser, args)
     paths = [args.result] if args.command == "report" else list(args.results)
     if args.command == "compare" and args.labels is not None and len(args.labels) != len(paths):
         parser.error(f"--labels: {len(args.labels)} labels for {len(paths)} files")

@@ -271,6 +271,50 @@ def selected_joints(ds: xr.Dataset, frame: Frame, threshold: float) -> np.ndarra
     return np.greater_equal(d, threshold, where=~np.isnan(d), out=np.zeros(d.shape, bool))
 
 
+def face_cracks_from_joints(ds: xr.Dataset, frame: Frame) -> dict[str, np.ndarray]:
+    """The crack state of every face at ``frame``, computed here from the joint fields
+    (``joint_damage``, ``joint_damage_type``, ``joint_broken``) as the solver defines the
+    face fields it writes (docs/result-format.md): ``face_crack_damage`` the largest
+    damage of the face's joints, ``face_crack_type`` the damage type of the first (in
+    joint order) most damaged joint where that damage is at least ``damaged_threshold``
+    (NaN otherwise), ``face_broken_joints`` the number of its broken joints.
+
+    Only the entries whose joint fields are in the file are returned. Values are those of
+    the file's precision: with f32 fields, two joints of one face can tie in f32 where
+    the solver's f64 values did not, and then the type may come from the other one.
+    """
+    i = frame_index(ds, frame)
+    n_face = int(ds.sizes["n_face"])
+    jf = np.asarray(ds["joint_faces"].values, dtype=np.int64)
+    out: dict[str, np.ndarray] = {}
+    if has(ds, "joint_damage"):
+        d = np.asarray(ds["joint_damage"].isel(time=i).values, dtype=np.float64)
+        best = np.zeros(n_face)
+        # the first joint of each face reaching its largest damage (joints in order)
+        order = np.arange(len(d))
+        faces = jf.T.reshape(-1)  # side A of every joint, then side B
+        dd = np.concatenate([d, d])
+        jj = np.concatenate([order, order])
+        np.maximum.at(best, faces, dd)
+        out["face_crack_damage"] = best
+        if has(ds, "joint_damage_type"):
+            ty = np.asarray(ds["joint_damage_type"].isel(time=i).values, dtype=np.float64)
+            first = np.full(n_face, np.iinfo(np.int64).max)
+            hit = (dd == best[faces]) & (dd > 0)
+            np.minimum.at(first, faces[hit], jj[hit])
+            threshold = attr_float(ds, "damaged_threshold", 0.1)
+            typ = np.full(n_face, np.nan)
+            ok = (first < len(d)) & (best >= threshold)
+            typ[ok] = ty[first[ok]]
+            out["face_crack_type"] = typ
+    if has(ds, "joint_broken"):
+        b = np.asarray(ds["joint_broken"].isel(time=i).values) == 1
+        count = np.zeros(n_face, dtype=np.int64)
+        np.add.at(count, jf[b].reshape(-1), 1)
+        out["face_broken_joints"] = count
+    return out
+
+
 def flaws(ds: xr.Dataset) -> list[dict[str, float]]:
     """The case's pre-existing flaws (``centre_x``, ``centre_y``, ``length``, ``angle_deg``,
     ``aperture`` in m and degrees), from ``case_json``; empty without flaws."""

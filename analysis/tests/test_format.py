@@ -22,7 +22,8 @@ SERIES = (
 FIELDS = (
     "node_ux", "node_uy", "node_vx", "node_vy", "stress_xx", "stress_yy", "stress_xy",
     "stress_max_principal", "stress_min_principal", "fragment_id", "joint_damage",
-    "joint_damage_type", "joint_broken", "joint_break_time",
+    "joint_damage_type", "joint_broken", "joint_break_time", "face_crack_damage",
+    "face_crack_type", "face_broken_joints",
 )
 EVENTS = ("event_time", "event_x", "event_y", "event_damage_type", "event_class",
           "event_energy", "event_joint")
@@ -40,12 +41,17 @@ def test_variables_dimensions_and_types(result_path: Path) -> None:
             assert nc[name].dimensions == ("event",), name
         assert nc["series_steps"].dtype == np.int64
         assert nc["joint_broken"].dtype == np.int8 and nc["event_class"].dtype == np.int8
+        assert nc["face_broken_joints"].dtype == np.int8
         assert nc["fragment_id"].dtype == np.int32 and nc["broken_shear"].dtype == np.int32
         assert nc["node_ux"].dtype == np.float32  # default precision
         assert nc["joint_break_time"].dtype == np.float64
-        for name in ("node_ux", "stress_xx", "joint_damage"):
-            loc = {"node_ux": "node", "stress_xx": "face", "joint_damage": "edge"}[name]
-            assert nc[name].getncattr("location") == loc
+        loc = {"node_ux": "node", "stress_xx": "face", "joint_damage": "edge",
+               "face_crack_damage": "face", "face_crack_type": "face",
+               "face_broken_joints": "face"}
+        for name, where in loc.items():
+            assert nc[name].getncattr("location") == where, name
+            mesh = "joints" if where == "edge" else "mesh"
+            assert nc[name].getncattr("mesh") == mesh, name
         meaning = "regular first_break peak_stress post_peak_90 post_peak_70 end"
         assert nc["frame_kind"].getncattr("flag_meanings") == meaning
         np.testing.assert_array_equal(nc["frame_kind"].getncattr("flag_masks"),
