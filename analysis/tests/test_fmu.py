@@ -6,7 +6,7 @@ order, Reset, NetCDF output, and loading in a clean process without libnetcdf.
 The FMUs are ``$FDEM_FMU`` (FMI 2; the FMI 3 one beside it as ``FdemSpecimen-fmi3.fmu``)
 or ``<repo>/target/fmu/`` (``scripts/pack-fmu.sh``); the CLI is ``$FDEM_BIN`` or
 ``target/release/fdem``. A missing FMU or CLI fails the tests (no silent skip).
-All runs use the shipped UCS case at h = 5 mm (700 triangles, dt = 4.39e-8 s).
+All runs use the shipped UCS case at h = 5 mm (700 triangles, dt = 6.33e-8 s).
 """
 
 from __future__ import annotations

@@ -93,6 +93,8 @@ pub struct Params {
     pub threads: i32,
     /// replace an earlier run's files in `output_dir`
     pub overwrite: bool,
+    /// most solver steps of one communication step
+    pub max_substeps: i32,
 }
 
 impl Default for Params {
@@ -108,6 +110,10 @@ impl Default for Params {
             field_interval: real(vr::FIELD_INTERVAL),
             threads: 0,
             overwrite: false,
+            max_substeps: match vars::find(vr::MAX_SUBSTEPS).map(|v| v.start) {
+                Some(Start::Integer(n)) => n,
+                _ => i32::MAX,
+            },
         }
     }
 }
@@ -619,10 +625,14 @@ impl Instance {
         }
         for (r, x) in checked {
             match r {
-                vr::THREADS => self.params.threads = x,
+                vr::THREADS => {
+                    self.params.threads = x;
+                    self.parameters_changed();
+                }
+                // the model does not depend on it: no rebuild
+                vr::MAX_SUBSTEPS => self.params.max_substeps = x,
                 _ => unreachable_vr(r)?,
             }
-            self.parameters_changed();
         }
         Ok(())
     }
@@ -734,7 +744,9 @@ impl Instance {
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Res {
-        let need_outputs = vrs.iter().any(|&r| r != vr::THREADS);
+        let need_outputs = vrs
+            .iter()
+            .any(|&r| r != vr::THREADS && r != vr::MAX_SUBSTEPS);
         let out = if need_outputs {
             Some(self.outputs()?)
         } else {
@@ -745,6 +757,7 @@ impl Instance {
             self.var(r, Type::Integer)?;
             *slot = match (r, out) {
                 (vr::THREADS, _) => self.params.threads,
+                (vr::MAX_SUBSTEPS, _) => self.params.max_substeps,
                 (_, Some(o)) => match r {
                     vr::BROKEN_JOINTS_TENSILE => clamp(o.obs.broken.tensile),
                     vr::BROKEN_JOINTS_SHEAR => clamp(o.obs.broken.shear),
@@ -833,6 +846,17 @@ impl Instance {
         if target <= now {
             return Err(Refusal::error(format!(
                 "{function}: the step {h:e} s from {t:e} s does not advance past t = {now:e} s"
+            )));
+        }
+        // the solver's own count of steps to the target (Solver::advance_to)
+        let dt = r.solver.dt();
+        let substeps = ((target - now) / dt * (1.0 - 1e-12)).ceil().max(1.0);
+        let max = self.params.max_substeps;
+        if substeps > f64::from(max) {
+            return Err(Refusal::error(format!(
+                "{function}: communicationStepSize = {h:e} s needs {substeps:.0} solver steps \
+                 of dt = {dt:e} s, more than max_substeps = {max}; nothing was done (take \
+                 shorter steps, or set max_substeps higher before initialization)"
             )));
         }
         r.solver

@@ -139,6 +139,7 @@ pub mod vr {
     pub const FIELD_INTERVAL: u32 = 13;
     pub const THREADS: u32 = 14;
     pub const OVERWRITE: u32 = 15;
+    pub const MAX_SUBSTEPS: u32 = 16;
     pub const AXIAL_FORCE: u32 = 20;
     pub const AXIAL_STRESS: u32 = 21;
     pub const AXIAL_STRAIN: u32 = 22;
@@ -242,7 +243,7 @@ pub const TIME_VAR: Var = Var {
 };
 
 /// Every variable but time, in model-description order.
-pub const VARIABLES: [Var; 23] = [
+pub const VARIABLES: [Var; 24] = [
     input(
         "platen_velocity",
         vr::PLATEN_VELOCITY,
@@ -312,6 +313,15 @@ pub const VARIABLES: [Var; 23] = [
         Start::Bool(false),
         None,
         "replace the result.nc and summary.json of an earlier run in output_dir; false = an output_dir holding either is refused (Error from fmi2ExitInitializationMode / fmi3ExitInitializationMode, the reason logged)",
+    ),
+    parameter(
+        "max_substeps",
+        vr::MAX_SUBSTEPS,
+        Type::Integer,
+        None,
+        Start::Integer(1_000_000),
+        Some(1.0),
+        "most solver steps one communication step may take (ceil(h / dt)); a longer step is refused with Error before it starts, the reason logged, so that a mistyped step size does not run for hours",
     ),
     output("axial_force", vr::AXIAL_FORCE, Type::Real, Some(N_PER_M), "force on the platens per unit thickness, mean of top and bottom, compression positive"),
     output("axial_stress", vr::AXIAL_STRESS, Type::Real, Some(PA), "axial force / specimen width, compression positive"),

@@ -53,69 +53,72 @@
       <Boolean start="false"/>
     </ScalarVariable>
     <!-- index 9 -->
+    <ScalarVariable name="max_substeps" valueReference="16" description="most solver steps one communication step may take (ceil(h / dt)); a longer step is refused with Error before it starts, the reason logged, so that a mistyped step size does not run for hours" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" start="1000000"/>
+    </ScalarVariable>
+    <!-- index 10 -->
     <ScalarVariable name="axial_force" valueReference="20" description="force on the platens per unit thickness, mean of top and bottom, compression positive" causality="output" variability="continuous" initial="calculated">
       <Real unit="N/m"/>
     </ScalarVariable>
-    <!-- index 10 -->
+    <!-- index 11 -->
     <ScalarVariable name="axial_stress" valueReference="21" description="axial force / specimen width, compression positive" causality="output" variability="continuous" initial="calculated">
       <Real unit="Pa"/>
     </ScalarVariable>
-    <!-- index 11 -->
+    <!-- index 12 -->
     <ScalarVariable name="axial_strain" valueReference="22" description="platen displacement / specimen height" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 12 -->
+    <!-- index 13 -->
     <ScalarVariable name="platen_displacement" valueReference="23" description="travel of the top platen since the start (the platen approach)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 13 -->
+    <!-- index 14 -->
     <ScalarVariable name="peak_axial_stress" valueReference="24" description="largest axial stress at a communication point so far" causality="output" variability="continuous" initial="calculated">
       <Real unit="Pa"/>
     </ScalarVariable>
-    <!-- index 14 -->
+    <!-- index 15 -->
     <ScalarVariable name="broken_joints_tensile" valueReference="25" description="broken joints of tensile type (damage type &gt;= 0.75)" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 15 -->
+    <!-- index 16 -->
     <ScalarVariable name="broken_joints_shear" valueReference="26" description="broken joints of shear type (damage type &lt;= 0.25)" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 16 -->
+    <!-- index 17 -->
     <ScalarVariable name="broken_joints_mixed" valueReference="27" description="broken joints of mixed type" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 17 -->
+    <!-- index 18 -->
     <ScalarVariable name="damaged_joints" valueReference="28" description="joints whose damage reached the damaged threshold (0.1 by default)" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 18 -->
+    <!-- index 19 -->
     <ScalarVariable name="crack_length_tensile" valueReference="29" description="summed length of the broken tensile-type joints" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 19 -->
+    <!-- index 20 -->
     <ScalarVariable name="crack_length_shear" valueReference="30" description="summed length of the broken shear-type joints" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 20 -->
+    <!-- index 21 -->
     <ScalarVariable name="fragments" valueReference="31" description="pieces of rock held together by unbroken joints" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 21 -->
+    <!-- index 22 -->
     <ScalarVariable name="kinetic_energy" valueReference="32" description="kinetic energy of the specimen per unit thickness" causality="output" variability="continuous" initial="calculated">
       <Real unit="J/m"/>
     </ScalarVariable>
-    <!-- index 22 -->
+    <!-- index 23 -->
     <ScalarVariable name="fracture_energy" valueReference="33" description="energy dissipated by joint softening and breakage per unit thickness" causality="output" variability="continuous" initial="calculated">
       <Real unit="J/m"/>
     </ScalarVariable>
-    <!-- index 23 -->
+    <!-- index 24 -->
     <ScalarVariable name="failed" valueReference="34" description="the specimen has failed: the axial stress fell below the case's post_peak_fraction (0.5 if it has none) of its peak after joints broke; stays true" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="9"/>
       <Unknown index="10"/>
       <Unknown index="11"/>
       <Unknown index="12"/>
@@ -130,9 +133,9 @@
       <Unknown index="21"/>
       <Unknown index="22"/>
       <Unknown index="23"/>
+      <Unknown index="24"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="9"/>
       <Unknown index="10"/>
       <Unknown index="11"/>
       <Unknown index="12"/>
@@ -147,6 +150,7 @@
       <Unknown index="21"/>
       <Unknown index="22"/>
       <Unknown index="23"/>
+      <Unknown index="24"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
