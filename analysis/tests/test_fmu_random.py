@@ -116,12 +116,21 @@ class Model:
     velocity: float = START_VELOCITY
     friction: float = START_FRICTION
     expect: dict | None = None  # outputs the next read must give (after a restore)
+    wants_stop: bool = False  # the FMU asks to terminate: after a Discard, until a restore
     log_len: int = 0
     calls: list[str] = field(default_factory=list)
 
 
+TRACE = os.environ.get("FDEM_FMU_RANDOM_TRACE")
+
+
 def status_of(f, *args, **kwargs):
-    """(status, result) of an fmpy call: fmpy raises on Discard, Error and Fatal."""
+    """(status, result) of an fmpy call: fmpy raises on Discard, Error and Fatal.
+    With ``FDEM_FMU_RANDOM_TRACE=FILE`` every call is written there first (a crash then
+    names its call)."""
+    if TRACE:
+        with open(TRACE, "a") as out:
+            out.write(f"{getattr(f, '__qualname__', f)} {args!r:.200} {kwargs!r:.200}\n")
     try:
         return OK, f(*args, **kwargs)
     except FMICallException as e:
@@ -314,7 +323,7 @@ class FmuMachine(RuleBasedStateMachine):
             # the blow-up: the state of before the step, and only a restore, Terminate,
             # Reset or FreeInstance accepted
             self.expect(i, what, s, DISCARD)
-            m.phase = FAILED
+            m.phase, m.wants_stop = FAILED, True
             if last is not None:
                 assert last == m.t, (last, m.t)
             return
@@ -357,6 +366,38 @@ class FmuMachine(RuleBasedStateMachine):
         s = status_of(calls[what])[0]
         self.expect(i, what, s, ERROR)
 
+    @rule(i=st.integers(0, 1), k=st.integers(0, 1000))
+    def unsupported_function(self, i, k):
+        """The functions this FMU exports but does not support (derivatives, event and
+        clock functions, configuration mode, asynchronous steps): Error in every phase,
+        nothing changed."""
+        fmu, f = self.fmu(i), self.real["axial_force"]
+        v = self.real["platen_velocity"]
+        if self.version == 2:
+            calls = [("getDirectionalDerivative", lambda: fmu.getDirectionalDerivative(
+                         [f], [v], [1.0])),
+                     ("setRealInputDerivatives", lambda: fmu.setRealInputDerivatives(
+                         [v], [1], [0.0])),
+                     ("getRealOutputDerivatives", lambda: fmu.getRealOutputDerivatives(
+                         [f], [1])),
+                     ("cancelStep", fmu.cancelStep),
+                     ("getStatus", lambda: fmu.getStatus(0))]
+        else:
+            calls = [("getDirectionalDerivative", lambda: fmu.getDirectionalDerivative(
+                         [f], [v], [1.0])),
+                     ("getAdjointDerivative", lambda: fmu.getAdjointDerivative(
+                         [f], [v], [1.0])),
+                     ("getOutputDerivatives", lambda: fmu.getOutputDerivatives([f], [1])),
+                     ("enterEventMode", fmu.enterEventMode),
+                     ("updateDiscreteStates", fmu.updateDiscreteStates),
+                     ("getClock", lambda: fmu.getClock([f])),
+                     ("enterConfigurationMode", fmu.enterConfigurationMode),
+                     ("exitConfigurationMode", fmu.exitConfigurationMode),
+                     ("enterStepMode", fmu.enterStepMode),
+                     ("getBinary", lambda: fmu.getBinary([f]))]
+        name, call = calls[k % len(calls)]
+        self.expect(i, name, status_of(call)[0], ERROR)
+
     def set_reals_raw(self, i, vrs, values):
         f = self.fmu(i).setReal if self.version == 2 else self.fmu(i).setFloat64
         return f(vrs, values)
@@ -374,7 +415,7 @@ class FmuMachine(RuleBasedStateMachine):
         self.expect(i, "getBooleanStatus(terminated)", s2, want)
         if want == OK:
             assert last == m.t, (last, m.t)
-            assert term == (m.phase == FAILED)
+            assert term == m.wants_stop, (term, m.wants_stop)
 
     # ------------------------------------------------------------------ FMU states
 
@@ -402,7 +443,7 @@ class FmuMachine(RuleBasedStateMachine):
         self.expect(i, f"setFMUState(t={sv.t}, from {sv.owner})", s, want)
         if want == OK:
             m.t, m.velocity, m.friction = sv.t, sv.velocity, sv.friction
-            m.expect, m.built = sv.outputs, True
+            m.expect, m.built, m.wants_stop = sv.outputs, True, False
             if m.phase == FAILED:
                 m.phase = STEP
 
@@ -490,6 +531,7 @@ class FmuMachine(RuleBasedStateMachine):
         s = status_of(self.fmu(i).reset)[0]
         self.expect(i, "reset", s, OK)
         m.phase, m.t, m.stop, m.built, m.expect = INST, 0.0, None, False, None
+        m.wants_stop = False
         m.velocity, m.friction = START_VELOCITY, START_FRICTION
         self.set_up(i)
 
@@ -553,11 +595,46 @@ def test_a_step_of_too_many_substeps_is_refused_at_once(unpacked, version):  # n
     s.step(1, 4e-6)  # 64 substeps: taken
     assert s.get("platen_displacement") > 0
     s.free()
-    # the default: a million
+    # the default: a million (get_i of the new instance: the old one is freed)
     s = Slave(unpacked, version).init()
+    get_i = s.fmu.getInteger if version == 2 else s.fmu.getInt32
     assert get_i([s.vr["max_substeps"]]) == [MAX_SUBSTEPS]
     with pytest.raises(FMICallException):
         s.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1.0)
     assert re.search(r"needs [0-9]{8} solver steps", s.log.text()), s.log.text()
     assert "max_substeps = 1000000" in s.log.text()
     s.free()
+
+
+def _threads() -> list[str]:
+    """The names of this process's threads."""
+    tasks = os.listdir("/proc/self/task")
+    return sorted(open(f"/proc/self/task/{t}/comm").read().strip() for t in tasks)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_no_thread_outlives_free_instance(unpacked, version, tmp_path):  # noqa: F811
+    """fmpy unloads the library (dlclose) right after FreeInstance: a thread of the
+    library still running then executes unmapped code. A census of the threads found
+    two such: the solver pool's threads ended asynchronously after the pool was
+    dropped, and the NetCDF output's frame capture and the closing summary ran outside
+    the instance's pool, which started rayon's global pool (one thread per core, never
+    ended). Now every thread the library starts has ended when FreeInstance returns,
+    with output, two solver threads, a Reset and FMU states on the way."""
+    before = _threads()
+    s = Slave(unpacked, version, threads=2, output_dir=str(tmp_path / "a")).init()
+    state = s.fmu.getFMUstate() if version == 2 else s.fmu.getFMUState()
+    s.step(3, 4e-6)
+    (s.fmu.setFMUstate if version == 2 else s.fmu.setFMUState)(state)
+    s.t = 0.0
+    s.step(2, 4e-6)
+    assert {"fdem-fmu-0", "fdem-fmu-1", "fdem-netcdf"} <= set(_threads())
+    s.fmu.reset()
+    s.t = 0.0
+    s.set(element_size=H, threads=2, output_dir=str(tmp_path / "b"))
+    s.init()
+    s.step(2, 4e-6)
+    (s.fmu.freeFMUstate if version == 2 else s.fmu.freeFMUState)(state)
+    s.free()
+    assert _threads() == before
+    assert (tmp_path / "a" / "result.nc").is_file() and (tmp_path / "b" / "result.nc").is_file()

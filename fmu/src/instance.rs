@@ -203,7 +203,7 @@ fn model_fingerprint(solver: &Solver) -> u64 {
 /// The solver and everything that exists once the model is built.
 struct Running {
     solver: Solver,
-    pool: rayon::ThreadPool,
+    pool: JoinedPool,
     case: Case,
     case_path: PathBuf,
     dynamic: Dynamic,
@@ -228,6 +228,75 @@ struct Running {
 struct Outputs {
     obs: Observables,
     energies: Energies,
+}
+
+/// The solver's rayon pool, whose threads have all exited when it is dropped.
+///
+/// A dropped `rayon::ThreadPool` ends its threads asynchronously. fmpy, like other
+/// masters, unloads the FMU's library (`dlclose`) right after `FreeInstance`: a solver
+/// thread still winding down then runs in unmapped code, or in a library loaded at the
+/// same addresses later. So the pool's threads are spawned here, their handles kept,
+/// and `drop` joins them after the pool (tested by counting the process's threads:
+/// `test_no_thread_outlives_free_instance`).
+pub struct JoinedPool {
+    pool: Option<rayon::ThreadPool>,
+    threads: std::sync::Arc<std::sync::Mutex<Vec<std::thread::JoinHandle<()>>>>,
+}
+
+impl JoinedPool {
+    /// `threads` solver threads (0 = one per core).
+    pub fn new(threads: usize) -> Result<JoinedPool, rayon::ThreadPoolBuildError> {
+        let handles = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let kept = handles.clone();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("fdem-fmu-{i}"))
+            .spawn_handler(move |thread| {
+                let mut b = std::thread::Builder::new();
+                if let Some(name) = thread.name() {
+                    b = b.name(name.to_owned());
+                }
+                if let Some(size) = thread.stack_size() {
+                    b = b.stack_size(size);
+                }
+                let h = b.spawn(|| thread.run())?;
+                if let Ok(mut v) = kept.lock() {
+                    v.push(h);
+                }
+                Ok(())
+            })
+            .build()?;
+        Ok(JoinedPool {
+            pool: Some(pool),
+            threads: handles,
+        })
+    }
+
+    /// Run `op` in the pool.
+    pub fn install<R: Send>(&self, op: impl FnOnce() -> R + Send) -> R {
+        match &self.pool {
+            Some(p) => p.install(op),
+            None => op(),
+        }
+    }
+
+    pub fn current_num_threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
+    }
+}
+
+impl Drop for JoinedPool {
+    fn drop(&mut self) {
+        // ending the pool lets its threads leave their loops; then wait for each
+        drop(self.pool.take());
+        let handles = match self.threads.lock() {
+            Ok(mut v) => std::mem::take(&mut *v),
+            Err(_) => return,
+        };
+        for h in handles {
+            let _ = h.join();
+        }
+    }
 }
 
 /// Key of the cached model: (case file, its text, element size).
@@ -391,10 +460,7 @@ impl Instance {
             })?;
         }
         let threads = usize::try_from(p.threads).unwrap_or(0);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("fdem-fmu-{i}"))
-            .build()
+        let pool = JoinedPool::new(threads)
             .map_err(|e| Refusal::error(format!("cannot start {threads} solver threads: {e}")))?;
         let key: ModelKey = (path.clone(), text.clone(), case.mesh.element_size.to_bits());
         let t0 = Instant::now();
@@ -492,7 +558,12 @@ impl Instance {
             text: std::fs::read_to_string(&r.case_path).unwrap_or_default(),
         };
         let path = dir.join("result.nc");
-        let writer = ResultWriter::create(&path, &r.solver, opts, &source)
+        // every call that touches the solver runs in the instance's pool: work outside
+        // it would start rayon's global pool, whose threads outlive FreeInstance
+        let solver = &r.solver;
+        let writer = r
+            .pool
+            .install(|| ResultWriter::create(&path, solver, opts, &source))
             .map_err(|e| Refusal::error(format!("output_dir: {e}")))?;
         r.writer = Some(writer);
         r.summary_path = Some(dir.join("summary.json"));
@@ -526,8 +597,9 @@ impl Instance {
             .install(|| SeriesRow::new(&solver.observables(), &solver.energies()));
         r.last_recorded = t;
         r.rows.push(row);
+        let pool = &r.pool;
         let failed = match r.writer.as_mut() {
-            Some(w) => w.sample(solver, &row).err(),
+            Some(w) => pool.install(|| w.sample(solver, &row)).err(),
             None => None,
         };
         // keep simulating; the file keeps every frame written before
@@ -938,8 +1010,9 @@ impl Instance {
             return Ok(());
         };
         let solver = &r.solver;
-        let energies = r.pool.install(|| solver.energies());
-        let info = ModelInfo::of(solver);
+        let (energies, info) = r
+            .pool
+            .install(|| (solver.energies(), ModelInfo::of(solver)));
         let steps = solver.state().steps;
         let summary = run::summarize(
             &r.rows,
@@ -953,8 +1026,9 @@ impl Instance {
             },
         );
         let path = writer.path().to_path_buf();
-        let stats = writer
-            .finish(solver, Some(&summary))
+        let stats = r
+            .pool
+            .install(|| writer.finish(solver, Some(&summary)))
             .map_err(|e| Refusal::error(format!("closing {}: {e}", path.display())))?;
         if let Some(p) = &r.summary_path {
             run::write_summary_json(p, &summary)
