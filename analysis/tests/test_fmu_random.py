@@ -441,6 +441,10 @@ class FmuMachine(RuleBasedStateMachine):
         s = status_of(fmu.setFMUstate if self.version == 2 else fmu.setFMUState, sv.handle)[0]
         want = OK if m.phase in GET_OK and sv.outputs is not None else ERROR
         self.expect(i, f"setFMUState(t={sv.t}, from {sv.owner})", s, want)
+        if m.phase in GET_OK:
+            # the fingerprint is the model's: a restore in Initialization Mode builds
+            # the model first, also when it then refuses a state of another model
+            m.built = True
         if want == OK:
             m.t, m.velocity, m.friction = sv.t, sv.velocity, sv.friction
             m.expect, m.built, m.wants_stop = sv.outputs, True, False
@@ -638,3 +642,35 @@ def test_no_thread_outlives_free_instance(unpacked, version, tmp_path):  # noqa:
     s.free()
     assert _threads() == before
     assert (tmp_path / "a" / "result.nc").is_file() and (tmp_path / "b" / "result.nc").is_file()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_shrunk_foreign_state_in_initialization_mode(unpacked, version):  # noqa: F811
+    """The random test's shrunk sequence (500 sequences, FMI 3): in Initialization Mode,
+    a state of another model is refused, but the restore built the model to compare the
+    fingerprints, so a GetFMUState after it succeeds (the model said Error). The FMU is
+    right: the model is built lazily in Initialization Mode by any call that needs it;
+    the machine's model now knows that."""
+    blob = other_model_blob(unpacked, version)
+    s = Slave(unpacked, version)
+    if version == 2:
+        s.fmu.setupExperiment(startTime=0.0)
+        s.fmu.enterInitializationMode()
+    else:
+        s.fmu.enterInitializationMode(startTime=0.0)
+    fmu = s.fmu
+    with pytest.raises(FMICallException):
+        (fmu.getFMUstate if version == 2 else fmu.getFMUState)()  # no model yet
+    foreign = (fmu.deSerializeFMUstate if version == 2 else fmu.deserializeFMUState)(blob)
+    with pytest.raises(FMICallException) as e:
+        (fmu.setFMUstate if version == 2 else fmu.setFMUState)(foreign)
+    assert e.value.status == ERROR and "another model" in s.log.text()
+    (fmu.freeFMUstate if version == 2 else fmu.freeFMUState)(foreign)
+    state = (fmu.getFMUstate if version == 2 else fmu.getFMUState)()  # the model exists
+    fmu.exitInitializationMode()
+    s.step(1, 4e-6)
+    (fmu.setFMUstate if version == 2 else fmu.setFMUState)(state)
+    s.t = 0.0
+    assert s.get("platen_displacement") == 0.0
+    (fmu.freeFMUstate if version == 2 else fmu.freeFMUState)(state)
+    s.free()
