@@ -388,7 +388,13 @@ fn file_size_limit_stops_the_run_cleanly() {
         .expect("sh runs");
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "must fail: {stderr}");
-    assert!(stderr.contains("no space left for frame"), "{stderr}");
+    // the write that would not fit: a frame or a series batch, whichever comes first at
+    // this limit (the frames grew with the face crack fields)
+    assert!(
+        stderr.contains("no space left for frame")
+            || stderr.contains("no space left for the series"),
+        "{stderr}"
+    );
     assert!(stderr.contains("result.nc"), "{stderr}");
     let summary: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),
