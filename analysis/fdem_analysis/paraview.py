@@ -22,14 +22,11 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .io import Frame, frame_index, frame_label, open_result
-
-if TYPE_CHECKING:  # pragma: no cover
-    import vtk as vtk_t  # noqa: F401
 
 #: The array that the calculator builds and the warp uses.
 DISPLACEMENT = "displacement"

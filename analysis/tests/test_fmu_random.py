@@ -357,7 +357,8 @@ class FmuMachine(RuleBasedStateMachine):
         get_r = fmu.getReal if self.version == 2 else fmu.getFloat64
         calls = {
             "unknown_vr_get": lambda: get_r([999]),
-            "unknown_vr_set": lambda: self.set_reals_raw(i, [999], [1.0]),
+            "unknown_vr_set": lambda: (fmu.setReal if self.version == 2
+                                       else fmu.setFloat64)([999], [1.0]),
             "int_on_real": lambda: (fmu.setInteger if self.version == 2
                                     else fmu.setInt32)([self.real["platen_velocity"]], [1]),
             "bool_on_real": lambda: fmu.getBoolean([self.real["axial_force"]]),
@@ -397,10 +398,6 @@ class FmuMachine(RuleBasedStateMachine):
                      ("getBinary", lambda: fmu.getBinary([f]))]
         name, call = calls[k % len(calls)]
         self.expect(i, name, status_of(call)[0], ERROR)
-
-    def set_reals_raw(self, i, vrs, values):
-        f = self.fmu(i).setReal if self.version == 2 else self.fmu(i).setFloat64
-        return f(vrs, values)
 
     @precondition(lambda self: self.version == 2)
     @rule(i=st.integers(0, 1))
