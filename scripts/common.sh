@@ -59,8 +59,8 @@ has_nextest() {
 # VENV: the Python virtual environment of the analysis package (xarray, netCDF4, ...).
 VENV=${FDEM_VENV:-.venv}
 
-# ensure_venv: $VENV with the analysis package (analysis/, editable) and its test and
-# xugrid extras. Skipped when the stamp matches analysis/pyproject.toml and the package
+# ensure_venv: $VENV with the analysis package (analysis/, editable) and its test,
+# xugrid, vtk and cosim (pythonfmu, libcosimpy) extras. Skipped when the stamp matches analysis/pyproject.toml and the package
 # imports.
 ensure_venv() {
     local py=${PYTHON:-python3}
@@ -74,13 +74,13 @@ ensure_venv() {
     local stamp="$VENV/.fdem-analysis-stamp" want
     want=$(sha256sum analysis/pyproject.toml | cut -d' ' -f1)
     if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] &&
-        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, hypothesis, fmpy, distributed, tomlkit, vtkmodules" \
+        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, hypothesis, fmpy, distributed, tomlkit, vtkmodules, pythonfmu, libcosimpy" \
             >/dev/null 2>&1; then
         return 0
     fi
     echo "ensure_venv: installing the analysis package into $VENV" >&2
     "$VENV/bin/python" -m pip install --quiet --upgrade pip
-    "$VENV/bin/python" -m pip install --quiet -e "analysis[test,ugrid,vtk]"
+    "$VENV/bin/python" -m pip install --quiet -e "analysis[test,ugrid,vtk,cosim]"
     echo "$want" >"$stamp"
 }
 
@@ -130,4 +130,12 @@ ensure_all() {
         esac
     fi
     export CMAKE
+}
+
+# pack_servo_frame OUTDIR: build the servo frame FMU (fmu/servo_frame/servo_frame.py,
+# pythonfmu) into OUTDIR/ServoFrame.fmu.
+pack_servo_frame() {
+    mkdir -p "$1"
+    "$VENV/bin/pythonfmu" build -f fmu/servo_frame/servo_frame.py -d "$1" >/dev/null
+    echo "packed $1/ServoFrame.fmu"
 }

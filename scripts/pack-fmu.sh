@@ -2,7 +2,8 @@
 # Build the workspace in release (the FMU's shared library with it) and pack both FMUs:
 #   target/fmu/FdemSpecimen.fmu       (FMI 2.0, binaries/linux64/FdemSpecimen.so)
 #   target/fmu/FdemSpecimen-fmi3.fmu  (FMI 3.0, binaries/x86_64-linux/FdemSpecimen.so)
-# with the shipped cases in resources/ and documentation/index.html.
+# with the shipped cases in resources/ and documentation/index.html, and the servo frame:
+#   target/fmu/ServoFrame.fmu         (FMI 2.0, pythonfmu: fmu/servo_frame/servo_frame.py)
 # `target` is $CARGO_TARGET_DIR where that is set (the library, the describe tool and the
 # FMUs all live under it).
 set -euo pipefail
@@ -13,3 +14,4 @@ ensure_all
 TARGET=${CARGO_TARGET_DIR:-target}
 "$VENV/bin/python" scripts/pack_fmu.py "$TARGET/release/libfdem_fmu.so" \
     "$TARGET/release/fdem-fmu-describe" "$TARGET/fmu"
+pack_servo_frame "$TARGET/fmu"

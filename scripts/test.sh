@@ -19,6 +19,7 @@ echo "== ${CARGO_BUILD[*]}"
 echo "== pack the FMUs (target/fmu)"
 "$VENV/bin/python" scripts/pack_fmu.py target/release/libfdem_fmu.so \
     target/release/fdem-fmu-describe target/fmu
+pack_servo_frame target/fmu
 if has_nextest; then
     echo "== cargo nextest run --workspace --release"
     cargo nextest run --workspace --release

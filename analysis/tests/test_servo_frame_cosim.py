@@ -1,0 +1,161 @@
+"""The specimen FMU coupled to the servo frame FMU in two real masters, libcosim and
+fmpy, from the committed OSP system structure file (analysis/examples/servo_frame/),
+through the example's command (``analysis/examples/servo_frame_cosim.py``).
+
+The FMUs are those next to ``$FDEM_FMU`` (``FdemSpecimen.fmu`` and ``ServoFrame.fmu``,
+which ``scripts/test.sh`` and ``scripts/pack-fmu.sh`` write into ``target/fmu/``). Every
+run is the UCS specimen at h = 5 mm: the default system (load control at 3e9 N/(m s),
+then platen-displacement control from 60 % of 1.2e7 N/m) to 3 ms, past the switch at
+2.4 ms; about 15 s a run on two cores.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ANALYSIS = Path(__file__).resolve().parents[1]
+REPO = ANALYSIS.parent
+EXAMPLE = ANALYSIS / "examples" / "servo_frame_cosim.py"
+sys.path.insert(0, str(ANALYSIS / "examples"))
+
+import _common  # noqa: E402
+import servo_frame_cosim as cosim  # noqa: E402
+
+STOP = "3e-3"
+#: load-control tracking after the 0.5 ms start-up (measured at h = 5 mm: RMS 0.26 %,
+#: max 0.52 %)
+RMS_TOL = 0.01
+MAX_TOL = 0.02
+SWITCH_FORCE = 0.6 * 1.2e7
+
+
+def fmu_dir() -> Path:
+    env = os.environ.get("FDEM_FMU")
+    return (Path(env) if env else _common.DEFAULT_FMU).parent
+
+
+@pytest.fixture(scope="session")
+def fmus() -> Path:
+    d = fmu_dir()
+    for name in ("FdemSpecimen.fmu", "ServoFrame.fmu"):
+        if not (d / name).is_file():
+            pytest.fail(f"no {name} in {d}: run scripts/pack-fmu.sh (it writes both into "
+                        f"target/fmu/) or set FDEM_FMU to an FdemSpecimen.fmu with a "
+                        f"ServoFrame.fmu beside it")
+    return d
+
+
+def run_example(fmus: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, str(EXAMPLE), "--fmu-dir", str(fmus),
+           "--set", "specimen.element_size=5e-3", "--out", str(out), *extra]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO)
+
+
+@pytest.fixture(scope="session")
+def coupled(fmus: Path, tmp_path_factory) -> dict[str, Path]:
+    """The default system to 3 ms in each master: name -> output folder."""
+    out = {}
+    for master in cosim.MASTERS:
+        folder = tmp_path_factory.mktemp(f"cosim_{master}")
+        r = run_example(fmus, folder, "--master", master, "--stop-time", STOP)
+        assert r.returncode == 0, f"{master}: {r.stderr[-3000:]}"
+        summary = json.loads((folder / "cosim_summary.json").read_text())
+        print(f"{master}: {summary['wall_s']:.1f} s, {summary['steps']} steps")
+        out[master] = folder
+    return out
+
+
+def history(folder: Path) -> tuple[list[str], list[list[float]]]:
+    with open(folder / "history.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], [[float(x) for x in r] for r in rows[1:]]
+
+
+@pytest.mark.parametrize("master", cosim.MASTERS)
+def test_both_masters_run_the_coupled_system(coupled, master):
+    s = json.loads((coupled[master] / "cosim_summary.json").read_text())
+    assert s["error"] is None
+    assert s["steps"] == 300
+    assert s["end_time_s"] == pytest.approx(3e-3, abs=1e-12)
+    # the load-control phase tracks its target (the specimen's force at t_k against
+    # the frame's target for t_k) after the start-up
+    assert s["load_tracking_points"] > 150
+    assert s["load_tracking_rms"] < RMS_TOL
+    assert s["load_tracking_max"] < MAX_TOL
+
+
+@pytest.mark.parametrize("master", cosim.MASTERS)
+def test_the_frame_receives_the_specimens_force_at_every_point(coupled, master):
+    cols, rows = history(coupled[master])
+    f, got = cols.index("specimen.axial_force"), cols.index("frame.axial_force")
+    u, ugot = cols.index("specimen.platen_displacement"), cols.index("frame.platen_displacement")
+    v, vgot = cols.index("frame.platen_velocity"), cols.index("specimen.platen_velocity")
+    # the frame's input over the step from t_k (recorded at t_k+1) is the specimen's
+    # output at t_k, bit for bit; the specimen's velocity likewise the frame's
+    for prev, row in zip(rows, rows[1:]):
+        assert row[got] == prev[f]
+        assert row[ugot] == prev[u]
+        assert row[vgot] == prev[v]
+    assert max(r[f] for r in rows) > SWITCH_FORCE  # and it was loaded
+
+
+@pytest.mark.parametrize("master", cosim.MASTERS)
+def test_the_switch_happens_once_at_its_fraction(coupled, master):
+    cols, rows = history(coupled[master])
+    ph, mf = cols.index("frame.control_phase"), cols.index("frame.measured_force")
+    st = cols.index("frame.switch_time")
+    changes = [i for i in range(1, len(rows)) if rows[i][ph] != rows[i - 1][ph]]
+    assert len(changes) == 1
+    i = changes[0]
+    assert rows[i - 1][ph] == 0 and rows[i][ph] == 1
+    # the sample that switched reached 60 % of the expected peak, the one before did not
+    assert rows[i][mf] >= SWITCH_FORCE > rows[i - 1][mf]
+    assert rows[i][st] == pytest.approx(rows[i - 1][0], abs=1e-12)
+    assert all(r[st] == -1.0 for r in rows[:i])
+
+
+def test_the_two_masters_agree_to_the_last_bit(coupled):
+    a = (coupled["libcosim"] / "history.csv").read_bytes()
+    b = (coupled["fmpy"] / "history.csv").read_bytes()
+    assert a == b
+
+
+@pytest.mark.parametrize("master", cosim.MASTERS)
+@pytest.mark.parametrize("setting, name", [
+    ("frame.frame_stiffness=-1e11", "frame_stiffness"),
+    ("frame.switch_fraction=2", "switch_fraction"),
+])
+def test_a_bad_frame_parameter_is_refused_at_initialisation(fmus, tmp_path, master,
+                                                            setting, name):
+    r = run_example(fmus, tmp_path, "--master", master, "--stop-time", "1e-4",
+                    "--set", setting)
+    assert r.returncode == _common.EXIT_FAILED
+    err = r.stdout + r.stderr
+    assert name in err, err[-3000:]
+    s = json.loads((tmp_path / "cosim_summary.json").read_text())
+    assert s["steps"] == 0 and s["error"]
+
+
+def test_bad_system_files_and_overrides_are_named(fmus, tmp_path):
+    for extra, what in ((["--set", "frame.no_such=1"], "no_such"),
+                        (["--set", "nosim.x=1"], "nosim"),
+                        (["--set", "frame.platen_mass=heavy"], "frame.platen_mass"),
+                        (["--system", str(tmp_path / "missing.xml")], "missing.xml")):
+        r = run_example(fmus, tmp_path, *extra)
+        assert r.returncode == _common.EXIT_USAGE
+        assert what in r.stderr, r.stderr
+
+
+def test_missing_fmus_are_named(tmp_path):
+    r = subprocess.run([sys.executable, str(EXAMPLE), "--fmu-dir", str(tmp_path),
+                        "--out", str(tmp_path / "out")],
+                       capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert r.returncode == _common.EXIT_USAGE
+    assert "pack-fmu.sh" in r.stderr and "FdemSpecimen.fmu" in r.stderr
