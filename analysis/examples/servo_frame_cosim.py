@@ -32,7 +32,7 @@ Written into ``--out``: ``history.csv`` (one row per communication point, the ti
 every recorded variable as ``simulator.variable``, floats with 17 digits) and
 ``cosim_summary.json`` (master, wall time, steps, the switch, the peak, the load-control
 tracking error). ``python analysis/examples/servo_frame_cosim.py --compare`` runs the
-comparison of ``docs/servo-frame.md`` (four frames, one master) and draws its figures.
+comparison of ``docs/servo-frame.md`` (five frames, one master) and draws its figures.
 
 Exit codes: 0 done, 1 the co-simulation failed, 2 bad arguments, a bad system file or no
 FMU.
@@ -592,7 +592,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="start-up transient left out of the tracking error [s] "
                         "[default: 5e-4]")
     p.add_argument("--compare", action="store_true",
-                   help="run the comparison of docs/servo-frame.md (four frames) with "
+                   help="run the comparison of docs/servo-frame.md (five frames) with "
                         "--master and draw its figures into --out")
     p.add_argument("--verbose", action="store_true", help="the FMUs' and libcosim's logs")
     p.add_argument("--out", type=Path, default=Path("out/servo_frame"),
@@ -665,6 +665,8 @@ SCENARIOS = {
     "load": ("load control to the end; frame 1.5e11 N/m2", {"control_mode": 1}),
     "soft_stroke": ("stroke at 0.1 m/s; soft frame 1.5e10 N/m2",
                     {"control_mode": 0, "frame_stiffness": 1.5e10}),
+    "rigid": ("reference: stroke at 0.1 m/s, frame 1e14 N/m2 (a rigid platen)",
+              {"control_mode": 0, "frame_stiffness": 1e14}),
 }
 
 
@@ -736,22 +738,32 @@ def plot_compare(runs: dict[str, Run], out: Path, settle_time: float) -> None:
     fig.savefig(out / "load_tracking.png", dpi=120)
     plt.close(fig)
 
-    # 2. stress-strain and platen velocity of every scenario
-    fig, (b1, b2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    # 2. stress-strain of every scenario, and the failure on the time scale of the
+    # failure: stress and platen velocity against the time from each run's peak
+    fig, (b1, b2, b3) = plt.subplots(1, 3, figsize=(16, 4.8))
     for name, r in runs.items():
         label = SCENARIOS[name][0]
-        b1.plot([e * 100 for e in column(r, "specimen.axial_strain")],
-                [s / 1e6 for s in column(r, "specimen.axial_stress")], label=label)
-        b2.plot([x * 1e3 for x in column(r, "time")],
-                column(r, "specimen.platen_velocity"), label=label)
+        style = {"color": "k", "ls": ":", "lw": 1.2} if name == "rigid" else {}
+        sig = [x / 1e6 for x in column(r, "specimen.axial_stress")]
+        if not sig:
+            continue
+        tt = column(r, "time")
+        ipk = max(range(len(sig)), key=lambda i: sig[i])
+        rel = [(x - tt[ipk]) * 1e6 for x in tt]
+        b1.plot([e * 100 for e in column(r, "specimen.axial_strain")], sig, label=label,
+                **style)
+        b2.plot(rel, sig, label=label, **style)
+        b3.plot(rel, column(r, "specimen.platen_velocity"), label=label, **style)
     b1.set_xlabel("axial strain (platen displacement / H) [%]")
     b1.set_ylabel("axial stress [MPa]")
-    b1.legend(fontsize=7, loc="lower center")
-    b2.set_xlabel("time [ms]")
-    b2.set_ylabel("platen velocity [m/s]")
-    b2.set_yscale("symlog", linthresh=0.2)
+    b1.legend(fontsize=7, loc="lower left")
+    for ax in (b2, b3):
+        ax.set_xlim(-150, 250)
+        ax.set_xlabel("time from the peak [us]")
+    b2.set_ylabel("axial stress [MPa]")
+    b3.set_ylabel("platen velocity [m/s]")
     fig.suptitle("The post-peak branch: displacement control against load control and a "
-                 "soft frame")
+                 "soft frame (the dotted line: a rigid platen at 0.1 m/s)")
     fig.tight_layout()
     fig.savefig(out / "post_peak.png", dpi=120)
     plt.close(fig)
