@@ -24,6 +24,7 @@ ANALYSIS = Path(__file__).resolve().parents[1]
 REPO = ANALYSIS.parent
 EXAMPLE = ANALYSIS / "examples" / "servo_frame_cosim.py"
 sys.path.insert(0, str(ANALYSIS / "examples"))
+sys.path.insert(0, str(REPO / "fmu" / "servo_frame"))
 
 import _common  # noqa: E402
 import servo_frame_cosim as cosim  # noqa: E402
@@ -159,3 +160,24 @@ def test_missing_fmus_are_named(tmp_path):
                        capture_output=True, text=True, timeout=120, cwd=REPO)
     assert r.returncode == _common.EXIT_USAGE
     assert "pack-fmu.sh" in r.stderr and "FdemSpecimen.fmu" in r.stderr
+
+
+def test_the_frame_fmu_validates(fmus):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    path = fmus / "ServoFrame.fmu"
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    names = {v.name: v for v in md.modelVariables}
+    assert names["axial_force"].causality == "input"
+    assert names["platen_displacement"].causality == "input"
+    assert names["platen_velocity"].causality == "output"
+    # every parameter of the model, with the model's defaults as start values
+    import servo_frame as sf  # noqa: PLC0415 (fmu/servo_frame, put on the path above)
+
+    defaults = sf.FrameParameters()
+    for name, _ in sf.PARAMETERS:
+        v = names[name]
+        assert v.causality == "parameter" and v.variability == "fixed"
+        assert float(v.start) == float(getattr(defaults, name))

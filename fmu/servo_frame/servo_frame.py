@@ -310,7 +310,7 @@ def _clamp(v: float, limit: float) -> float:
 
 # -- the FMU ---------------------------------------------------------------------------
 try:  # pythonfmu is there when the FMU is built and inside the FMU (its resources)
-    from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+    from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
     from pythonfmu.enums import Fmi2Status
 except ImportError:  # the model above is usable (and tested) without it
     Fmi2Slave = None
@@ -400,8 +400,12 @@ if Fmi2Slave is not None:
                 ("platen_kinetic_energy", Real, "[J/m] kinetic energy of the moving mass"),
             )
             for name, kind, desc in outputs:
+                # initial exact, with the start values of a frame at rest (0, and -1 for
+                # switch_time): the model description then needs no InitialUnknowns,
+                # which pythonfmu does not write
                 self.register_variable(kind(
                     name, causality=Fmi2Causality.output, description=desc,
+                    initial=Fmi2Initial.exact,
                     variability=(Fmi2Variability.discrete if kind is Integer
                                  else Fmi2Variability.continuous),
                     getter=(lambda n=name: self._output(n))))
