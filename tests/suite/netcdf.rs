@@ -288,9 +288,16 @@ fn f32_fields_and_field_selection() {
 
 /// A run killed with SIGKILL leaves a file that opens with every synced frame: killed at
 /// three points, every variable of the file reads whole.
+///
+/// How many frames the writer thread has synced when the series has a given number of
+/// rows depends on the machine's load (the writer lags behind on a busy machine: one
+/// frame only at 60 rows, seen with two other solver runs beside the test), so each kill
+/// needs one frame, and the test needs some kill with more than one (not only the
+/// initial frame checked).
 #[test]
 fn sigkill_leaves_a_readable_file() {
     let dir = tempfile::tempdir().expect("tempdir");
+    let mut most_frames = 0;
     for (k, rows_before_kill) in [60, 150, 400].into_iter().enumerate() {
         let out = dir.path().join(format!("killed{k}"));
         let mut child = Command::new(FDEM)
@@ -330,7 +337,8 @@ fn sigkill_leaves_a_readable_file() {
         child.wait().expect("reaped");
         let f = netcdf::open(out.join("result.nc")).expect("the killed run's file opens");
         let nf = f.dimension_len("time").expect("time");
-        assert!(nf >= 2, "{nf} frames synced");
+        assert!(nf >= 1, "kill {k}: {nf} frames synced");
+        most_frames = most_frames.max(nf);
         for v in f.variables() {
             v.get_values::<f64, _>(..)
                 .unwrap_or_else(|e| panic!("kill {k}: {} does not read: {e}", v.name()));
@@ -349,6 +357,10 @@ fn sigkill_leaves_a_readable_file() {
             "the run did not finish"
         );
     }
+    assert!(
+        most_frames >= 2,
+        "no kill found more than {most_frames} frame synced"
+    );
 }
 
 /// An output path that cannot be created is refused with the path and the reason.
