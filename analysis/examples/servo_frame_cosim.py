@@ -536,34 +536,6 @@ def write_history(run: Run, path: Path) -> None:
             w.writerow([repr(float(x)) if isinstance(x, float) else int(x) for x in r])
 
 
-def read_history(path: Path) -> Run:
-    with open(path, newline="") as fh:
-        rd = csv.reader(fh)
-        cols = next(rd)
-        rows = [[float(x) for x in r] for r in rd]
-    return Run("file", cols, rows, 0.0, len(rows))
-
-
-def compare_runs(a: Run, b: Run) -> dict[str, Any]:
-    """How far two masters' series differ: rows, and the largest absolute and relative
-    difference of each column (0 when they agree to the last bit)."""
-    n = min(len(a.rows), len(b.rows))
-    out: dict[str, Any] = {"rows": [len(a.rows), len(b.rows)], "identical": True,
-                           "columns": {}}
-    for j, name in enumerate(a.columns):
-        k = b.columns.index(name)
-        da = [float(r[j]) for r in a.rows[:n]]
-        db = [float(r[k]) for r in b.rows[:n]]
-        diff = max((abs(x - y) for x, y in zip(da, db)), default=0.0)
-        scale = max((abs(x) for x in da), default=0.0)
-        out["columns"][name] = {"max_abs": diff, "max_rel": diff / scale if scale else diff}
-        if diff != 0 or any(x != y for x, y in zip(da, db)):
-            out["identical"] = False
-    if len(a.rows) != len(b.rows):
-        out["identical"] = False
-    return out
-
-
 # -- the command -----------------------------------------------------------------------
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
