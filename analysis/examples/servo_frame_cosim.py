@@ -75,6 +75,10 @@ RECORD = {
 }
 
 
+#: The columns of ``history.csv``: the time, then ``simulator.variable`` of RECORD.
+COLUMNS = ("time",) + tuple(f"{s}.{v}" for s, vs in RECORD.items() for v in vs)
+
+
 class SystemError_(ValueError):
     """A bad system file, override or FMU."""
 
@@ -250,10 +254,10 @@ def run_fmpy(system: System, args, vars_: dict[str, dict]) -> Run:
 
     tmp = Path(tempfile.mkdtemp(prefix="fdem-cosim-"))
     slaves: dict[str, Any] = {}
-    columns = ["time"] + [f"{s}.{v}" for s, vs in RECORD.items() for v in vs]
+    columns = list(COLUMNS)
     rows: list[list[Any]] = []
     t_wall = time.perf_counter()
-    steps = 0
+    k = 0  # communication steps taken
     error = None
     try:
         for name, sim in system.simulators.items():
@@ -276,7 +280,6 @@ def run_fmpy(system: System, args, vars_: dict[str, dict]) -> Run:
         for s in slaves.values():
             s.exitInitializationMode()
         exchange(system, slaves, vars_)
-        k = 0
         failed_since = None
         t = system.start
         while not stop_rule(args, failed_since, t):
@@ -287,7 +290,6 @@ def run_fmpy(system: System, args, vars_: dict[str, dict]) -> Run:
             for s in slaves.values():
                 s.doStep(currentCommunicationPoint=t, communicationStepSize=h)  # raises
             k += 1
-            steps += 1
             t = (round(system.start * 1e9) + k * system.step_ns) / 1e9
             # recorded as libcosim's observer sees it: outputs after the step, inputs
             # as they were over the step (before the exchange)
@@ -307,7 +309,7 @@ def run_fmpy(system: System, args, vars_: dict[str, dict]) -> Run:
             except Exception:  # noqa: BLE001 - freeing after an error
                 pass
         shutil.rmtree(tmp, ignore_errors=True)
-    return Run("fmpy", columns, rows, time.perf_counter() - t_wall, steps, error)
+    return Run("fmpy", columns, rows, time.perf_counter() - t_wall, k, error)
 
 
 def set_value(s, table: dict, var: str, value: Any) -> None:
@@ -373,7 +375,7 @@ def run_libcosim(system: System, args, vars_: dict[str, dict]) -> Run:
         said = [ln.strip() for ln in text.splitlines() if ln.strip()][-2:]
         code = child.exitcode
         how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-        columns = ["time"] + [f"{s}.{v}" for s, vs in RECORD.items() for v in vs]
+        columns = list(COLUMNS)
         return Run("libcosim", columns, [], time.perf_counter() - t0, 0,
                    f"libcosim ended with {how}; its log ends: " + (" ".join(said) or "(empty)"))
 
@@ -397,10 +399,10 @@ def _run_libcosim(system: System, args, vars_: dict[str, dict]) -> Run:
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.TRACE if args.verbose else CosimLogLevel.WARNING)
-    columns = ["time"] + [f"{s}.{v}" for s, vs in RECORD.items() for v in vs]
+    columns = list(COLUMNS)
     rows: list[list[Any]] = []
     t_wall = time.perf_counter()
-    steps = 0
+    k = 0  # communication steps taken
     error = None
     with tempfile.TemporaryDirectory(prefix="fdem-osp-") as tmp:
         osp = write_system(system, Path(tmp))
@@ -424,7 +426,6 @@ def _run_libcosim(system: System, args, vars_: dict[str, dict]) -> Run:
                     row.append(getter(index[sim], [vr])[0])
             return row
 
-        k = 0
         failed_since = None
         t = system.start
         fcol = columns.index("specimen.failed")
@@ -434,7 +435,6 @@ def _run_libcosim(system: System, args, vars_: dict[str, dict]) -> Run:
                 error = f"libcosim: {last_error()}"
                 break
             k += 1
-            steps += 1
             t = (round(system.start * 1e9) + k * system.step_ns) / 1e9
             row = read(t)
             rows.append(row)
@@ -443,7 +443,7 @@ def _run_libcosim(system: System, args, vars_: dict[str, dict]) -> Run:
             if stop_rule(args, failed_since, t):
                 break
         del read  # the observer and the execution go with this frame
-    return Run("libcosim", columns, rows, time.perf_counter() - t_wall, steps, error)
+    return Run("libcosim", columns, rows, time.perf_counter() - t_wall, k, error)
 
 
 def write_system(system: System, folder: Path) -> Path:

@@ -361,7 +361,6 @@ if Fmi2Slave is not None:
             defaults = FrameParameters()
             self._params = {f.name: getattr(defaults, f.name) for f in fields(defaults)}
             self._frame: Frame | None = None
-            self._terminated = False
             self.axial_force = 0.0
             self.platen_displacement = 0.0
             self.register_variable(Real(
@@ -445,5 +444,3 @@ if Fmi2Slave is not None:
                              self.platen_displacement)
             return True
 
-        def terminate(self):
-            self._terminated = True
