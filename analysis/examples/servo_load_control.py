@@ -27,9 +27,10 @@ overrides it.
 
 * Feedforward ``v_ff = rate / K``: the velocity of the ramp if the specimen were as stiff
   as ``E`` says. It carries most of the command, so the loop only corrects the
-  difference (the joints, the platen penalty and the mesh make the specimen softer:
-  the FMU's UCS specimen gives ``E_app ~= 46 GPa``, 84 % of ``E``; the integral term
-  learns the missing 16 %).
+  difference (the case compensates the joints' penalty compliance, so the FMU's UCS
+  specimen gives ``E_app = 54.6 GPa`` at h = 2.5 mm, 99 % of ``E``, measured by the
+  convergence study's UCS run; the integral term learns the rest, and the larger
+  mismatch of a case run without the compensation, 46 GPa).
 * Proportional gain ``Kp = omega_c / K``: with an integrator plant the open loop
   ``K Kp / s`` crosses 1 at ``omega_c = 2 pi f_c``, the closed loop's bandwidth.
 * Integral gain ``Ki = Kp * omega_c / 4``: the PI zero a factor 4 below the crossover

@@ -39,13 +39,19 @@ SEED_UCS_EXP = 209e6  #: Fig. 4, text: UCS measured by Lee & Jeon [Pa]
 SEED_BD_SIM = 9.9e6  #: Fig. 5, text: Brazilian tensile strength simulated [Pa]
 SEED_BD_EXP = 9.2e6  #: Fig. 5, text: measured [Pa]
 SEED_E = 55e9  #: Table 1: Young's modulus [Pa]
+#: Table 1's material (Hwangdeung granite), as case keys of ``[material]``: the report says
+#: which of the cases' values are Table 1's and which are ours (calibrated or chosen).
+SEED_TABLE1 = {"youngs_modulus": 55e9, "poissons_ratio": 0.15, "tensile_strength": 9.2e6,
+               "cohesion": 55.4e6, "friction_angle_deg": 35.0}
 SEED_DOUBLE_HIGH = 90e6  #: Fig. 22, text: double-flaw peak at alpha = 60-90 [Pa]
 SEED_SINGLE_0 = 90e6  #: text: the single flaw at alpha = 0 has the same peak [Pa]
 SEED_FAIL_STRAIN = 0.002  #: Fig. 21, text: catastrophic failure near 0.2 % strain
 
 #: Tolerances of the verdicts (stated in the report).
 TOL_VALUE = 0.15  #: a quoted value is matched within 15 %
-TOL_CALIBRATION = 0.05  #: calibration within 5 % of the seed's simulated value
+#: calibration within 5 % of the seed's simulated value or of the experiment it was
+#: calibrated to (HOSS is itself +1.5 % / +7.6 % off the measured UCS / Brazilian)
+TOL_CALIBRATION = 0.05
 TOL_STRAIN = 0.25  #: "near 0.2 %" = within 25 % of 0.2 %
 RHO_TREND = 0.8  #: a rising trend: Spearman rank correlation >= 0.8
 
@@ -284,6 +290,12 @@ def _figures(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None
 # --- the checks -------------------------------------------------------------------------
 
 
+def _calibrated(v: float, sim: float, exp: float) -> bool:
+    """A calibration number agrees when it is within TOL_CALIBRATION of the seed's HOSS
+    value or of the measurement (the seed calibrated HOSS to the measurement, as we do)."""
+    return any(abs(v - ref) <= TOL_CALIBRATION * ref for ref in (sim, exp))
+
+
 def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]) -> list[Check]:
     out: list[Check] = []
     ucs, br = calib.get("ucs"), calib.get("brazilian")
@@ -292,8 +304,8 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
         out.append(Check(
             "UCS 212.1 MPa (HOSS), 209 MPa measured", "Fig. 4, text",
             f"{_mpa(p)} MPa ({_rel(p, SEED_UCS_SIM)} of HOSS, {_rel(p, SEED_UCS_EXP)} of the "
-            "experiment)", f"within {TOL_CALIBRATION:.0%} of HOSS",
-            _verdict(abs(p - SEED_UCS_SIM) <= TOL_CALIBRATION * SEED_UCS_SIM)))
+            "experiment)", f"within {TOL_CALIBRATION:.0%} of HOSS or of the experiment",
+            _verdict(_calibrated(p, SEED_UCS_SIM, SEED_UCS_EXP))))
         e = ucs["youngs_modulus_pa"]
         if e is not None:
             out.append(Check(
@@ -308,8 +320,8 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
         out.append(Check(
             "Brazilian 2P/(pi D) 9.9 MPa (HOSS), 9.2 MPa measured", "Fig. 5, text",
             f"{_mpa(t)} MPa ({_rel(t, SEED_BD_SIM)} of HOSS, {_rel(t, SEED_BD_EXP)} of the "
-            "experiment)", f"within {TOL_CALIBRATION:.0%} of HOSS",
-            _verdict(abs(t - SEED_BD_SIM) <= TOL_CALIBRATION * SEED_BD_SIM),
+            "experiment)", f"within {TOL_CALIBRATION:.0%} of HOSS or of the experiment",
+            _verdict(_calibrated(t, SEED_BD_SIM, SEED_BD_EXP)),
             "Ours is the flattened disc's k 2P_c/(pi D) at crack initiation (Wang et al. "
             "2004; the seed's full disc crushes under flat platens first here), calibrated "
             "to the measured 9.2 MPa at h = 1 mm (cases/README.md); it depends on the "
@@ -453,15 +465,30 @@ def _material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) 
     stop = c["loading"].get("stop", {})
     rule = (f"Runs stop when the stress falls below {stop['post_peak_fraction']:.0%} of its "
             "peak." if "post_peak_fraction" in stop else "")
+    seed, ours = [], []
+    for key, label, scale, unit in (("youngs_modulus", "E", 1e9, "GPa"),
+                                    ("poissons_ratio", "nu", 1.0, ""),
+                                    ("tensile_strength", "f_t", 1e6, "MPa"),
+                                    ("cohesion", "c", 1e6, "MPa"),
+                                    ("friction_angle_deg", "phi", 1.0, "deg")):
+        v, t1 = float(m[key]), SEED_TABLE1[key]
+        text = f"{label} {v / scale:.4g}{' ' + unit if unit else ''}"
+        if math.isclose(v, t1, rel_tol=1e-9):
+            seed.append(text)
+        else:
+            ours.append(f"{text} (Table 1: {t1 / scale:.4g})")
     return (f"Specimen {g.get('width', 0) * 1e3:g} x {g.get('height', 0) * 1e3:g} mm, plane "
-            f"stress; E {m['youngs_modulus'] / 1e9:g} GPa, nu {m['poissons_ratio']:g}, f_t "
-            f"{m['tensile_strength'] / 1e6:g} MPa, c {m['cohesion'] / 1e6:g} MPa, phi "
-            f"{m['friction_angle_deg']:g} deg (the seed's Table 1); top platen at "
-            f"{ld['platen_velocity']:g} m/s, platen friction {ld['platen_friction']:g} (the "
-            f"seed's); G_I = {m['fracture_energy_i']:g} J/m2, G_II = "
+            f"stress. The seed's Table 1: {', '.join(seed) or 'none of its values'}. "
+            + (f"Calibrated to the experiment (`cases/README.md`, \"Calibration to the "
+               f"experiment\": the Brazilian test for f_t and G_I, then the UCS for c, at "
+               f"h = 1 mm): {', '.join(ours)}, G_I = {m['fracture_energy_i']:g} J/m2. "
+               if ours else f"G_I = {m['fracture_energy_i']:g} J/m2 (ours). ")
+            + f"Top platen at {ld['platen_velocity']:g} m/s, platen friction "
+            f"{ld['platen_friction']:g} (the seed's). Chosen, not fitted: G_II = "
             f"{m['fracture_energy_ii']:g} J/m2, joint penalty "
-            f"{m['joint_penalty'] / m['youngs_modulus']:g} E, contact penalty "
-            f"{m['contact_penalty'] / m['youngs_modulus']:g} E and the rest are ours "
+            f"{m['joint_penalty'] / m['youngs_modulus']:g} E (its compliance compensated: "
+            f"`[solver] compensate_joint_compliance`), contact penalty "
+            f"{m['contact_penalty'] / m['youngs_modulus']:g} E and the rest "
             f"(`cases/README.md`). {rule}")
 
 
@@ -500,6 +527,16 @@ def _at_1mm(h: float | None, timing: dict[str, Any]) -> str:
     return (f" At 1 mm the study would take about {_dur(est)} on this machine (this one's "
             "time scaled by h^-3: triangles h^-2, time step h); `scripts/paper.sh 1e-3` "
             "runs it.")
+
+
+def _mesh_note(h: float | None) -> str:
+    """What the element size means for the numbers: the calibration holds at 1 mm."""
+    if h and math.isclose(h, 1.0e-3, rel_tol=1e-6):
+        return (" The material was calibrated at this element size (`cases/README.md`); "
+                "how the peaks move with it is in `docs/convergence/`.")
+    return (" The material was calibrated at 1 mm (`cases/README.md`); at another element "
+            "size the strengths move (the cohesive zone, about E G_I / f_t^2 = 16 mm, spans "
+            "another number of elements; `docs/convergence/` measures it).")
 
 
 def _sweep_table(sd: SweepData) -> list[str]:
@@ -609,10 +646,8 @@ def write_report(
           f"{threads_per_run} thread(s) each.",
           f"- Wall time of the whole command: **{_dur(_study_time(timing))}**"
           + _invocations_note(timing) + "; every run's wall time is in the last section.",
-          f"- Element size {hmm} (the seed: 1.0 mm)." + _at_1mm(h, timing) + " The coarser "
-          "mesh matters for the strengths (the cohesive zone, about E G_I / f_t^2 = 16 mm, "
-          "spans fewer elements): the shipped cases at 1 mm give UCS 215.1 MPa and "
-          "Brazilian 9.81 MPa (README).", ""]
+          f"- Element size {hmm} (the seed: 1.0 mm)." + _at_1mm(h, timing)
+          + _mesh_note(h), ""]
     L += ["## What is assumed", "",
           "The seed's Fig. 3 gives the flaw dimensions only in the figure, which we do not "
           "have; Lee & Jeon's abstract says only that the flaws are open and that the "

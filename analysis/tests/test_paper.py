@@ -8,12 +8,13 @@ import json
 import os
 import subprocess
 import sys
+from types import SimpleNamespace
 from pathlib import Path
 
 import pytest
 import tomlkit
 
-from fdem_analysis.report import linear_fit, spearman
+from fdem_analysis.report import _calibrated, _material_text, _mesh_note, linear_fit, spearman
 from fdem_analysis.sweep import set_key
 
 REPO = Path(__file__).resolve().parents[2]
@@ -62,6 +63,37 @@ def test_spearman_and_fit() -> None:
     assert spearman([0, 1, 2, 3], [10, 30, 20, 40]) == pytest.approx(0.8)
     slope, icpt, r2 = linear_fit([0, 1, 2], [1, 3, 5])
     assert (slope, icpt, r2) == pytest.approx((2.0, 1.0, 1.0))
+
+
+def test_material_text_tells_table1_from_calibrated_values() -> None:
+    """The report names which of the shipped cases' values are the seed's Table 1 and
+    which were calibrated (cases/README.md: f_t 6.217 MPa and c 53.6 MPa, against Table 1's
+    9.2 and 55.4)."""
+    for name in ("single_flaw.toml", "double_flaw.toml"):
+        sweep = SimpleNamespace(axes={"alpha_deg": [0]},
+                                base_text=(REPO / "cases" / name).read_text())
+        text = _material_text({"x": (sweep, REPO, [])})
+        assert "The seed's Table 1: E 55 GPa, nu 0.15, phi 35 deg." in text, text
+        assert "f_t 6.217 MPa (Table 1: 9.2), c 53.6 MPa (Table 1: 55.4), G_I = 10.96" in text
+        assert "Calibrated to the experiment" in text
+    # a case at Table 1's values: nothing is called calibrated
+    base = (REPO / "cases" / "single_flaw.toml").read_text()
+    doc = tomlkit.parse(base)
+    doc["material"]["tensile_strength"] = 9.2e6
+    doc["material"]["cohesion"] = 55.4e6
+    text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
+                                 REPO, [])})
+    assert "f_t 9.2 MPa, c 55.4 MPa, phi 35 deg." in text and "Calibrated" not in text
+
+
+def test_calibration_rule_and_mesh_note() -> None:
+    # Brazilian: HOSS 9.9, measured 9.2 MPa; 5 % of either
+    assert _calibrated(9.24e6, 9.9e6, 9.2e6)  # +0.4 % of the measurement
+    assert _calibrated(9.5e6, 9.9e6, 9.2e6)  # -4.0 % of HOSS, +3.3 % of the measurement
+    assert not _calibrated(8.7e6, 9.9e6, 9.2e6)  # -12 % and -5.4 %
+    assert not _calibrated(10.5e6, 9.9e6, 9.2e6)  # +6.1 % and +14 %
+    assert "calibrated at this element size" in _mesh_note(1e-3)
+    assert "calibrated at 1 mm" in _mesh_note(1.25e-3)
 
 
 def test_paper_on_small_cases(tmp_path: Path) -> None:
