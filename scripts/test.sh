@@ -29,5 +29,5 @@ else
 fi
 echo "== pytest analysis/tests (on files written by target/release/fdem and the FMUs)"
 FDEM_BIN="$PWD/target/release/fdem" FDEM_FMU="$PWD/target/fmu/FdemSpecimen.fmu" \
-    "$VENV/bin/python" -m pytest -q analysis/tests
+    "$VENV/bin/python" -m pytest -q --durations=25 analysis/tests
 echo "== all tests passed"
