@@ -85,6 +85,6 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
         write_report(out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
                      timing=lambda: _timing(out, time.time() - t0, runs_here, t0), dpi=args.dpi, notes=args.notes, publish=args.publish,
                      element_size=args.element_size, threads_per_run=opts.threads_per_run,
-                     started=t0)
+                     started=t0, workers=None if opts.scheduler else opts.local_workers())
     print_failures(records)
     return 1 if failed_runs(records) else 0

@@ -562,6 +562,37 @@ def _sweep_table(sd: SweepData) -> list[str]:
     return rows
 
 
+def _runs_wall(study: dict[str, SweepData],
+               calib: dict[str, dict[str, Any] | None]) -> tuple[int, float]:
+    """The number of finished runs and the sum of their own wall times [s]."""
+    n, total = 0, 0.0
+    for c in calib.values():
+        w = math.nan if c is None else (c.get("wall_time_s") or math.nan)
+        if math.isfinite(w):
+            n, total = n + 1, total + w
+    for sd in study.values():
+        for w in sd.var("wall_time"):
+            if math.isfinite(w):
+                n, total = n + 1, total + float(w)
+    return n, total
+
+
+def _unrecorded_note(timing: dict[str, Any], study: dict[str, SweepData],
+                     calib: dict[str, dict[str, Any] | None], workers: int | None) -> str:
+    """Where some runs were made by invocations that recorded no time (stopped before
+    their end, or runs copied from another study), the command's time covers only part of
+    the study: say so, with the runs' own sum and what it means on the workers."""
+    made = sum(i.get("runs_run", 0) for i in timing.get("invocations", []))
+    n, total = _runs_wall(study, calib)
+    if made >= n:
+        return ""
+    per = f"; on {workers} workers that is at least {_dur(total / workers)}" if workers else ""
+    return (f" That time covers the {made} run(s) made by invocations that recorded their "
+            f"time; the other {n - made} were made by earlier invocations stopped before "
+            f"their end, or reused from another study's identical case. The {n} runs' own "
+            f"wall times add up to {_dur(total)} (one worker each){per}.")
+
+
 def _timing_rows(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]) -> list[str]:
     rows = ["| run | triangles | dt [ns] | steps | simulated [ms] | stop | wall time | "
             "M triangle-steps/s |", "|---|---|---|---|---|---|---|---|"]
@@ -599,6 +630,7 @@ def write_report(
     element_size: float | None = None,
     threads_per_run: int = 1,
     started: float | None = None,
+    workers: int | None = None,
 ) -> Path:
     """Draw the figures and write ``out/REPORT.md`` (and ``out/study.json``); with
     ``publish``, copy the report, its figures and the sweep tables there."""
@@ -645,7 +677,8 @@ def write_report(
           f"- Runs on a dask.distributed LocalCluster, one `fdem run` per worker, "
           f"{threads_per_run} thread(s) each.",
           f"- Wall time of the whole command: **{_dur(_study_time(timing))}**"
-          + _invocations_note(timing) + "; every run's wall time is in the last section.",
+          + _invocations_note(timing) + "; every run's wall time is in the last section."
+          + _unrecorded_note(timing, study, calib, workers),
           f"- Element size {hmm} (the seed: 1.0 mm)." + _at_1mm(h, timing)
           + _mesh_note(h), ""]
     L += ["## What is assumed", "",
@@ -738,8 +771,9 @@ def write_report(
         L += ["Every tested statement agrees within its tolerance.", ""]
     if notes is not None and notes.is_file():
         L += [notes.read_text(encoding="utf-8").strip(), ""]
-    L += ["## 6. Wall times", "", f"Whole command: {_dur(_study_time(timing))}. "
-          "Each run: `fdem run` on one worker, its own `summary.json`.", ""]
+    L += ["## 6. Wall times", "", f"Whole command: {_dur(_study_time(timing))}."
+          + _unrecorded_note(timing, study, calib, workers)
+          + " Each run: `fdem run` on one worker, its own `summary.json`.", ""]
     L += _timing_rows(study, calib) + [""]
     text = "\n".join(L).rstrip() + "\n"
     (out / "REPORT.md").write_text(text, encoding="utf-8")

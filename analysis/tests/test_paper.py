@@ -14,7 +14,10 @@ from pathlib import Path
 import pytest
 import tomlkit
 
-from fdem_analysis.report import _calibrated, _material_text, _mesh_note, linear_fit, spearman
+import numpy as np
+
+from fdem_analysis.report import (_calibrated, _material_text, _mesh_note, _unrecorded_note,
+                                linear_fit, spearman)
 from fdem_analysis.sweep import set_key
 
 REPO = Path(__file__).resolve().parents[2]
@@ -94,6 +97,22 @@ def test_calibration_rule_and_mesh_note() -> None:
     assert not _calibrated(10.5e6, 9.9e6, 9.2e6)  # +6.1 % and +14 %
     assert "calibrated at this element size" in _mesh_note(1e-3)
     assert "calibrated at 1 mm" in _mesh_note(1.25e-3)
+
+
+def test_wall_time_note_names_runs_made_by_unrecorded_invocations() -> None:
+    """A study resumed after a kill: the killed invocations recorded no time, so the
+    command's time covers only the runs of the last one; the report says so and gives the
+    runs' own sum (600 + 60 + 100 + 200 s = 16.0 min; on 2 workers 8.0 min)."""
+    calib = {"ucs": {"wall_time_s": 600.0}, "brazilian": {"wall_time_s": 60.0}}
+    study = {"single_flaw": SimpleNamespace(var=lambda k: np.array([100.0, 200.0, np.nan]))}
+    timing = {"invocations": [{"wall_time_s": 250.0, "runs_run": 1}]}
+    text = _unrecorded_note(timing, study, calib, workers=2)
+    assert "covers the 1 run(s)" in text and "the other 3 were made" in text, text
+    assert "add up to 16.0 min (one worker each); on 2 workers that is at least 8.0 min" in text
+    assert "on 2 workers" not in _unrecorded_note(timing, study, calib, workers=None)
+    # every run made by a recorded invocation: nothing to say
+    timing["invocations"].append({"wall_time_s": 900.0, "runs_run": 3})
+    assert _unrecorded_note(timing, study, calib, workers=2) == ""
 
 
 def test_paper_on_small_cases(tmp_path: Path) -> None:
