@@ -465,6 +465,10 @@ def _material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) 
     stop = c["loading"].get("stop", {})
     rule = (f"Runs stop when the stress falls below {stop['post_peak_fraction']:.0%} of its "
             "peak." if "post_peak_fraction" in stop else "")
+    # the solver's default compensates the joints' penalty compliance (src/case.rs)
+    comp = ("its compliance compensated" if c.get("solver", {}).get(
+        "compensate_joint_compliance", True) else "its compliance NOT compensated")
+    comp += ": `[solver] compensate_joint_compliance`"
     seed, ours = [], []
     for key, label, scale, unit in (("youngs_modulus", "E", 1e9, "GPa"),
                                     ("poissons_ratio", "nu", 1.0, ""),
@@ -486,8 +490,7 @@ def _material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) 
             + f"Top platen at {ld['platen_velocity']:g} m/s, platen friction "
             f"{ld['platen_friction']:g} (the seed's). Chosen, not fitted: G_II = "
             f"{m['fracture_energy_ii']:g} J/m2, joint penalty "
-            f"{m['joint_penalty'] / m['youngs_modulus']:g} E (its compliance compensated: "
-            f"`[solver] compensate_joint_compliance`), contact penalty "
+            f"{m['joint_penalty'] / m['youngs_modulus']:g} E ({comp}), contact penalty "
             f"{m['contact_penalty'] / m['youngs_modulus']:g} E and the rest "
             f"(`cases/README.md`). {rule}")
 

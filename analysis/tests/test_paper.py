@@ -87,6 +87,11 @@ def test_material_text_tells_table1_from_calibrated_values() -> None:
     text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
                                  REPO, [])})
     assert "f_t 9.2 MPa, c 55.4 MPa, phi 35 deg." in text and "Calibrated" not in text
+    assert "its compliance compensated" in text
+    doc["solver"]["compensate_joint_compliance"] = False
+    text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
+                                 REPO, [])})
+    assert "its compliance NOT compensated" in text
 
 
 def test_calibration_rule_and_mesh_note() -> None:
