@@ -134,7 +134,7 @@ def peak_vs_axis(
 ) -> Figure:
     """Peak axial stress [MPa] against the first axis of each sweep (one line per sweep and
     combination of its other axes), with ``references``; values annotated."""
-    fig = Figure(figsize=(7.5, 5), layout="constrained")
+    fig = Figure(figsize=(7.5, 5.6), layout="constrained")
     ax = fig.add_subplot()
     markers = itertools.cycle("os^Dv<>")
     xlabel = None
@@ -168,7 +168,9 @@ def peak_vs_axis(
     ax.set_ylabel("peak axial stress [MPa]")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    # below the axes: inside, it hides points and their values (the double flaw's at 15
+    # degrees, under the seed's references)
+    fig.legend(fontsize=8, loc="outside lower center", ncols=2)
     ax.set_title(title or "Peak axial stress", fontsize=10)
     return fig
 
