@@ -6,8 +6,9 @@
 #
 #   scripts/paper.sh [H] [paper options]
 #
-# H [m] defaults to 1.25e-3, the finest mesh whose whole study runs in about an hour on
-# 2 cores (67 min measured; the seed's 1e-3 takes about 2.2 hours). Output: out/paper-H/ (REPORT.md,
+# H [m] defaults to 1.25e-3, a quicker look (67 min on 2 cores of a fast machine). The
+# seed's 1e-3 made docs/paper: its 15 runs took 689 min on one core each on a slower
+# 2-core machine, so at most about 6 h there. Output: out/paper-H/ (REPORT.md,
 # figures/, the run folders); FDEM_PAPER_OUT overrides it. Finished runs are not run
 # again, so a killed study started again finishes only the rest. Extra options go to
 # `python -m fdem_analysis paper`, e.g. --workers N, --scheduler tcp://host:8786,
