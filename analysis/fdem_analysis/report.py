@@ -599,19 +599,16 @@ def _unrecorded_note(timing: dict[str, Any], study: dict[str, SweepData],
 def _timing_rows(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]) -> list[str]:
     rows = ["| run | triangles | dt [ns] | steps | simulated [ms] | stop | wall time | "
             "M triangle-steps/s |", "|---|---|---|---|---|---|---|---|"]
-    total = 0.0
     for key, c in calib.items():
         if c is None:
             continue
         w = c.get("wall_time_s") or math.nan
-        total += w if math.isfinite(w) else 0.0
         rows.append(f"| calibration/{key} | {c['triangles']} | {c['dt_s'] * 1e9:.2f} | "
                     f"{c['steps']} | {c['end_time_s'] * 1e3:.3f} | {c['stop_reason']} | "
                     f"{_dur(w)} | {(c.get('triangle_steps_per_second') or math.nan) / 1e6:.2f} |")
     for key, sd in study.items():
         for i, x in enumerate(sd.alpha()):
             w = sd.var("wall_time")[i]
-            total += w if math.isfinite(w) else 0.0
             tri = sd.var("triangles")[i]
             rows.append(
                 f"| {key}/alpha_deg={x:g} | {int(tri) if math.isfinite(tri) else 'n/a'} | "
@@ -619,7 +616,7 @@ def _timing_rows(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | 
                 f"{int(sd.var('steps')[i]) if math.isfinite(sd.var('steps')[i]) else 'n/a'} | "
                 f"{sd.var('end_time')[i] * 1e3:.3f} | {sd.ds['stop_reason'].values[i]} | "
                 f"{_dur(w)} | {sd.var('triangle_steps_per_second')[i] / 1e6:.2f} |")
-    rows.append(f"| **sum of the runs** | | | | | | **{_dur(total)}** | |")
+    rows.append(f"| **sum of the runs** | | | | | | **{_dur(_runs_wall(study, calib)[1])}** | |")
     return rows
 
 
