@@ -469,7 +469,9 @@ def _material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) 
     comp = ("its compliance compensated" if c.get("solver", {}).get(
         "compensate_joint_compliance", True) else "its compliance NOT compensated")
     comp += ": `[solver] compensate_joint_compliance`"
-    seed, ours = [], []
+    # the calibration (`fdem_analysis calibrate`) fits f_t and c (with G_I, which Table 1
+    # lacks); any other value off Table 1 is the case author's, not a calibrated one
+    seed, calibrated, other = [], [], []
     for key, label, scale, unit in (("youngs_modulus", "E", 1e9, "GPa"),
                                     ("poissons_ratio", "nu", 1.0, ""),
                                     ("tensile_strength", "f_t", 1e6, "MPa"),
@@ -479,14 +481,19 @@ def _material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) 
         text = f"{label} {v / scale:.4g}{' ' + unit if unit else ''}"
         if math.isclose(v, t1, rel_tol=1e-9):
             seed.append(text)
+        elif key in ("tensile_strength", "cohesion"):
+            calibrated.append(f"{text} (Table 1: {t1 / scale:.4g})")
         else:
-            ours.append(f"{text} (Table 1: {t1 / scale:.4g})")
+            other.append(f"{text} (Table 1: {t1 / scale:.4g})")
+    g_i = f"G_I = {m['fracture_energy_i']:g} J/m2"
     return (f"Specimen {g.get('width', 0) * 1e3:g} x {g.get('height', 0) * 1e3:g} mm, plane "
             f"stress. The seed's Table 1: {', '.join(seed) or 'none of its values'}. "
             + (f"Calibrated to the experiment (`cases/README.md`, \"Calibration to the "
                f"experiment\": the Brazilian test for f_t and G_I, then the UCS for c, at "
-               f"h = 1 mm): {', '.join(ours)}, G_I = {m['fracture_energy_i']:g} J/m2. "
-               if ours else f"G_I = {m['fracture_energy_i']:g} J/m2 (ours). ")
+               f"h = 1 mm): {', '.join(calibrated)}, {g_i}. "
+               if calibrated else f"{g_i} (ours). ")
+            + (f"Not Table 1's and not part of the calibration (the case's own): "
+               f"{', '.join(other)}. " if other else "")
             + f"Top platen at {ld['platen_velocity']:g} m/s, platen friction "
             f"{ld['platen_friction']:g} (the seed's). Chosen, not fitted: G_II = "
             f"{m['fracture_energy_ii']:g} J/m2, joint penalty "

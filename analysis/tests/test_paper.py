@@ -92,6 +92,15 @@ def test_material_text_tells_table1_from_calibrated_values() -> None:
     text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
                                  REPO, [])})
     assert "its compliance NOT compensated" in text
+    # a value off Table 1 that the calibration does not fit is not called calibrated
+    doc["material"]["youngs_modulus"] = 50e9
+    doc["material"]["tensile_strength"] = 6.217e6
+    text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
+                                 REPO, [])})
+    assert "The seed's Table 1: nu 0.15, c 55.4 MPa, phi 35 deg." in text, text
+    assert "Calibrated to the experiment" in text and "f_t 6.217 MPa (Table 1: 9.2), G_I" in text
+    assert ("Not Table 1's and not part of the calibration (the case's own): "
+            "E 50 GPa (Table 1: 55).") in text
 
 
 def test_calibration_rule_and_mesh_note() -> None:
