@@ -27,7 +27,11 @@ else
     echo "== cargo test --workspace --release"
     cargo test --workspace --release
 fi
-echo "== pytest analysis/tests (on files written by target/release/fdem and the FMUs)"
+# pytest-xdist: one worker per core (FDEM_PYTEST_WORKERS overrides; 0 runs them in this
+# process), each test file on one worker, so that a file's fixtures run once
+PYTEST_WORKERS=${FDEM_PYTEST_WORKERS:-auto}
+echo "== pytest -n $PYTEST_WORKERS analysis/tests (on files written by target/release/fdem and the FMUs)"
 FDEM_BIN="$PWD/target/release/fdem" FDEM_FMU="$PWD/target/fmu/FdemSpecimen.fmu" \
-    "$VENV/bin/python" -m pytest -q --durations=25 analysis/tests
+    "$VENV/bin/python" -m pytest -q --durations=25 -n "$PYTEST_WORKERS" --dist loadfile \
+    analysis/tests
 echo "== all tests passed"
