@@ -83,17 +83,58 @@ def _same_sweep(a: str, b: str) -> bool:
         return a == b
 
 
+def _axis_parts(spec: Any) -> tuple[Any, list[Any]] | None:
+    if isinstance(spec, dict):
+        values = spec.get("values")
+        return (spec.get("name"), values) if isinstance(values, list) else None
+    return (None, spec) if isinstance(spec, list) else None
+
+
+def extension(old: str, new: str) -> list[str] | None:
+    """What ``new`` adds when it is the sweep ``old`` with more values on its axes (the
+    same base, [set], axes and axis names; every old value kept), as "KEY: VALUES"
+    texts; None when it is another sweep (or the same one)."""
+    try:
+        a, b = tomllib.loads(old), tomllib.loads(new)
+    except tomllib.TOMLDecodeError:
+        return None
+    if a == b or {k: v for k, v in a.items() if k != "axes"} != {
+            k: v for k, v in b.items() if k != "axes"}:
+        return None
+    axes_a, axes_b = a.get("axes"), b.get("axes")
+    if not isinstance(axes_a, dict) or not isinstance(axes_b, dict) or list(axes_a) != list(
+            axes_b):
+        return None
+    added = []
+    for key in axes_a:
+        pa, pb = _axis_parts(axes_a[key]), _axis_parts(axes_b[key])
+        if pa is None or pb is None or pa[0] != pb[0] or any(v not in pb[1] for v in pa[1]):
+            return None
+        more = [v for v in pb[1] if v not in pa[1]]
+        if more:
+            added.append(f"{key}: {', '.join(str(v) for v in more)}")
+    return added or None
+
+
 def prepare_folder(sweep: Sweep, out: Path) -> None:
     """Create ``out`` and keep a copy of the sweep file as ``out/sweep.toml`` (a sweep
-    folder holds one sweep: a different sweep file there is refused)."""
+    folder holds one sweep: a different sweep file there is refused, except the same
+    sweep with more values on its axes, whose finished runs are kept)."""
     out.mkdir(parents=True, exist_ok=True)
     copy = out / "sweep.toml"
     text = sweep.source.read_text(encoding="utf-8")
-    if copy.is_file() and not _same_sweep(copy.read_text(encoding="utf-8"), text):
-        raise SweepError(f"{out} holds another sweep (its sweep.toml differs from "
-                         f"{sweep.source}): choose another output folder")
-    if not copy.is_file():
-        copy.write_text(text, encoding="utf-8")
+    if copy.is_file():
+        held = copy.read_text(encoding="utf-8")
+        if _same_sweep(held, text):
+            return
+        added = extension(held, text)
+        if added is None:
+            raise SweepError(f"{out} holds another sweep (its sweep.toml differs from "
+                             f"{sweep.source} in more than added axis values): choose "
+                             "another output folder")
+        print(f"[sweep] {sweep.source} extends the sweep of {out} (added {'; '.join(added)}):"
+              " its finished runs are kept", flush=True)
+    copy.write_text(text, encoding="utf-8")
 
 
 def run_sweep_command(sweep: Sweep, out: Path, opts: ClusterOptions, binary: str | None,

@@ -386,6 +386,42 @@ def test_bad_sweep_files(tmp_path: Path, text: str, message: str) -> None:
     assert rc == 2
 
 
+def test_a_folder_takes_its_sweep_extended_but_not_another(tmp_path: Path,
+                                                          capsys: pytest.CaptureFixture[str]
+                                                          ) -> None:
+    """A sweep folder holds one sweep: the same file with more values on an axis extends
+    it (the copy in the folder is replaced, the command says what was added); a changed
+    [set], a dropped value or a renamed axis is another sweep and is refused."""
+    from fdem_analysis.study import extension, prepare_folder
+
+    base = REPO / "cases" / "single_flaw.toml"
+    head = f'base = "{base}"\n[set]\n"loading.platen_friction" = 0.25\n[axes]\n'
+    v1 = head + '"geometry.flaws[0].angle_deg" = { name = "alpha_deg", values = [0, 45] }\n'
+    v2 = head + ('"geometry.flaws[0].angle_deg" = { name = "alpha_deg", values = '
+                 '[0, 30, 45, 60] }\n')
+    assert extension(v1, v2) == ["geometry.flaws[0].angle_deg: 30, 60"]
+    assert extension(v1, v1) is None and extension(v2, v1) is None  # same / a value dropped
+    assert extension(v1, v2.replace("0.25", "0.5")) is None  # another [set]
+    assert extension(v1, v2.replace('name = "alpha_deg"', 'name = "a"')) is None
+    assert extension(v1, v2 + '"loading.platen_velocity" = [0.1]\n') is None  # a new axis
+    assert extension(v1, "[axes") is None
+    f, out = tmp_path / "s.toml", tmp_path / "out"
+    f.write_text(v1)
+    prepare_folder(load_sweep(f), out)
+    assert (out / "sweep.toml").read_text() == v1
+    f.write_text("# a comment\n" + v1)  # the same sweep: nothing to say, the copy kept
+    prepare_folder(load_sweep(f), out)
+    assert (out / "sweep.toml").read_text() == v1 and capsys.readouterr().out == ""
+    f.write_text(v2)
+    prepare_folder(load_sweep(f), out)
+    assert (out / "sweep.toml").read_text() == v2
+    assert "extends the sweep of" in capsys.readouterr().out
+    f.write_text(v2.replace("0.25", "0.5"))
+    with pytest.raises(SweepError, match="holds another sweep"):
+        prepare_folder(load_sweep(f), out)
+    assert (out / "sweep.toml").read_text() == v2  # the refused file changed nothing
+
+
 def test_a_case_file_is_a_one_run_sweep() -> None:
     sw = load_sweep(REPO / "cases" / "ucs.toml")
     assert sw.axes == [] and sw.points() == [{}] and sw.run_name({}) == "ucs"
