@@ -122,7 +122,7 @@ def make_parser() -> argparse.ArgumentParser:
                     metavar="[TEST=]H",
                     help="leave out the meshes finer than H [m] (a shorter study); "
                          "TEST=H for one test only (brazilian, ucs, flaw45, "
-                         "brazilian_realizations); repeatable, "
+                         "brazilian_realizations, flaw45_realizations); repeatable, "
                          "e.g. --min-element-size 1e-3 --min-element-size brazilian=5e-4")
     cv.add_argument("--publish", type=Path, default=None,
                     help="also copy convergence.md, .json and .png into this folder "

@@ -33,10 +33,16 @@ GROUPS = (
      "45-degree single flaw, peak axial stress"),
     ("brazilian_realizations", "convergence_brazilian_realizations.toml",
      "initiation_tensile_strength_pa", "Brazilian strength, mesh realisations"),
+    ("flaw45_realizations", "convergence_flaw45_realizations.toml", "peak_axial_stress_pa",
+     "45-degree single flaw, mesh realisations"),
 )
 
-#: the group whose runs are further meshes of the Brazilian group's resolutions
-REALIZATIONS = "brazilian_realizations"
+#: a test's group -> the group whose runs are further meshes of its resolutions
+REALIZATIONS = {"brazilian": "brazilian_realizations", "flaw45": "flaw45_realizations"}
+
+#: the realisations tables' titles
+REALIZATION_TITLES = {"brazilian": "Brazilian strength",
+                      "flaw45": "45-degree single flaw, peak stress"}
 
 #: a realisation belongs to the nominal h within this relative distance
 REALIZATION_BAND = 0.04
@@ -118,12 +124,51 @@ def first_breaks(folder: Path, summary: dict[str, Any], n: int = 10) -> dict[str
         return None
 
 
+def _realization_table(g: dict[str, Any]) -> list[str]:
+    """The realisations of one test: each nominal h's meshes, their mean and scatter."""
+    stats = g["realizations"]
+    what = REALIZATION_TITLES.get(g["key"], g["label"])
+    lines = ["", f"{what} over mesh realisations (the nominal "
+             f"mesh and the meshes within {100 * REALIZATION_BAND:g} % of its h; each is "
+             "another unstructured mesh of that resolution):", "",
+             "| nominal h [mm] | meshes | values [MPa] (h [mm]) | mean [MPa] | std [MPa] | "
+             "range [MPa] | first breaks |", "|---|---|---|---|---|---|---|"]
+    for st in stats:
+        vals = ", ".join(f"{m['value'] / 1e6:.2f} ({m['h_m'] * 1e3:g})"
+                         for m in sorted(st["meshes"], key=lambda m: m["h_m"]))
+        fbs = [m["first_breaks"] for m in st["meshes"] if m.get("first_breaks")]
+        where = (f"first at \\|y\\| <= {max(f['first_abs_y_over_r'] for f in fbs):.2f} R; "
+                 f"{sum(f['platen_breaks_before_initiation'] for f in fbs)} at the platens "
+                 "before the initiation" if fbs else "")
+        lines.append(f"| {st['h_m'] * 1e3:g} | {st['n']} | {vals} | "
+                     f"{st['mean'] / 1e6:.2f} | {st['std'] / 1e6:.2f} "
+                     f"({100 * st['std'] / st['mean']:.1f} %) | "
+                     f"{st['min'] / 1e6:.2f}-{st['max'] / 1e6:.2f} | {where} |")
+    means = [st["mean"] for st in stats]
+    if len(means) >= 2:
+        m = sum(means) / len(means)
+        hs = ", ".join(f"{st['h_m'] * 1e3:g}" for st in stats)
+        lines += ["", f"- The means at h = {hs} mm are within "
+                  f"{100 * (max(means) - min(means)) / m:.1f} % of each other."]
+    for st in stats:
+        nominal = next((r for r in g["runs"] if r["h_m"] == st["h_m"]), None)
+        coarser = [r for r in g["runs"] if r["h_m"] > st["h_m"] and r["value"] is not None]
+        if nominal and coarser and st["n"] >= 2:
+            c = min(coarser, key=lambda r: r["h_m"])
+            lines.append(f"- At {st['h_m'] * 1e3:g} mm one mesh scatters by "
+                         f"{100 * st['std'] / st['mean']:.1f} % (std, {st['n']} meshes; range "
+                         f"{100 * (st['max'] - st['min']) / st['mean']:.1f} %), against the "
+                         f"{100 * abs(nominal['value'] / c['value'] - 1):.1f} % change from "
+                         f"{c['h_m'] * 1e3:g} mm.")
+    return lines
+
+
 def _table(groups: list[dict[str, Any]]) -> str:
     lines = ["| test | h [mm] | triangles | measure [MPa] | vs the finest | wall time [s] |",
              "|---|---|---|---|---|---|"]
     for g in groups:
-        if g["key"] == REALIZATIONS:
-            continue  # in the realisations table below
+        if g["key"] in REALIZATIONS.values():
+            continue  # in the realisations tables below
         finest = next((r["value"] for r in g["runs"] if r["value"] is not None), None)
         for r in g["runs"]:
             v = r["value"]
@@ -139,32 +184,11 @@ def _table(groups: list[dict[str, Any]]) -> str:
                          f"{r['wall_time_s'] or 0:.0f} |")
     lines.append("")
     for g in groups:
-        if g["key"] != REALIZATIONS:
+        if g["key"] not in REALIZATIONS.values():
             lines.append(f"- {g['key']} ({g['label']}): {describe(g['observed'])}")
-    stats = next((g.get("realizations") for g in groups if g["key"] == "brazilian"), None)
-    if stats:
-        lines += ["", "Brazilian strength over mesh realisations (the nominal mesh and the "
-                  f"meshes within {100 * REALIZATION_BAND:g} % of its h; each is another "
-                  "unstructured mesh of that resolution):", "",
-                  "| nominal h [mm] | meshes | values [MPa] (h [mm]) | mean [MPa] | std [MPa] | "
-                  "range [MPa] | first breaks |", "|---|---|---|---|---|---|---|"]
-        for st in stats:
-            vals = ", ".join(f"{m['value'] / 1e6:.2f} ({m['h_m'] * 1e3:g})"
-                             for m in sorted(st["meshes"], key=lambda m: m["h_m"]))
-            fbs = [m["first_breaks"] for m in st["meshes"] if m.get("first_breaks")]
-            where = (f"first at \\|y\\| <= {max(f['first_abs_y_over_r'] for f in fbs):.2f} R; "
-                     f"{sum(f['platen_breaks_before_initiation'] for f in fbs)} at the platens "
-                     "before the initiation" if fbs else "")
-            lines.append(f"| {st['h_m'] * 1e3:g} | {st['n']} | {vals} | "
-                         f"{st['mean'] / 1e6:.2f} | {st['std'] / 1e6:.2f} "
-                         f"({100 * st['std'] / st['mean']:.1f} %) | "
-                         f"{st['min'] / 1e6:.2f}-{st['max'] / 1e6:.2f} | {where} |")
-        means = [st["mean"] for st in stats]
-        if len(means) >= 2:
-            m = sum(means) / len(means)
-            hs = ", ".join(f"{st['h_m'] * 1e3:g}" for st in stats)
-            lines += ["", f"- The means at h = {hs} mm are within "
-                      f"{100 * (max(means) - min(means)) / m:.1f} % of each other."]
+    for g in groups:
+        if g.get("realizations"):
+            lines += _realization_table(g)
     return "\n".join(lines) + "\n"
 
 
@@ -202,8 +226,8 @@ def describe(o: dict[str, Any]) -> str:
 def _figure(groups: list[dict[str, Any]], path: Path, dpi: int) -> None:
     from matplotlib.figure import Figure
 
-    extra = {g["key"]: g for g in groups}.get(REALIZATIONS)
-    groups = [g for g in groups if g["key"] != REALIZATIONS]
+    by_key = {g["key"]: g for g in groups}
+    groups = [g for g in groups if g["key"] not in REALIZATIONS.values()]
     fig = Figure(figsize=(4.2 * len(groups), 3.8), layout="constrained")
     axes = fig.subplots(1, len(groups), squeeze=False)[0]
     for ax, g in zip(axes, groups):
@@ -211,7 +235,8 @@ def _figure(groups: list[dict[str, Any]], path: Path, dpi: int) -> None:
         if pts:
             hs, vs = zip(*pts)
             ax.plot(hs, vs, "o-", color="#1f77b4", label="nominal meshes")
-        if g["key"] == "brazilian" and extra is not None:
+        extra = by_key.get(REALIZATIONS.get(g["key"], ""))
+        if extra is not None:
             more = [(r["h_m"] * 1e3, r["value"] / 1e6) for r in extra["runs"]
                     if r["value"] is not None]
             if more:
@@ -310,9 +335,10 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
                            "observed": observed([r["h_m"] for r in runs],
                                                 [r["value"] for r in runs])})
     by_key = {g["key"]: g for g in groups}
-    if "brazilian" in by_key and REALIZATIONS in by_key:
-        by_key["brazilian"]["realizations"] = realization_stats(
-            by_key["brazilian"]["runs"], by_key[REALIZATIONS]["runs"])
+    for key, extra in REALIZATIONS.items():
+        if key in by_key and extra in by_key:
+            by_key[key]["realizations"] = realization_stats(by_key[key]["runs"],
+                                                            by_key[extra]["runs"])
     wall = time.time() - t0
     (out / "figures").mkdir(parents=True, exist_ok=True)
     _figure(groups, out / "figures" / "convergence.png", args.dpi)

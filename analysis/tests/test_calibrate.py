@@ -80,6 +80,30 @@ def test_realization_stats_by_hand() -> None:
         b["std"], math.sqrt(0.125), rel_tol=1e-12)
 
 
+def test_realization_table_sets_the_scatter_beside_the_change() -> None:
+    """The 45-degree flaw's realisations: 100, 102, 99 MPa at 1 mm (mean 100.33, sample
+    std 1.53 = 1.5 %, range 3 MPa = 3.0 %) against the 2.0 % change from 98 MPa at 1.5 mm;
+    the realisations' own group is not a row of the nominal table."""
+    from fdem_analysis.convergence import _table
+
+    def run(h: float, v: float) -> dict:
+        return {"h_m": h, "value": v * 1e6, "triangles": 1, "wall_time_s": 1.0}
+
+    nominal = [run(1e-3, 100.0), run(1.5e-3, 98.0)]
+    others = [run(0.97e-3, 102.0), run(1.03e-3, 99.0)]
+    g = {"key": "flaw45", "label": "45-degree single flaw, peak axial stress", "runs": nominal,
+         "observed": observed([r["h_m"] for r in nominal], [r["value"] for r in nominal]),
+         "realizations": realization_stats(nominal, others)}
+    extra = {"key": "flaw45_realizations", "label": "x", "runs": others,
+             "observed": observed([r["h_m"] for r in others], [r["value"] for r in others])}
+    text = _table([g, extra])
+    assert "45-degree single flaw, peak stress over mesh realisations" in text
+    assert "| 1 | 3 | 102.00 (0.97), 100.00 (1), 99.00 (1.03) | 100.33 | 1.53 (1.5 %) |" in text
+    assert ("At 1 mm one mesh scatters by 1.5 % (std, 3 meshes; range 3.0 %), against the "
+            "2.0 % change from 1.5 mm.") in text
+    assert "flaw45_realizations" not in text
+
+
 def test_min_element_size_per_test() -> None:
     assert parse_limits(None) == {}
     assert parse_limits(["1e-3", "brazilian=5e-4"]) == {"": 1e-3, "brazilian": 5e-4}
