@@ -144,12 +144,13 @@ def _realization_table(g: dict[str, Any]) -> list[str]:
                      f"{st['mean'] / 1e6:.2f} | {st['std'] / 1e6:.2f} "
                      f"({100 * st['std'] / st['mean']:.1f} %) | "
                      f"{st['min'] / 1e6:.2f}-{st['max'] / 1e6:.2f} | {where} |")
+    lines.append("")
     means = [st["mean"] for st in stats]
     if len(means) >= 2:
         m = sum(means) / len(means)
         hs = ", ".join(f"{st['h_m'] * 1e3:g}" for st in stats)
-        lines += ["", f"- The means at h = {hs} mm are within "
-                  f"{100 * (max(means) - min(means)) / m:.1f} % of each other."]
+        lines.append(f"- The means at h = {hs} mm are within "
+                     f"{100 * (max(means) - min(means)) / m:.1f} % of each other.")
     for st in stats:
         nominal = next((r for r in g["runs"] if r["h_m"] == st["h_m"]), None)
         coarser = [r for r in g["runs"] if r["h_m"] > st["h_m"] and r["value"] is not None]
