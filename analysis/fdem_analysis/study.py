@@ -29,7 +29,7 @@ import xarray as xr
 
 from . import plots, sweepplots
 from .io import open_result
-from .sweep import (ClusterOptions, RunSpec, Sweep, SweepError, SweepLock, run_sweeps,
+from .sweep import (ClusterOptions, RunSpec, Sweep, SweepError, SweepLock, _axis, run_sweeps,
                     write_table)
 from .sweepdata import SCALARS, combine, open_sweep, run_folder, write_sweep_nc
 
@@ -83,13 +83,6 @@ def _same_sweep(a: str, b: str) -> bool:
         return a == b
 
 
-def _axis_parts(spec: Any) -> tuple[Any, list[Any]] | None:
-    if isinstance(spec, dict):
-        values = spec.get("values")
-        return (spec.get("name"), values) if isinstance(values, list) else None
-    return (None, spec) if isinstance(spec, list) else None
-
-
 def extension(old: str, new: str) -> list[str] | None:
     """What ``new`` adds when it is the sweep ``old`` with more values on its axes (the
     same base, [set], axes and axis names; every old value kept), as "KEY: VALUES"
@@ -107,10 +100,13 @@ def extension(old: str, new: str) -> list[str] | None:
         return None
     added = []
     for key in axes_a:
-        pa, pb = _axis_parts(axes_a[key]), _axis_parts(axes_b[key])
-        if pa is None or pb is None or pa[0] != pb[0] or any(v not in pb[1] for v in pa[1]):
+        try:  # the sweep file's own axis parser: the default names, the checks
+            pa, pb = _axis(Path("old"), key, axes_a[key]), _axis(Path("new"), key, axes_b[key])
+        except SweepError:
             return None
-        more = [v for v in pb[1] if v not in pa[1]]
+        if pa.name != pb.name or any(v not in pb.values for v in pa.values):
+            return None
+        more = [v for v in pb.values if v not in pa.values]
         if more:
             added.append(f"{key}: {', '.join(str(v) for v in more)}")
     return added or None

@@ -405,6 +405,11 @@ def test_a_folder_takes_its_sweep_extended_but_not_another(tmp_path: Path,
     assert extension(v1, v2.replace('name = "alpha_deg"', 'name = "a"')) is None
     assert extension(v1, v2 + '"loading.platen_velocity" = [0.1]\n') is None  # a new axis
     assert extension(v1, "[axes") is None
+    # the axis's default name is its name: the short form and the table are one axis
+    short = head + '"mesh.element_size" = [1e-3]\n'
+    table = head + ('"mesh.element_size" = { name = "mesh_element_size", values = '
+                    '[1e-3, 2e-3] }\n')
+    assert extension(short, table) == ["mesh.element_size: 0.002"]
     f, out = tmp_path / "s.toml", tmp_path / "out"
     f.write_text(v1)
     prepare_folder(load_sweep(f), out)
