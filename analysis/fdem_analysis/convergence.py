@@ -128,11 +128,14 @@ def _realization_table(g: dict[str, Any]) -> list[str]:
     """The realisations of one test: each nominal h's meshes, their mean and scatter."""
     stats = g["realizations"]
     what = REALIZATION_TITLES.get(g["key"], g["label"])
+    # the first breaks are the Brazilian test's validity measure: a column only where measured
+    with_breaks = any(m.get("first_breaks") for st in stats for m in st["meshes"])
     lines = ["", f"{what} over mesh realisations (the nominal "
              f"mesh and the meshes within {100 * REALIZATION_BAND:g} % of its h; each is "
              "another unstructured mesh of that resolution):", "",
              "| nominal h [mm] | meshes | values [MPa] (h [mm]) | mean [MPa] | std [MPa] | "
-             "range [MPa] | first breaks |", "|---|---|---|---|---|---|---|"]
+             "range [MPa] |" + (" first breaks |" if with_breaks else ""),
+             "|---|---|---|---|---|---|" + ("---|" if with_breaks else "")]
     for st in stats:
         vals = ", ".join(f"{m['value'] / 1e6:.2f} ({m['h_m'] * 1e3:g})"
                          for m in sorted(st["meshes"], key=lambda m: m["h_m"]))
@@ -143,7 +146,8 @@ def _realization_table(g: dict[str, Any]) -> list[str]:
         lines.append(f"| {st['h_m'] * 1e3:g} | {st['n']} | {vals} | "
                      f"{st['mean'] / 1e6:.2f} | {st['std'] / 1e6:.2f} "
                      f"({100 * st['std'] / st['mean']:.1f} %) | "
-                     f"{st['min'] / 1e6:.2f}-{st['max'] / 1e6:.2f} | {where} |")
+                     f"{st['min'] / 1e6:.2f}-{st['max'] / 1e6:.2f} |"
+                     + (f" {where} |" if with_breaks else ""))
     lines.append("")
     means = [st["mean"] for st in stats]
     if len(means) >= 2:

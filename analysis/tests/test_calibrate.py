@@ -102,6 +102,19 @@ def test_realization_table_sets_the_scatter_beside_the_change() -> None:
     assert ("At 1 mm one mesh scatters by 1.5 % (std, 3 meshes; range 3.0 %), against the "
             "2.0 % change from 1.5 mm.") in text
     assert "flaw45_realizations" not in text
+    # the first breaks are the Brazilian disc's validity measure: no empty column for the flaw
+    assert "first breaks" not in text and "| 1.53 (1.5 %) | 99.00-102.00 |\n" in text
+    fb = {"first_abs_y_over_r": 0.21, "platen_breaks_before_initiation": 0, "events": 10,
+          "max_abs_y_over_r": 0.25, "mean_damage_type": 0.1}
+    disc = [dict(run(1e-3, 9.0), first_breaks=fb), dict(run(1.5e-3, 9.5), first_breaks=fb)]
+    more = [dict(run(1.02e-3, 9.4), first_breaks=dict(fb, first_abs_y_over_r=0.29))]
+    b = {"key": "brazilian", "label": "Brazilian", "runs": disc,
+         "observed": observed([r["h_m"] for r in disc], [r["value"] for r in disc]),
+         "realizations": realization_stats(disc, more)}
+    disc_text = _table([b])
+    assert "range [MPa] | first breaks |" in disc_text
+    assert ("| 9.20 | 0.28 (3.1 %) | 9.00-9.40 | first at \\|y\\| <= 0.29 R; 0 at the "
+            "platens before the initiation |") in disc_text
 
 
 def test_min_element_size_per_test() -> None:
