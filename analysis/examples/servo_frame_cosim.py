@@ -363,7 +363,7 @@ def run_libcosim(system: System, args, vars_: dict[str, dict]) -> Run:
         result, log = Path(tmp) / "run.pickle", Path(tmp) / "libcosim.log"
         t0 = time.perf_counter()
         child = multiprocessing.get_context("spawn").Process(
-            target=_libcosim_child, args=(system, args, vars_, result, log))
+            target=_libcosim_child, args=(system, args, vars_, result, log, Path(tmp)))
         child.start()
         child.join()
         text = log.read_text(errors="replace") if log.is_file() else ""
@@ -380,19 +380,25 @@ def run_libcosim(system: System, args, vars_: dict[str, dict]) -> Run:
                    f"libcosim ended with {how}; its log ends: " + (" ".join(said) or "(empty)"))
 
 
-def _libcosim_child(system, args, vars_, result: Path, log: Path) -> None:
+def _libcosim_child(system, args, vars_, result: Path, log: Path, folder: Path) -> None:
     import pickle
 
     fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
     os.dup2(fd, 2)  # libcosim's log (and a terminate's message) into the file
-    run = _run_libcosim(system, args, vars_)
+    # libcosim unpacks the FMUs under TMPDIR: the parent's folder, removed even when
+    # libcosim aborts this process
+    os.environ["TMPDIR"] = str(folder)
+    tempfile.tempdir = str(folder)
+    run = _run_libcosim(system, args, vars_, folder)
     with open(result, "wb") as fh:
         pickle.dump(run, fh)
 
 
-def _run_libcosim(system: System, args, vars_: dict[str, dict]) -> Run:
+def _run_libcosim(system: System, args, vars_: dict[str, dict], folder: Path) -> Run:
     """libcosim's own OSP loader and fixedStep algorithm, stepped one base step at a
-    time; a last-value observer records every communication point."""
+    time; a last-value observer records every communication point. The system file goes
+    into ``folder``, which the parent process owns and removes: a child that libcosim
+    aborts leaves nothing behind."""
     from libcosimpy.CosimEnums import CosimExecutionState
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -404,45 +410,44 @@ def _run_libcosim(system: System, args, vars_: dict[str, dict]) -> Run:
     t_wall = time.perf_counter()
     k = 0  # communication steps taken
     error = None
-    with tempfile.TemporaryDirectory(prefix="fdem-osp-") as tmp:
-        osp = write_system(system, Path(tmp))
-        try:
-            ex = CosimExecution.from_osp_config_file(str(osp))
-        except AssertionError as e:
-            return Run("libcosim", columns, rows, time.perf_counter() - t_wall, 0,
-                       f"libcosim could not load the system: {e}")
-        index = {info.name.decode(): info.index for info in ex.slave_infos()}
-        obs = CosimObserver.create_last_value()
-        ex.add_observer(obs)
+    osp = write_system(system, folder)
+    try:
+        ex = CosimExecution.from_osp_config_file(str(osp))
+    except AssertionError as e:
+        return Run("libcosim", columns, rows, time.perf_counter() - t_wall, 0,
+                   f"libcosim could not load the system: {e}")
+    index = {info.name.decode(): info.index for info in ex.slave_infos()}
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
 
-        def read(t: float) -> list[Any]:
-            row: list[Any] = [t]
-            for sim, names in RECORD.items():
-                for v in names:
-                    vr, kind, _ = vars_[sim][v]
-                    getter = {"Real": obs.last_real_values,
-                              "Integer": obs.last_integer_values,
-                              "Boolean": obs.last_boolean_values}[kind]
-                    row.append(getter(index[sim], [vr])[0])
-            return row
+    def read(t: float) -> list[Any]:
+        row: list[Any] = [t]
+        for sim, names in RECORD.items():
+            for v in names:
+                vr, kind, _ = vars_[sim][v]
+                getter = {"Real": obs.last_real_values,
+                          "Integer": obs.last_integer_values,
+                          "Boolean": obs.last_boolean_values}[kind]
+                row.append(getter(index[sim], [vr])[0])
+        return row
 
-        failed_since = None
-        t = system.start
-        fcol = columns.index("specimen.failed")
-        while True:
-            ok = ex.step(1)  # the first call initialises, then takes the first step
-            if not ok or ex.status().state == CosimExecutionState.ERROR:
-                error = f"libcosim: {last_error()}"
-                break
-            k += 1
-            t = (round(system.start * 1e9) + k * system.step_ns) / 1e9
-            row = read(t)
-            rows.append(row)
-            if failed_since is None and row[fcol]:
-                failed_since = t
-            if stop_rule(args, failed_since, t):
-                break
-        del read  # the observer and the execution go with this frame
+    failed_since = None
+    t = system.start
+    fcol = columns.index("specimen.failed")
+    while True:
+        ok = ex.step(1)  # the first call initialises, then takes the first step
+        if not ok or ex.status().state == CosimExecutionState.ERROR:
+            error = f"libcosim: {last_error()}"
+            break
+        k += 1
+        t = (round(system.start * 1e9) + k * system.step_ns) / 1e9
+        row = read(t)
+        rows.append(row)
+        if failed_since is None and row[fcol]:
+            failed_since = t
+        if stop_rule(args, failed_since, t):
+            break
+    del read  # the observer and the execution go with this frame
     return Run("libcosim", columns, rows, time.perf_counter() - t_wall, k, error)
 
 

@@ -53,10 +53,12 @@ def fmus() -> Path:
     return d
 
 
-def run_example(fmus: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
+def run_example(fmus: Path, out: Path, *extra: str,
+                tmpdir: Path | None = None) -> subprocess.CompletedProcess:
     cmd = [sys.executable, str(EXAMPLE), "--fmu-dir", str(fmus),
            "--set", "specimen.element_size=5e-3", "--out", str(out), *extra]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO)
+    env = None if tmpdir is None else dict(os.environ, TMPDIR=str(tmpdir))
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO, env=env)
 
 
 @pytest.fixture(scope="session")
@@ -135,13 +137,18 @@ def test_the_two_masters_agree_to_the_last_bit(coupled):
 ])
 def test_a_bad_frame_parameter_is_refused_at_initialisation(fmus, tmp_path, master,
                                                             setting, name):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
     r = run_example(fmus, tmp_path, "--master", master, "--stop-time", "1e-4",
-                    "--set", setting)
+                    "--set", setting, tmpdir=tmp)
     assert r.returncode == _common.EXIT_FAILED
     err = r.stdout + r.stderr
     assert name in err, err[-3000:]
     s = json.loads((tmp_path / "cosim_summary.json").read_text())
     assert s["steps"] == 0 and s["error"]
+    # libcosim aborts its (child) process on the FMU's error: its temporary files are
+    # still removed, by the process that owns them
+    assert not list(tmp.iterdir()), sorted(p.name for p in tmp.iterdir())
 
 
 def test_bad_system_files_and_overrides_are_named(fmus, tmp_path):
