@@ -5,15 +5,19 @@ writes no ``result.nc``) the tests that need result files are skipped with the r
 The runs are coarse (a few seconds each): a Brazilian disc at h = 2.5 mm and two
 30 x 60 mm UCS specimens with one flaw at 45 and 75 degrees (``tests/cases/``); besides,
 a Brazilian disc at h = 5 mm with only the damage and broken fields, and a UCS run
-killed half-way.
+killed half-way. Under pytest-xdist the first worker that needs a run makes it and the
+others read the same files (:func:`shared_folder`), so each run is made once per session.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
 import signal
 import subprocess
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -61,14 +65,37 @@ def run_fdem(case: Path, out: Path, *extra: str) -> Path:
     return _result(out)
 
 
+def shared_folder(factory: pytest.TempPathFactory, name: str,
+                  make: Callable[[Path], None]) -> Path:
+    """The folder ``name`` filled by ``make(folder)`` once per test session. Under
+    pytest-xdist the workers share it: the first to ask makes it under a lock, in the base
+    folder common to the session's workers, and the others wait and reuse it (the tests
+    only read it). A ``make`` that fails leaves no mark, and the next worker tries anew."""
+    if os.environ.get("PYTEST_XDIST_WORKER") is None:
+        folder = factory.mktemp(name)
+        make(folder)
+        return folder
+    root = factory.getbasetemp().parent
+    folder, done = root / f"shared-{name}", root / f"shared-{name}.done"
+    with open(root / f"shared-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.is_file():
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir()
+            make(folder)
+            done.touch()
+    return folder
+
+
 @pytest.fixture(scope="session")
 def run_dirs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """name -> folder of a finished run (result.nc, summary.json, series.csv)."""
-    root = tmp_path_factory.mktemp("runs")
-    out = {}
-    for name, (case, extra) in RUNS.items():
-        out[name] = run_fdem(case, root / name, *extra).parent
-    return out
+    def make(root: Path) -> None:
+        for name, (case, extra) in RUNS.items():
+            run_fdem(case, root / name, *extra)
+
+    root = shared_folder(tmp_path_factory, "runs", make)
+    return {name: _result(root / name).parent for name in RUNS}
 
 
 @pytest.fixture(scope="session", params=sorted(RUNS))
@@ -86,9 +113,12 @@ def result_path(run_dir: Path) -> Path:
 @pytest.fixture(scope="session")
 def few_fields_result(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """result.nc of a coarse Brazilian disc whose frames hold only damage and broken."""
-    out = tmp_path_factory.mktemp("few_fields")
     case = REPO / "cases" / "brazilian.toml"
-    return run_fdem(case, out, "--element-size", "5e-3", "--fields", "damage,broken")
+
+    def make(out: Path) -> None:
+        run_fdem(case, out, "--element-size", "5e-3", "--fields", "damage,broken")
+
+    return _result(shared_folder(tmp_path_factory, "few_fields", make))
 
 
 @pytest.fixture(scope="session")
