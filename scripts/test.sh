@@ -6,32 +6,37 @@
 set -euo pipefail
 # shellcheck source=scripts/common.sh
 . "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+# every "== stage" line says when it starts, in seconds since this script began, so that a
+# log of a cold run shows where its time goes
+SECONDS=0
+stage() { echo "== [${SECONDS} s] $*"; }
+stage "set-up (Debian packages, Rust, the virtual environment, CMake)"
 ensure_all
 ensure_venv
 ensure_offscreen_gl
 
-echo "== cargo fmt --all --check"
+stage "cargo fmt --all --check"
 cargo fmt --all --check
-echo "== cargo clippy --workspace --all-targets --release -- -D warnings"
+stage "cargo clippy --workspace --all-targets --release -- -D warnings"
 cargo clippy --workspace --all-targets --release -- -D warnings
-echo "== ${CARGO_BUILD[*]}"
+stage "${CARGO_BUILD[*]}"
 "${CARGO_BUILD[@]}"
-echo "== pack the FMUs (target/fmu)"
+stage "pack the FMUs (target/fmu)"
 "$VENV/bin/python" scripts/pack_fmu.py target/release/libfdem_fmu.so \
     target/release/fdem-fmu-describe target/fmu
 pack_servo_frame target/fmu
 if has_nextest; then
-    echo "== cargo nextest run --workspace --release"
+    stage "cargo nextest run --workspace --release"
     cargo nextest run --workspace --release
 else
-    echo "== cargo test --workspace --release"
+    stage "cargo test --workspace --release"
     cargo test --workspace --release
 fi
 # pytest-xdist: one worker per core (FDEM_PYTEST_WORKERS overrides; 0 runs them in this
 # process), each test file on one worker, so that a file's fixtures run once
 PYTEST_WORKERS=${FDEM_PYTEST_WORKERS:-auto}
-echo "== pytest -n $PYTEST_WORKERS analysis/tests (on files written by target/release/fdem and the FMUs)"
+stage "pytest -n $PYTEST_WORKERS analysis/tests (on files written by target/release/fdem and the FMUs)"
 FDEM_BIN="$PWD/target/release/fdem" FDEM_FMU="$PWD/target/fmu/FdemSpecimen.fmu" \
     "$VENV/bin/python" -m pytest -q --durations=25 -n "$PYTEST_WORKERS" --dist loadfile \
     analysis/tests
-echo "== all tests passed"
+stage "all tests passed"
