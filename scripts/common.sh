@@ -60,7 +60,8 @@ has_nextest() {
 VENV=${FDEM_VENV:-.venv}
 
 # ensure_venv: $VENV with the analysis package (analysis/, editable) and its test,
-# xugrid, vtk and cosim (pythonfmu, libcosimpy) extras. Skipped when the stamp matches analysis/pyproject.toml and the package
+# xugrid, vtk, cosim (pythonfmu, libcosimpy) and network (geopandas; fractopo is in test)
+# extras. Skipped when the stamp matches analysis/pyproject.toml and the package
 # imports.
 ensure_venv() {
     local py=${PYTHON:-python3}
@@ -74,13 +75,13 @@ ensure_venv() {
     local stamp="$VENV/.fdem-analysis-stamp" want
     want=$(sha256sum analysis/pyproject.toml | cut -d' ' -f1)
     if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] &&
-        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, xdist, hypothesis, fmpy, distributed, tomlkit, vtkmodules, pythonfmu, libcosimpy" \
+        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, xdist, hypothesis, fmpy, distributed, tomlkit, vtkmodules, pythonfmu, libcosimpy, geopandas, importlib.util; assert importlib.util.find_spec('fractopo')" \
             >/dev/null 2>&1; then
         return 0
     fi
     echo "ensure_venv: installing the analysis package into $VENV" >&2
     "$VENV/bin/python" -m pip install --quiet --upgrade pip
-    "$VENV/bin/python" -m pip install --quiet -e "analysis[test,ugrid,vtk,cosim]"
+    "$VENV/bin/python" -m pip install --quiet -e "analysis[test,ugrid,vtk,cosim,network]"
     echo "$want" >"$stamp"
 }
 

@@ -1,4 +1,5 @@
-"""Command line: ``python -m fdem_analysis report|compare|sweep|report-sweep|paper|paraview``.
+"""Command line: ``python -m fdem_analysis
+report|compare|sweep|report-sweep|paper|coalescence|paraview``.
 
 * ``report RESULT.nc -o DIR`` writes every single-run figure as a PNG and the recomputed
   ``summary.json`` into DIR, one progress line per file;
@@ -9,6 +10,9 @@
 * ``report-sweep DIR`` draws the figures of a sweep folder;
 * ``paper -o DIR`` runs the seed paper's whole study and writes ``DIR/REPORT.md``
   (:mod:`fdem_analysis.paper`);
+* ``coalescence RESULT.nc [-o DIR]`` prints the initiation, coalescence and network
+  tables of a run and writes them with a figure and the trace export
+  (:mod:`fdem_analysis.coalescence`);
 * ``paraview RESULT.nc -o PNG`` renders a frame as ParaView shows it (VTK's UGRID reader,
   Calculator, Warp By Vector; :mod:`fdem_analysis.paraview`, docs/paraview.md).
 
@@ -112,6 +116,9 @@ def make_parser() -> argparse.ArgumentParser:
     pp.add_argument("--publish", type=Path, default=None,
                     help="also copy REPORT.md, its figures and tables into this folder "
                          "(e.g. docs/paper)")
+    pp.add_argument("--coalescence-only", action="store_true",
+                    help="write only the coalescence section, COALESCENCE.md (with "
+                         "--notes as its introduction), not REPORT.md")
     cv = sub.add_parser("convergence", help="mesh convergence of the Brazilian, UCS and "
                                             "45-degree flaw tests (docs/convergence.md)")
     _cluster_options(cv)
@@ -127,6 +134,15 @@ def make_parser() -> argparse.ArgumentParser:
     cv.add_argument("--publish", type=Path, default=None,
                     help="also copy convergence.md, .json and .png into this folder "
                          "(e.g. docs/convergence)")
+    co = sub.add_parser("coalescence", help="initiation at the flaws' tips and centres, "
+                                            "coalescence (which features link, when, in "
+                                            "which mode) and the crack network's topology")
+    co.add_argument("result", type=Path, help="the run's result.nc")
+    co.add_argument("-o", "--out", type=Path, default=None,
+                    help="also write the tables (CSV, JSON), the figure and the trace "
+                         "export (GeoPackage) into this folder")
+    co.add_argument("--no-export", action="store_true",
+                    help="do not write the GeoPackage of the traces")
     pv = sub.add_parser("paraview", help="a frame as ParaView shows it (VTK's UGRID reader, "
                                          "warped, coloured by a face field), off screen")
     pv.add_argument("result", type=Path, help="the run's result.nc")
@@ -343,6 +359,17 @@ def _paraview(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     return 0
 
 
+def _coalescence(args: argparse.Namespace) -> int:
+    from . import coalescence
+    from .crackgraph import CrackGraphError
+
+    try:
+        return coalescence.main(args)
+    except (FileNotFoundError, ResultFileError, MissingFieldError, CrackGraphError) as e:
+        print(f"fdem_analysis: error: {str(e).splitlines()[0]}", file=sys.stderr)
+        return EXIT_USAGE
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = make_parser()
@@ -351,6 +378,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _sweep_commands(parser, args)
     if args.command == "paraview":
         return _paraview(parser, args)
+    if args.command == "coalescence":
+        return _coalescence(args)
     paths = [args.result] if args.command == "report" else list(args.results)
     if args.command == "compare" and args.labels is not None and len(args.labels) != len(paths):
         parser.error(f"--labels: {len(args.labels)} labels for {len(paths)} files")

@@ -15,7 +15,6 @@ import json
 import math
 import shutil
 import time
-import tomllib
 from dataclasses import replace
 from pathlib import Path
 from typing import Any

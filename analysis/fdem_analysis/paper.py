@@ -10,6 +10,10 @@ numbers beside the seed's. Layout::
     DIR/single_flaw/, DIR/double_flaw/                   the sweep folders
     DIR/figures/*.png                                    the report's figures
     DIR/REPORT.md, DIR/study.json                        the report and its numbers
+    DIR/*_coalescence_*.csv                              the coalescence tables
+
+With ``--coalescence-only``, ``DIR/COALESCENCE.md`` (the coalescence section alone, the
+notes file as its introduction) instead of ``REPORT.md``.
 
 Resumable like a sweep: finished runs are not run again.
 """
@@ -54,6 +58,13 @@ def _timing(out: Path, wall: float, runs_here: int, started: float) -> dict[str,
     return old
 
 
+def _intro(notes: Path | None) -> list[str]:
+    """The introduction of a coalescence-only report: the notes file's text, if any."""
+    if notes is None or not notes.is_file():
+        return []
+    return [notes.read_text(encoding="utf-8").strip()]
+
+
 def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
     """The ``paper`` command; returns the exit code."""
     t0 = time.time()
@@ -80,8 +91,15 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
             if sweep.axes:
                 write_sweep_outputs(sweep, by_group[key], folder)
         runs_here = sum(1 for r in records if r.get("status") == "done" and not r.get("reused"))
-        from .report import write_report
+        from .report import write_coalescence_report, write_report
 
+        if args.coalescence_only:
+            write_coalescence_report(
+                out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
+                dpi=args.dpi, element_size=args.element_size, publish=args.publish,
+                intro=_intro(args.notes))
+            print_failures(records)
+            return 1 if failed_runs(records) else 0
         write_report(out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
                      timing=lambda: _timing(out, time.time() - t0, runs_here, t0), dpi=args.dpi, notes=args.notes, publish=args.publish,
                      element_size=args.element_size, threads_per_run=opts.threads_per_run,

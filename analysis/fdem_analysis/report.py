@@ -26,6 +26,7 @@ import numpy as np
 import xarray as xr
 
 from . import plots, sweepplots
+from .coalescence_study import write_csvs
 from .io import DAMAGE_CLASSES, open_result
 from .study import sweep_runs
 from .summary import summary
@@ -285,6 +286,42 @@ def _figures(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None
          for k, sd in study.items()], refs,
         title="Peak axial stress against flaw angle (seed Figs. 14 and 22)"))
     return out
+
+
+def _coalescence(study: dict[str, SweepData], figs: Path, dpi: int
+                 ) -> tuple[dict[str, Any], dict[str, str], list[Check]]:
+    """The coalescence of both sweeps (:mod:`fdem_analysis.coalescence_study`): the
+    results, the figures drawn and the seed's coalescence statements tested."""
+    from .coalescence_study import study_coalescence
+
+    groups = {key: (list(sd.alpha()), sweep_runs(sd.ds, sd.folder))
+              for key, sd in study.items()}
+    return study_coalescence(groups, figs, dpi)
+
+
+def write_coalescence_report(
+    out: Path,
+    groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]],
+    dpi: int = 110,
+    element_size: float | None = None,
+    publish: Path | None = None,
+    intro: Sequence[str] = (),
+) -> Path:
+    """Only the coalescence section of the study in ``out``: ``out/COALESCENCE.md`` with
+    its figures and tables (published to ``publish`` with them)."""
+    from .coalescence_study import write_standalone
+
+    study = {key: SweepData(key, sweep, folder, open_sweep(folder / "sweep.nc"))
+             for key, (sweep, folder, _) in groups.items()
+             if sweep.axes and (folder / "sweep.nc").is_file()}
+    figs = out / "figures"
+    co_study, co_figures, co_checks = _coalescence(study, figs, dpi)
+    path = write_standalone(out, co_study, co_figures, co_checks, element_size, intro,
+                            publish)
+    print(f"[paper] wrote {path} ({len(co_figures)} figures)", flush=True)
+    if publish is not None:
+        print(f"[paper] published to {publish}", flush=True)
+    return path
 
 
 # --- the checks -------------------------------------------------------------------------
@@ -657,6 +694,9 @@ def write_report(
             h = c["element_size_m"]
     figures = _figures(study, calib, figs, dpi)
     checks = _checks(study, calib)
+    co_study, co_figures, co_checks = _coalescence(study, figs, dpi)
+    figures.update(co_figures)
+    checks += co_checks
     if callable(timing):  # measured now, after the figures: the whole command's time
         timing = timing()
     prov = provenance()
@@ -671,7 +711,6 @@ def write_report(
           "those its text quotes (its figures' values are not in the text).", ""]
     commit = prov["commit"] or "unknown"
     dirty = " (with uncommitted changes)" if prov["dirty"] else ""
-    inv = timing.get("invocations", [])
     argv = " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith(
         ("fdem_analysis", "__main__.py", "fdem-analysis")) else f"paper -o {out}"
     L += ["## How this report was made", "",
@@ -759,12 +798,19 @@ def write_report(
             if name in figures:
                 L.append(f"![{cap}](figures/{name})")
                 L.append("")
-    L += ["## 4. The seed's statements, tested on our numbers", "",
+    if co_study:
+        from .coalescence_study import section
+
+        L += section(co_study, co_figures, [], heading="## 4. Coalescence and the crack "
+                     "network (seed Figs. 6-20, their text)", h=h)
+    L += ["## 5. The seed's statements, tested on our numbers", "",
           "| statement (seed) | where | ours | rule | verdict |", "|---|---|---|---|---|"]
     for c in checks:
-        L.append(f"| {c.statement} | {c.source} | {c.measured} | {c.rule} | **{c.verdict}** |")
+        note = f" *{c.why}.*" if c in co_checks and c.why else ""
+        L.append(f"| {c.statement} | {c.source} | {c.measured} | {c.rule} | **{c.verdict}**"
+                 f"{note} |")
     L.append("")
-    L += ["## 5. Where we differ from the seed, and why", ""]
+    L += ["## 6. Where we differ from the seed, and why", ""]
     differ = [c for c in checks if c.verdict in ("differs", "partly")]
     if differ and notes is not None and notes.is_file():
         L += ["Each statement that does not fully agree, with what we measured; the "
@@ -778,12 +824,14 @@ def write_report(
         L += ["Every tested statement agrees within its tolerance.", ""]
     if notes is not None and notes.is_file():
         L += [notes.read_text(encoding="utf-8").strip(), ""]
-    L += ["## 6. Wall times", "", f"Whole command: {_dur(_study_time(timing))}."
+    L += ["## 7. Wall times", "", f"Whole command: {_dur(_study_time(timing))}."
           + _unrecorded_note(timing, study, calib, workers)
           + " Each run: `fdem run` on one worker, its own `summary.json`.", ""]
     L += _timing_rows(study, calib) + [""]
     text = "\n".join(L).rstrip() + "\n"
     (out / "REPORT.md").write_text(text, encoding="utf-8")
+    for sc in co_study.values():
+        write_csvs(sc, out)
     study_json = {
         "provenance": prov, "timing": timing, "element_size_m": h,
         "checks": [c.__dict__ for c in checks],
@@ -803,6 +851,9 @@ def write_report(
         pf.mkdir()
         for name in figures:
             shutil.copy2(figs / name, pf / name)
+        for sc in co_study.values():
+            for src in write_csvs(sc, out):
+                shutil.copy2(src, publish / src.name)
         for key, sd in study.items():
             for t in ("sweep_table.csv", "sweep.nc"):
                 src = sd.folder / t
@@ -812,4 +863,4 @@ def write_report(
     return out / "REPORT.md"
 
 
-__all__ = ["Check", "linear_fit", "spearman", "write_report"]
+__all__ = ["Check", "linear_fit", "spearman", "write_coalescence_report", "write_report"]

@@ -215,7 +215,44 @@ def report_sweep(folder: Path, out: Path | None = None, dpi: int = 120,
         if path.is_file():
             with open_result(path) as run:
                 save("progression.png", plots.damage_progression(run))
+    _coalescence(ds, folder, out, runs, dpi, written, stream)
     return written
+
+
+def _coalescence(ds: xr.Dataset, folder: Path, out: Path, runs: list[tuple[str, Path]],
+                 dpi: int, written: dict[str, Path], stream: Any) -> None:
+    """The coalescence of the sweep's runs: with one axis ``alpha_deg`` (the seed's
+    sweeps), ``COALESCENCE.md`` with its tables, grid and stresses figure (and the seed's
+    statements for the sweeps named ``single_flaw`` and ``double_flaw``); otherwise the
+    grid of the linking paths."""
+    from . import coalescence_plots, coalescence_study
+    from .crackgraph import CrackGraphError
+
+    done = [(label, path) for label, path in runs if path.is_file()]
+    if not done:
+        return
+    dims = list(ds["peak_axial_stress"].dims)
+    name = str(ds.attrs.get("sweep_name", "sweep"))
+    try:
+        if dims != ["alpha_deg"]:
+            fig, _ = coalescence_plots.coalescence_grid(done, title="Linking paths shortly "
+                                                                    "after the peak")
+            written["coalescence.png"] = plots.save(fig, out / "coalescence.png", dpi=dpi)
+            print(f"[report-sweep] {out / 'coalescence.png'}", file=stream, flush=True)
+            return
+        alphas = [float(a) for a, (_, p) in zip(ds["alpha_deg"].values, runs) if p.is_file()]
+        study, figures, checks = coalescence_study.study_coalescence(
+            {name: (alphas, done)}, out / "figures", dpi)
+        if name not in ("single_flaw", "double_flaw"):
+            checks = []
+        path = coalescence_study.write_standalone(out, study, figures, checks, None)
+    except CrackGraphError as e:  # a run without breaks: no coalescence to measure
+        print(f"[report-sweep] no coalescence: {e}", file=stream, flush=True)
+        return
+    written["COALESCENCE.md"] = path
+    for fig_name in figures:
+        written[fig_name] = out / "figures" / fig_name
+    print(f"[report-sweep] {path}", file=stream, flush=True)
 
 
 def copy_tree(src: Path, dst: Path) -> None:

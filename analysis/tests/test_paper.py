@@ -154,7 +154,10 @@ def test_paper_on_small_cases(tmp_path: Path) -> None:
             s = json.loads((out / sweep / f"alpha_deg={a}" / "summary.json").read_text())
             assert f"| {a} | {s['peak_axial_stress_pa'] / 1e6:.1f} |" in report, (sweep, a)
             assert f"| {sweep}/alpha_deg={a} |" in report
-    for needle in ("## What is assumed", "our assumption", "## 4. The seed's statements",
+    for needle in ("## What is assumed", "our assumption", "## 5. The seed's statements",
+                   "## 4. Coalescence and the crack network",
+                   "single flaw, alpha = 0: tensile cracks start at the flaw's centre",
+                   "double flaw: mode I opening at the horizontal flaw's centre",
                    "double flaw below single flaw at each alpha", "Wall time of the whole "
                    "command", "sum of the runs", "Commit `"):
         assert needle in report, needle
@@ -172,12 +175,35 @@ def test_paper_on_small_cases(tmp_path: Path) -> None:
                  "fig06_single_flaw_progression.png", "fig07-12_single_flaw_fracture_patterns.png",
                  "fig13_single_flaw_stress_strain.png", "fig14_22_peak_vs_alpha.png",
                  "fig15_double_flaw_progression.png", "fig16-20_double_flaw_fracture_patterns.png",
-                 "fig21_double_flaw_stress_strain.png", "shares_single_flaw.png"):
+                 "fig21_double_flaw_stress_strain.png", "shares_single_flaw.png",
+                 "single_flaw_coalescence.png", "double_flaw_coalescence.png",
+                 "coalescence_stresses.png"):
         assert name in figs, name
         assert f"figures/{name}" in report
         assert (pub / "figures" / name).is_file()
     assert (pub / "REPORT.md").read_text() == report
     assert (pub / "single_flaw_sweep_table.csv").is_file()
+    # the coalescence tables hold each run's own measurements
+    from fdem_analysis.coalescence import analyse
+    from fdem_analysis.io import open_result
+
+    for sweep, alphas in (("single_flaw", (0, 90)), ("double_flaw", (90,))):
+        for what in ("initiation", "links", "network"):
+            assert (pub / f"{sweep}_coalescence_{what}.csv").is_file()
+        for a in alphas:
+            with open_result(out / sweep / f"alpha_deg={a}" / "result.nc") as ds:
+                c = analyse(ds)
+            first = min((i for i in c.initiations if i.joint >= 0), key=lambda i: i.time)
+            assert (f"| {a} | 1 | " in report and f"| {first.time * 1e3:.3f} | "
+                    f"{first.stress / 1e6:.1f} ({first.share_of_peak * 100:.0f} %) |"
+                    in report), (sweep, a)
+            for lk in (lk for lk in c.links if lk.linked and lk.kind == "flaw-boundary"
+                       and "." not in lk.a):
+                assert f"| {lk.time * 1e3:.3f} | {lk.stress / 1e6:.1f} " in report
+    co_checks = [c for c in study["checks"] if "alpha = 0: tensile cracks start" in
+                 c["statement"] or "horizontal flaw's centre in every case" in c["statement"]]
+    assert len(co_checks) == 2 and all(c["verdict"] in ("agrees", "partly", "differs")
+                                       for c in co_checks)
     timing = json.loads((out / "timing.json").read_text())
     assert len(timing["invocations"]) == 1 and timing["invocations"][0]["runs_run"] == 5
     # again: nothing is run, the report is rewritten, the wall times add up
@@ -186,3 +212,17 @@ def test_paper_on_small_cases(tmp_path: Path) -> None:
     assert "5 of 5 runs already finished" in p.stdout
     timing = json.loads((out / "timing.json").read_text())
     assert [i["runs_run"] for i in timing["invocations"]] == [5, 0]
+    # the coalescence section alone, from the same runs, published with its figures
+    notes = tmp_path / "intro.md"
+    notes.write_text("Made at h = 5 mm for the test.\n")
+    pub2 = tmp_path / "coalescence"
+    p = subprocess.run(cmd[:-2] + ["--coalescence-only", "--notes", str(notes),
+                                   "--publish", str(pub2)],
+                       capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert p.returncode == 0, p.stdout + p.stderr
+    text = (pub2 / "COALESCENCE.md").read_text()
+    assert text.startswith("# Coalescence and the crack network") and "h = 5 mm" in text
+    assert "### The seed's coalescence statements" in text
+    for name in ("single_flaw_coalescence.png", "coalescence_stresses.png"):
+        assert (pub2 / "figures" / name).is_file() and f"figures/{name}" in text
+    assert (pub2 / "double_flaw_coalescence_links.csv").is_file()
