@@ -432,7 +432,9 @@ def text_report(c: Coalescence) -> str:
         f"{CUT_OFF_SHARE:.0%} cut off)"))
     L.append("")
     L += ["Network topology (Sanderson & Nixon):"]
-    L += _table([{**r, "time_ms": _num(r["time_s"], 1e3, ".4g"),
+    counts = ("breaks", "nodes_I", "nodes_Y", "nodes_X", "nodes_E", "branches_counted")
+    L += _table([{**r, **{k: int(r[k]) for k in counts},
+                  "time_ms": _num(r["time_s"], 1e3, ".4g"),
                   "P21": _num(r["P21_per_m"], 1.0, ".4g"),
                   "P20": _num(r["P20_per_m2"], 1.0, ".4g"),
                   "C_B": _num(r["connections_per_branch_C_B"], 1.0, ".3f")}

@@ -47,6 +47,12 @@ class SweepCoalescence:
         return [a for a, _ in self.runs]
 
 
+def sweep_title(key: str) -> str:
+    """``single flaw``, ``double flaw (alpha = the inclined flaw)``, or the sweep's name."""
+    return {"single_flaw": "single flaw",
+            "double_flaw": "double flaw (\u03b1 = the inclined flaw)"}.get(key, key)
+
+
 def feature_name(key: str, sweep: str) -> str:
     """``flaw0.centre`` -> ``horizontal centre`` in the double flaw, ``flaw centre`` in the
     single flaw."""
@@ -401,12 +407,12 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
 def analyse_sweep(key: str, alphas: Sequence[float], runs: Sequence[tuple[str, Path]],
                   figures: Path, dpi: int) -> tuple[SweepCoalescence, str]:
     """The coalescence of every run with its pattern grid (``<key>_coalescence.png``)."""
-    what = "single flaw" if key == "single_flaw" else "double flaw (\u03b1 = the inclined flaw)"
     fig, results = coalescence_grid(
-        runs, name=lambda k: feature_name(k, key), title=f"{what}: broken joints shortly after the peak with the linking paths "
-                    "formed by then (thick: direct; dashed: indirect), the tips' zones "
-                    "(dotted circles, r0 = 2.5 h) and centre regions (yellow), the "
-                    "initiations numbered in time order")
+        runs, name=lambda k: feature_name(k, key),
+        title=f"{sweep_title(key)}: broken joints shortly after the peak with the linking "
+              "paths formed by then (thick: direct; dashed: indirect), the tips' zones "
+              "(dotted circles, r0 = 2.5 h) and centre regions (yellow), the initiations "
+              "numbered in time order")
     name = f"{key}_coalescence.png"
     plots.save(fig, figures / name, dpi=min(dpi, 110))
     sc = SweepCoalescence(key, [(float(a), results[label]) for a, (label, _) in
@@ -416,8 +422,8 @@ def analyse_sweep(key: str, alphas: Sequence[float], runs: Sequence[tuple[str, P
 
 def section(study: dict[str, SweepCoalescence], figures: dict[str, str],
             checks_: list[Any], heading: str = "## 4. Coalescence and the crack network",
-            h: float | None = None) -> list[str]:
-    """The Markdown of the coalescence section."""
+            h: float | None = None, prefix: str = "figures/") -> list[str]:
+    """The Markdown of the coalescence section (figures linked as ``prefix + name``)."""
     L = [heading, ""]
     L += ["Measured on each run's `result.nc` alone (`python -m fdem_analysis coalescence "
           "RESULT.nc`; `fdem_analysis.coalescence`). The cracks are the fully broken joints "
@@ -438,19 +444,19 @@ def section(study: dict[str, SweepCoalescence], figures: dict[str, str],
           "boundary, or outside that region.",
           "- **Through-going failure**: the platens linked to each other through the cracks "
           "and flaws, or two sides linked by a break that cuts off a piece of at least 10 % "
-          "of the area (the share given as '% cut off'). The runs stop at 50 % of the peak on the softening branch, often before "
-          "one forms.",
+          "of the area (the share given as '% cut off'). The runs stop at 50 % of the peak "
+          "on the softening branch, often before one forms.",
           "- The stress of a link after the peak is on the softening branch, below the peak.",
           ""]
     if h is not None:
         L[2] += f" Element size h = {h * 1e3:g} mm."
     for key, sc in study.items():
-        what = "Single flaw" if key == "single_flaw" else \
-            "Double flaw (horizontal = the primary flaw, inclined = the secondary, at alpha)"
+        what = {"single_flaw": "Single flaw", "double_flaw": "Double flaw (horizontal = the "
+                "primary flaw, inclined = the secondary, at alpha)"}.get(key, key)
         L += [f"### {what}", ""]
         name = figures.get(f"{key}_coalescence.png")
         if name:
-            L += [f"![{what}: linking paths](figures/{name})", ""]
+            L += [f"![{what}: linking paths]({prefix}{name})", ""]
         L += ["Initiation (features in the order they initiate):", ""]
         L += initiation_table(sc) + [""]
         L += ["Links formed (tips and centres of the two flaws and the flaws as wholes, each "
@@ -462,7 +468,7 @@ def section(study: dict[str, SweepCoalescence], figures: dict[str, str],
         L += network_table(sc) + [""]
     name = figures.get("coalescence_stresses.png")
     if name:
-        L += [f"![Initiation and coalescence stresses against alpha](figures/{name})", ""]
+        L += [f"![Initiation and coalescence stresses against alpha]({prefix}{name})", ""]
     if checks_:
         L += ["### The seed's coalescence statements", "",
               "| statement (seed) | where | ours | rule | verdict |", "|---|---|---|---|---|"]
@@ -510,9 +516,7 @@ def study_coalescence(groups: dict[str, tuple[Sequence[float], Sequence[tuple[st
         study[key] = sc
         names[name] = name
     if study:
-        fig = stresses_vs_alpha([("single flaw" if k == "single_flaw" else
-                                  "double flaw (\u03b1 = the inclined flaw)", sc.runs)
-                                 for k, sc in study.items()])
+        fig = stresses_vs_alpha([(sweep_title(k), sc.runs) for k, sc in study.items()])
         plots.save(fig, figures / "coalescence_stresses.png", dpi=dpi)
         names["coalescence_stresses.png"] = "coalescence_stresses.png"
     return study, names, checks(study.get("single_flaw"), study.get("double_flaw"))
@@ -520,24 +524,26 @@ def study_coalescence(groups: dict[str, tuple[Sequence[float], Sequence[tuple[st
 
 def write_standalone(out: Path, study: dict[str, SweepCoalescence], figures: dict[str, str],
                      checks_: list[Any], h: float | None, intro: Sequence[str] = (),
-                     publish: Path | None = None) -> Path:
-    """``out/COALESCENCE.md``: the section on its own, with the tables as CSV; with
-    ``publish``, copied there with its figures."""
+                     publish: Path | None = None, figures_dir: str = "figures") -> Path:
+    """``out/COALESCENCE.md``: the section on its own (its figures in
+    ``out/figures_dir``), with the tables as CSV; with ``publish``, copied there with
+    its figures."""
     hmm = f"{h * 1e3:g} mm" if h else "the cases' own element size"
+    prefix = f"{figures_dir}/" if figures_dir else ""
     L = [f"# Coalescence and the crack network in the seed's study, h = {hmm}", ""]
     L += list(intro) + ([""] if intro else [])
     L += ["The peaks of these runs (the report of the same element size has every other "
           "number of them):", ""] + peaks_table(study) + [""]
-    L += section(study, figures, checks_, heading="## Coalescence", h=h)
+    L += section(study, figures, checks_, heading="## Coalescence", h=h, prefix=prefix)
     text = "\n".join(L).rstrip() + "\n"
     (out / "COALESCENCE.md").write_text(text, encoding="utf-8")
     csvs = [p for sc in study.values() for p in write_csvs(sc, out)]
     if publish is not None:
         publish.mkdir(parents=True, exist_ok=True)
         shutil.copy2(out / "COALESCENCE.md", publish / "COALESCENCE.md")
-        (publish / "figures").mkdir(exist_ok=True)
+        (publish / figures_dir).mkdir(exist_ok=True)
         for name in figures:
-            shutil.copy2(out / "figures" / name, publish / "figures" / name)
+            shutil.copy2(out / figures_dir / name, publish / figures_dir / name)
         for p in csvs:
             shutil.copy2(p, publish / p.name)
     return out / "COALESCENCE.md"

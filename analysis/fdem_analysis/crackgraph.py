@@ -870,6 +870,7 @@ __all__ = [
     "CrackGraph", "CrackGraphError", "Feature", "FlawGeometry", "Initiation",
     "MODE_MAJORITY", "NoBreaksError", "Path", "R0_FACTOR", "R1_FACTOR",
     "class_shares", "convex_hull", "crack_direction", "crack_graph", "first_links",
-    "initiations", "mode_of", "nearest_feature", "cut_off", "pieces", "region_between", "shortest_path",
+    "initiations", "mode_of", "nearest_feature", "cut_off", "pieces", "region_between",
+    "shortest_path",
     "within_hull",
 ]

@@ -221,10 +221,11 @@ def report_sweep(folder: Path, out: Path | None = None, dpi: int = 120,
 
 def _coalescence(ds: xr.Dataset, folder: Path, out: Path, runs: list[tuple[str, Path]],
                  dpi: int, written: dict[str, Path], stream: Any) -> None:
-    """The coalescence of the sweep's runs: with one axis ``alpha_deg`` (the seed's
-    sweeps), ``COALESCENCE.md`` with its tables, grid and stresses figure (and the seed's
-    statements for the sweeps named ``single_flaw`` and ``double_flaw``); otherwise the
-    grid of the linking paths."""
+    """The coalescence of the sweep's runs into ``out``: with one axis ``alpha_deg`` (the
+    seed's sweeps), ``COALESCENCE.md`` with its CSV tables, the grid
+    ``<name>_coalescence.png`` and ``coalescence_stresses.png`` (and the seed's statements
+    for the sweeps named ``single_flaw`` and ``double_flaw``); otherwise the grid of the
+    linking paths, ``coalescence.png``."""
     from . import coalescence_plots, coalescence_study
     from .crackgraph import CrackGraphError
 
@@ -242,16 +243,17 @@ def _coalescence(ds: xr.Dataset, folder: Path, out: Path, runs: list[tuple[str, 
             return
         alphas = [float(a) for a, (_, p) in zip(ds["alpha_deg"].values, runs) if p.is_file()]
         study, figures, checks = coalescence_study.study_coalescence(
-            {name: (alphas, done)}, out / "figures", dpi)
+            {name: (alphas, done)}, out, dpi)
         if name not in ("single_flaw", "double_flaw"):
             checks = []
-        path = coalescence_study.write_standalone(out, study, figures, checks, None)
+        path = coalescence_study.write_standalone(out, study, figures, checks, None,
+                                                  figures_dir="")
     except CrackGraphError as e:  # a run without breaks: no coalescence to measure
         print(f"[report-sweep] no coalescence: {e}", file=stream, flush=True)
         return
     written["COALESCENCE.md"] = path
     for fig_name in figures:
-        written[fig_name] = out / "figures" / fig_name
+        written[fig_name] = out / fig_name
     print(f"[report-sweep] {path}", file=stream, flush=True)
 
 

@@ -136,10 +136,18 @@ def test_local_cluster_sweep(local_sweep: Path) -> None:
     table = json.loads((out / "sweep_table.json").read_text())
     assert [r["status"] for r in table] == ["done", "done"]
     for name in ("stress_strain.png", "peak_stress.png", "fracture_patterns.png",
-                 "damage_shares.png", "progression.png"):
+                 "damage_shares.png", "progression.png", "two_angles_coalescence.png",
+                 "coalescence_stresses.png"):
         f = out / "figures" / name
         assert f.is_file() and f.stat().st_size > 10_000, name
         assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the coalescence of both runs, with the tables as CSV (no seed statements: the sweep
+    # is not one of the seed's)
+    text = (out / "figures" / "COALESCENCE.md").read_text()
+    assert "](two_angles_coalescence.png)" in text and "seed's coalescence" not in text
+    links = (out / "figures" / "two_angles_coalescence_links.csv").read_text().splitlines()
+    assert links[0].startswith("alpha_deg,a,b,kind")
+    assert {row.split(",")[0] for row in links[1:]} == {"30.0", "90.0"}
 
 
 def test_scheduler_and_workers_as_processes(local_sweep: Path, tmp_path: Path) -> None:
