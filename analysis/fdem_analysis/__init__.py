@@ -4,7 +4,11 @@
 * :func:`summary` recomputes the run summary from the series, as the Rust code does;
 * :mod:`fdem_analysis.plots` draws the figures (stress-strain curve, fracture pattern,
   damage progression, crack counts, cross-run comparisons);
-* ``python -m fdem_analysis report|compare`` writes them as PNG files.
+* :func:`fdem_analysis.coalescence.analyse` measures initiation at the flaws' tips and
+  centres, which flaw features the cracks link (when, at what stress, in which mode) and
+  the crack network's topology (docs/coalescence.md);
+* ``python -m fdem_analysis report|compare|coalescence`` writes them as PNG, CSV and JSON
+  files.
 """
 
 from .io import MissingFieldError, ResultFileError, open_result, ugrid_view

@@ -368,6 +368,9 @@ def _coalescence(args: argparse.Namespace) -> int:
     except (FileNotFoundError, ResultFileError, MissingFieldError, CrackGraphError) as e:
         print(f"fdem_analysis: error: {str(e).splitlines()[0]}", file=sys.stderr)
         return EXIT_USAGE
+    except OSError as e:  # the output folder: not writable, a full disk
+        print(f"fdem_analysis: error: writing the outputs: {e}", file=sys.stderr)
+        return 1
 
 
 def main(argv: Sequence[str] | None = None) -> int:

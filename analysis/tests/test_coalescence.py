@@ -443,3 +443,51 @@ def test_fractopo_reads_the_export_and_agrees(double_flaw_result, tmp_path, monk
         assert p["Areal Frequency P20"] == pytest.approx(ours["P20_per_m2"], rel=1e-9)
         assert p["Connections per Branch"] == pytest.approx(
             ours["connections_per_branch_C_B"], rel=1e-9)
+
+
+def test_a_disc_without_flaws_has_only_its_sides(run_dirs) -> None:
+    from fdem_analysis.io import open_result
+
+    with open_result(run_dirs["brazilian"] / "result.nc") as ds:
+        c = co.analyse(ds)
+        radius = float(ds.attrs["disc_radius_m"])
+    g = c.graph
+    assert c.initiations == [] and {lk.kind for lk in c.links} == {"through-going"}
+    # the platens bear on the flats at the top and bottom of the disc
+    top, bottom = g.xy[g.feature("top").vertices], g.xy[g.feature("bottom").vertices]
+    assert len(top) >= 2 and np.ptp(top[:, 1]) < 1e-9 and top[0, 1] > 0.9 * radius
+    assert len(bottom) >= 2 and bottom[0, 1] < -0.9 * radius
+    # every outer vertex is on the circle or a flat, and on exactly one side
+    sides = [g.feature(k).vertices for k in ("top", "bottom", "left", "right")]
+    assert sum(len(s) for s in sides) == len(g.feature("boundary").vertices)
+    assert len(np.unique(np.concatenate(sides))) == len(g.feature("boundary").vertices)
+    assert np.all(np.hypot(*g.xy[g.feature("boundary").vertices].T) <= radius * (1 + 1e-9))
+
+
+def test_a_killed_run_is_measured_up_to_its_last_frame(killed_result) -> None:
+    """A run killed before its peak: with breaks, the tables end at the file's last
+    sample; without, the named error."""
+    from fdem_analysis.io import open_result
+
+    with open_result(killed_result) as ds:
+        assert "stop_reason" not in ds.attrs
+        n_events = int(ds.sizes.get("event", 0))
+        end = float(ds["series_time"].values[-1])
+        if n_events == 0:
+            with pytest.raises(NoBreaksError, match="no joint broke"):
+                co.analyse(ds)
+            return
+        c = co.analyse(ds)
+    assert c.stage_times["end"] == end
+    assert c.networks["end"].breaks == n_events
+    assert all(lk.time <= end for lk in c.links if lk.linked)
+
+
+def test_an_output_folder_that_cannot_be_written_is_named(tmp_path: Path, capsys) -> None:
+    m = grid()
+    path = _write(m.dataset(breaks(bridge(m), BRIDGE_TIMES, TENSILE)), tmp_path / "r.nc")
+    blocker = tmp_path / "file"
+    blocker.write_text("a file, not a folder")
+    assert cli.main(["coalescence", str(path), "-o", str(blocker / "out"), "--no-export"]) == 1
+    err = capsys.readouterr().err
+    assert "writing the outputs" in err and str(blocker) in err
