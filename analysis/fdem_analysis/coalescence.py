@@ -95,6 +95,7 @@ class Link:
     # through-going: the share of the specimen's area the linking break cut off
     cut_off_share: float = math.nan
     path_vertices: list[int] = field(default_factory=list, repr=False)
+    path_joint_ids: list[int] = field(default_factory=list, repr=False)
 
 
 @dataclass
@@ -145,6 +146,7 @@ def _fill_path(g: CrackGraph, lk: Link, k: int, transparent: tuple[str, ...],
     lk.mode = path.mode
     lk.via = ", ".join(path.hubs)
     lk.path_vertices = path.vertices
+    lk.path_joint_ids = path.joints
     if lk.kind == "flaw-flaw":
         if "boundary" in path.hubs:
             lk.route = INDIRECT_BOUNDARY
@@ -368,7 +370,7 @@ def to_json(c: Coalescence) -> dict[str, Any]:
 
     def clean(d: dict[str, Any]) -> dict[str, Any]:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                for k, v in d.items() if k != "path_vertices"}
+                for k, v in d.items() if k not in ("path_vertices", "path_joint_ids")}
 
     return {
         "title": c.title,

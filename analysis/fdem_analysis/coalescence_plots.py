@@ -96,9 +96,10 @@ def draw_links(ax: Axes, ds: xr.Dataset, c: Coalescence, frame: int, time: float
         colour = "black" if lk.kind == "through-going" else PATH_COLOURS[k % len(PATH_COLOURS)]
         style = "-" if lk.route in ("direct", "cracks only") or lk.kind == "through-going" \
             else "--"
-        pts = pos[lk.path_vertices]
-        if len(pts) >= 2:
-            ax.add_collection(LineCollection([pts], colors=colour, linewidths=3.2, alpha=0.55,
+        # joint by joint: a path through a flaw or the boundary jumps across it
+        segs = pos[g.joint_vertices[lk.path_joint_ids]] if lk.path_joint_ids else []
+        if len(segs):
+            ax.add_collection(LineCollection(segs, colors=colour, linewidths=3.2, alpha=0.55,
                                              linestyles=style, zorder=8, capstyle="round"))
         handles.append(Line2D([], [], color=colour, lw=3, alpha=0.7, ls=style,
                               label=("through-going: " if lk.kind == "through-going" else "")
@@ -123,8 +124,11 @@ def timeline(ax: Axes, c: Coalescence) -> None:
     inits = sorted((i for i in c.initiations if i.joint >= 0), key=lambda i: i.time)
     for n, i in enumerate(inits, start=1):
         ax.plot(i.time * 1e3, i.stress / 1e6, "o", ms=7, mfc="white", mec="black", zorder=5)
+        # alternately left above and right below, so that neighbours do not overlap
+        left = n % 2 == 1
         ax.annotate(f"{n}: {_short(i.feature)} ({i.mode})", (i.time * 1e3, i.stress / 1e6),
-                    xytext=(-4, 6), textcoords="offset points", fontsize=6.5, ha="right")
+                    xytext=(-5, 6) if left else (6, -10), textcoords="offset points",
+                    fontsize=6.5, ha="right" if left else "left")
     shown = drawn_links(c, math.inf)
     for k, lk in enumerate(shown):
         colour = "black" if lk.kind == "through-going" else PATH_COLOURS[k % len(PATH_COLOURS)]

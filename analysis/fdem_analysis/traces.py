@@ -66,17 +66,11 @@ def area_polygon(g: CrackGraph, triangles: np.ndarray) -> Any:
 
 
 def _link_map(c: Coalescence) -> dict[int, list[str]]:
-    """joint -> the links whose path runs through it."""
+    """joint -> the links whose shortest path runs through it."""
     out: dict[int, list[str]] = {}
-    g = c.graph
-    jv = np.sort(g.joint_vertices, axis=1)
-    joint_of = {(int(a), int(b)): j for j, (a, b) in enumerate(jv.tolist())}
     for lk in c.links:
-        v = lk.path_vertices
-        for a, b in zip(v[:-1], v[1:]):
-            j = joint_of.get((min(a, b), max(a, b)))
-            if j is not None:
-                out.setdefault(j, []).append(f"{lk.a}-{lk.b}")
+        for j in lk.path_joint_ids:
+            out.setdefault(int(j), []).append(f"{lk.a}-{lk.b}")
     return out
 
 

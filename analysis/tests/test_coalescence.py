@@ -429,6 +429,12 @@ def test_fractopo_reads_the_export_and_agrees(double_flaw_result, tmp_path, monk
         ours = c.networks[stage].parameters()
         tr = gpd.read_file(path, layer=f"traces_{stage}")
         assert len(tr) == ours["branches_counted"]
+        assert tr["length_m"].sum() == pytest.approx(ours["crack_length_m"], rel=1e-12)
+        assert set(tr["mode"]) <= {"tensile", "shear", "mixed"}
+        if stage == "end":  # the linking paths are named on the branches they run along
+            linked = {f"{lk.a}-{lk.b}" for lk in c.links if lk.linked}
+            named = {n for v in tr["links"] for n in v.split()}
+            assert named == linked
         net = fractopo.Network(tr, area, determine_branches_nodes=True,
                                snap_threshold=traces.SNAP_THRESHOLD_M, cache_results=False)
         nodes = net.node_counts
