@@ -62,6 +62,24 @@ def drawn_links(c: Coalescence, time: float, limit: int = 6) -> list[Link]:
     return rows
 
 
+def path_runs(c: Coalescence, lk: Link) -> list[list[int]]:
+    """The linking path of ``lk`` as polylines of vertices: a new one starts where the
+    path runs through a flaw or the boundary (its next joint does not continue it)."""
+    jv = c.graph.joint_vertices
+    runs: list[list[int]] = []
+    for j in lk.path_joint_ids:
+        a, b = (int(v) for v in jv[j])
+        if runs and runs[-1][-1] in (a, b):
+            runs[-1].append(b if runs[-1][-1] == a else a)
+        elif runs and len(runs[-1]) == 2 and runs[-1][0] in (a, b):
+            # the first joint of the run was taken the other way round
+            runs[-1].reverse()
+            runs[-1].append(b if runs[-1][-1] == a else a)
+        else:
+            runs.append([a, b])
+    return runs
+
+
 def draw_features(ax: Axes, c: Coalescence, labels: bool = True) -> None:
     """The tips' zones (circles of r0) and the centre regions (the middle third of the
     faces, yellow) of every flaw, in mm."""
@@ -96,10 +114,9 @@ def draw_links(ax: Axes, ds: xr.Dataset, c: Coalescence, frame: int, time: float
         colour = "black" if lk.kind == "through-going" else PATH_COLOURS[k % len(PATH_COLOURS)]
         style = "-" if lk.route in ("direct", "cracks only") or lk.kind == "through-going" \
             else "--"
-        # joint by joint: a path through a flaw or the boundary jumps across it
-        segs = pos[g.joint_vertices[lk.path_joint_ids]] if lk.path_joint_ids else []
-        if len(segs):
-            ax.add_collection(LineCollection(segs, colors=colour, linewidths=3.2, alpha=0.55,
+        lines = [pos[run] for run in path_runs(c, lk) if len(run) >= 2]
+        if lines:
+            ax.add_collection(LineCollection(lines, colors=colour, linewidths=3.2, alpha=0.55,
                                              linestyles=style, zorder=8, capstyle="round"))
         handles.append(Line2D([], [], color=colour, lw=3, alpha=0.7, ls=style,
                               label=("through-going: " if lk.kind == "through-going" else "")

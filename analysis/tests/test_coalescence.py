@@ -497,3 +497,18 @@ def test_an_output_folder_that_cannot_be_written_is_named(tmp_path: Path, capsys
     assert cli.main(["coalescence", str(path), "-o", str(blocker / "out"), "--no-export"]) == 1
     err = capsys.readouterr().err
     assert "writing the outputs" in err and str(blocker) in err
+
+
+def test_a_path_through_both_flaws_is_drawn_as_three_polylines() -> None:
+    from fdem_analysis.coalescence_plots import path_runs
+
+    m = grid()
+    up, down, mid = m.chain(vertical(10, 19, 30)), m.chain(vertical(10, 10, 0)), bridge(m)
+    c = co.analyse(m.dataset(breaks(up + down + mid, [0.1] * (len(up) + len(down) + 7),
+                                    TENSILE)))
+    runs = path_runs(c, c.link("top", "bottom"))
+    assert sorted(len(r) - 1 for r in runs) == sorted([len(up), len(down), len(mid)])
+    # each polyline is a chain of neighbouring vertices
+    for r in runs:
+        steps = np.hypot(*np.diff(c.graph.xy[r], axis=0).T)
+        assert np.allclose(steps, D)
