@@ -21,8 +21,9 @@ from matplotlib.patches import Circle
 
 from .coalescence import Coalescence, Link, analyse
 from .crackgraph import Initiation
-from .io import node_positions, open_result
+from .io import node_positions
 from .plots import _damage_type_colorbar, draw_fracture_pattern
+from .sweepplots import panel_grid
 
 #: Colours of the linking paths (none of them the cracks' blue or orange).
 PATH_COLOURS = ("#2ca02c", "#d62728", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#bcbd22",
@@ -183,39 +184,21 @@ def coalescence_grid(runs: Sequence[tuple[str, Path]], title: str | None = None,
     """The fracture pattern of every run shortly after its peak with the features, the
     initiations and the linking paths formed by then (the seed's Figs. 7-12 and 16-20).
     Returns the figure and each run's :class:`Coalescence` by label."""
-    n = len(runs)
-    ncols = ncols or min(n, 7)
-    nrows = max(1, math.ceil(n / ncols))
-    fig = Figure(figsize=(2.6 * ncols + 1.2, 6.4 * nrows + 0.6), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False).ravel())
     results: dict[str, Coalescence] = {}
-    lc, attrs = None, None
-    for ax, (label, path) in zip(axes, runs):
-        if not Path(path).is_file():
-            ax.text(0.5, 0.5, f"{label}\n(no result)", ha="center", va="center",
-                    transform=ax.transAxes)
-            ax.set_axis_off()
-            continue
-        with open_result(path) as ds:
-            c = analyse(ds)
-            results[label] = c
-            frame = c.stage_frames.get("after_peak", -1)
-            t = c.stage_times.get("after_peak", c.graph.end_time)
-            lc = draw_fracture_pattern(ax, ds, frame, threshold=1.0, title=label,
-                                       by_fragment=False)
-            draw_features(ax, c, labels=False)
-            draw_links(ax, ds, c, frame, t, fontsize=5.5, name=name)
-            ax.title.set_fontsize(8)
-            ax.set_xlabel("")
-            ax.set_ylabel("")
-            ax.tick_params(labelsize=6)
-            attrs = ds.attrs.copy()
-    for ax in axes[n:]:
-        ax.set_axis_off()
-    if lc is not None and attrs is not None:
-        _damage_type_colorbar(fig, lc, axes[:n], xr.Dataset(attrs=attrs))
-    text = title or "Linking paths shortly after the peak"
-    fig.suptitle(textwrap.fill(text, max(30, int(fig.get_figwidth() * 11))), fontsize=10)
+
+    def draw(ax: Axes, label: str, ds: xr.Dataset) -> LineCollection:
+        c = analyse(ds)
+        results[label] = c
+        frame = c.stage_frames.get("after_peak", -1)
+        t = c.stage_times.get("after_peak", c.graph.end_time)
+        lc = draw_fracture_pattern(ax, ds, frame, threshold=1.0, title=label,
+                                   by_fragment=False)
+        draw_features(ax, c, labels=False)
+        draw_links(ax, ds, c, frame, t, fontsize=5.5, name=name)
+        return lc
+
+    fig = panel_grid(runs, draw, title or "Linking paths shortly after the peak", ncols,
+                     panel=(2.6, 6.4))
     return fig, results
 
 

@@ -17,13 +17,15 @@ from __future__ import annotations
 import itertools
 import math
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 from matplotlib import colormaps
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from .io import DAMAGE_CLASSES, event_frames, frame_flags, n_frames, open_result
@@ -183,6 +185,45 @@ def peak_vs_axis(
     return fig
 
 
+def panel_grid(
+    runs: Sequence[tuple[str, Path]],
+    draw: Callable[[Axes, str, xr.Dataset], LineCollection],
+    title: str,
+    ncols: int | None = None,
+    panel: tuple[float, float] = (2.3, 4.6),
+) -> Figure:
+    """One panel per run (label, result.nc), ``ncols`` (at most 7) to a row: ``draw(ax,
+    label, ds)`` draws a run's pattern and returns its joints' collection, for the shared
+    damage-type colour bar; a run without its file gets a note."""
+    n = len(runs)
+    ncols = ncols or min(n, 7)
+    nrows = max(1, math.ceil(n / ncols))
+    fig = Figure(figsize=(panel[0] * ncols + 1.2, panel[1] * nrows + 0.6),
+                 layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False).ravel())
+    lc = None
+    last_attrs = None
+    for ax, (label, path) in zip(axes, runs):
+        if not Path(path).is_file():
+            ax.text(0.5, 0.5, f"{label}\n(no result)", ha="center", va="center",
+                    transform=ax.transAxes)
+            ax.set_axis_off()
+            continue
+        with open_result(path) as ds:
+            lc = draw(ax, label, ds)
+            ax.title.set_fontsize(8)
+            ax.set_xlabel("")
+            ax.set_ylabel("")
+            ax.tick_params(labelsize=6)
+            last_attrs = ds.attrs.copy()
+    for ax in axes[n:]:
+        ax.set_axis_off()
+    if lc is not None and last_attrs is not None:
+        _damage_type_colorbar(fig, lc, axes[:n], xr.Dataset(attrs=last_attrs))
+    fig.suptitle(textwrap.fill(title, max(30, int(fig.get_figwidth() * 11))), fontsize=10)
+    return fig
+
+
 def fracture_grid(
     runs: Sequence[tuple[str, Path]],
     threshold: float = 1.0,
@@ -194,46 +235,23 @@ def fracture_grid(
     coloured by damage type, blue shear to orange tensile, flaws black, on the deformed
     mesh at the frame shortly after the peak (:func:`after_peak_frame`) unless ``frame``
     is given. ``runs`` = (label, result.nc)."""
-    n = len(runs)
-    ncols = ncols or min(n, 7)
-    nrows = max(1, math.ceil(n / ncols))
-    fig = Figure(figsize=(2.3 * ncols + 1.2, 4.6 * nrows + 0.6), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False).ravel())
-    lc = None
-    last_ds = None
-    for ax, (label, path) in zip(axes, runs):
-        if not Path(path).is_file():
-            ax.text(0.5, 0.5, f"{label}\n(no result)", ha="center", va="center",
-                    transform=ax.transAxes)
-            ax.set_axis_off()
-            continue
-        with open_result(path) as ds:
-            i = after_peak_frame(ds) if frame is None else frame
-            ds_i = i if isinstance(i, int) else 0
-            k = int(ds["frame_series_index"].values[ds_i]) if isinstance(i, int) else 0
-            stress = float(ds["axial_stress"].values[k]) / 1e6
-            peak = find_peak(ds)
-            ratio = stress / (peak.stress / 1e6) * 100 if peak and peak.stress > 0 else math.nan
-            flags = [f for f in frame_flags(ds)[ds_i] if f != "regular"]
-            sel_note = f"{stress:.0f} MPa ({ratio:.0f} % of peak)"
-            lc = draw_fracture_pattern(
-                ax, ds, i, threshold=threshold,
-                title=f"{label}\n{sel_note}" + (f"\n{', '.join(flags)}" if flags else ""))
-            ax.title.set_fontsize(8)
-            ax.set_xlabel("")
-            ax.set_ylabel("")
-            ax.tick_params(labelsize=6)
-            last_ds = ds.attrs.copy()
-    for ax in axes[n:]:
-        ax.set_axis_off()
-    if lc is not None and last_ds is not None:
-        proxy = xr.Dataset(attrs=last_ds)
-        _damage_type_colorbar(fig, lc, axes[:n], proxy)
+
+    def draw(ax: Axes, label: str, ds: xr.Dataset) -> LineCollection:
+        i = after_peak_frame(ds) if frame is None else frame
+        ds_i = i if isinstance(i, int) else 0
+        k = int(ds["frame_series_index"].values[ds_i]) if isinstance(i, int) else 0
+        stress = float(ds["axial_stress"].values[k]) / 1e6
+        peak = find_peak(ds)
+        ratio = stress / (peak.stress / 1e6) * 100 if peak and peak.stress > 0 else math.nan
+        flags = [f for f in frame_flags(ds)[ds_i] if f != "regular"]
+        sel_note = f"{stress:.0f} MPa ({ratio:.0f} % of peak)"
+        return draw_fracture_pattern(
+            ax, ds, i, threshold=threshold,
+            title=f"{label}\n{sel_note}" + (f"\n{', '.join(flags)}" if flags else ""))
+
     what = "broken joints" if threshold >= 1.0 else f"damage \u2265 {threshold:g}"
-    text = title or f"Fracture patterns shortly after the peak ({what})"
-    width = fig.get_figwidth()
-    fig.suptitle(textwrap.fill(text, max(30, int(width * 11))), fontsize=10)
-    return fig
+    return panel_grid(runs, draw, title or f"Fracture patterns shortly after the peak ({what})",
+                      ncols)
 
 
 def damage_shares(ds: xr.Dataset, title: str | None = None) -> Figure:
@@ -278,6 +296,7 @@ __all__ = [
     "after_peak_frame",
     "damage_shares",
     "fracture_grid",
+    "panel_grid",
     "peak_vs_axis",
     "stress_strain_curves",
 ]
