@@ -24,6 +24,7 @@ from . import plots
 from .coalescence import Coalescence, Link, initiation_rows, link_rows
 from .coalescence_plots import coalescence_grid, stresses_vs_alpha
 from .crackgraph import R0_FACTOR, R1_FACTOR
+from .report import Check, _verdict
 
 #: The flaw features' names in the report: the double flaw's primary is horizontal.
 NAMES = {"single_flaw": {"flaw0": ""},
@@ -182,19 +183,6 @@ def write_csvs(sc: SweepCoalescence, out: Path) -> list[Path]:
 # --- the seed's statements -------------------------------------------------------------------
 
 
-def _check(statement: str, source: str, measured: str, rule: str, verdict: str,
-           why: str = "") -> Any:
-    from .report import Check
-
-    return Check(statement, source, measured, rule, verdict, why)
-
-
-def _verdict(ok: bool | None, partly: bool = False) -> str:
-    if ok is None:
-        return "n/a"
-    return "agrees" if ok else ("partly" if partly else "differs")
-
-
 #: Which statements depend on where the secondary flaw sits (its position is assumed).
 GEOMETRY_NOTE = ("Depends on the assumed position of the inclined flaw (centred at "
                  "x = +5 mm, 20 mm below the horizontal one: cases/README.md)")
@@ -226,7 +214,7 @@ def _direct(lk: Link) -> bool:
     return lk.linked and lk.route == "direct"
 
 
-def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> list[Any]:
+def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> list[Check]:
     """The seed's coalescence statements, each with its rule and computed verdict."""
     out = []
     tensile = "tensile = at least two thirds of the length in tensile joints"
@@ -241,7 +229,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
                                        f"{i.mode} at {_pct(i.share_of_peak)}, crack "
                                        f"{i.crack_mode}, {_deg(i.angle_to_load_deg)} deg to the "
                                        "load"))
-        out.append(_check(
+        out.append(Check(
             "double flaw: mode I opening at the horizontal flaw's centre in every case",
             "Figs. 16-20, text", "; ".join(cells),
             f"at every alpha a break within {R0_FACTOR:g} h of the centre region, tensile, "
@@ -258,7 +246,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
                     f"{feature_name(first.b, 'double_flaw')}: {_link_text(first, 'double_flaw')}"
                     f"; {sum(1 for lk in pairs if lk.mode == 'tensile')} of {len(pairs)} "
                     "direct links tensile")
-            out.append(_check(
+            out.append(Check(
                 "double flaw, alpha = 30: tensile cracks connect the two flaws",
                 "Fig. 17, text", text,
                 f"a direct link between a tip or centre of each flaw, the first one tensile "
@@ -269,7 +257,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
         c = double.at(45)
         if c is not None:
             la, lb = c.link("flaw0.right", "flaw1.left"), c.link("flaw0.right", "flaw1.right")
-            out.append(_check(
+            out.append(Check(
                 "double flaw, alpha = 45: links from the horizontal flaw's right tip to both "
                 "tips of the inclined flaw", "Fig. 18, text",
                 f"to the left tip: {_link_text(la, 'double_flaw')}; to the right tip: "
@@ -283,7 +271,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
             la, lb = c.link("flaw0.centre", "flaw1.left"), c.link("flaw0.right", "flaw1.right")
             ok_a = _direct(la) and la.mode == "tensile"
             ok_b = _direct(lb) and lb.mode in ("mixed", "shear")
-            out.append(_check(
+            out.append(Check(
                 "double flaw, alpha = 60: a tensile link from the horizontal flaw's centre to "
                 "the inclined flaw's left tip, a mixed link between the two right tips",
                 "Fig. 19, text",
@@ -305,7 +293,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
             cells.append(f"{a}: centre - {feature_name(tip, 'double_flaw')}: "
                          f"{_link_text(lk, 'double_flaw')}")
         if cells:
-            out.append(_check(
+            out.append(Check(
                 "double flaw, alpha = 75 and 90: tensile cracks between the horizontal flaw's "
                 "centre and the nearer tip of the inclined flaw", "Fig. 20, text",
                 "; ".join(cells),
@@ -325,7 +313,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
         known = [(a, s) for a, s, _, _ in sites if s != "none"]
         switches = sum(1 for (_, s0), (_, s1) in zip(known, known[1:]) if s0 != s1)
         ends_ok = bool(known) and known[0][1] == "inclined" and known[-1][1] == "horizontal"
-        out.append(_check(
+        out.append(Check(
             "double flaw: with larger alpha the shear nucleation moves from the inclined "
             "flaw's right tip to the horizontal flaw's right tip", "discussion",
             "first shear break at the inclined / horizontal right tip [MPa]: " + "; ".join(
@@ -344,7 +332,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
             tips = [c.initiation(f"flaw0.{n}") for n in c.graph.flaws[0].tip_names()]
             t_tip = min((t.time for t in tips if t.joint >= 0), default=math.inf)
             ok = i.joint >= 0 and i.crack_mode == "tensile" and i.time <= t_tip
-            out.append(_check(
+            out.append(Check(
                 "single flaw, alpha = 0: tensile cracks start at the flaw's centre, along the "
                 "major principal stress", "Fig. 7, text",
                 "none at the centre" if i.joint < 0 else
@@ -372,7 +360,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
             cells.append(f"{a:g}: {feature_name(first.feature, 'single_flaw')} "
                          f"({first.crack_mode}, {_pct(first.share_of_peak)})")
         if cells:
-            out.append(_check(
+            out.append(Check(
                 "single flaw, alpha = 15-90: tensile cracks first, from the tips",
                 "Figs. 8-12, text", "first initiation: " + "; ".join(cells),
                 f"at every alpha of 15-90 the first initiation is at a tip, with a tensile "
@@ -389,7 +377,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
             te = float(ln[after == 0].sum() / total) if total else math.nan
             tg = c.through_going()
             fb = c.link("flaw0", "boundary")
-            out.append(_check(
+            out.append(Check(
                 "single flaw, alpha = 75: failure in shear", "Fig. 11, text",
                 f"joints broken after the peak: {sh * 100:.0f} % shear, {te * 100:.0f} % "
                 f"tensile by length; flaw - boundary link: {_link_text(fb, 'single_flaw')}; "

@@ -162,10 +162,12 @@ class CrackGraph:
     peak_stress: float
     end_time: float
     area: float  # the specimen's area (flaws cut out) [m2]
-    shape: str
-    thresholds: tuple[float, float] = (0.75, 0.25)
-    source: str = ""
-    extra: dict = field(default_factory=dict)
+    # for each joint, its index in the breaks in time order (-1 if intact)
+    break_index: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.break_index = np.full(len(self.joint_length), -1, dtype=np.int64)
+        self.break_index[self.break_joint] = np.arange(len(self.break_joint))
 
     @property
     def r0(self) -> float:
@@ -184,9 +186,6 @@ class CrackGraph:
     def feature_keys(self) -> list[str]:
         return [f.key for f in self.features]
 
-    def feature_index(self, key: str) -> int:
-        return self.feature_keys().index(key)
-
     def stress_at(self, t: float) -> float:
         """The axial stress at time ``t`` [Pa], interpolated between series samples."""
         if not len(self.series_time) or not math.isfinite(t):
@@ -195,15 +194,6 @@ class CrackGraph:
 
     def share_of_peak(self, stress: float) -> float:
         return stress / self.peak_stress if self.peak_stress > 0 else math.nan
-
-    def joint_break_index(self) -> np.ndarray:
-        """For each joint, its index in the breaks in time order (-1 if intact)."""
-        idx = self.extra.get("break_index")
-        if idx is None:
-            idx = np.full(len(self.joint_length), -1, dtype=np.int64)
-            idx[self.break_joint] = np.arange(len(self.break_joint))
-            self.extra["break_index"] = idx
-        return idx
 
     def breaks_until(self, t: float) -> int:
         """The number of breaks at or before ``t``."""
@@ -251,10 +241,10 @@ def _breaks(ds: xr.Dataset, n_joint: int, thresholds: tuple[float, float]
     return joint[order], time[order], dtype[order], cls[order].astype(np.int8)
 
 
-def crack_graph(ds: xr.Dataset, require_breaks: bool = True) -> CrackGraph:
+def crack_graph(ds: xr.Dataset) -> CrackGraph:
     """The crack graph of the run in ``ds`` (an fdem result file).
 
-    Raises :class:`NoBreaksError` if no joint broke (with ``require_breaks``),
+    Raises :class:`NoBreaksError` if no joint broke,
     :class:`~fdem_analysis.io.MissingFieldError` if the file lacks the joints or the
     breaks, and :class:`CrackGraphError` for a mesh it cannot read.
     """
@@ -300,7 +290,7 @@ def crack_graph(ds: xr.Dataset, require_breaks: bool = True) -> CrackGraph:
     on_boundary[edges[free].reshape(-1)] = True
     thresholds = damage_thresholds(ds)
     bj, bt, bty, bcls = _breaks(ds, len(jl), thresholds)
-    if require_breaks and not len(bj):
+    if not len(bj):
         t_end = float(ds["series_time"].values[-1]) if ds.sizes.get("series_time", 0) else 0.0
         raise NoBreaksError(
             f"no joint broke in this run (the file ends at t = {t_end * 1e3:.4g} ms with no "
@@ -336,8 +326,7 @@ def crack_graph(ds: xr.Dataset, require_breaks: bool = True) -> CrackGraph:
         series_time=st, series_stress=ss,
         peak_time=peak.time if peak else math.nan,
         peak_stress=peak.stress if peak else math.nan,
-        end_time=end_time, area=area, shape=shape,
-        thresholds=thresholds, source=str(ds.encoding.get("source", "")))
+        end_time=end_time, area=area)
 
 
 def node_face_b(ds: xr.Dataset, jn: np.ndarray) -> np.ndarray:
@@ -554,7 +543,7 @@ def class_shares(g: CrackGraph, joints: Sequence[int]) -> tuple[dict[str, float]
     j = np.asarray(joints, dtype=np.int64)
     if not len(j):
         return {c: math.nan for c in DAMAGE_CLASSES}, math.nan
-    pos = g.joint_break_index()[j]
+    pos = g.break_index[j]
     cls = g.break_class[pos]
     ty = g.break_type[pos]
     ln = g.joint_length[j]

@@ -22,7 +22,7 @@ at a time.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -71,7 +71,6 @@ class Network:
     area: float
     length_by_class: dict[str, float]
     crack_length: float
-    counts: dict[str, float] = field(default_factory=dict)
 
     def parameters(self) -> dict[str, float]:
         """The counts and the Sanderson & Nixon parameters (see the module)."""
@@ -80,8 +79,8 @@ class Network:
         n_l = (n_i + n_y) / 2.0
         n_b = (n_i + 3 * n_y + 4 * n_x) / 2.0
         a = self.area
-        real = [b for b in self.branches]
-        mean_branch = (sum(b.length for b in real) / len(real)) if real else 0.0
+        branches = self.branches
+        mean_branch = (sum(b.length for b in branches) / len(branches)) if branches else 0.0
         out: dict[str, float] = {
             "time_s": self.time,
             "breaks": float(self.breaks),
@@ -89,14 +88,15 @@ class Network:
             "nodes_E": float(n["E"]),
             "traces_N_L": n_l,
             "branches_N_B": n_b,
-            "branches_counted": float(len(real)),
+            "branches_counted": float(len(branches)),
             "clusters": float(len(self.cluster_features)),
             "connections_per_branch_C_B": (3 * n_y + 4 * n_x) / n_b if n_b > 0 else 0.0,
             "connections_per_trace_C_L": 2 * (n_y + n_x) / n_l if n_l > 0 else 0.0,
             "P20_per_m2": n_l / a if a > 0 else math.nan,
             "B20_per_m2": n_b / a if a > 0 else math.nan,
             "P21_per_m": self.crack_length / a if a > 0 else math.nan,
-            "P21_end_to_end_per_m": (sum(b.end_to_end for b in real) / a) if a > 0 else math.nan,
+            "P21_end_to_end_per_m": (sum(b.end_to_end for b in branches) / a) if a > 0
+            else math.nan,
             "B22": (self.crack_length / a) * mean_branch if a > 0 else math.nan,
             "crack_length_m": self.crack_length,
             "mean_branch_length_m": mean_branch,
@@ -158,7 +158,7 @@ def network(g: CrackGraph, time: float) -> Network:
 
     def walk(start: int, first: tuple[int, int]) -> Branch:
         verts, js = [start], []
-        prev, (v, j) = start, first
+        v, j = first
         while True:
             seen.add(j)
             js.append(j)
@@ -168,8 +168,7 @@ def network(g: CrackGraph, time: float) -> Network:
             nxt = [(w, jj) for w, jj in adj[v] if jj not in seen]
             if not nxt:
                 break
-            prev, (v, j) = v, nxt[0]
-        del prev
+            v, j = nxt[0]
         ends = (node_type.get(verts[0], ""), node_type.get(verts[-1], ""))
         return Branch(verts, js, ends)
 
@@ -203,7 +202,7 @@ def network(g: CrackGraph, time: float) -> Network:
 def branch_attributes(g: CrackGraph, b: Branch) -> dict[str, object]:
     """The attributes of a branch for the export: mode, break times, ids."""
     shares, mean_type = class_shares(g, b.joints)
-    idx = g.joint_break_index()[b.joints]
+    idx = g.break_index[b.joints]
     times = g.break_time[idx]
     return {
         "branch_class": b.branch_class,

@@ -26,7 +26,6 @@ import numpy as np
 import xarray as xr
 
 from . import plots, sweepplots
-from .coalescence_study import write_csvs
 from .io import DAMAGE_CLASSES, open_result
 from .study import sweep_runs
 from .summary import summary
@@ -830,6 +829,8 @@ def write_report(
     L += _timing_rows(study, calib) + [""]
     text = "\n".join(L).rstrip() + "\n"
     (out / "REPORT.md").write_text(text, encoding="utf-8")
+    from .coalescence_study import write_csvs
+
     for sc in co_study.values():
         write_csvs(sc, out)
     study_json = {
