@@ -12,11 +12,11 @@
 //! `cargo bench --bench step` (the whole matrix at 1 mm: `scripts/bench.sh`)
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
-use fdem::case::Case;
-use fdem::contact::{contact_side, Barycentric, ContactLaw};
-use fdem::joint::{joint_forces, JointLaw, JointRanges};
+use fdem::kernels::contact::{contact_side, Barycentric, ContactLaw};
+use fdem::kernels::joint::{joint_forces, JointLaw, JointRanges};
+use fdem::kernels::triangle::{reference_inverse, triangle_forces, TriangleLaw};
+use fdem::setup::case::Case;
 use fdem::solver::Solver;
-use fdem::triangle::{reference_inverse, triangle_forces, TriangleLaw};
 use std::time::Duration;
 
 const ELEMENT_SIZE: f64 = 2.5e-3;
@@ -59,8 +59,14 @@ fn bench_kernels(c: &mut Criterion) {
         tan_phi: 35f64.to_radians().tan(),
         penalty: 5.5e11,
     };
-    let ranges = JointRanges::new(&law, 1e-3, 24.0, 300.0, fdem::joint::softening_integral())
-        .expect("joint ranges");
+    let ranges = JointRanges::new(
+        &law,
+        1e-3,
+        24.0,
+        300.0,
+        fdem::kernels::joint::softening_integral(),
+    )
+    .expect("joint ranges");
     let joint = |open: f64| {
         [
             [0.0, 0.0],

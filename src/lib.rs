@@ -1,24 +1,23 @@
 //! `fdem`: a 2-D combined finite-discrete element (FDEM) solver for rock fracture.
 //!
-//! See `ARCHITECTURE.md` for the stage list of one step and the module map.
+//! The folders are the layers, each using only those below it (`ARCHITECTURE.md` has the
+//! stage list of one step and the call chain):
+//!
+//! - [`kernels`]: the pure laws of one triangle, joint and contact pair;
+//! - [`setup`]: the case file, the mesher, the immutable model and its stable step;
+//! - [`solver`]: the evolving state, one step, the energy account, and [`Solver`];
+//! - [`run`]: the run driver (`series.csv`, `summary.json`) and `result.nc`.
+//!
+//! The CLI (`src/bin/fdem.rs`) and the FMU (crate `fdem-fmu`) are on top.
 
-pub mod case;
-pub mod contact;
-pub mod energy;
-pub mod joint;
-pub mod mesh;
-pub mod meshutil;
-pub mod model;
-pub mod output;
+pub mod kernels;
 pub mod run;
+pub mod setup;
 pub mod solver;
-pub mod stability;
-pub mod state;
-pub mod step;
-pub mod triangle;
 
-pub use case::Case;
-pub use solver::{
-    BreakEvent, BrokenCounts, CrackLengths, Energies, Observables, Solver, SolverError, StageTimes,
+pub use setup::case::Case;
+pub use solver::records::{
+    BreakEvent, BrokenCounts, CrackLengths, Energies, Observables, SolverError, StageTimes,
 };
-pub use state::{NodeConstraint, State};
+pub use solver::state::{NodeConstraint, State};
+pub use solver::Solver;

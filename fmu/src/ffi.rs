@@ -1,7 +1,8 @@
 //! Pieces shared by the FMI 2 and FMI 3 exports: the panic guard, C slices and strings,
 //! resource locations.
 
-use crate::instance::{Instance, Refusal, Res, Status};
+use crate::instance::{Instance, Refusal, Res};
+use crate::status::Status;
 use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;

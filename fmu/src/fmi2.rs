@@ -10,8 +10,9 @@
 use crate::ffi::{
     resource_uri_to_path, slice, slice_mut, state, string, strings, unsupported, with_instance,
 };
-use crate::instance::{mask, Instance, Refusal, Status};
+use crate::instance::{mask, Instance, Refusal};
 use crate::log::{Callback, Category, Logger};
+use crate::status::Status;
 use fmi_sys::fmi2::*;
 use std::ffi::c_char;
 use std::panic::{catch_unwind, AssertUnwindSafe};

@@ -5,8 +5,9 @@
 //! can be decided without C pointers is decided here (and unit-tested here).
 
 use crate::log::{Category, Logger};
+use crate::status::Status;
 use crate::vars::{self, vr, Start, Type};
-use fdem::output::{CaseSource, ResultOptions, ResultWriter};
+use fdem::run::output::{CaseSource, ResultOptions, ResultWriter};
 use fdem::run::{self, ModelInfo, PostPeakDetector, SeriesRow, StopReason, SummaryInputs};
 use fdem::{Case, Energies, Observables, Solver, SolverError, State};
 use serde::{Deserialize, Serialize};
@@ -14,16 +15,6 @@ use std::ffi::CString;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
-
-/// Status of a call, mapped to `fmi2Status` / `fmi3Status` by the glue.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Status {
-    Ok,
-    Warning,
-    Discard,
-    Error,
-    Fatal,
-}
 
 /// The states of the co-simulation state machine (FMI 2 and FMI 3 CS share them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -314,7 +305,7 @@ pub struct Instance {
     stop_time: Option<f64>,
     running: Option<Running>,
     /// the last model built, reused by a Reset followed by the same parameters
-    model_cache: Option<(ModelKey, Arc<fdem::model::Model>)>,
+    model_cache: Option<(ModelKey, Arc<fdem::setup::model::Model>)>,
     /// strings handed out by GetString, valid until the next GetString
     strings: Vec<CString>,
 }
@@ -540,7 +531,7 @@ impl Instance {
         }
         let dir = PathBuf::from(dir);
         if !overwrite {
-            if let Some(m) = fdem::output::refuse_overwrite(&dir, "set overwrite = true") {
+            if let Some(m) = fdem::run::output::refuse_overwrite(&dir, "set overwrite = true") {
                 return Err(Refusal::error(format!("output_dir: {m}")));
             }
         }

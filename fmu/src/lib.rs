@@ -7,6 +7,7 @@
 //! - [`instance`]: one instance (state machine, parameters, inputs, the solver, outputs,
 //!   FMU state, NetCDF output), version independent;
 //! - [`log`]: the master's logger and the declared categories;
+//! - [`status`]: the status of a call (below all of these);
 //! - [`ffi`]: the panic guard and C helpers shared by both exports;
 //! - [`describe`]: the model descriptions and `documentation/index.html` generated from
 //!   the table.
@@ -19,6 +20,7 @@ pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
 pub mod log;
+pub mod status;
 pub mod vars;
 
 /// The model identifier: the FMUs' `binaries/<platform>/FdemSpecimen.so`.

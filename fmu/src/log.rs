@@ -7,7 +7,7 @@
 //! a path never reaches a format string. FMI 3: nothing is logged while logging is off
 //! (the standard's rule), and with it on only the enabled categories.
 
-use crate::instance::Status;
+use crate::status::Status;
 use std::ffi::{c_char, c_void, CString};
 
 /// The declared log categories (`<LogCategories>`), in declaration order.

@@ -6,9 +6,9 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use fdem::case::Case;
-use fdem::output::{self, CaseSource, ResultOptions, ResultWriter};
+use fdem::run::output::{self, CaseSource, ResultOptions, ResultWriter};
 use fdem::run::{self, progress_fraction, RunError, RunOptions, SeriesWriter, StopReason, Summary};
+use fdem::setup::case::Case;
 use fdem::solver::Solver;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use fdem::case::*;
+use fdem::setup::case::*;
 
 fn case_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -15,8 +15,8 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
-use fdem::case::{Case, CaseError};
-use fdem::mesh::mesh_geometry;
+use fdem::setup::case::{Case, CaseError};
+use fdem::setup::mesh::mesh_geometry;
 
 /// Mutants per case file in the test command.
 const DEFAULT_MUTANTS: usize = 400;

@@ -1,6 +1,6 @@
 //! Shared helpers of the integration tests.
 
-use fdem::case::Case;
+use fdem::setup::case::Case;
 
 /// Granite of the seed's Table 1 with our first fracture energies and penalties, and a
 /// rectangle of `w x h` [m] at element size `el` [m].

@@ -13,9 +13,9 @@
 
 use std::path::{Path, PathBuf};
 
-use fdem::case::{Case, Flaw};
-use fdem::mesh::{mesh_geometry, EdgeKind, Mesh};
-use fdem::model::Model;
+use fdem::setup::case::{Case, Flaw};
+use fdem::setup::mesh::{mesh_geometry, EdgeKind, Mesh};
+use fdem::setup::model::Model;
 
 const H: f64 = 1e-3;
 

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::time::Instant;
 
-use fdem::case::Case;
 use fdem::run::{self, RunOptions, RunOutcome, StopReason};
+use fdem::setup::case::Case;
 use fdem::{Solver, SolverError};
 
 /// Measured (Brazilian) tensile strength of the granite (Table 1 of the seed paper), the

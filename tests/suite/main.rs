@@ -9,5 +9,6 @@ mod cli;
 mod common;
 mod flawed_meshes;
 mod integration;
+mod layers;
 mod netcdf;
 mod verification;

@@ -2,14 +2,14 @@
 //! fields, attributes), f32 fields and field selection, a run killed with SIGKILL, an
 //! unwritable path, and a file size limit reached mid-run.
 
-use fdem::case::Case;
-use fdem::output::{
+use fdem::run::output::{
     CaseSource, ResultOptions, ResultWriter, FRAME_END, FRAME_FIRST_BREAK, FRAME_PEAK,
     FRAME_POST_PEAK_70, FRAME_POST_PEAK_90,
 };
 use fdem::run::{self, RunOptions, RunOutcome};
+use fdem::setup::case::Case;
+use fdem::solver::state::BROKEN;
 use fdem::solver::Solver;
-use fdem::state::BROKEN;
 use netcdf::AttributeValue;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -261,7 +261,7 @@ fn f32_fields_and_field_selection() {
     let mut case = load("tests/cases/tiny.toml");
     case.output.fields = vec!["stress".into(), "damage".into()];
     case.output.frame_interval = 1e-4;
-    case.geometry.flaws = vec![fdem::case::Flaw {
+    case.geometry.flaws = vec![fdem::setup::case::Flaw {
         centre: [0.0, 0.0],
         length: 0.008,
         angle_deg: 30.0,

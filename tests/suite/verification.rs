@@ -5,11 +5,11 @@
 //! Formulas: /work/shared/design/fdem.md sections 2, 3, 4, 6.
 
 use crate::common::granite_case;
-use fdem::case::Case;
-use fdem::joint::{joint_forces, softening};
-use fdem::mesh::Mesh;
-use fdem::meshutil::{mesh_from_triangles, structured_rectangle};
-use fdem::state::BROKEN;
+use fdem::kernels::joint::{joint_forces, softening};
+use fdem::setup::case::Case;
+use fdem::setup::mesh::Mesh;
+use fdem::setup::meshutil::{mesh_from_triangles, structured_rectangle};
+use fdem::solver::state::BROKEN;
 use fdem::{NodeConstraint, Solver};
 
 const E: f64 = 55e9;
@@ -151,7 +151,7 @@ fn patch_test_uniform_deformation() {
     let meshes = [
         (
             "unstructured",
-            fdem::mesh::mesh_geometry(&case.geometry, el).unwrap(),
+            fdem::setup::mesh::mesh_geometry(&case.geometry, el).unwrap(),
         ),
         (
             "perturbed",
@@ -233,7 +233,7 @@ fn bar_tension_on(p_over_e: f64, compensate: bool, unstructured: bool) -> (f64, 
         let mut g = case.geometry.clone();
         g.width = Some(l);
         g.height = Some(w);
-        let mut m = fdem::mesh::mesh_geometry(&g, el).unwrap();
+        let mut m = fdem::setup::mesh::mesh_geometry(&g, el).unwrap();
         // the mesher centres the rectangle; shift it to [0, l] x [0, w]
         for v in m.vertices.iter_mut() {
             v[0] += 0.5 * l;
@@ -805,7 +805,7 @@ fn undamped_energy_conservation() {
 
 fn compression_solver() -> Solver {
     let case = granite_case(0.02, 0.04, 1e-3);
-    let mesh = fdem::mesh::mesh_geometry(&case.geometry, 1e-3).unwrap();
+    let mesh = fdem::setup::mesh::mesh_geometry(&case.geometry, 1e-3).unwrap();
     let mut s = Solver::from_mesh(&case, mesh).unwrap();
     s.set_inputs(2.0, 0.5).unwrap();
     s
@@ -820,7 +820,7 @@ fn determinism_across_thread_counts() {
             .unwrap();
         pool.install(|| {
             let mut s = compression_solver();
-            assert!(s.n_triangles() > 4 * fdem::step::CHUNK);
+            assert!(s.n_triangles() > 4 * fdem::solver::step::CHUNK);
             for _ in 0..300 {
                 s.step().unwrap();
             }

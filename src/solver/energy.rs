@@ -1,11 +1,11 @@
 //! Energy bookkeeping and on-demand fields (computed at sample times, not every step).
 
-use crate::contact::overlap_potential;
-use crate::joint::joint_energy;
-use crate::model::Model;
-use crate::solver::Energies;
-use crate::state::{State, INTACT};
-use crate::triangle::{triangle_energy, triangle_forces};
+use crate::kernels::contact::overlap_potential;
+use crate::kernels::joint::joint_energy;
+use crate::kernels::triangle::{triangle_energy, triangle_forces};
+use crate::setup::model::Model;
+use crate::solver::records::Energies;
+use crate::solver::state::{State, INTACT};
 use rayon::prelude::*;
 
 const CH: usize = 1024;
@@ -84,7 +84,7 @@ pub fn triangle_stresses(model: &Model, st: &State) -> Vec<[f64; 3]> {
         .map(|t| {
             let x = [st.x[3 * t], st.x[3 * t + 1], st.x[3 * t + 2]];
             let v = [st.v[3 * t], st.v[3 * t + 1], st.v[3 * t + 2]];
-            let law = crate::triangle::TriangleLaw {
+            let law = crate::kernels::triangle::TriangleLaw {
                 eta: model.tri_eta[t],
                 ..model.triangle_law
             };
@@ -108,7 +108,7 @@ pub fn fragments(model: &Model, st: &State) -> (usize, Vec<u32>) {
         i
     }
     for (j, topo) in model.joints.iter().enumerate() {
-        if st.joint_status[j] == crate::state::BROKEN {
+        if st.joint_status[j] == crate::solver::state::BROKEN {
             continue;
         }
         let a = root(&mut parent, topo.tris[0]);

@@ -1,153 +1,22 @@
-//! The public face of the solver: build from a case, set the inputs, advance, observe.
+//! The solver: the state that evolves, one explicit step over it, the energy account, and
+//! [`Solver`], the solver's public face (build from a case, set the inputs, advance,
+//! observe, save and restore). Uses the set-up layer and the kernels, never the run layer.
 //!
+//! Inside, from the bottom: `records` (what the solver reports), `state`, `step` and
+//! `energy`; `Solver` here on top of them.
 
-use crate::case::Case;
-use crate::mesh::{Mesh, MeshStats};
-use crate::model::Model;
-use crate::state::{State, BROKEN, INTACT};
-use crate::step::{self, Workspace, STAGES};
-use serde::{Deserialize, Serialize};
+pub mod energy;
+pub mod records;
+pub mod state;
+pub mod step;
+
+use crate::setup::case::Case;
+use crate::setup::mesh::{Mesh, MeshStats};
+use crate::setup::model::Model;
+use records::{BreakEvent, Energies, Observables, SolverError, StageTimes};
+use state::{State, BROKEN, INTACT};
 use std::sync::Arc;
-
-/// Errors of the solver.
-#[derive(Debug, thiserror::Error)]
-pub enum SolverError {
-    #[error("invalid input: {0}")]
-    InvalidInput(String),
-    #[error("non-finite state at t = {time:e} s after {steps} steps: {what}")]
-    NonFinite { time: f64, steps: u64, what: String },
-    #[error(transparent)]
-    Mesh(#[from] crate::mesh::MeshError),
-    #[error("state does not fit this model: {0}")]
-    StateMismatch(String),
-}
-
-/// Broken joints by damage type (type = dn / (dn + ds) at breakage: >= 0.75 tensile,
-/// <= 0.25 shear, mixed between).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct BrokenCounts {
-    pub tensile: usize,
-    pub shear: usize,
-    pub mixed: usize,
-}
-
-impl BrokenCounts {
-    pub fn total(&self) -> usize {
-        self.tensile + self.shear + self.mixed
-    }
-}
-
-/// Crack length of broken joints by damage type [m].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct CrackLengths {
-    pub tensile: f64,
-    pub shear: f64,
-    pub mixed: f64,
-}
-
-/// The scalar outputs at the current time.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct Observables {
-    /// simulated time [s]
-    pub time: f64,
-    /// steps taken
-    pub steps: u64,
-    /// platen approach (top platen travel) [m]
-    pub platen_displacement: f64,
-    /// force on the platens per unit thickness, mean of top and bottom, compression positive [N m-1]
-    pub axial_force: f64,
-    /// axial force / specimen width [Pa]
-    pub axial_stress: f64,
-    /// platen approach / specimen height [1]
-    pub axial_strain: f64,
-    pub broken: BrokenCounts,
-    pub crack_length: CrackLengths,
-    /// joints (intact or broken) whose damage reached the damaged threshold (default 0.1)
-    pub damaged_joints: usize,
-    /// connected pieces of triangles held together by unbroken joints
-    pub fragments: usize,
-    /// the inputs held over the last step: platen velocity [m s-1] and friction [1]
-    pub platen_velocity: f64,
-    pub platen_friction: f64,
-}
-
-/// Energy bookkeeping per unit thickness [J m-1].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct Energies {
-    /// work done by the platens on the specimen
-    pub external_work: f64,
-    pub kinetic: f64,
-    /// strain energy of the triangles
-    pub elastic_triangles: f64,
-    /// recoverable energy stored in intact joints
-    pub elastic_joints: f64,
-    /// stored in the contact and platen normal penalties: Munjiza's potential of every
-    /// overlapping pair, `p_c` times the integral of both triangles' potentials over their
-    /// overlap (`contact::overlap_potential`), plus the platen springs; never negative
-    pub contact: f64,
-    /// released by joint damage: softening and breakage (never negative; zero until a
-    /// joint softens)
-    pub fracture: f64,
-    /// the rest of the joints' work: absorbed, neither stored nor released by damage. The
-    /// Mohr-Coulomb coupling (the shear strength follows the normal stress, so the
-    /// pre-peak law derives from no potential) and the time integration of the joint
-    /// power; either sign
-    #[serde(default)]
-    pub joint_coupling: f64,
-    /// the rest of the contact forces' normal work: absorbed, not stored in the contact
-    /// potential. Munjiza's distributed-potential force is the potential's gradient for
-    /// rigid motions only (the target's reaction acts at material points of a deforming
-    /// triangle), plus the time integration of the contact power; either sign
-    #[serde(default)]
-    pub contact_residual: f64,
-    /// dissipated by friction (rock-rock and platen)
-    pub friction: f64,
-    /// dissipated by viscous and mass damping
-    pub damping: f64,
-}
-
-impl Energies {
-    /// kinetic + all elastic + contact
-    pub fn stored(&self) -> f64 {
-        self.kinetic + self.elastic_triangles + self.elastic_joints + self.contact
-    }
-    /// |W_ext - (stored + dissipated)| / max(W_ext, stored + dissipated, tiny) [1]
-    pub fn balance_error(&self) -> f64 {
-        let rhs = self.stored()
-            + self.fracture
-            + self.joint_coupling
-            + self.contact_residual
-            + self.friction
-            + self.damping;
-        let scale = self.external_work.abs().max(rhs.abs()).max(1e-300);
-        (self.external_work - rhs).abs() / scale
-    }
-}
-
-/// One broken joint (an acoustic-emission-like event).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct BreakEvent {
-    /// time of breakage [s]
-    pub time: f64,
-    /// joint midpoint at breakage [m]
-    pub x: f64,
-    pub y: f64,
-    /// damage type, 0 = pure shear, 1 = pure tension [1]
-    pub damage_type: f64,
-    /// energy the joint dissipated [J m-1]
-    pub energy: f64,
-    /// joint index
-    pub joint: u32,
-}
-
-/// Wall time spent in each stage of the step (enabled with [`Solver::set_stage_timing`]).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct StageTimes {
-    /// (stage name, total seconds)
-    pub stages: Vec<(String, f64)>,
-    /// steps timed
-    pub steps: u64,
-}
+use step::{Workspace, STAGES};
 
 /// The solver: an immutable model (mesh, material, derived parameters), the saved state
 /// (everything that evolves; `Clone` + serde) and scratch buffers.
@@ -180,7 +49,7 @@ impl Solver {
                 "element size must be positive and finite, got {h}"
             )));
         }
-        let mesh = crate::mesh::mesh_geometry(&case.geometry, h)?;
+        let mesh = crate::setup::mesh::mesh_geometry(&case.geometry, h)?;
         let mut c = case.clone();
         c.mesh.element_size = h;
         Self::from_mesh(&c, mesh)
@@ -344,7 +213,7 @@ impl Solver {
             .count();
         Observables {
             damaged_joints: damaged,
-            fragments: crate::energy::fragments(&self.model, &self.state).0,
+            fragments: crate::solver::energy::fragments(&self.model, &self.state).0,
             ..self.loading_observables()
         }
     }
@@ -373,7 +242,7 @@ impl Solver {
     }
 
     pub fn energies(&self) -> Energies {
-        crate::energy::energies(&self.model, &self.state)
+        crate::solver::energy::energies(&self.model, &self.state)
     }
 
     /// every joint broken so far, in order of breakage
@@ -385,13 +254,13 @@ impl Solver {
     /// triangle) and the number of fragments: connected pieces of triangles held together
     /// by unbroken joints.
     pub fn fragments(&self) -> (Vec<u32>, usize) {
-        let (n, ids) = crate::energy::fragments(&self.model, &self.state);
+        let (n, ids) = crate::solver::energy::fragments(&self.model, &self.state);
         (ids, n)
     }
 
     /// Cauchy stress (xx, yy, xy) of every triangle [Pa].
     pub fn triangle_stresses(&self) -> Vec<[f64; 3]> {
-        crate::energy::triangle_stresses(&self.model, &self.state)
+        crate::solver::energy::triangle_stresses(&self.model, &self.state)
     }
 
     /// Total nodal force of node `n` at the last force evaluation (triangles, platens,
@@ -400,12 +269,12 @@ impl Solver {
         let w = &self.work;
         let mut f = w.f[n];
         let pi = self.model.node_platen[n];
-        if pi != crate::model::NONE {
+        if pi != crate::setup::model::NONE {
             f[0] += w.pf[pi as usize][0];
             f[1] += w.pf[pi as usize][1];
         }
         for &s in &self.model.node_joint_slots[n] {
-            if s != crate::model::NONE {
+            if s != crate::setup::model::NONE {
                 let q = w.jf[(s >> 2) as usize][(s & 3) as usize];
                 f[0] += q[0];
                 f[1] += q[1];
@@ -461,9 +330,9 @@ impl Solver {
     /// Bytes of saved state plus scratch, divided by the triangle count (the shared
     /// model is counted too).
     pub fn memory_per_triangle(&self) -> f64 {
-        let bytes = crate::energy::state_bytes(&self.state)
+        let bytes = crate::solver::energy::state_bytes(&self.state)
             + self.work.bytes()
-            + crate::energy::model_bytes(&self.model);
+            + crate::solver::energy::model_bytes(&self.model);
         bytes as f64 / self.model.n_triangles() as f64
     }
 

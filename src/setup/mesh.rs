@@ -14,7 +14,7 @@
 //!
 //! The result is deterministic: the same geometry and `h` always give the same mesh.
 
-use crate::case::{Geometry, Outline};
+use crate::setup::case::{Geometry, Outline};
 use spade::{
     AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
 };
@@ -149,7 +149,7 @@ impl Domain {
     fn new(geom: &Geometry, h: f64) -> Result<Domain, MeshError> {
         let ok = |v: f64| v.is_finite() && v > 0.0;
         match geom.shape {
-            crate::case::Shape::Rectangle => {
+            crate::setup::case::Shape::Rectangle => {
                 let (w, hgt) = match (geom.width, geom.height) {
                     (Some(w), Some(hgt)) => (w, hgt),
                     _ => {
@@ -169,7 +169,7 @@ impl Domain {
                     hh: 0.5 * hgt,
                 })
             }
-            crate::case::Shape::Disc => {
+            crate::setup::case::Shape::Disc => {
                 let r = geom
                     .radius
                     .ok_or_else(|| MeshError::InvalidGeometry("a disc needs a radius".into()))?;
@@ -732,7 +732,7 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::case::{Flaw, Shape};
+    use crate::setup::case::{Flaw, Shape};
 
     fn rect(w: f64, hgt: f64, flaws: Vec<Flaw>) -> Geometry {
         Geometry {

@@ -6,9 +6,10 @@
 //! [`brazilian_tensile_strength`], [`PostPeakDetector`]) so that it can be tested on
 //! synthetic series without a solver.
 
-use crate::case::{isclose, Case, Outline};
-use crate::mesh::MeshStats;
-use crate::solver::{BrokenCounts, Energies, Observables, Solver, SolverError};
+use crate::setup::case::{isclose, Case, Outline};
+use crate::setup::mesh::MeshStats;
+use crate::solver::records::{BrokenCounts, Energies, Observables, SolverError};
+use crate::solver::Solver;
 use serde::{Deserialize, Serialize};
 use std::fs::File;
 use std::io::{BufRead, BufReader, BufWriter, Write};
@@ -734,12 +735,12 @@ impl Model for Solver {
 /// sample interval (advancing with `advance_to`, landing exactly on each sample time and on
 /// the end time) and one at every `loading.schedule` change time that falls between two
 /// sample times. Before each advance it sets the inputs in effect at the current time
-/// ([`Loading::inputs_at`](crate::case::Loading::inputs_at)), so a change at `T` acts on
+/// ([`Loading::inputs_at`](crate::setup::case::Loading::inputs_at)), so a change at `T` acts on
 /// the step that starts at `T` and the row at `T` still shows the inputs held before it.
 /// The sample times are those of fmpy's co-simulation loop fed the same schedule as a
 /// piecewise input: `start + (k + 1) * interval` after `k` regular samples, or a change
 /// time strictly before that and not within 1e-9 relative of it
-/// ([`isclose`](crate::case::isclose)). It calls `on_sample` with the solver for every
+/// ([`isclose`](crate::setup::case::isclose)). It calls `on_sample` with the solver for every
 /// row, and stops on the first of: end time reached, end axial strain reached, post-peak
 /// drop (see [`PostPeakDetector`]), the stop flag, or more than `opts.max_steps` steps.
 /// Must be called inside the rayon pool the solver should use.
@@ -1044,8 +1045,8 @@ pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::case::StopRule;
-    use crate::case::{
+    use crate::setup::case::StopRule;
+    use crate::setup::case::{
         Geometry, Loading, Material, MeshSpec, OutputSpec, ScheduleEntry, Shape, SolverSpec,
     };
 

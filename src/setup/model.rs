@@ -1,14 +1,18 @@
 //! The immutable model: the split mesh, the laws, every derived parameter, the stable
 //! time step. Built once from a case and a mesh; shared by clones of the state.
 
-use crate::case::{Case, StableStepMethod};
-use crate::contact::ContactLaw;
-use crate::joint::{softening_integral, JointLaw, JointRanges};
-use crate::mesh::{EdgeKind, Mesh, MeshStats};
-use crate::solver::SolverError;
-use crate::stability::{critical_step, EdgeSpring, NodeSpring, StepOperator};
-use crate::triangle::{reference_inverse, stiffness_row_bounds, TriangleLaw};
+use crate::kernels::contact::ContactLaw;
+use crate::kernels::joint::{softening_integral, JointLaw, JointRanges};
+use crate::kernels::triangle::{reference_inverse, stiffness_row_bounds, TriangleLaw};
+use crate::setup::case::{Case, StableStepMethod};
+use crate::setup::mesh::{EdgeKind, Mesh, MeshStats};
+use crate::setup::stability::{critical_step, EdgeSpring, NodeSpring, StepOperator};
 use serde::{Deserialize, Serialize};
+
+/// A model that cannot be built from its case and mesh: what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct ModelError(pub String);
 
 /// "no entry" in index tables
 pub const NONE: u32 = u32::MAX;
@@ -117,9 +121,9 @@ impl Model {
     }
 
     /// Build the model of `case` on `mesh` (whose element size is `h`).
-    pub fn build(case: &Case, mesh: Mesh, h: f64) -> Result<Model, SolverError> {
+    pub fn build(case: &Case, mesh: Mesh, h: f64) -> Result<Model, ModelError> {
         let m = &case.material;
-        let bad = |what: &str| SolverError::InvalidInput(what.to_string());
+        let bad = |what: &str| ModelError(what.to_string());
         if !(h.is_finite() && h > 0.0) {
             return Err(bad("element size must be positive and finite"));
         }
@@ -151,9 +155,8 @@ impl Model {
                 mesh.vertices[tri[1] as usize],
                 mesh.vertices[tri[2] as usize],
             ];
-            let (inv, a) = reference_inverse(p).ok_or_else(|| {
-                SolverError::InvalidInput(format!("triangle {t} is degenerate or clockwise"))
-            })?;
+            let (inv, a) = reference_inverse(p)
+                .ok_or_else(|| ModelError(format!("triangle {t} is degenerate or clockwise")))?;
             x0.extend_from_slice(&p);
             for k in 0..3 {
                 mass[3 * t + k] = rho * a / 3.0;
@@ -200,7 +203,7 @@ impl Model {
                             z_int,
                         )
                         .ok_or_else(|| {
-                            SolverError::InvalidInput(format!(
+                            ModelError(format!(
                                 "fracture energies too small for an edge of length {len:e} m: \
                                      need G_I > (2/3) f_t o_p and G_II > (2/3) c s_p"
                             ))
@@ -359,8 +362,8 @@ impl Model {
         };
         let dt = s.dt_safety * if dt_eigen > 0.0 { dt_eigen } else { dt_node };
         let (y_top0, y_bottom0) = match case.geometry.outline() {
-            crate::case::Outline::Rectangle { height, .. } => (0.5 * height, -0.5 * height),
-            crate::case::Outline::Disc { radius } => {
+            crate::setup::case::Outline::Rectangle { height, .. } => (0.5 * height, -0.5 * height),
+            crate::setup::case::Outline::Disc { radius } => {
                 let top = radius * case.geometry.flat_half_angle().cos();
                 (top, -top)
             }
@@ -484,7 +487,7 @@ pub(crate) fn step_operator<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::mesh_geometry;
+    use crate::setup::mesh::mesh_geometry;
     use nalgebra::DMatrix;
 
     fn ucs_model(h: f64) -> Model {

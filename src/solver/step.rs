@@ -18,12 +18,14 @@
 //! Parallel loops run over fixed chunks and reduce per-chunk partials in order, so the
 //! result is the same bits for any thread count.
 
-use crate::contact::{contact_side, Barycentric, ContactLaw, Grid};
-use crate::joint::{damage_type, joint_energy, joint_forces, joint_forces_elastic_x4, LANES};
-use crate::model::{Model, NONE};
-use crate::solver::{BreakEvent, SolverError};
-use crate::state::{State, BROKEN, INTACT, JUST_BROKEN};
-use crate::triangle::{triangle_forces, TriangleLaw};
+use crate::kernels::contact::{contact_side, Barycentric, ContactLaw, Grid};
+use crate::kernels::joint::{
+    damage_type, joint_energy, joint_forces, joint_forces_elastic_x4, LANES,
+};
+use crate::kernels::triangle::{triangle_forces, TriangleLaw};
+use crate::setup::model::{Model, NONE};
+use crate::solver::records::{BreakEvent, SolverError};
+use crate::solver::state::{State, BROKEN, INTACT, JUST_BROKEN};
 use rayon::prelude::*;
 use std::time::Instant;
 

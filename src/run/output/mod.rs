@@ -13,12 +13,13 @@
 //! The first write error ends the writer thread; the next call on the writer returns it
 //! (with the file's path), the run stops, and what was synced stays readable.
 
-use crate::case::{Case, Outline, OutputSpec};
-use crate::model::Model;
-use crate::run::{SeriesRow, Summary};
-use crate::solver::{BreakEvent, Solver};
-use crate::state::BROKEN;
-use crate::step::{SHEAR_TYPE, TENSILE_TYPE};
+use crate::run::driver::{SeriesRow, Summary};
+use crate::setup::case::{Case, Outline, OutputSpec};
+use crate::setup::model::Model;
+use crate::solver::records::BreakEvent;
+use crate::solver::state::BROKEN;
+use crate::solver::step::{SHEAR_TYPE, TENSILE_TYPE};
+use crate::solver::Solver;
 use netcdf::{AttributeValue, FileMut};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{channel, sync_channel, Receiver, SyncSender};

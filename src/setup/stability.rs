@@ -28,7 +28,7 @@
 //! `dt_safety` (0.8 by default) is the margin; it is never larger than the Gershgorin
 //! bound, which the caller also reports.
 
-use crate::triangle::TriangleLaw;
+use crate::kernels::triangle::TriangleLaw;
 
 /// One edge spring: the end matrix `k [[1/3, 1/6], [1/6, 1/3]]` between nodes `a` and
 /// `b` (`b[0] == u32::MAX`: to ground).

@@ -1,8 +1,8 @@
 //! The saved state: everything that evolves in time. `Clone` and serde; scratch buffers
 //! live in `step::Workspace` and are rebuilt from this.
 
-use crate::model::Model;
-use crate::solver::{BreakEvent, BrokenCounts, CrackLengths};
+use crate::setup::model::Model;
+use crate::solver::records::{BreakEvent, BrokenCounts, CrackLengths};
 use serde::{Deserialize, Serialize};
 
 /// A prescribed velocity on one node (tests, custom boundary conditions).

@@ -1,0 +1,12 @@
+//! Set-up: from a case file to the immutable model. The case and its validation, the
+//! mesher, the model (split mesh, laws, derived parameters) and its stable time step.
+//! Built once per run; uses the kernels only.
+//!
+//! Inside, from the bottom: `case`, `mesh` (and `meshutil`, small meshes for tests),
+//! `stability`, then `model` on top of them.
+
+pub mod case;
+pub mod mesh;
+pub mod meshutil;
+pub mod model;
+pub mod stability;
