@@ -6,7 +6,7 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use fdem::run::output::{self, CaseSource, ResultOptions, ResultWriter};
+use fdem::run::output::{self, CaseSource, ResultOptions, ResultWriter, WriterStats};
 use fdem::run::{self, progress_fraction, RunError, RunOptions, SeriesWriter, StopReason, Summary};
 use fdem::setup::case::Case;
 use fdem::solver::Solver;
@@ -209,24 +209,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     apply_output_args(&mut case, &a)?;
     let case_text = std::fs::read_to_string(&a.case).unwrap_or_default();
     let out = a.out.clone().unwrap_or_else(|| default_out_dir(&a.case));
-    // outputs first: an unwritable directory, or one holding an earlier run, fails
-    // before any meshing or stepping
-    if !a.overwrite {
-        if let Some(m) = output::refuse_overwrite(&out, "pass --overwrite to replace them") {
-            bail!("{m}");
-        }
-    }
-    std::fs::create_dir_all(&out)
-        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
-    let series_path = out.join("series.csv");
-    let summary_path = out.join("summary.json");
-    let mut writer = SeriesWriter::create(&series_path)?;
-    if let Some(p) = &a.save_state {
-        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create {}", dir.display()))?;
-        }
-    }
+    let mut writer = prepare_outputs(&a, &out)?;
 
     let opts = RunOptions::for_case(&case);
     let stop = opts.stop.clone();
@@ -255,22 +238,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             );
         }
 
-        let mut result_nc = if case.output.netcdf {
-            let interval = run::sample_interval(&case, opts.series_interval)?;
-            let ropts = ResultOptions::for_case(&case, interval, run::estimated_stop_time(&case));
-            let source = CaseSource {
-                path: a.case.display().to_string(),
-                text: case_text.clone(),
-            };
-            Some(ResultWriter::create(
-                &out.join("result.nc"),
-                &solver,
-                ropts,
-                &source,
-            )?)
-        } else {
-            None
-        };
+        let mut result_nc = open_result_nc(&case, &a.case, &case_text, &opts, &solver, &out)?;
 
         let bar = progress_bar(a.quiet);
         let started = Instant::now();
@@ -286,95 +254,175 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             if let Some(w) = result_nc.as_mut() {
                 w.sample(solver, row).map_err(|e| e.to_string())?;
             }
-            let secs = started.elapsed().as_secs_f64();
-            let rate = if secs > 0.0 {
-                obs.steps as f64 / secs
-            } else {
-                0.0
-            };
-            bar.set_position(
-                (1000.0 * progress_fraction(&case, obs.time, obs.axial_strain)) as u64,
-            );
-            bar.set_message(format!(
-                "t = {:.4e} s  eps = {:.4e}  sigma = {:.3} MPa  broken = {}  {:.0} steps/s",
-                obs.time,
-                obs.axial_strain,
-                obs.axial_stress * 1e-6,
-                obs.broken.total(),
-                rate
-            ));
+            show_progress(&bar, &case, obs, started);
             Ok(())
         });
         bar.finish_and_clear();
-
-        let (outcome, solver_error, output_error) = match result {
-            Ok(o) => (o, None, None),
-            Err(RunError::Solver { source, partial }) => (*partial, Some(source), None),
-            Err(RunError::Output { message, partial }) => (*partial, None, Some(message)),
-            Err(e) => return Err(e.into()),
+        let ended = Ended {
+            result,
+            write_error,
+            result_nc,
         };
-        run::write_summary_json(&summary_path, &outcome.summary)?;
-        if let Some(message) = output_error {
-            // the writer has stopped; what it synced stays readable
-            drop(result_nc.take());
-            print_summary(&outcome.summary, &out);
-            bail!(
-                "{message}; the run stopped at t = {:e} s, and the series, the summary and \
-                 the frames written so far are in {}",
-                outcome.summary.end_time_s,
-                out.display()
-            );
-        }
-        let mut result_line = None;
-        if let Some(w) = result_nc.take() {
-            let path = w.path().to_path_buf();
-            let stats = w.finish(&solver, Some(&outcome.summary))?;
-            result_line = Some(format!(
-                "result.nc:             {} ({:.1} MB, {} frames, {} series rows, {} events; \
-                 writer thread {:.2} s, frame capture {:.2} s, waiting {:.2} s)",
-                path.display(),
-                stats.file_bytes as f64 / 1e6,
-                stats.frames,
-                stats.series_rows,
-                stats.events,
-                stats.write_seconds,
-                stats.capture_seconds,
-                stats.blocked_seconds
-            ));
-        }
-        if let Some(e) = write_error {
-            return Err(anyhow::Error::new(e).context("cannot write the series"));
-        }
-        if let Some(e) = solver_error {
-            print_summary(&outcome.summary, &out);
-            if let Some(l) = &result_line {
-                println!("{l}");
-            }
-            bail!(
-                "the solver failed at t = {:e} s: {e}; the series and summary so far are in {}",
-                outcome.summary.end_time_s,
-                out.display()
-            );
-        }
-        if let Some(p) = &a.save_state {
-            let bytes = solver
-                .save_state()
-                .context("cannot save the solver state")?;
-            std::fs::write(p, bytes)
-                .with_context(|| format!("cannot write the state file {}", p.display()))?;
-            if !a.quiet {
-                eprintln!("state written to {}", p.display());
-            }
-        }
-        print_summary(&outcome.summary, &out);
+        conclude(&a, &out, &solver, ended)
+    })
+}
+
+/// What a run left to conclude: its result, a `series.csv` write error, `result.nc`'s
+/// writer.
+struct Ended {
+    result: std::result::Result<run::RunOutcome, RunError>,
+    write_error: Option<RunError>,
+    result_nc: Option<ResultWriter>,
+}
+
+/// After the run: `summary.json`, `result.nc` closed with the summary, the state saved, the
+/// summary printed; a solver or output failure is an error that says what was kept.
+fn conclude(a: &RunArgs, out: &Path, solver: &Solver, mut ended: Ended) -> Result<()> {
+    let (outcome, solver_error, output_error) = match ended.result {
+        Ok(o) => (o, None, None),
+        Err(RunError::Solver { source, partial }) => (*partial, Some(source), None),
+        Err(RunError::Output { message, partial }) => (*partial, None, Some(message)),
+        Err(e) => return Err(e.into()),
+    };
+    run::write_summary_json(&out.join("summary.json"), &outcome.summary)?;
+    if let Some(message) = output_error {
+        // the writer has stopped; what it synced stays readable
+        drop(ended.result_nc.take());
+        print_summary(&outcome.summary, out);
+        bail!(
+            "{message}; the run stopped at t = {:e} s, and the series, the summary and \
+             the frames written so far are in {}",
+            outcome.summary.end_time_s,
+            out.display()
+        );
+    }
+    let mut result_line = None;
+    if let Some(w) = ended.result_nc.take() {
+        let path = w.path().to_path_buf();
+        let stats = w.finish(solver, Some(&outcome.summary))?;
+        result_line = Some(result_nc_line(&path, &stats));
+    }
+    if let Some(e) = ended.write_error {
+        return Err(anyhow::Error::new(e).context("cannot write the series"));
+    }
+    if let Some(e) = solver_error {
+        print_summary(&outcome.summary, out);
         if let Some(l) = &result_line {
             println!("{l}");
         }
-        if outcome.reason == StopReason::Interrupted {
-            eprintln!("interrupted: the series and summary so far are kept");
+        bail!(
+            "the solver failed at t = {:e} s: {e}; the series and summary so far are in {}",
+            outcome.summary.end_time_s,
+            out.display()
+        );
+    }
+    if let Some(p) = &a.save_state {
+        save_state(solver, p, a.quiet)?;
+    }
+    print_summary(&outcome.summary, out);
+    if let Some(l) = &result_line {
+        println!("{l}");
+    }
+    if outcome.reason == StopReason::Interrupted {
+        eprintln!("interrupted: the series and summary so far are kept");
+    }
+    Ok(())
+}
+
+/// The run's output folder, checked before any meshing or stepping (an unwritable one, or
+/// one holding an earlier run without `--overwrite`, fails), with `series.csv` opened in
+/// it, and the folder of `--save-state` made.
+fn prepare_outputs(a: &RunArgs, out: &Path) -> Result<SeriesWriter> {
+    if !a.overwrite {
+        if let Some(m) = output::refuse_overwrite(out, "pass --overwrite to replace them") {
+            bail!("{m}");
         }
-        Ok(())
-    })
+    }
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
+    let writer = SeriesWriter::create(&out.join("series.csv"))?;
+    if let Some(p) = &a.save_state {
+        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+        }
+    }
+    Ok(writer)
+}
+
+/// `result.nc`'s writer when the case writes it (`output.netcdf`).
+fn open_result_nc(
+    case: &Case,
+    case_path: &Path,
+    case_text: &str,
+    opts: &RunOptions,
+    solver: &Solver,
+    out: &Path,
+) -> Result<Option<ResultWriter>> {
+    if !case.output.netcdf {
+        return Ok(None);
+    }
+    let interval = run::sample_interval(case, opts.series_interval)?;
+    let ropts = ResultOptions::for_case(case, interval, run::estimated_stop_time(case));
+    let source = CaseSource {
+        path: case_path.display().to_string(),
+        text: case_text.to_string(),
+    };
+    Ok(Some(ResultWriter::create(
+        &out.join("result.nc"),
+        solver,
+        ropts,
+        &source,
+    )?))
+}
+
+/// The progress bar at a sample: the fraction of the estimated run, time, strain, stress,
+/// broken joints and steps per second.
+fn show_progress(bar: &ProgressBar, case: &Case, obs: &fdem::Observables, started: Instant) {
+    let secs = started.elapsed().as_secs_f64();
+    let rate = if secs > 0.0 {
+        obs.steps as f64 / secs
+    } else {
+        0.0
+    };
+    bar.set_position((1000.0 * progress_fraction(case, obs.time, obs.axial_strain)) as u64);
+    bar.set_message(format!(
+        "t = {:.4e} s  eps = {:.4e}  sigma = {:.3} MPa  broken = {}  {:.0} steps/s",
+        obs.time,
+        obs.axial_strain,
+        obs.axial_stress * 1e-6,
+        obs.broken.total(),
+        rate
+    ));
+}
+
+/// The summary's line on `result.nc`.
+fn result_nc_line(path: &Path, stats: &WriterStats) -> String {
+    format!(
+        "result.nc:             {} ({:.1} MB, {} frames, {} series rows, {} events; \
+         writer thread {:.2} s, frame capture {:.2} s, waiting {:.2} s)",
+        path.display(),
+        stats.file_bytes as f64 / 1e6,
+        stats.frames,
+        stats.series_rows,
+        stats.events,
+        stats.write_seconds,
+        stats.capture_seconds,
+        stats.blocked_seconds
+    )
+}
+
+/// `--save-state`: the solver's state at the end, to `path`.
+fn save_state(solver: &Solver, path: &Path, quiet: bool) -> Result<()> {
+    let bytes = solver
+        .save_state()
+        .context("cannot save the solver state")?;
+    std::fs::write(path, bytes)
+        .with_context(|| format!("cannot write the state file {}", path.display()))?;
+    if !quiet {
+        eprintln!("state written to {}", path.display());
+    }
+    Ok(())
 }
 
 /// Ctrl-C sets `stop` (the run ends after the current sample); a second Ctrl-C exits at once.
@@ -446,6 +494,32 @@ fn print_summary(s: &Summary, out: &Path) {
     println!("outputs:               {}", out.display());
 }
 
+/// `warmup` untimed steps, then `steps` timed ones with the stage timing on: the wall time
+/// of the timed steps [s] and each stage's seconds per step.
+fn time_steps(solver: &mut Solver, warmup: u64, steps: u64) -> Result<(f64, Vec<(String, f64)>)> {
+    for _ in 0..warmup {
+        solver.step().context("warm-up step failed")?;
+    }
+    solver.set_stage_timing(true);
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        solver.step().context("timed step failed")?;
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let times = solver.stage_times();
+    let timed = if times.steps > 0 {
+        times.steps
+    } else {
+        steps.max(1)
+    };
+    let per_step = times
+        .stages
+        .iter()
+        .map(|(name, total)| (name.clone(), total / timed as f64))
+        .collect();
+    Ok((wall, per_step))
+}
+
 fn cmd_bench(a: BenchArgs) -> Result<()> {
     let case = case_from_args(&a.case, a.element_size)?;
     let state = match &a.state {
@@ -466,32 +540,13 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
                 .load_state(bytes)
                 .with_context(|| format!("cannot load the state {}", p.display()))?;
         }
-        for _ in 0..a.warmup {
-            solver.step().context("warm-up step failed")?;
-        }
-        solver.set_stage_timing(true);
-        let t0 = Instant::now();
-        for _ in 0..a.steps {
-            solver.step().context("timed step failed")?;
-        }
-        let wall = t0.elapsed().as_secs_f64();
-        let times = solver.stage_times();
+        let (wall, per_step) = time_steps(&mut solver, a.warmup, a.steps)?;
         let triangles = solver.n_triangles();
         let tsps = if wall > 0.0 {
             triangles as f64 * a.steps as f64 / wall
         } else {
             0.0
         };
-        let timed = if times.steps > 0 {
-            times.steps
-        } else {
-            a.steps.max(1)
-        };
-        let per_step: Vec<(String, f64)> = times
-            .stages
-            .iter()
-            .map(|(name, total)| (name.clone(), total / timed as f64))
-            .collect();
         let threads = rayon::current_num_threads();
         let mem = solver.memory_per_triangle();
         if a.json {

@@ -6,7 +6,7 @@
 //! [`brazilian_tensile_strength`], [`PostPeakDetector`]) so that it can be tested on
 //! synthetic series without a solver.
 
-use crate::setup::case::{isclose, Case, Outline};
+use crate::setup::case::{isclose, Case, Loading, Outline, StopRule};
 use crate::setup::mesh::MeshStats;
 use crate::solver::records::{BrokenCounts, Energies, Observables, SolverError};
 use crate::solver::Solver;
@@ -769,24 +769,8 @@ fn run_model<M: Model>(
     let stop = &case.loading.stop;
     let end_time = stop.end_time;
     let wall = Instant::now();
-
-    let finish = |series: Vec<SeriesRow>, reason, energies, steps| {
-        let summary = summarize(
-            &series,
-            &SummaryInputs {
-                case,
-                model: info,
-                reason,
-                final_energies: energies,
-                steps,
-                wall_time_s: wall.elapsed().as_secs_f64(),
-            },
-        );
-        RunOutcome {
-            series,
-            reason,
-            summary,
-        }
+    let finish = |series, reason, energies, steps| {
+        outcome(series, reason, energies, steps, case, info, wall)
     };
 
     let mut series = Vec::new();
@@ -830,27 +814,15 @@ fn run_model<M: Model>(
         if opts.stop.load(Ordering::SeqCst) {
             break StopReason::Interrupted;
         }
-        let regular = start + (k + 1) as f64 * interval;
-        let (mut t, on_regular) = match loading.next_change_after(now) {
-            Some(c) if c < regular && !isclose(c, regular) => (c, false),
-            _ => (regular, true),
-        };
-        let mut at_end = false;
-        if let Some(te) = end_time {
-            // land exactly on the end time; absorb a last sliver shorter than 1e-9 interval
-            if t >= te - 1e-9 * interval {
-                t = te;
-                at_end = true;
-            }
-        }
+        let (t, on_regular, at_end) = next_point(
+            loading,
+            now,
+            start + (k + 1) as f64 * interval,
+            end_time,
+            interval,
+        );
         let (v, mu) = loading.inputs_at(now);
-        if let Err(e) = model.set_inputs(v, mu) {
-            return Err(RunError::Solver {
-                source: e,
-                partial: Box::new(finish(series, StopReason::SolverError, energies, steps)),
-            });
-        }
-        if let Err(e) = model.advance_to(t) {
+        if let Err(e) = model.set_inputs(v, mu).and_then(|()| model.advance_to(t)) {
             return Err(RunError::Solver {
                 source: e,
                 partial: Box::new(finish(series, StopReason::SolverError, energies, steps)),
@@ -872,24 +844,86 @@ fn run_model<M: Model>(
             });
         }
         let post_peak = detector.observe(&row);
-
-        if at_end {
-            break StopReason::EndTime;
-        }
-        if stop
-            .end_axial_strain
-            .is_some_and(|es| row.axial_strain >= es)
-        {
-            break StopReason::EndAxialStrain;
-        }
-        if post_peak {
-            break StopReason::PostPeak;
-        }
-        if obs.steps > opts.max_steps {
-            break StopReason::StepLimit;
+        if let Some(reason) = stop_after(&row, &obs, at_end, post_peak, stop, opts) {
+            break reason;
         }
     };
     Ok(finish(series, reason, energies, steps))
+}
+
+/// The outcome of a run that ended for `reason`: its series and their summary.
+fn outcome(
+    series: Vec<SeriesRow>,
+    reason: StopReason,
+    energies: Energies,
+    steps: u64,
+    case: &Case,
+    info: &ModelInfo,
+    wall: Instant,
+) -> RunOutcome {
+    let summary = summarize(
+        &series,
+        &SummaryInputs {
+            case,
+            model: info,
+            reason,
+            final_energies: energies,
+            steps,
+            wall_time_s: wall.elapsed().as_secs_f64(),
+        },
+    );
+    RunOutcome {
+        series,
+        reason,
+        summary,
+    }
+}
+
+/// The next communication point after `now`: the next regular point `regular`, or a
+/// schedule change strictly before it and not `isclose` to it, landing exactly on the
+/// end time (a last sliver shorter than 1e-9 interval absorbed). Returns the point,
+/// whether it is the regular one, and whether it is the end.
+fn next_point(
+    loading: &Loading,
+    now: f64,
+    regular: f64,
+    end_time: Option<f64>,
+    interval: f64,
+) -> (f64, bool, bool) {
+    let (t, on_regular) = match loading.next_change_after(now) {
+        Some(c) if c < regular && !isclose(c, regular) => (c, false),
+        _ => (regular, true),
+    };
+    match end_time {
+        Some(te) if t >= te - 1e-9 * interval => (te, on_regular, true),
+        _ => (t, on_regular, false),
+    }
+}
+
+/// Why the run stops after the sample `row` (`None`: it goes on), in the order the rules
+/// are checked: the end time, the end strain, the post-peak drop, the step bound.
+fn stop_after(
+    row: &SeriesRow,
+    obs: &Observables,
+    at_end: bool,
+    post_peak: bool,
+    stop: &StopRule,
+    opts: &RunOptions,
+) -> Option<StopReason> {
+    if at_end {
+        Some(StopReason::EndTime)
+    } else if stop
+        .end_axial_strain
+        .is_some_and(|es| row.axial_strain >= es)
+    {
+        Some(StopReason::EndAxialStrain)
+    } else if post_peak {
+        Some(StopReason::PostPeak)
+    } else if obs.steps > opts.max_steps {
+        Some(StopReason::StepLimit)
+    } else {
+        None
+    }
 }
 
 fn fmt_f64(x: f64) -> String {

@@ -480,7 +480,45 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
     }
     let domain = Domain::new(geom, h)?;
     let flaws = prepare_flaws(geom, &domain, h)?;
+    let estimated = estimated_triangles(&domain, &flaws, h)?;
 
+    // constraint geometry: outline, slots and cracks, split at h
+    let mut pts: Vec<P> = Vec::new();
+    let mut cons: Vec<[usize; 2]> = Vec::new();
+    push_polyline(&mut pts, &mut cons, &domain.corners(), h, true);
+    for f in &flaws {
+        push_polyline(&mut pts, &mut cons, &f.shape(), h, f.is_slot());
+    }
+    let has_slots = flaws.iter().any(PreparedFlaw::is_slot);
+    let has_cracks = flaws.iter().any(|f| !f.is_slot());
+    let cdt = refined_triangulation(pts, cons, estimated, h, has_slots && !has_cracks)?;
+    let (raw_pos, raw_tris) = raw_triangles(&cdt, &flaws)?;
+    drop(cdt);
+    let (vertices, triangles) = renumbered(&raw_pos, &raw_tris);
+    let (edges, e) = classified_edges(&vertices, &triangles, &flaws, h)?;
+    let n_edges = e.interior + e.flaw + e.boundary;
+    let stats = MeshStats {
+        triangles: triangles.len(),
+        vertices: vertices.len(),
+        interior_edges: e.interior,
+        flaw_edges: e.flaw,
+        boundary_edges: e.boundary,
+        min_angle_deg: min_angle(&vertices, &triangles).to_degrees(),
+        min_edge: e.min_edge,
+        mean_edge: e.sum_edge / n_edges as f64,
+        max_edge: e.max_edge,
+    };
+    Ok(Mesh {
+        vertices,
+        triangles,
+        edges,
+        stats,
+    })
+}
+
+/// The triangles to expect (area / equilateral triangle of side h), refused before any
+/// work when the mesh would be too fine for the area or the outline's extent.
+fn estimated_triangles(domain: &Domain, flaws: &[PreparedFlaw], h: f64) -> Result<f64, MeshError> {
     // size estimate before any work
     let slot_area: f64 = flaws.iter().map(|f| f.length * f.aperture).sum();
     let area = domain.area() - slot_area;
@@ -510,17 +548,21 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
         });
     }
 
-    // constraint geometry: outline, slots and cracks, split at h
-    let mut pts: Vec<P> = Vec::new();
-    let mut cons: Vec<[usize; 2]> = Vec::new();
-    push_polyline(&mut pts, &mut cons, &domain.corners(), h, true);
-    for f in &flaws {
-        push_polyline(&mut pts, &mut cons, &f.shape(), h, f.is_slot());
-    }
-    let input_vertices = pts.len();
-    let has_slots = flaws.iter().any(PreparedFlaw::is_slot);
-    let has_cracks = flaws.iter().any(|f| !f.is_slot());
+    Ok(estimated)
+}
 
+type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
+
+/// The constrained Delaunay triangulation of the constraint points and segments, refined
+/// to the minimum angle and the maximum area of element size `h`.
+fn refined_triangulation(
+    pts: Vec<P>,
+    cons: Vec<[usize; 2]>,
+    estimated: f64,
+    h: f64,
+    exclude_outer: bool,
+) -> Result<Cdt, MeshError> {
+    let input_vertices = pts.len();
     let mut conflicts = 0usize;
     let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
         pts.iter().map(|p| Point2::new(p[0], p[1])).collect(),
@@ -548,7 +590,7 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
         .with_angle_limit(AngleLimit::from_deg(ANGLE_LIMIT_DEG))
         .with_max_allowed_area(MAX_AREA_FACTOR * h * h)
         .with_max_additional_vertices(max_extra)
-        .exclude_outer_faces(has_slots && !has_cracks);
+        .exclude_outer_faces(exclude_outer);
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cdt.refine(params)))
         .map_err(|_| MeshError::Failed("Delaunay refinement failed (numerical trouble)".into()))?;
     if !result.refinement_complete {
@@ -557,7 +599,14 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
         ));
     }
 
-    // raw vertices and triangles (spade's numbering, deterministic)
+    Ok(cdt)
+}
+
+/// The triangulation's vertices and anticlockwise triangles (spade's numbering,
+/// deterministic), without the triangles inside slots.
+type RawMesh = (Vec<P>, Vec<[usize; 3]>);
+
+fn raw_triangles(cdt: &Cdt, flaws: &[PreparedFlaw]) -> Result<RawMesh, MeshError> {
     let mut raw_pos = vec![[0.0; 2]; cdt.num_vertices()];
     for v in cdt.vertices() {
         let p = v.position();
@@ -587,11 +636,14 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
     if raw_tris.is_empty() {
         return Err(MeshError::Failed("no triangles".into()));
     }
-    drop(cdt);
+    Ok((raw_pos, raw_tris))
+}
 
-    // renumber: triangles along a Morton curve of their centroids, vertices by first use
+/// Renumbered for memory locality: triangles along a Morton curve of their centroids,
+/// vertices by first use, each triangle from its smallest vertex.
+fn renumbered(raw_pos: &[P], raw_tris: &[[usize; 3]]) -> (Vec<P>, Vec<[u32; 3]>) {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in &raw_pos {
+    for p in raw_pos {
         for d in 0..2 {
             lo[d] = lo[d].min(p[d]);
             hi[d] = hi[d].max(p[d]);
@@ -628,7 +680,27 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
         triangles.push([t[r], t[(r + 1) % 3], t[(r + 2) % 3]]);
     }
 
-    // adjacency: sort the directed edges by their undirected key
+    (vertices, triangles)
+}
+
+/// Counts and lengths of the edges by kind.
+struct EdgeCounts {
+    interior: usize,
+    flaw: usize,
+    boundary: usize,
+    min_edge: f64,
+    max_edge: f64,
+    sum_edge: f64,
+}
+
+/// Each triangle edge's kind: interior (a joint), a face of a closed flaw, or boundary;
+/// from the directed edges sorted by their undirected key.
+fn classified_edges(
+    vertices: &[P],
+    triangles: &[[u32; 3]],
+    flaws: &[PreparedFlaw],
+    h: f64,
+) -> Result<(Vec<[EdgeKind; 3]>, EdgeCounts), MeshError> {
     let mut half: Vec<(u32, u32, u32, u8)> = Vec::with_capacity(3 * triangles.len());
     for (ti, t) in triangles.iter().enumerate() {
         for k in 0..3 {
@@ -698,10 +770,21 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
         }
         i = j;
     }
-    let n_edges = n_int + n_flaw + n_bnd;
+    let counts = EdgeCounts {
+        interior: n_int,
+        flaw: n_flaw,
+        boundary: n_bnd,
+        min_edge,
+        max_edge,
+        sum_edge,
+    };
+    Ok((edges, counts))
+}
 
+/// The smallest angle of the mesh's triangles [rad].
+fn min_angle(vertices: &[P], triangles: &[[u32; 3]]) -> f64 {
     let mut min_angle = f64::INFINITY;
-    for t in &triangles {
+    for t in triangles {
         let p = t.map(|v| vertices[v as usize]);
         for k in 0..3 {
             let u = sub(p[(k + 1) % 3], p[k]);
@@ -710,23 +793,7 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
         }
     }
 
-    let stats = MeshStats {
-        triangles: triangles.len(),
-        vertices: vertices.len(),
-        interior_edges: n_int,
-        flaw_edges: n_flaw,
-        boundary_edges: n_bnd,
-        min_angle_deg: min_angle.to_degrees(),
-        min_edge,
-        mean_edge: sum_edge / n_edges as f64,
-        max_edge,
-    };
-    Ok(Mesh {
-        vertices,
-        triangles,
-        edges,
-        stats,
-    })
+    min_angle
 }
 
 #[cfg(test)]

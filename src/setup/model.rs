@@ -120,27 +120,134 @@ impl Model {
         &self.mesh.stats
     }
 
-    /// Build the model of `case` on `mesh` (whose element size is `h`).
+    /// Build the model of `case` on `mesh` (whose element size is `h`), in named stages:
+    /// the laws, the split mesh, the joints, the joints' compliance and the triangles'
+    /// compensated constants, the gather tables, the platen nodes, the stable step.
     pub fn build(case: &Case, mesh: Mesh, h: f64) -> Result<Model, ModelError> {
         let m = &case.material;
-        let bad = |what: &str| ModelError(what.to_string());
+        let s = &case.solver;
         if !(h.is_finite() && h > 0.0) {
             return Err(bad("element size must be positive and finite"));
         }
-        let (e, nu, rho) = (m.youngs_modulus, m.poissons_ratio, m.density);
-        let joint_law = JointLaw {
-            ft: m.tensile_strength,
-            cohesion: m.cohesion,
-            tan_phi: m.friction_angle_deg.to_radians().tan(),
-            penalty: m.joint_penalty,
-        };
-        let s = &case.solver;
-        let contact_law = ContactLaw {
-            penalty: m.contact_penalty,
-            tangential_stiffness: s.tangential_penalty_ratio * m.contact_penalty / h,
-            friction: m.rock_friction,
-        };
+        let (joint_law, contact_law) = laws(case, h);
         let z_int = softening_integral();
+        let split = SplitMesh::of(&mesh, m.density)?;
+        let nt = split.area0.len();
+        let inv_mass: Vec<f64> = split.mass.iter().map(|&w| 1.0 / w).collect();
+        let visc = 2.0 * m.damping_ratio * (m.youngs_modulus * m.density).sqrt();
+        let tri_eta: Vec<f64> = split
+            .area0
+            .iter()
+            .map(|&a| visc * (4.0 * a / 3f64.sqrt()).sqrt())
+            .collect();
+        let joints = Joints::of(&mesh, &split.x0, &joint_law, case, z_int)?;
+        let (joint_compliance, e_t, nu_t) =
+            compensated_constants(case, &joints.ranges, &split.area0)?;
+        // the viscosity of each triangle is set from its own size (above) and the
+        // material's E: eta_t = 2 h_t xi sqrt(E rho)
+        let triangle_law = TriangleLaw::plane_stress(e_t, nu_t, 0.0);
+        let node_joint_slots = node_joint_slots(&joints.topo, 3 * nt)?;
+        let platens = Platens::of(case, &mesh, &split.x0, h);
+        let dt_node = gershgorin_step(case, &triangle_law, &split, &tri_eta, &platens)?;
+        let dt_eigen = match s.stable_step {
+            StableStepMethod::Gershgorin => 0.0,
+            StableStepMethod::Eigenvalue => {
+                let op = step_operator(
+                    case,
+                    &triangle_law,
+                    &contact_law,
+                    &StepOperatorInput {
+                        x0: &split.x0,
+                        mass: &split.mass,
+                        dm_inv: &split.dm_inv,
+                        area0: &split.area0,
+                        tri_eta: &tri_eta,
+                        joints: &joints.topo,
+                        ranges: &joints.ranges,
+                        tri_free0: &joints.tri_free0,
+                        platen_nodes: &platens.nodes,
+                        platen_stiffness: &platens.stiffness,
+                    },
+                );
+                let c = critical_step(&op).map_err(|e| bad(&format!("stable time step: {e}")))?;
+                c.dt
+            }
+        };
+        let dt = s.dt_safety * if dt_eigen > 0.0 { dt_eigen } else { dt_node };
+        let (y_top0, y_bottom0) = platen_lines(case);
+        Ok(Model {
+            case: case.clone(),
+            h,
+            triangle_law,
+            triangle_youngs_modulus: e_t,
+            triangle_poissons_ratio: nu_t,
+            joint_compliance,
+            joint_law,
+            contact_law,
+            mass_damping: m.mass_damping,
+            softening_integral: z_int,
+            gi: m.fracture_energy_i,
+            gii: m.fracture_energy_ii,
+            x0: split.x0,
+            mass: split.mass,
+            inv_mass,
+            dm_inv: split.dm_inv,
+            area0: split.area0,
+            tri_eta,
+            joints: joints.topo,
+            ranges: joints.ranges,
+            node_joint_slots,
+            tri_edge_joint: joints.tri_edge_joint,
+            tri_free0: joints.tri_free0,
+            platen_nodes: platens.nodes,
+            platen_stiffness: platens.stiffness,
+            node_platen: platens.node_platen,
+            contact_buffer: 0.5 * h,
+            dt,
+            dt_gershgorin: dt_node,
+            dt_eigenvalue: dt_eigen,
+            height: case.geometry.specimen_height(),
+            width: case.geometry.specimen_width(),
+            y_top0,
+            y_bottom0,
+            damaged_threshold: s.damaged_threshold,
+            mesh,
+        })
+    }
+}
+
+fn bad(what: &str) -> ModelError {
+    ModelError(what.to_string())
+}
+
+/// The joint and contact laws of the case's material at element size `h`.
+fn laws(case: &Case, h: f64) -> (JointLaw, ContactLaw) {
+    let m = &case.material;
+    let joint_law = JointLaw {
+        ft: m.tensile_strength,
+        cohesion: m.cohesion,
+        tan_phi: m.friction_angle_deg.to_radians().tan(),
+        penalty: m.joint_penalty,
+    };
+    let contact_law = ContactLaw {
+        penalty: m.contact_penalty,
+        tangential_stiffness: case.solver.tangential_penalty_ratio * m.contact_penalty / h,
+        friction: m.rock_friction,
+    };
+    (joint_law, contact_law)
+}
+
+/// The split mesh: three nodes of its own per triangle, lumped masses, reference inverses
+/// and areas.
+struct SplitMesh {
+    x0: Vec<[f64; 2]>,
+    mass: Vec<f64>,
+    dm_inv: Vec<[f64; 4]>,
+    area0: Vec<f64>,
+}
+
+impl SplitMesh {
+    fn of(mesh: &Mesh, rho: f64) -> Result<SplitMesh, ModelError> {
         let nt = mesh.triangles.len();
         if nt == 0 {
             return Err(bad("the mesh has no triangles"));
@@ -164,116 +271,165 @@ impl Model {
             dm_inv.push(inv);
             area0.push(a);
         }
-        let inv_mass: Vec<f64> = mass.iter().map(|&w| 1.0 / w).collect();
-        let visc = 2.0 * m.damping_ratio * (e * rho).sqrt();
-        let tri_eta: Vec<f64> = area0
-            .iter()
-            .map(|&a| visc * (4.0 * a / 3f64.sqrt()).sqrt())
-            .collect();
+        Ok(SplitMesh {
+            x0,
+            mass,
+            dm_inv,
+            area0,
+        })
+    }
+}
 
-        // joints on interior edges, free bits on boundary and flaw edges
-        let mut joints = Vec::new();
+/// The joints on the interior edges (topology and softening ranges), each triangle edge's
+/// joint, and the free-edge bits of the boundary and flaw edges.
+struct Joints {
+    topo: Vec<JointTopo>,
+    ranges: Vec<JointRanges>,
+    tri_edge_joint: Vec<[u32; 3]>,
+    tri_free0: Vec<u8>,
+}
+
+impl Joints {
+    fn of(
+        mesh: &Mesh,
+        x0: &[[f64; 2]],
+        joint_law: &JointLaw,
+        case: &Case,
+        z_int: f64,
+    ) -> Result<Joints, ModelError> {
+        let m = &case.material;
+        let nt = mesh.triangles.len();
+        let mut topo = Vec::new();
         let mut ranges = Vec::new();
         let mut tri_edge_joint = vec![[NONE; 3]; nt];
         let mut tri_free0 = vec![0u8; nt];
         for t in 0..nt {
             for k in 0..3 {
-                match mesh.edges[t][k] {
+                let (n, mm) = match mesh.edges[t][k] {
                     EdgeKind::Interior {
                         neighbour,
                         neighbour_edge,
-                    } => {
-                        let n = neighbour as usize;
-                        if n <= t {
-                            continue;
-                        }
-                        let mm = neighbour_edge as usize;
-                        let a0 = (3 * t + k) as u32;
-                        let a1 = (3 * t + (k + 1) % 3) as u32;
-                        let b0 = (3 * n + (mm + 1) % 3) as u32;
-                        let b1 = (3 * n + mm) as u32;
-                        let pa = x0[a0 as usize];
-                        let pb = x0[a1 as usize];
-                        let len = ((pb[0] - pa[0]).powi(2) + (pb[1] - pa[1]).powi(2)).sqrt();
-                        let r = JointRanges::new(
-                            &joint_law,
-                            len,
-                            m.fracture_energy_i,
-                            m.fracture_energy_ii,
-                            z_int,
-                        )
-                        .ok_or_else(|| {
-                            ModelError(format!(
-                                "fracture energies too small for an edge of length {len:e} m: \
-                                     need G_I > (2/3) f_t o_p and G_II > (2/3) c s_p"
-                            ))
-                        })?;
-                        let id = joints.len() as u32;
-                        tri_edge_joint[t][k] = id;
-                        tri_edge_joint[n][mm] = id;
-                        joints.push(JointTopo {
-                            nodes: [a0, a1, b0, b1],
-                            tris: [t as u32, n as u32],
-                            edges: [k as u8, mm as u8],
-                        });
-                        ranges.push(r);
+                    } => (neighbour as usize, neighbour_edge as usize),
+                    EdgeKind::Flaw { .. } | EdgeKind::Boundary => {
+                        tri_free0[t] |= 1 << k;
+                        continue;
                     }
-                    EdgeKind::Flaw { .. } | EdgeKind::Boundary => tri_free0[t] |= 1 << k,
+                };
+                if n <= t {
+                    continue;
                 }
+                let a0 = (3 * t + k) as u32;
+                let a1 = (3 * t + (k + 1) % 3) as u32;
+                let b0 = (3 * n + (mm + 1) % 3) as u32;
+                let b1 = (3 * n + mm) as u32;
+                let pa = x0[a0 as usize];
+                let pb = x0[a1 as usize];
+                let len = ((pb[0] - pa[0]).powi(2) + (pb[1] - pa[1]).powi(2)).sqrt();
+                let r = JointRanges::new(
+                    joint_law,
+                    len,
+                    m.fracture_energy_i,
+                    m.fracture_energy_ii,
+                    z_int,
+                )
+                .ok_or_else(|| {
+                    ModelError(format!(
+                        "fracture energies too small for an edge of length {len:e} m: \
+                         need G_I > (2/3) f_t o_p and G_II > (2/3) c s_p"
+                    ))
+                })?;
+                let id = topo.len() as u32;
+                tri_edge_joint[t][k] = id;
+                tri_edge_joint[n][mm] = id;
+                topo.push(JointTopo {
+                    nodes: [a0, a1, b0, b1],
+                    tris: [t as u32, n as u32],
+                    edges: [k as u8, mm as u8],
+                });
+                ranges.push(r);
             }
         }
-        // The joints' penalty is a compliance in series with the triangles: under a
-        // uniform stress a joint of length l opens by [u] = (l / p) sigma n in both
-        // directions, which adds (1 / A) sum l^2 sym(sigma n (x) n) / p of strain, i.e.
-        // c sigma / p with c = sum l^2 / (2 A) for joints of every orientation (2 for the
-        // structured right-triangle mesh, about 1.73 for equilateral triangles). With
-        // k = c E / p, triangles of E_t = E / (1 - k), nu_t = nu / (1 - k) give the
-        // material's E and nu to the whole (the plane-stress compliance
-        // ((1 + nu) sigma - nu tr(sigma) I) / E plus c sigma / p).
-        let area_total: f64 = area0.iter().sum();
-        let joint_compliance =
-            ranges.iter().map(|r| r.length * r.length).sum::<f64>() / (2.0 * area_total);
-        let k = joint_compliance * e / m.joint_penalty;
-        let (e_t, nu_t) = if s.compensate_joint_compliance {
-            if k.is_nan() || k >= 1.0 - 2.0 * nu {
-                return Err(bad(&format!(
-                    "material.joint_penalty = {:e} Pa is too small to compensate the joints' \
-                     compliance: c E / p = {k:.3} (c = {joint_compliance:.3} on this mesh) must be \
-                     below 1 - 2 nu = {:.3}; raise the penalty or set \
-                     solver.compensate_joint_compliance = false",
-                    m.joint_penalty,
-                    1.0 - 2.0 * nu
-                )));
-            }
-            (e / (1.0 - k), nu / (1.0 - k))
-        } else {
-            (e, nu)
-        };
-        // the viscosity of each triangle is set from its own size (above) and the
-        // material's E: eta_t = 2 h_t xi sqrt(E rho)
-        let triangle_law = TriangleLaw::plane_stress(e_t, nu_t, 0.0);
+        Ok(Joints {
+            topo,
+            ranges,
+            tri_edge_joint,
+            tri_free0,
+        })
+    }
+}
 
-        let mut node_joint_slots = vec![[NONE; 2]; 3 * nt];
-        for (j, jt) in joints.iter().enumerate() {
-            for (local, &node) in jt.nodes.iter().enumerate() {
-                let slots = &mut node_joint_slots[node as usize];
-                let slot = (4 * j + local) as u32;
-                if slots[0] == NONE {
-                    slots[0] = slot;
-                } else if slots[1] == NONE {
-                    slots[1] = slot;
-                } else {
-                    return Err(bad("a node is on more than two joints (mesh inconsistent)"));
-                }
+/// The joints' compliance `c` of this mesh and the triangles' compensated E and nu.
+///
+/// The joints' penalty is a compliance in series with the triangles: under a uniform
+/// stress a joint of length l opens by [u] = (l / p) sigma n in both directions, which
+/// adds (1 / A) sum l^2 sym(sigma n (x) n) / p of strain, i.e. c sigma / p with
+/// c = sum l^2 / (2 A) for joints of every orientation (2 for the structured
+/// right-triangle mesh, about 1.73 for equilateral triangles). With k = c E / p, triangles
+/// of E_t = E / (1 - k), nu_t = nu / (1 - k) give the material's E and nu to the whole
+/// (the plane-stress compliance ((1 + nu) sigma - nu tr(sigma) I) / E plus c sigma / p).
+fn compensated_constants(
+    case: &Case,
+    ranges: &[JointRanges],
+    area0: &[f64],
+) -> Result<(f64, f64, f64), ModelError> {
+    let m = &case.material;
+    let (e, nu) = (m.youngs_modulus, m.poissons_ratio);
+    let area_total: f64 = area0.iter().sum();
+    let joint_compliance =
+        ranges.iter().map(|r| r.length * r.length).sum::<f64>() / (2.0 * area_total);
+    let k = joint_compliance * e / m.joint_penalty;
+    if !case.solver.compensate_joint_compliance {
+        return Ok((joint_compliance, e, nu));
+    }
+    if k.is_nan() || k >= 1.0 - 2.0 * nu {
+        return Err(bad(&format!(
+            "material.joint_penalty = {:e} Pa is too small to compensate the joints' \
+             compliance: c E / p = {k:.3} (c = {joint_compliance:.3} on this mesh) must be \
+             below 1 - 2 nu = {:.3}; raise the penalty or set \
+             solver.compensate_joint_compliance = false",
+            m.joint_penalty,
+            1.0 - 2.0 * nu
+        )));
+    }
+    Ok((joint_compliance, e / (1.0 - k), nu / (1.0 - k)))
+}
+
+/// Each node's two joint force slots (`4 j + local`), `NONE` where it has fewer joints.
+fn node_joint_slots(joints: &[JointTopo], n_nodes: usize) -> Result<Vec<[u32; 2]>, ModelError> {
+    let mut node_joint_slots = vec![[NONE; 2]; n_nodes];
+    for (j, jt) in joints.iter().enumerate() {
+        for (local, &node) in jt.nodes.iter().enumerate() {
+            let slots = &mut node_joint_slots[node as usize];
+            let slot = (4 * j + local) as u32;
+            if slots[0] == NONE {
+                slots[0] = slot;
+            } else if slots[1] == NONE {
+                slots[1] = slot;
+            } else {
+                return Err(bad("a node is on more than two joints (mesh inconsistent)"));
             }
         }
+    }
+    Ok(node_joint_slots)
+}
 
-        // platen contact nodes: on free boundary edges (not flaw faces), tributary length
+/// The platen contact nodes: the nodes of free boundary edges (not flaw faces), each with
+/// the penalty of its tributary length, and each node's platen slot.
+struct Platens {
+    nodes: Vec<u32>,
+    stiffness: Vec<f64>,
+    node_platen: Vec<u32>,
+}
+
+impl Platens {
+    fn of(case: &Case, mesh: &Mesh, x0: &[[f64; 2]], h: f64) -> Platens {
+        let s = &case.solver;
         let p_platen = if s.platen_penalty > 0.0 {
             s.platen_penalty
         } else {
-            m.contact_penalty
+            case.material.contact_penalty
         };
+        let nt = mesh.triangles.len();
         let mut trib = vec![0.0; 3 * nt];
         for t in 0..nt {
             for k in 0..3 {
@@ -286,126 +442,85 @@ impl Model {
                 }
             }
         }
-        let mut platen_nodes = Vec::new();
-        let mut platen_stiffness = Vec::new();
+        let mut nodes = Vec::new();
+        let mut stiffness = Vec::new();
         for (n, &l) in trib.iter().enumerate() {
             if l > 0.0 {
-                platen_nodes.push(n as u32);
-                platen_stiffness.push(p_platen * l / h);
+                nodes.push(n as u32);
+                stiffness.push(p_platen * l / h);
             }
         }
-
         let mut node_platen = vec![NONE; 3 * nt];
-        for (i, &n) in platen_nodes.iter().enumerate() {
+        for (i, &n) in nodes.iter().enumerate() {
             node_platen[n as usize] = i as u32;
         }
-
-        // stable time step: Gershgorin bound of each node's stiffness rows
-        // Each of a node's two triangle edges is either jointed (row sum p) or a free face in
-        // contact: two faces pressed together by d carry 6 p_c d / h_t per unit length (both
-        // triangles act as contactor, phi = 3 d / h_t), i.e. a row sum of about
-        // 6 p_c L / h_t <= 7 p_c for triangles of 28 degrees or better.
-        let stiff_extra = 2.0 * m.joint_penalty.max(CONTACT_ROW_FACTOR * m.contact_penalty);
-        // and of its viscous rows (the viscous stress eta D has the pattern of lambda = 0,
-        // mu = eta / 2), which shrink the step of a damped oscillator by sqrt(1 + z^2) - z
-        let mut kmax = vec![0.0; 3 * nt];
-        let mut cmax = vec![0.0; 3 * nt];
-        for t in 0..nt {
-            let rows = stiffness_row_bounds(&triangle_law, &dm_inv[t], area0[t]);
-            let visc_law = TriangleLaw {
-                mu: 0.5 * tri_eta[t],
-                lambda: 0.0,
-                eta: 0.0,
-            };
-            let crows = stiffness_row_bounds(&visc_law, &dm_inv[t], area0[t]);
-            for k in 0..3 {
-                kmax[3 * t + k] = rows[k] + stiff_extra;
-                cmax[3 * t + k] = crows[k];
-            }
-        }
-        for (i, &n) in platen_nodes.iter().enumerate() {
-            kmax[n as usize] += platen_stiffness[i];
-        }
-        let mut dt_node = f64::INFINITY;
-        for n in 0..3 * nt {
-            let omega = (kmax[n] / mass[n]).sqrt();
-            let gamma = (cmax[n] + 2.0 * model_mass_damping(m.mass_damping) * mass[n]) / mass[n];
-            let z = 0.5 * gamma / omega;
-            dt_node = dt_node.min(2.0 / omega * ((1.0 + z * z).sqrt() - z));
-        }
-        if !(dt_node.is_finite() && dt_node > 0.0) {
-            return Err(bad("could not compute a finite stable time step"));
-        }
-        let dt_eigen = match s.stable_step {
-            StableStepMethod::Gershgorin => 0.0,
-            StableStepMethod::Eigenvalue => {
-                let op = step_operator(
-                    case,
-                    &triangle_law,
-                    &contact_law,
-                    &StepOperatorInput {
-                        x0: &x0,
-                        mass: &mass,
-                        dm_inv: &dm_inv,
-                        area0: &area0,
-                        tri_eta: &tri_eta,
-                        joints: &joints,
-                        ranges: &ranges,
-                        tri_free0: &tri_free0,
-                        platen_nodes: &platen_nodes,
-                        platen_stiffness: &platen_stiffness,
-                    },
-                );
-                let c = critical_step(&op).map_err(|e| bad(&format!("stable time step: {e}")))?;
-                c.dt
-            }
-        };
-        let dt = s.dt_safety * if dt_eigen > 0.0 { dt_eigen } else { dt_node };
-        let (y_top0, y_bottom0) = match case.geometry.outline() {
-            crate::setup::case::Outline::Rectangle { height, .. } => (0.5 * height, -0.5 * height),
-            crate::setup::case::Outline::Disc { radius } => {
-                let top = radius * case.geometry.flat_half_angle().cos();
-                (top, -top)
-            }
-        };
-        Ok(Model {
-            case: case.clone(),
-            h,
-            triangle_law,
-            triangle_youngs_modulus: e_t,
-            triangle_poissons_ratio: nu_t,
-            joint_compliance,
-            joint_law,
-            contact_law,
-            mass_damping: m.mass_damping,
-            softening_integral: z_int,
-            gi: m.fracture_energy_i,
-            gii: m.fracture_energy_ii,
-            x0,
-            mass,
-            inv_mass,
-            dm_inv,
-            area0,
-            tri_eta,
-            joints,
-            ranges,
-            node_joint_slots,
-            tri_edge_joint,
-            tri_free0,
-            platen_nodes,
-            platen_stiffness,
+        Platens {
+            nodes,
+            stiffness,
             node_platen,
-            contact_buffer: 0.5 * h,
-            dt,
-            dt_gershgorin: dt_node,
-            dt_eigenvalue: dt_eigen,
-            height: case.geometry.specimen_height(),
-            width: case.geometry.specimen_width(),
-            y_top0,
-            y_bottom0,
-            damaged_threshold: s.damaged_threshold,
-            mesh,
-        })
+        }
+    }
+}
+
+/// The stable step by Gershgorin's bound of each node's stiffness rows.
+///
+/// Each of a node's two triangle edges is either jointed (row sum p) or a free face in
+/// contact: two faces pressed together by d carry 6 p_c d / h_t per unit length (both
+/// triangles act as contactor, phi = 3 d / h_t), i.e. a row sum of about
+/// 6 p_c L / h_t <= 7 p_c for triangles of 28 degrees or better. The viscous rows (the
+/// viscous stress eta D has the pattern of lambda = 0, mu = eta / 2) shrink the step of a
+/// damped oscillator by sqrt(1 + z^2) - z.
+fn gershgorin_step(
+    case: &Case,
+    triangle_law: &TriangleLaw,
+    split: &SplitMesh,
+    tri_eta: &[f64],
+    platens: &Platens,
+) -> Result<f64, ModelError> {
+    let m = &case.material;
+    let nt = split.area0.len();
+    let (mass, dm_inv, area0) = (&split.mass, &split.dm_inv, &split.area0);
+    let stiff_extra = 2.0 * m.joint_penalty.max(CONTACT_ROW_FACTOR * m.contact_penalty);
+    let mut kmax = vec![0.0; 3 * nt];
+    let mut cmax = vec![0.0; 3 * nt];
+    for t in 0..nt {
+        let rows = stiffness_row_bounds(triangle_law, &dm_inv[t], area0[t]);
+        let visc_law = TriangleLaw {
+            mu: 0.5 * tri_eta[t],
+            lambda: 0.0,
+            eta: 0.0,
+        };
+        let crows = stiffness_row_bounds(&visc_law, &dm_inv[t], area0[t]);
+        for k in 0..3 {
+            kmax[3 * t + k] = rows[k] + stiff_extra;
+            cmax[3 * t + k] = crows[k];
+        }
+    }
+    for (i, &n) in platens.nodes.iter().enumerate() {
+        kmax[n as usize] += platens.stiffness[i];
+    }
+    let mut dt_node = f64::INFINITY;
+    for n in 0..3 * nt {
+        let omega = (kmax[n] / mass[n]).sqrt();
+        let gamma = (cmax[n] + 2.0 * model_mass_damping(m.mass_damping) * mass[n]) / mass[n];
+        let z = 0.5 * gamma / omega;
+        dt_node = dt_node.min(2.0 / omega * ((1.0 + z * z).sqrt() - z));
+    }
+    if !(dt_node.is_finite() && dt_node > 0.0) {
+        return Err(bad("could not compute a finite stable time step"));
+    }
+    Ok(dt_node)
+}
+
+/// The reference heights of the top and bottom platens: the rectangle's top and bottom,
+/// or the disc's flats.
+fn platen_lines(case: &Case) -> (f64, f64) {
+    match case.geometry.outline() {
+        crate::setup::case::Outline::Rectangle { height, .. } => (0.5 * height, -0.5 * height),
+        crate::setup::case::Outline::Disc { radius } => {
+            let top = radius * case.geometry.flat_half_angle().cos();
+            (top, -top)
+        }
     }
 }
 
