@@ -501,7 +501,7 @@ def _material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) 
     stop = c["loading"].get("stop", {})
     rule = (f"Runs stop when the stress falls below {stop['post_peak_fraction']:.0%} of its "
             "peak." if "post_peak_fraction" in stop else "")
-    # the solver's default compensates the joints' penalty compliance (src/case.rs)
+    # the solver's default compensates the joints' penalty compliance (src/setup/case.rs)
     comp = ("its compliance compensated" if c.get("solver", {}).get(
         "compensate_joint_compliance", True) else "its compliance NOT compensated")
     comp += ": `[solver] compensate_joint_compliance`"

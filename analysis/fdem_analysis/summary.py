@@ -1,6 +1,6 @@
 """The run summary recomputed from the scalar series of a result file.
 
-The arithmetic follows the Rust code (``src/run.rs``: ``find_peak``, ``secant_modulus``,
+The arithmetic follows the Rust code (``src/run/driver.rs``: ``find_peak``, ``secant_modulus``,
 ``brazilian_tensile_strength``, ``summarize``) step by step, so that the numbers equal
 the run's ``summary.json`` to rounding.
 """
