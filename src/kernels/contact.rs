@@ -1,6 +1,8 @@
 //! Contact between free-edge triangles: a linear-time grid broad phase and Munjiza's
 //! distributed-potential narrow phase with Coulomb friction.
 
+use rayon::prelude::*;
+
 /// Barycentric map of a triangle: lambda(x) = [1 - l1 - l2, l1, l2] with
 /// (l1, l2) = M (x - x0).
 #[derive(Debug, Clone, Copy)]
@@ -303,6 +305,10 @@ pub struct Grid {
     fill: Vec<u32>,
     order: Vec<u32>,
     cell_of: Vec<u32>,
+    lo: [f64; 2],
+    cell: f64,
+    nx: usize,
+    ny: usize,
 }
 
 impl Default for Grid {
@@ -318,23 +324,17 @@ impl Grid {
             fill: Vec::new(),
             order: Vec::new(),
             cell_of: Vec::new(),
+            lo: [0.0; 2],
+            cell: 1.0,
+            nx: 0,
+            ny: 0,
         }
     }
 
-    /// Boxes are `[xmin, ymin, xmax, ymax]`; `ids[k]` names box k in the output pairs.
-    /// `accept(i, j)` filters candidate pairs (called with i < j).
-    pub fn pairs(
-        &mut self,
-        boxes: &[[f64; 4]],
-        ids: &[u32],
-        mut cell: f64,
-        accept: impl Fn(u32, u32) -> bool,
-        out: &mut Vec<[u32; 2]>,
-    ) {
-        out.clear();
-        if boxes.is_empty() {
-            return;
-        }
+    /// Bin `boxes` (`[xmin, ymin, xmax, ymax]`, not empty) by the cell of their lower
+    /// corner, cells of at least `cell` (grown while the grid would exceed about four cells
+    /// per box: fragments flying apart).
+    fn build(&mut self, boxes: &[[f64; 4]], mut cell: f64) {
         let mut lo = [f64::INFINITY; 2];
         let mut hi = [f64::NEG_INFINITY; 2];
         for b in boxes {
@@ -343,7 +343,6 @@ impl Grid {
             hi[0] = hi[0].max(b[2]);
             hi[1] = hi[1].max(b[3]);
         }
-        // keep the grid at most ~4 cells per box (fragments flying apart)
         let max_cells = (4 * boxes.len()).max(16) as f64;
         loop {
             let nx = ((hi[0] - lo[0]) / cell).floor() + 1.0;
@@ -378,39 +377,101 @@ impl Grid {
             self.order[*slot as usize] = k as u32;
             *slot += 1;
         }
+        (self.lo, self.cell, self.nx, self.ny) = (lo, cell, nx, ny);
+    }
+
+    /// Boxes are `[xmin, ymin, xmax, ymax]`; `ids[k]` names box k in the output pairs.
+    /// `accept(i, j)` filters candidate pairs (called with i < j).
+    pub fn pairs(
+        &mut self,
+        boxes: &[[f64; 4]],
+        ids: &[u32],
+        cell: f64,
+        accept: impl Fn(u32, u32) -> bool + Sync,
+        out: &mut Vec<[u32; 2]>,
+    ) {
+        out.clear();
+        if boxes.is_empty() {
+            return;
+        }
+        self.build(boxes, cell);
+        // the candidates of each box against its own cell and the half stencil of cells
+        // after it, in parallel blocks of boxes; the pairs are sorted at the end, so the
+        // list is the same for any thread count
+        let grid = GridView {
+            counts: &self.counts,
+            order: &self.order,
+            cell_of: &self.cell_of,
+            nx: self.nx,
+            ny: self.ny,
+        };
+        let blocks: Vec<Vec<[u32; 2]>> = (0..boxes.len().div_ceil(PAIR_BLOCK))
+            .into_par_iter()
+            .map(|blk| {
+                let mut local = Vec::new();
+                let end = ((blk + 1) * PAIR_BLOCK).min(boxes.len());
+                for k in blk * PAIR_BLOCK..end {
+                    grid.candidates(k, boxes, ids, &accept, &mut local);
+                }
+                local
+            })
+            .collect();
+        out.reserve(blocks.iter().map(Vec::len).sum());
+        for b in blocks {
+            out.extend_from_slice(&b);
+        }
+        out.par_sort_unstable();
+        out.dedup();
+    }
+
+    /// The pairs of the boxes `queries` (indices into `boxes`) with every other box of
+    /// `boxes` that overlaps them, binned anew (`cell` as in [`Grid::pairs`]), accepted by
+    /// `accept`, as (i, j) with i < j of `ids`, sorted, without repeats.
+    pub fn pairs_of(
+        &mut self,
+        boxes: &[[f64; 4]],
+        ids: &[u32],
+        cell: f64,
+        queries: &[usize],
+        accept: impl Fn(u32, u32) -> bool,
+        out: &mut Vec<[u32; 2]>,
+    ) {
+        out.clear();
+        if boxes.is_empty() || queries.is_empty() {
+            return;
+        }
+        self.build(boxes, cell);
         let overlap = |a: &[f64; 4], b: &[f64; 4]| {
             a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
         };
-        for (k, b) in boxes.iter().enumerate() {
-            let c = self.cell_of[k] as usize;
-            let (cx, cy) = (c % nx, c / nx);
-            for dy in 0..=1usize {
-                let yy = cy + dy;
-                if yy >= ny {
-                    continue;
-                }
-                let xr: &[isize] = if dy == 0 { &[0, 1] } else { &[-1, 0, 1] };
-                for &dx in xr {
-                    let xx = cx as isize + dx;
-                    if xx < 0 || xx as usize >= nx {
-                        continue;
-                    }
-                    let cc = yy * nx + xx as usize;
+        let (lo, cell, nx, ny) = (self.lo, self.cell, self.nx, self.ny);
+        // a box whose lower corner is in cell (cx, cy) reaches at most one cell up and
+        // right (cells are at least as large as any box)
+        let cell_range = |v0: f64, v1: f64, d: usize, n: usize| {
+            let a = ((v0 - lo[d]) / cell).floor() - 1.0;
+            let b = ((v1 - lo[d]) / cell).floor();
+            (a.max(0.0) as usize, (b.max(0.0) as usize).min(n - 1))
+        };
+        for &k in queries {
+            let b = &boxes[k];
+            let (x0, x1) = cell_range(b[0], b[2], 0, nx);
+            let (y0, y1) = cell_range(b[1], b[3], 1, ny);
+            for cy in y0..=y1 {
+                for cx in x0..=x1 {
+                    let cc = cy * nx + cx;
                     let (s, e) = (self.counts[cc] as usize, self.counts[cc + 1] as usize);
                     for &m in &self.order[s..e] {
                         let m = m as usize;
-                        if cc == c && m <= k {
+                        if m == k || !overlap(b, &boxes[m]) {
                             continue;
                         }
-                        if overlap(b, &boxes[m]) {
-                            let (i, j) = if ids[k] < ids[m] {
-                                (ids[k], ids[m])
-                            } else {
-                                (ids[m], ids[k])
-                            };
-                            if accept(i, j) {
-                                out.push([i, j]);
-                            }
+                        let (i, j) = if ids[k] < ids[m] {
+                            (ids[k], ids[m])
+                        } else {
+                            (ids[m], ids[k])
+                        };
+                        if accept(i, j) {
+                            out.push([i, j]);
                         }
                     }
                 }
@@ -418,6 +479,70 @@ impl Grid {
         }
         out.sort_unstable();
         out.dedup();
+    }
+}
+
+/// Boxes per parallel block of the candidate search.
+const PAIR_BLOCK: usize = 1024;
+
+/// The grid's cells as the candidate search reads them.
+struct GridView<'a> {
+    counts: &'a [u32],
+    order: &'a [u32],
+    cell_of: &'a [u32],
+    nx: usize,
+    ny: usize,
+}
+
+impl GridView<'_> {
+    /// The accepted pairs of box `k` with the boxes of its own cell after it and of the
+    /// four cells of the half stencil (right; below-left, below, below-right), into `out`.
+    fn candidates(
+        &self,
+        k: usize,
+        boxes: &[[f64; 4]],
+        ids: &[u32],
+        accept: &impl Fn(u32, u32) -> bool,
+        out: &mut Vec<[u32; 2]>,
+    ) {
+        let overlap = |a: &[f64; 4], b: &[f64; 4]| {
+            a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
+        };
+        let (nx, ny) = (self.nx, self.ny);
+        let b = &boxes[k];
+        let c = self.cell_of[k] as usize;
+        let (cx, cy) = (c % nx, c / nx);
+        for dy in 0..=1usize {
+            let yy = cy + dy;
+            if yy >= ny {
+                continue;
+            }
+            let xr: &[isize] = if dy == 0 { &[0, 1] } else { &[-1, 0, 1] };
+            for &dx in xr {
+                let xx = cx as isize + dx;
+                if xx < 0 || xx as usize >= nx {
+                    continue;
+                }
+                let cc = yy * nx + xx as usize;
+                let (s, e) = (self.counts[cc] as usize, self.counts[cc + 1] as usize);
+                for &m in &self.order[s..e] {
+                    let m = m as usize;
+                    if cc == c && m <= k {
+                        continue;
+                    }
+                    if overlap(b, &boxes[m]) {
+                        let (i, j) = if ids[k] < ids[m] {
+                            (ids[k], ids[m])
+                        } else {
+                            (ids[m], ids[k])
+                        };
+                        if accept(i, j) {
+                            out.push([i, j]);
+                        }
+                    }
+                }
+            }
+        }
     }
 }
 

@@ -67,6 +67,8 @@ pub struct Workspace {
     ids: Vec<u32>,
     new_pairs: Vec<[u32; 2]>,
     new_tangential: Vec<[f64; 6]>,
+    /// the positions in `ids` of the triangles an incremental detection looks around
+    queries: Vec<usize>,
     part_joint: Vec<(u32, f64)>,
     part_contact: Vec<f64>,
     part_int: Vec<IntPartial>,
@@ -95,6 +97,7 @@ impl Workspace {
             ids: Vec::new(),
             new_pairs: Vec::new(),
             new_tangential: Vec::new(),
+            queries: Vec::new(),
             part_joint: vec![(0, 0.0); nj.div_ceil(CHUNK)],
             part_contact: Vec::new(),
             part_int: vec![IntPartial::default(); nt.div_ceil(CHUNK)],
@@ -118,6 +121,7 @@ impl Workspace {
             + self.boxes.capacity() * 32
             + self.new_pairs.capacity() * 8
             + self.new_tangential.capacity() * 48
+            + self.queries.capacity() * size_of::<usize>()
     }
 }
 
@@ -763,26 +767,17 @@ fn pair_forces(
 
 /// Broad phase: candidate pairs of free-edge triangles whose buffered boxes overlap and
 /// that are not tied by an intact joint; stored tangential forces carried over by pair.
+///
+/// A full detection (the first, or when the bound on node travel since the last full one
+/// exceeds half the buffer) finds every pair anew and resets the travel bound. When
+/// joints broke in the last step and the travel bound still holds, only the pairs of the
+/// triangles of those joints are found and added to the list: every pair that can touch
+/// before the next full detection is then in the list (its buffered boxes overlap now,
+/// or overlapped at the last full detection), and a pair kept from before that no longer
+/// overlaps contributes exactly zero. What it adds depends on the state alone (the break
+/// events of the last step), so a restored state continues with the same bits.
 pub fn detect_contacts(model: &Model, st: &mut State, ws: &mut Workspace) {
-    let half = 0.5 * model.contact_buffer;
-    ws.boxes.clear();
-    ws.ids.clear();
-    let mut extent: f64 = 0.0;
-    for t in 0..model.n_triangles() {
-        if st.tri_free[t] == 0 {
-            continue;
-        }
-        let x = tri_nodes(&st.x, t);
-        let b = [
-            x[0][0].min(x[1][0]).min(x[2][0]) - half,
-            x[0][1].min(x[1][1]).min(x[2][1]) - half,
-            x[0][0].max(x[1][0]).max(x[2][0]) + half,
-            x[0][1].max(x[1][1]).max(x[2][1]) + half,
-        ];
-        extent = extent.max(b[2] - b[0]).max(b[3] - b[1]);
-        ws.boxes.push(b);
-        ws.ids.push(t as u32);
-    }
+    let extent = free_boxes(model, st, ws);
     let status = &st.joint_status;
     let tej = &model.tri_edge_joint;
     let joints = &model.joints;
@@ -795,14 +790,78 @@ pub fn detect_contacts(model: &Model, st: &mut State, ws: &mut Workspace) {
         })
     };
     let cell = extent.max(model.h) * 1.0000001;
-    ws.grid.pairs(
-        &ws.boxes,
-        &ws.ids,
-        cell,
-        |i, j| !tied(i, j),
-        &mut ws.new_pairs,
+    let incremental =
+        ws.contact_ready && st.contact_rebuild && st.contact_travel <= 0.5 * model.contact_buffer;
+    if incremental {
+        // the triangles of the joints broken in the last step: their events are at the
+        // current time, at the end of the catalogue
+        let queries = &mut ws.queries;
+        queries.clear();
+        for e in st.events.iter().rev().take_while(|e| e.time == st.time) {
+            for t in joints[e.joint as usize].tris {
+                if let Ok(k) = ws.ids.binary_search(&t) {
+                    queries.push(k);
+                }
+            }
+        }
+        queries.sort_unstable();
+        queries.dedup();
+        ws.grid.pairs_of(
+            &ws.boxes,
+            &ws.ids,
+            cell,
+            queries,
+            |i, j| !tied(i, j),
+            &mut ws.new_pairs,
+        );
+        merge_pairs(st, ws);
+    } else {
+        ws.grid.pairs(
+            &ws.boxes,
+            &ws.ids,
+            cell,
+            |i, j| !tied(i, j),
+            &mut ws.new_pairs,
+        );
+        carry_tangential(st, ws);
+        st.contact_travel = 0.0;
+    }
+    st.contact_rebuild = false;
+    rebuild_contact_slots(model, st, ws);
+}
+
+/// The buffered boxes of the free-edge triangles into `ws.boxes`, their triangles into
+/// `ws.ids`, in triangle order (in parallel: an indexed map keeps the order). Returns the
+/// largest box extent.
+fn free_boxes(model: &Model, st: &State, ws: &mut Workspace) -> f64 {
+    let half = 0.5 * model.contact_buffer;
+    ws.ids.clear();
+    let free = &st.tri_free;
+    ws.ids.par_extend(
+        (0..model.n_triangles() as u32)
+            .into_par_iter()
+            .filter(|&t| free[t as usize] != 0),
     );
-    // carry stored tangential forces over (both lists sorted)
+    ws.boxes.clear();
+    let x = &st.x;
+    ws.boxes.par_extend(ws.ids.par_iter().map(|&t| {
+        let x = tri_nodes(x, t as usize);
+        [
+            x[0][0].min(x[1][0]).min(x[2][0]) - half,
+            x[0][1].min(x[1][1]).min(x[2][1]) - half,
+            x[0][0].max(x[1][0]).max(x[2][0]) + half,
+            x[0][1].max(x[1][1]).max(x[2][1]) + half,
+        ]
+    }));
+    ws.boxes
+        .par_iter()
+        .map(|b| (b[2] - b[0]).max(b[3] - b[1]))
+        .reduce(|| 0.0, f64::max)
+}
+
+/// The new pair list `ws.new_pairs` replaces the state's, with the stored tangential
+/// forces of the pairs in both (both lists sorted) and zero for the new ones.
+fn carry_tangential(st: &mut State, ws: &mut Workspace) {
     ws.new_tangential.clear();
     let mut o = 0;
     for p in &ws.new_pairs {
@@ -817,9 +876,35 @@ pub fn detect_contacts(model: &Model, st: &mut State, ws: &mut Workspace) {
     }
     std::mem::swap(&mut st.contact_pairs, &mut ws.new_pairs);
     std::mem::swap(&mut st.contact_tangential, &mut ws.new_tangential);
-    st.contact_travel = 0.0;
-    st.contact_rebuild = false;
-    rebuild_contact_slots(model, st, ws);
+}
+
+/// The state's pair list joined with `ws.new_pairs` (both sorted), in place: the pairs of
+/// both in order, each with its stored tangential force (zero for a new one).
+fn merge_pairs(st: &mut State, ws: &mut Workspace) {
+    let old = &st.contact_pairs;
+    ws.new_pairs.retain(|p| old.binary_search(p).is_err());
+    let add = ws.new_pairs.len();
+    if add == 0 {
+        return;
+    }
+    let n = st.contact_pairs.len();
+    st.contact_pairs.resize(n + add, [0, 0]);
+    st.contact_tangential.resize(n + add, [0.0; 6]);
+    // from the back: the larger of the two tails goes last
+    let (pairs, tang) = (&mut st.contact_pairs, &mut st.contact_tangential);
+    let (mut i, mut j, mut k) = (n, add, n + add);
+    while j > 0 {
+        k -= 1;
+        if i > 0 && pairs[i - 1] > ws.new_pairs[j - 1] {
+            i -= 1;
+            pairs[k] = pairs[i];
+            tang[k] = tang[i];
+        } else {
+            j -= 1;
+            pairs[k] = ws.new_pairs[j];
+            tang[k] = [0.0; 6];
+        }
+    }
 }
 
 /// Size the contact force slots and the triangle-to-slot CSR for `st.contact_pairs`.

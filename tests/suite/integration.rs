@@ -552,3 +552,74 @@ fn ucs_fracture_energy_before_damage() {
         "phi = 0: joint coupling {worst0:e} W_ext with no damage"
     );
 }
+
+/// Past the peak, where joints break nearly every step, the contact detection only adds
+/// the pairs of the newly broken joints' triangles. A copy made to detect every pair anew
+/// at every step (its travel bound forced over the limit) moves to the same bits, and each
+/// of its pairs whose triangles' boxes overlap is in the incremental list.
+#[test]
+fn incremental_contact_detection_moves_like_a_full_one() {
+    let (solver, _, _) = ucs_run();
+    let mut inc = solver.clone();
+    let mut full = solver.clone();
+    let broken0 = inc.state().events.len();
+    let mut incremental_steps = 0;
+    for step in 0..300 {
+        full.state_mut().contact_travel = f64::INFINITY;
+        let rebuild = inc.state().contact_rebuild;
+        let travel = inc.state().contact_travel;
+        inc.step().expect("step");
+        full.step().expect("step");
+        if rebuild && inc.state().contact_travel >= travel {
+            incremental_steps += 1;
+        }
+        let (a, b) = (inc.state(), full.state());
+        assert!(
+            a.x.iter()
+                .zip(&b.x)
+                .all(|(p, q)| p[0].to_bits() == q[0].to_bits() && p[1].to_bits() == q[1].to_bits()),
+            "positions differ after step {step}"
+        );
+        assert!(
+            a.v.iter()
+                .zip(&b.v)
+                .all(|(p, q)| p[0].to_bits() == q[0].to_bits() && p[1].to_bits() == q[1].to_bits()),
+            "velocities differ after step {step}"
+        );
+        assert_eq!(a.events.len(), b.events.len(), "step {step}");
+        // every pair of the full detection whose triangles' boxes overlap (the pairs that
+        // can carry a force) is in the incremental list
+        let bbox = |t: u32| {
+            let n = (0..3).map(|k| a.x[3 * t as usize + k]);
+            n.fold(
+                [
+                    f64::INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::NEG_INFINITY,
+                ],
+                |b, p| {
+                    [
+                        b[0].min(p[0]),
+                        b[1].min(p[1]),
+                        b[2].max(p[0]),
+                        b[3].max(p[1]),
+                    ]
+                },
+            )
+        };
+        for p in &b.contact_pairs {
+            let (u, w) = (bbox(p[0]), bbox(p[1]));
+            let touching = u[0] <= w[2] && w[0] <= u[2] && u[1] <= w[3] && w[1] <= u[3];
+            assert!(
+                !touching || a.contact_pairs.binary_search(p).is_ok(),
+                "step {step}: pair {p:?} of the full detection missing"
+            );
+        }
+    }
+    assert!(
+        inc.state().events.len() > broken0,
+        "no joint broke in the test's steps"
+    );
+    assert!(incremental_steps > 0, "no incremental detection happened");
+}
