@@ -441,9 +441,6 @@ impl Grid {
             return;
         }
         self.build(boxes, cell);
-        let overlap = |a: &[f64; 4], b: &[f64; 4]| {
-            a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
-        };
         let (lo, cell, nx, ny) = (self.lo, self.cell, self.nx, self.ny);
         // a box whose lower corner is in cell (cx, cy) reaches at most one cell up and
         // right (cells are at least as large as any box)
@@ -462,14 +459,10 @@ impl Grid {
                     let (s, e) = (self.counts[cc] as usize, self.counts[cc + 1] as usize);
                     for &m in &self.order[s..e] {
                         let m = m as usize;
-                        if m == k || !overlap(b, &boxes[m]) {
+                        if m == k || !boxes_overlap(b, &boxes[m]) {
                             continue;
                         }
-                        let (i, j) = if ids[k] < ids[m] {
-                            (ids[k], ids[m])
-                        } else {
-                            (ids[m], ids[k])
-                        };
+                        let [i, j] = ordered(ids[k], ids[m]);
                         if accept(i, j) {
                             out.push([i, j]);
                         }
@@ -479,6 +472,20 @@ impl Grid {
         }
         out.sort_unstable();
         out.dedup();
+    }
+}
+
+/// Whether two boxes `[xmin, ymin, xmax, ymax]` overlap (touching counts).
+fn boxes_overlap(a: &[f64; 4], b: &[f64; 4]) -> bool {
+    a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
+}
+
+/// The pair of two ids, the smaller first.
+fn ordered(a: u32, b: u32) -> [u32; 2] {
+    if a < b {
+        [a, b]
+    } else {
+        [b, a]
     }
 }
 
@@ -505,9 +512,6 @@ impl GridView<'_> {
         accept: &impl Fn(u32, u32) -> bool,
         out: &mut Vec<[u32; 2]>,
     ) {
-        let overlap = |a: &[f64; 4], b: &[f64; 4]| {
-            a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
-        };
         let (nx, ny) = (self.nx, self.ny);
         let b = &boxes[k];
         let c = self.cell_of[k] as usize;
@@ -530,12 +534,8 @@ impl GridView<'_> {
                     if cc == c && m <= k {
                         continue;
                     }
-                    if overlap(b, &boxes[m]) {
-                        let (i, j) = if ids[k] < ids[m] {
-                            (ids[k], ids[m])
-                        } else {
-                            (ids[m], ids[k])
-                        };
+                    if boxes_overlap(b, &boxes[m]) {
+                        let [i, j] = ordered(ids[k], ids[m]);
                         if accept(i, j) {
                             out.push([i, j]);
                         }
@@ -671,5 +671,17 @@ mod tests {
             }
         }
         assert_eq!(out, brute);
+        // the pairs of some boxes only: those of the brute-force list that name one of
+        // them, with a filter applied
+        let queries = [0usize, 17, 18, 150, 299];
+        let accept = |i: u32, j: u32| (i + j) % 5 != 0;
+        g.pairs_of(&boxes, &ids, 0.6, &queries, accept, &mut out);
+        let want: Vec<[u32; 2]> = brute
+            .iter()
+            .copied()
+            .filter(|p| queries.iter().any(|&q| p.contains(&(q as u32))) && accept(p[0], p[1]))
+            .collect();
+        assert!(!want.is_empty());
+        assert_eq!(out, want);
     }
 }
