@@ -3,7 +3,8 @@
 //! 1. `joints`: cohesive tractions, irreversible damage and breakage per joint, into
 //!    per-joint force slots; the energy each joint's damage released;
 //! 2. `contact_detection`: the grid broad phase over free-edge triangles, only when the
-//!    travel bound since the last build exceeds half the buffer or a joint broke;
+//!    travel bound since the last full detection exceeds half the buffer (all pairs anew)
+//!    or a joint broke (the pairs of the broken joints' triangles added);
 //! 3. `contact_forces`: Munjiza potential contact with Coulomb friction per candidate pair,
 //!    into per-pair force slots;
 //! 4. `platens`: rigid platen penalty and Coulomb friction on boundary nodes, into
