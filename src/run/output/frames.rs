@@ -4,7 +4,7 @@
 //! solver's thread ([`capture_frame`]), with the joints' crack state reduced to the faces
 //! ([`face_cracks`]).
 
-use crate::setup::case::OutputSpec;
+use crate::setup::case::{OutputSpec, FIELD_NAMES};
 use crate::solver::state::BROKEN;
 use crate::solver::Solver;
 
@@ -29,7 +29,7 @@ pub const FRAME_FLAG_MEANINGS: &str =
 pub const MAX_HELD_FRAMES: usize = 16;
 
 /// Which fields the frames hold.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FieldSet {
     pub displacement: bool,
     pub velocity: bool,
@@ -43,35 +43,38 @@ pub struct FieldSet {
 }
 
 impl FieldSet {
+    /// The flag of the field of `output.fields` name `name` (`None` for an unknown name):
+    /// the one map from the names to the flags.
+    fn flag_mut(&mut self, name: &str) -> Option<&mut bool> {
+        Some(match name {
+            "displacement" => &mut self.displacement,
+            "velocity" => &mut self.velocity,
+            "stress" => &mut self.stress,
+            "principal_stress" => &mut self.principal_stress,
+            "fragment" => &mut self.fragment,
+            "damage" => &mut self.damage,
+            "damage_type" => &mut self.damage_type,
+            "broken" => &mut self.broken,
+            "break_time" => &mut self.break_time,
+            _ => return None,
+        })
+    }
+
     /// Whether the set holds the field of `output.fields` name `name`.
     pub fn has(&self, name: &str) -> bool {
-        match name {
-            "displacement" => self.displacement,
-            "velocity" => self.velocity,
-            "stress" => self.stress,
-            "principal_stress" => self.principal_stress,
-            "fragment" => self.fragment,
-            "damage" => self.damage,
-            "damage_type" => self.damage_type,
-            "broken" => self.broken,
-            "break_time" => self.break_time,
-            _ => false,
-        }
+        let mut set = *self;
+        set.flag_mut(name).is_some_and(|f| *f)
     }
 
     /// From the case's `output.fields` (names validated by the case).
     pub fn from_spec(spec: &OutputSpec) -> FieldSet {
-        FieldSet {
-            displacement: spec.has_field("displacement"),
-            velocity: spec.has_field("velocity"),
-            stress: spec.has_field("stress"),
-            principal_stress: spec.has_field("principal_stress"),
-            fragment: spec.has_field("fragment"),
-            damage: spec.has_field("damage"),
-            damage_type: spec.has_field("damage_type"),
-            broken: spec.has_field("broken"),
-            break_time: spec.has_field("break_time"),
+        let mut set = FieldSet::default();
+        for name in FIELD_NAMES {
+            if let Some(f) = set.flag_mut(name) {
+                *f = spec.has_field(name);
+            }
         }
+        set
     }
 }
 
