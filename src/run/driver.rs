@@ -236,6 +236,9 @@ pub struct RunOptions {
     pub stop: Arc<AtomicBool>,
     /// hard bound on the solver's step count; exceeding it stops with [`StopReason::StepLimit`]
     pub max_steps: u64,
+    /// wall time between checkpoints ([`run_with_checkpoints`], [`resume`]); `None`: none
+    /// but the one at a stop by the stop flag
+    pub checkpoint_every: Option<std::time::Duration>,
 }
 
 impl Default for RunOptions {
@@ -244,6 +247,7 @@ impl Default for RunOptions {
             series_interval: 0.0,
             stop: Arc::new(AtomicBool::new(false)),
             max_steps: DEFAULT_MAX_STEPS,
+            checkpoint_every: None,
         }
     }
 }
@@ -765,90 +769,225 @@ fn run_model<M: Model>(
     opts: &RunOptions,
     on_sample: &mut dyn FnMut(&M, &SeriesRow, &Observables) -> Result<(), String>,
 ) -> Result<RunOutcome, RunError> {
+    run_from(model, info, case, opts, None, on_sample, &mut |_, _| Ok(()))
+}
+
+/// The run loop's own state at a sample. With the solver's saved state at the same
+/// sample, it is everything a stopped run needs to go on as if it had not stopped
+/// ([`resume`]): the series so far, the post-peak detector, the communication points
+/// reached, the step count at the start, and the wall time of the parts run so far.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DriverState {
+    pub series: Vec<SeriesRow>,
+    pub detector: PostPeakDetector,
+    pub energies: Energies,
+    /// solver steps since the start of the run
+    pub steps: u64,
+    /// the time of the last sample [s]
+    pub now: f64,
+    /// regular communication points reached
+    pub regular_points: u64,
+    /// time and solver step count at the start of the run
+    pub start: f64,
+    pub start_steps: u64,
+    /// wall time of the parts of the run before this one [s]
+    pub wall_before_s: f64,
+}
+
+/// Called with the solver and the loop's state at a sample when a checkpoint is due
+/// ([`RunOptions::checkpoint_every`]); an error stops the run as an output error.
+pub type CheckpointHook<'a, M> = dyn FnMut(&M, &DriverState) -> Result<(), String> + 'a;
+
+/// [`run`] that also calls `checkpoint` at the first sample after every
+/// [`RunOptions::checkpoint_every`] of wall time, and at the sample where the stop flag is
+/// seen (a signal: the run then stops, resumable).
+pub fn run_with_checkpoints(
+    solver: &mut Solver,
+    case: &Case,
+    opts: &RunOptions,
+    on_sample: &mut dyn FnMut(&Solver, &SeriesRow, &Observables) -> Result<(), String>,
+    checkpoint: &mut CheckpointHook<'_, Solver>,
+) -> Result<RunOutcome, RunError> {
+    let info = ModelInfo::of(solver);
+    run_from(solver, &info, case, opts, None, on_sample, checkpoint)
+}
+
+/// Go on with a run from `state`, the loop's state of a checkpoint, with `solver` holding
+/// the solver's state of the same checkpoint: the samples after it are those the run would
+/// have taken had it not stopped, to the bit, and the outcome's series and summary are
+/// those of the whole run (its wall time counts every part). `on_sample` is called for the
+/// new samples only.
+pub fn resume(
+    solver: &mut Solver,
+    case: &Case,
+    opts: &RunOptions,
+    state: DriverState,
+    on_sample: &mut dyn FnMut(&Solver, &SeriesRow, &Observables) -> Result<(), String>,
+    checkpoint: &mut CheckpointHook<'_, Solver>,
+) -> Result<RunOutcome, RunError> {
+    let info = ModelInfo::of(solver);
+    run_from(
+        solver,
+        &info,
+        case,
+        opts,
+        Some(state),
+        on_sample,
+        checkpoint,
+    )
+}
+
+/// The run loop, from the start or from a checkpoint's `resume` state.
+fn run_from<M: Model>(
+    model: &mut M,
+    info: &ModelInfo,
+    case: &Case,
+    opts: &RunOptions,
+    resume: Option<DriverState>,
+    on_sample: &mut dyn FnMut(&M, &SeriesRow, &Observables) -> Result<(), String>,
+    checkpoint: &mut CheckpointHook<'_, M>,
+) -> Result<RunOutcome, RunError> {
     let interval = sample_interval(case, opts.series_interval)?;
     let stop = &case.loading.stop;
     let end_time = stop.end_time;
     let wall = Instant::now();
+    let loading = &case.loading;
+    let resumed = resume.is_some();
+    let mut st = match resume {
+        Some(st) => st,
+        None => {
+            let obs0 = model.observables();
+            DriverState {
+                series: Vec::new(),
+                detector: PostPeakDetector::new(stop.post_peak_fraction, obs0.time),
+                energies: model.energies(),
+                steps: 0,
+                now: obs0.time,
+                regular_points: 0,
+                start: obs0.time,
+                start_steps: obs0.steps,
+                wall_before_s: 0.0,
+            }
+        }
+    };
+    let wall_before = st.wall_before_s;
     let finish = |series, reason, energies, steps| {
-        outcome(series, reason, energies, steps, case, info, wall)
+        outcome(
+            series,
+            reason,
+            energies,
+            steps,
+            case,
+            info,
+            (wall, wall_before),
+        )
     };
 
-    let mut series = Vec::new();
-    let obs0 = model.observables();
-    let en0 = model.energies();
-    let start_steps = obs0.steps;
-    let start = obs0.time;
-    let loading = &case.loading;
-    let (v0, mu0) = loading.inputs_at(start);
-    if let Err(e) = model.set_inputs(v0, mu0) {
-        return Err(RunError::Solver {
-            source: e,
-            partial: Box::new(finish(series, StopReason::SolverError, en0, 0)),
-        });
-    }
-    let row0 = SeriesRow::new(&obs0, &en0);
-    series.push(row0);
-    if let Err(message) = on_sample(model, &row0, &obs0) {
-        return Err(RunError::Output {
-            message,
-            partial: Box::new(finish(series, StopReason::OutputError, en0, 0)),
-        });
-    }
-    let mut detector = PostPeakDetector::new(stop.post_peak_fraction, start);
-    detector.observe(&row0);
-    let mut energies = en0;
-    let mut steps = 0;
-
-    // a start at or past the end time ends at once
-    if end_time.is_some_and(|te| start >= te) {
-        return Ok(finish(series, StopReason::EndTime, energies, steps));
+    if !resumed {
+        let obs0 = model.observables();
+        let (v0, mu0) = loading.inputs_at(st.start);
+        if let Err(e) = model.set_inputs(v0, mu0) {
+            return Err(RunError::Solver {
+                source: e,
+                partial: Box::new(finish(st.series, StopReason::SolverError, st.energies, 0)),
+            });
+        }
+        let row0 = SeriesRow::new(&obs0, &st.energies);
+        st.series.push(row0);
+        if let Err(message) = on_sample(model, &row0, &obs0) {
+            return Err(RunError::Output {
+                message,
+                partial: Box::new(finish(st.series, StopReason::OutputError, st.energies, 0)),
+            });
+        }
+        st.detector.observe(&row0);
+        // a start at or past the end time ends at once
+        if end_time.is_some_and(|te| st.start >= te) {
+            return Ok(finish(
+                st.series,
+                StopReason::EndTime,
+                st.energies,
+                st.steps,
+            ));
+        }
     }
 
     // Communication points as fmpy's co-simulation loop takes them: the next regular point
     // `start + (k + 1) * interval` (k = regular points reached so far), or a schedule
     // change strictly before it and not `isclose` to it; the inputs in effect at the
     // current point are set before each advance.
-    let mut now = start;
-    let mut k: u64 = 0;
+    let mut last_checkpoint = Instant::now();
     let reason = loop {
         if opts.stop.load(Ordering::SeqCst) {
             break StopReason::Interrupted;
         }
         let (t, on_regular, at_end) = next_point(
             loading,
-            now,
-            start + (k + 1) as f64 * interval,
+            st.now,
+            st.start + (st.regular_points + 1) as f64 * interval,
             end_time,
             interval,
         );
-        let (v, mu) = loading.inputs_at(now);
+        let (v, mu) = loading.inputs_at(st.now);
         if let Err(e) = model.set_inputs(v, mu).and_then(|()| model.advance_to(t)) {
             return Err(RunError::Solver {
                 source: e,
-                partial: Box::new(finish(series, StopReason::SolverError, energies, steps)),
+                partial: Box::new(finish(
+                    st.series,
+                    StopReason::SolverError,
+                    st.energies,
+                    st.steps,
+                )),
             });
         }
         if on_regular {
-            k += 1;
+            st.regular_points += 1;
         }
-        now = t;
+        st.now = t;
         let obs = model.observables();
-        energies = model.energies();
-        steps = obs.steps.saturating_sub(start_steps);
-        let row = SeriesRow::new(&obs, &energies);
-        series.push(row);
+        st.energies = model.energies();
+        st.steps = obs.steps.saturating_sub(st.start_steps);
+        let row = SeriesRow::new(&obs, &st.energies);
+        st.series.push(row);
         if let Err(message) = on_sample(model, &row, &obs) {
             return Err(RunError::Output {
                 message,
-                partial: Box::new(finish(series, StopReason::OutputError, energies, steps)),
+                partial: Box::new(finish(
+                    st.series,
+                    StopReason::OutputError,
+                    st.energies,
+                    st.steps,
+                )),
             });
         }
-        let post_peak = detector.observe(&row);
+        let post_peak = st.detector.observe(&row);
         if let Some(reason) = stop_after(&row, &obs, at_end, post_peak, stop, opts) {
             break reason;
         }
+        let signalled = opts.stop.load(Ordering::SeqCst);
+        if signalled
+            || opts
+                .checkpoint_every
+                .is_some_and(|d| last_checkpoint.elapsed() >= d)
+        {
+            st.wall_before_s = wall_before + wall.elapsed().as_secs_f64();
+            let written = checkpoint(model, &st);
+            st.wall_before_s = wall_before;
+            if let Err(message) = written {
+                return Err(RunError::Output {
+                    message,
+                    partial: Box::new(finish(
+                        st.series,
+                        StopReason::OutputError,
+                        st.energies,
+                        st.steps,
+                    )),
+                });
+            }
+            last_checkpoint = Instant::now();
+        }
     };
-    Ok(finish(series, reason, energies, steps))
+    Ok(finish(st.series, reason, st.energies, st.steps))
 }
 
 /// The outcome of a run that ended for `reason`: its series and their summary.
@@ -859,7 +998,7 @@ fn outcome(
     steps: u64,
     case: &Case,
     info: &ModelInfo,
-    wall: Instant,
+    (wall, wall_before_s): (Instant, f64),
 ) -> RunOutcome {
     let summary = summarize(
         &series,
@@ -869,7 +1008,7 @@ fn outcome(
             reason,
             final_energies: energies,
             steps,
-            wall_time_s: wall.elapsed().as_secs_f64(),
+            wall_time_s: wall_before_s + wall.elapsed().as_secs_f64(),
         },
     );
     RunOutcome {
@@ -1581,6 +1720,7 @@ mod tests {
 
     /// A synthetic model: strain = v t / H; stress rises linearly with E to a peak strain,
     /// then softens linearly; joints break after the peak. Steps of `dt`, landing exactly.
+    #[derive(Clone)]
     struct Fake {
         t: f64,
         steps: u64,
@@ -1742,6 +1882,163 @@ mod tests {
         let n = out.series.len();
         assert!((10001..=10002).contains(&n), "{n}");
         assert!(out.series.last().expect("row").axial_strain >= 1e-3);
+    }
+
+    /// The summary without what depends on the wall clock.
+    fn timeless(s: &Summary) -> serde_json::Value {
+        let mut v = serde_json::to_value(s).expect("json");
+        let m = v.as_object_mut().expect("object");
+        m.remove("wall_time_s");
+        m.remove("triangle_steps_per_second");
+        v
+    }
+
+    fn post_peak_case() -> Case {
+        test_case(
+            Shape::Rectangle,
+            StopRule {
+                end_axial_strain: Some(0.05),
+                post_peak_fraction: Some(0.5),
+                ..StopRule::default()
+            },
+        )
+    }
+
+    #[test]
+    fn a_run_resumed_from_any_checkpoint_ends_as_the_run_in_one_go() {
+        let case = post_peak_case();
+        let opts = RunOptions {
+            series_interval: 1e-4,
+            checkpoint_every: Some(std::time::Duration::ZERO),
+            ..RunOptions::default()
+        };
+        let mut fake = Fake::new();
+        let mut snaps: Vec<(Fake, DriverState)> = Vec::new();
+        let whole = run_from(
+            &mut fake,
+            &info(),
+            &case,
+            &opts,
+            None,
+            &mut |_, _, _| Ok(()),
+            &mut |m, st| {
+                snaps.push((m.clone(), st.clone()));
+                Ok(())
+            },
+        )
+        .expect("run");
+        assert_eq!(whole.reason, StopReason::PostPeak);
+        // a checkpoint at every sample but the first and the last
+        assert_eq!(snaps.len(), whole.series.len() - 2);
+        for (m, st) in snaps {
+            let taken = st.series.len();
+            assert_eq!(st.series[..], whole.series[..taken]);
+            let mut m = m;
+            let mut new_rows = Vec::new();
+            let mut later = 0;
+            let out = run_from(
+                &mut m,
+                &info(),
+                &case,
+                &opts,
+                Some(st),
+                &mut |_, row, _| {
+                    new_rows.push(*row);
+                    Ok(())
+                },
+                &mut |_, _| {
+                    later += 1;
+                    Ok(())
+                },
+            )
+            .expect("resume");
+            assert_eq!(out.reason, whole.reason);
+            assert_eq!(out.series, whole.series, "resumed after {taken} samples");
+            assert_eq!(new_rows[..], whole.series[taken..]);
+            assert_eq!(timeless(&out.summary), timeless(&whole.summary));
+            assert_eq!(later, whole.series.len() - 1 - taken);
+            assert_eq!(m.log.last(), fake.log.last());
+        }
+    }
+
+    #[test]
+    fn the_stop_flag_checkpoints_the_sample_it_stops_at_and_the_run_resumes_from_it() {
+        let case = post_peak_case();
+        let opts = RunOptions {
+            series_interval: 1e-4,
+            ..RunOptions::default()
+        };
+        let whole = run_model(&mut Fake::new(), &info(), &case, &opts, &mut |_, _, _| {
+            Ok(())
+        })
+        .expect("run");
+        let flag = opts.stop.clone();
+        let mut fake = Fake::new();
+        let mut n = 0;
+        let mut saved = None;
+        let stopped = run_from(
+            &mut fake,
+            &info(),
+            &case,
+            &opts,
+            None,
+            &mut |_, _, _| {
+                n += 1;
+                if n == 7 {
+                    flag.store(true, Ordering::SeqCst);
+                }
+                Ok(())
+            },
+            &mut |m, st| {
+                saved = Some((m.clone(), st.clone()));
+                Ok(())
+            },
+        )
+        .expect("run");
+        assert_eq!(stopped.reason, StopReason::Interrupted);
+        let (mut m, st) = saved.expect("a checkpoint at the signal");
+        assert_eq!(st.series.len(), 7);
+        assert!(st.wall_before_s >= 0.0);
+        let go_on = RunOptions {
+            series_interval: 1e-4,
+            ..RunOptions::default()
+        };
+        let out = run_from(
+            &mut m,
+            &info(),
+            &case,
+            &go_on,
+            Some(st),
+            &mut |_, _, _| Ok(()),
+            &mut |_, _| Ok(()),
+        )
+        .expect("resume");
+        assert_eq!(out.series, whole.series);
+        assert_eq!(timeless(&out.summary), timeless(&whole.summary));
+        // a checkpoint that cannot be written stops the run as an output error, with the
+        // samples so far
+        let failing = RunOptions {
+            series_interval: 1e-4,
+            checkpoint_every: Some(std::time::Duration::ZERO),
+            ..RunOptions::default()
+        };
+        let err = run_from(
+            &mut Fake::new(),
+            &info(),
+            &case,
+            &failing,
+            None,
+            &mut |_, _, _| Ok(()),
+            &mut |_, _| Err("disk full".into()),
+        )
+        .expect_err("fails");
+        match err {
+            RunError::Output { message, partial } => {
+                assert_eq!(message, "disk full");
+                assert_eq!(partial.series.len(), 2);
+            }
+            e => panic!("{e:?}"),
+        }
     }
 
     #[test]

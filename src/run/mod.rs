@@ -2,8 +2,10 @@
 //! reduces its series to a summary (`series.csv`, `summary.json`), and `result.nc`, the
 //! full fields. Uses the solver and the set-up layer; the CLI and the FMU sit on top.
 //!
-//! Inside: `driver`, then `output` (which takes the driver's series rows and summary).
+//! Inside: `checkpoint` (the checkpoint file of a run), `driver`, then `output` (which
+//! takes the driver's series rows and summary).
 
+pub mod checkpoint;
 pub mod driver;
 pub mod output;
 
