@@ -882,6 +882,16 @@ fn run_from<M: Model>(
             (wall, wall_before),
         )
     };
+    // an output (a sample's or a checkpoint's) that cannot be written: the outcome so far
+    let output_error = |st: DriverState, message: String| RunError::Output {
+        message,
+        partial: Box::new(finish(
+            st.series,
+            StopReason::OutputError,
+            st.energies,
+            st.steps,
+        )),
+    };
 
     if !resumed {
         let obs0 = model.observables();
@@ -895,10 +905,7 @@ fn run_from<M: Model>(
         let row0 = SeriesRow::new(&obs0, &st.energies);
         st.series.push(row0);
         if let Err(message) = on_sample(model, &row0, &obs0) {
-            return Err(RunError::Output {
-                message,
-                partial: Box::new(finish(st.series, StopReason::OutputError, st.energies, 0)),
-            });
+            return Err(output_error(st, message));
         }
         st.detector.observe(&row0);
         // a start at or past the end time ends at once
@@ -950,15 +957,7 @@ fn run_from<M: Model>(
         let row = SeriesRow::new(&obs, &st.energies);
         st.series.push(row);
         if let Err(message) = on_sample(model, &row, &obs) {
-            return Err(RunError::Output {
-                message,
-                partial: Box::new(finish(
-                    st.series,
-                    StopReason::OutputError,
-                    st.energies,
-                    st.steps,
-                )),
-            });
+            return Err(output_error(st, message));
         }
         let post_peak = st.detector.observe(&row);
         if let Some(reason) = stop_after(&row, &obs, at_end, post_peak, stop, opts) {
@@ -974,15 +973,7 @@ fn run_from<M: Model>(
             let written = checkpoint(model, &st);
             st.wall_before_s = wall_before;
             if let Err(message) = written {
-                return Err(RunError::Output {
-                    message,
-                    partial: Box::new(finish(
-                        st.series,
-                        StopReason::OutputError,
-                        st.energies,
-                        st.steps,
-                    )),
-                });
+                return Err(output_error(st, message));
             }
             last_checkpoint = Instant::now();
         }
