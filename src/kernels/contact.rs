@@ -475,8 +475,20 @@ impl Grid {
     }
 }
 
+/// The box `[xmin, ymin, xmax, ymax]` of a triangle's nodes, grown by `pad` on every side.
+#[inline]
+pub fn triangle_box(x: &[[f64; 2]; 3], pad: f64) -> [f64; 4] {
+    [
+        x[0][0].min(x[1][0]).min(x[2][0]) - pad,
+        x[0][1].min(x[1][1]).min(x[2][1]) - pad,
+        x[0][0].max(x[1][0]).max(x[2][0]) + pad,
+        x[0][1].max(x[1][1]).max(x[2][1]) + pad,
+    ]
+}
+
 /// Whether two boxes `[xmin, ymin, xmax, ymax]` overlap (touching counts).
-fn boxes_overlap(a: &[f64; 4], b: &[f64; 4]) -> bool {
+#[inline]
+pub fn boxes_overlap(a: &[f64; 4], b: &[f64; 4]) -> bool {
     a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
 }
 

@@ -19,7 +19,9 @@
 //! Parallel loops run over fixed chunks and reduce per-chunk partials in order, so the
 //! result is the same bits for any thread count.
 
-use crate::kernels::contact::{contact_side, Barycentric, ContactLaw, Grid};
+use crate::kernels::contact::{
+    boxes_overlap, contact_side, triangle_box, Barycentric, ContactLaw, Grid,
+};
 use crate::kernels::joint::{
     damage_type, joint_energy, joint_forces, joint_forces_elastic_x4, LANES,
 };
@@ -730,16 +732,8 @@ fn pair_forces(
     vj: &[[f64; 2]; 3],
     tang: &mut [f64; 6],
 ) -> ([[f64; 2]; 6], f64) {
-    let bbox = |x: &[[f64; 2]; 3]| {
-        [
-            x[0][0].min(x[1][0]).min(x[2][0]),
-            x[0][1].min(x[1][1]).min(x[2][1]),
-            x[0][0].max(x[1][0]).max(x[2][0]),
-            x[0][1].max(x[1][1]).max(x[2][1]),
-        ]
-    };
-    let (a, b) = (bbox(xi), bbox(xj));
-    if !(a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]) {
+    // the exact boxes (no pad: subtracting zero changes no bit)
+    if !boxes_overlap(&triangle_box(xi, 0.0), &triangle_box(xj, 0.0)) {
         *tang = [0.0; 6];
         return ([[0.0; 2]; 6], 0.0);
     }
@@ -845,15 +839,11 @@ fn free_boxes(model: &Model, st: &State, ws: &mut Workspace) -> f64 {
     );
     ws.boxes.clear();
     let x = &st.x;
-    ws.boxes.par_extend(ws.ids.par_iter().map(|&t| {
-        let x = tri_nodes(x, t as usize);
-        [
-            x[0][0].min(x[1][0]).min(x[2][0]) - half,
-            x[0][1].min(x[1][1]).min(x[2][1]) - half,
-            x[0][0].max(x[1][0]).max(x[2][0]) + half,
-            x[0][1].max(x[1][1]).max(x[2][1]) + half,
-        ]
-    }));
+    ws.boxes.par_extend(
+        ws.ids
+            .par_iter()
+            .map(|&t| triangle_box(&tri_nodes(x, t as usize), half)),
+    );
     ws.boxes
         .par_iter()
         .map(|b| (b[2] - b[0]).max(b[3] - b[1]))
