@@ -85,7 +85,22 @@ def open_result(path: PathLike, engine: str | None = None) -> xr.Dataset:
         ds.close()
         what = ", ".join(missing) if missing else "mesh.cf_role = mesh_topology"
         raise ResultFileError(f"{p}: not an fdem result file (lacks {what})")
-    return ds
+    return complete_frames(ds)
+
+
+def complete_frames(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` without a last frame cut off by a kill before its sync.
+
+    The writer writes ``frame_series_index`` last in each frame, as its completeness mark;
+    a run killed while it wrote a frame can leave the ``time`` dimension one longer than
+    the frames written in full, with the fill value (or NaN, where it is masked) there.
+    """
+    if "frame_series_index" not in ds.variables or int(ds.sizes.get("time", 0)) == 0:
+        return ds
+    idx = np.asarray(ds["frame_series_index"].values, dtype=np.float64)
+    ok = np.isfinite(idx) & (idx >= 0)
+    n = int(np.argmin(ok)) if not ok.all() else len(ok)
+    return ds if n == len(ok) else ds.isel(time=slice(0, n))
 
 
 def has(ds: xr.Dataset, *names: str) -> bool:

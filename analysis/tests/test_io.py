@@ -118,6 +118,32 @@ def test_frames(result_path: Path) -> None:
             frame_index(ds, ds.sizes["time"])
 
 
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_frame_cut_off_by_a_kill_is_left_out(
+    result_path: Path, tmp_path: Path, engine: str
+) -> None:
+    """A frame whose fields reached the file but whose completeness mark did not (a kill
+    before the frame's sync): the time dimension is one longer, open_result drops it."""
+    import shutil
+
+    import netCDF4
+
+    p = tmp_path / "cut.nc"
+    shutil.copy(result_path, p)
+    with open_result(p) as ds:
+        n = ds.sizes["time"]
+        last = ds["node_ux"].isel(time=-1).values
+    with netCDF4.Dataset(p, "a") as nc:
+        nc["node_ux"][n, :] = last
+        nc["time"][n] = 1.0
+        assert len(nc.dimensions["time"]) == n + 1
+    with open_result(p, engine=engine) as ds:
+        assert ds.sizes["time"] == n
+        assert frame_index(ds, -1) == n - 1
+        k = ds["frame_series_index"].values
+        np.testing.assert_array_equal(ds["series_time"].values[k], ds["time"].values)
+
+
 def test_positions_and_segments(result_path: Path) -> None:
     with open_result(result_path) as ds:
         x0, y0 = node_positions(ds, 0, scale=0.0)

@@ -336,9 +336,7 @@ fn sigkill_leaves_a_readable_file() {
         child.kill().expect("SIGKILL");
         child.wait().expect("reaped");
         let f = netcdf::open(out.join("result.nc")).expect("the killed run's file opens");
-        let nf = f.dimension_len("time").expect("time");
-        assert!(nf >= 1, "kill {k}: {nf} frames synced");
-        most_frames = most_frames.max(nf);
+        let len = f.dimension_len("time").expect("time");
         for v in f.variables() {
             v.get_values::<f64, _>(..)
                 .unwrap_or_else(|e| panic!("kill {k}: {} does not read: {e}", v.name()));
@@ -346,7 +344,17 @@ fn sigkill_leaves_a_readable_file() {
         let t = f64s(&f, "series_time");
         let fsi = i32s(&f, "frame_series_index");
         let ft = f64s(&f, "time");
-        assert_eq!(fsi.len(), nf);
+        assert_eq!(fsi.len(), len);
+        // the kill can fall inside the writing of a frame, before its sync: that frame,
+        // and only that one (every frame before it was synced), has no completeness mark
+        // (its frame_series_index is the fill value), and readers do not count it
+        let nf = fsi.iter().take_while(|&&i| i >= 0).count();
+        assert!(
+            len - nf <= 1 && fsi[nf..].iter().all(|&i| i == i32::MIN + 1),
+            "kill {k}: frame_series_index {fsi:?}: only the last frame may be cut off"
+        );
+        assert!(nf >= 1, "kill {k}: {nf} frames synced");
+        most_frames = most_frames.max(nf);
         for j in 0..nf {
             assert_eq!(ft[j], t[fsi[j] as usize], "frame {j} has its series rows");
             let ux: Vec<f32> = frame(&f, "node_ux", j);

@@ -1109,32 +1109,44 @@ pub fn write_batch(
 /// Write frame `f` at frame index `index` (the fields it holds).
 pub fn write_frame(file: &mut FileMut, double: bool, index: usize, f: &Frame) -> NcResult<()> {
     let i = index..index + 1;
+    // the fields first, then the frame's scalars, and `frame_series_index` last: it is the
+    // frame's completeness mark. A run killed in the middle of this call (before the sync
+    // that follows it) can leave the `time` dimension one longer than the frames written
+    // in full; that last frame's `frame_series_index` is then the fill value, and readers
+    // count only the frames before it (`docs/result-format.md`).
     for v in VARIABLES {
-        match v.source {
-            Source::FrameScalar(get) => {
-                put_column(file, v, std::slice::from_ref(f), get, i.clone())?
+        if let Source::Field(get) = v.source {
+            let values = get(f);
+            if values.len() == 0 {
+                continue;
             }
-            Source::Field(get) => {
-                let values = get(f);
-                if values.len() == 0 {
-                    continue;
+            let mut nc = var(file, v.name)?;
+            match values {
+                FieldValues::F64(x) if v.kind == Kind::Field && !double => {
+                    let x32: Vec<f32> = x.iter().map(|&x| x as f32).collect();
+                    nc.put_values(&x32, (i.clone(), ..))?
                 }
-                let mut nc = var(file, v.name)?;
-                match values {
-                    FieldValues::F64(x) if v.kind == Kind::Field && !double => {
-                        let x32: Vec<f32> = x.iter().map(|&x| x as f32).collect();
-                        nc.put_values(&x32, (i.clone(), ..))?
-                    }
-                    FieldValues::F64(x) => nc.put_values(x, (i.clone(), ..))?,
-                    FieldValues::I32(x) => nc.put_values(x, (i.clone(), ..))?,
-                    FieldValues::I8(x) => nc.put_values(x, (i.clone(), ..))?,
-                }
+                FieldValues::F64(x) => nc.put_values(x, (i.clone(), ..))?,
+                FieldValues::I32(x) => nc.put_values(x, (i.clone(), ..))?,
+                FieldValues::I8(x) => nc.put_values(x, (i.clone(), ..))?,
             }
-            _ => {}
+        }
+    }
+    let scalars = VARIABLES
+        .iter()
+        .filter(|v| v.name != COMPLETE_MARK)
+        .chain(VARIABLES.iter().filter(|v| v.name == COMPLETE_MARK));
+    for v in scalars {
+        if let Source::FrameScalar(get) = v.source {
+            put_column(file, v, std::slice::from_ref(f), get, i.clone())?
         }
     }
     Ok(())
 }
+
+/// The frame variable written last for each frame: a frame whose value is the fill value
+/// was cut off by a kill before its sync.
+pub const COMPLETE_MARK: &str = "frame_series_index";
 
 /// Set the `frame_kind` of frame `index` again (the end flag added to the last frame).
 pub fn write_frame_kind(file: &mut FileMut, index: usize, kind: u32) -> NcResult<()> {
