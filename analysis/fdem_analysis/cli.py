@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import re
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -205,6 +206,10 @@ def _cluster_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fdem", default=None, metavar="PATH",
                    help="the fdem binary the workers run [default: $FDEM_BIN, else "
                         "target/release/fdem of this repository, else fdem on PATH]")
+    p.add_argument("--checkpoint-every", default=None, metavar="DURATION",
+                   help="wall time between each run's checkpoints (fdem run "
+                        "--checkpoint-every: 30s, 10m, 1h; 0 = only at a signal); a stopped "
+                        "run resumes from its last one [default: fdem's, 5m]")
 
 
 def _sweep_options(p: argparse.ArgumentParser) -> None:
@@ -221,6 +226,9 @@ def _positive(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None
         parser.error(f"--workers must be >= 1, got {args.workers}")
     if args.retries < 0:
         parser.error(f"--retries must be >= 0, got {args.retries}")
+    every = getattr(args, "checkpoint_every", None)
+    if every is not None and not re.fullmatch(r"\s*\d+(\.\d*)?\s*[smh]?\s*", every):
+        parser.error(f"--checkpoint-every must be a duration like 30s, 10m or 1h, got {every!r}")
     h = args.element_size
     if h is not None and not (math.isfinite(h) and h > 0):
         parser.error(f"--element-size must be positive, got {h}")
@@ -228,7 +236,8 @@ def _positive(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None
 
 def _cluster(args: argparse.Namespace) -> ClusterOptions:
     return ClusterOptions(scheduler=args.scheduler, workers=args.workers,
-                          threads_per_run=args.threads_per_run, retries=args.retries)
+                          threads_per_run=args.threads_per_run, retries=args.retries,
+                          checkpoint_every=args.checkpoint_every)
 
 
 def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:

@@ -389,10 +389,11 @@ _PR_SET_PDEATHSIG = 1
 
 
 def _die_with_parent() -> None:
-    """In the child, before exec: SIGKILL when the worker that started it dies (Linux),
-    so a killed worker leaves no ``fdem`` running into the run folder."""
+    """In the child, before exec: SIGTERM when the worker that started it dies (Linux):
+    the ``fdem`` of a killed worker writes a checkpoint at its next sample and exits (a
+    second sweep resumes it), and no run goes on writing into its folder."""
     if _PRCTL is not None:
-        _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
 
 
 def _tail(path: Path, lines: int = 8) -> str:
@@ -403,15 +404,54 @@ def _tail(path: Path, lines: int = 8) -> str:
     return "\n".join(t for t in text.strip().splitlines()[-lines:])
 
 
+#: ``fdem run``'s exit codes: stopped by a signal with a checkpoint (resumable), and a
+#: ``--resume`` refused (no usable checkpoint: the run starts again).
+EXIT_RESUMABLE = 75
+EXIT_NOT_RESUMABLE = 66
+
+#: The checkpoint files of a stopped run (``fdem run --checkpoint-every``).
+CHECKPOINTS = ("checkpoint", "checkpoint.prev")
+
+
+def resumable(out: Path, case_text: str) -> bool:
+    """Whether ``out`` holds a stopped run of ``case_text`` with a checkpoint."""
+    if not any((out / n).is_file() for n in CHECKPOINTS):
+        return False
+    try:
+        old = (out / "case.toml").read_text(encoding="utf-8")
+    except OSError:
+        return False
+    return same_case(old, case_text)
+
+
+def _fdem(cmd: list[str], log_path: Path, mode: str) -> tuple[int | None, str | None]:
+    """Run ``cmd`` with its output appended to ``log_path``: its exit code, or the
+    reason it could not start."""
+    with open(log_path, mode, encoding="utf-8") as log:
+        log.write("$ " + " ".join(cmd) + "\n")
+        log.flush()
+        try:
+            proc = subprocess.run(cmd, stdin=subprocess.DEVNULL, stdout=log,
+                                  stderr=subprocess.STDOUT, preexec_fn=_die_with_parent,
+                                  check=False)
+            return proc.returncode, None
+        except OSError as e:
+            return None, f"cannot start {cmd[0]}: {e.strerror or e}"
+
+
 def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     """Run one sweep entry (``spec`` from :func:`_task_spec`) and return its record.
 
     Runs on a dask worker: writes ``case.toml``, runs ``fdem run case.toml --out DIR
     --threads T --quiet --overwrite`` (a finished run is never run again: it is reused,
-    or refused when it is another case's) with its output in ``fdem.log``, and returns ``{"status": "done"
-    | "failed", "summary", "error", "exit_code", "wall_time_s", "host", ...}``. A failed
-    ``fdem`` is a returned ``failed`` record, not an exception, so that dask does not
-    retry a deterministic failure; only a dying worker is retried.
+    or refused when it is another case's) with its output in ``fdem.log``, and returns
+    ``{"status": "done" | "failed", "summary", "error", "exit_code", "wall_time_s",
+    "host", "resumed", ...}``. A folder holding a stopped run of the same case with a
+    checkpoint (a killed worker, a job at its time limit) is resumed instead (``fdem run
+    --resume DIR``, to the same bits); a resume that fdem refuses (a damaged or foreign
+    checkpoint and none before it) starts the run again. A failed ``fdem`` is a returned
+    ``failed`` record, not an exception, so that dask does not retry a deterministic
+    failure; only a dying worker is retried.
     """
     out = Path(spec["out"])
     case_text = spec["case_text"]
@@ -425,27 +465,30 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     if done is not None:
         return {**done, **record, "status": "done", "reused": True}
     out.mkdir(parents=True, exist_ok=True)
-    _announce_start(spec)
+    resume = resumable(out, case_text)
+    _announce_start(spec, resumed=resume)
     case_path = out / "case.toml"
-    case_path.write_text(case_text, encoding="utf-8")
     for stale in ("summary.json", RUN_RECORD):
         (out / stale).unlink(missing_ok=True)
-    # --overwrite: the folder holds no finished run (finished_record above), so what
-    # files it holds are an unfinished run's of this sweep, which this run replaces
-    cmd = [spec["binary"], "run", str(case_path), "--out", str(out),
-           "--threads", str(spec["threads"]), "--quiet", "--overwrite"]
+    every = spec.get("checkpoint_every")
+    tail = ["--threads", str(spec["threads"]), "--quiet"]
+    if every is not None:
+        tail += ["--checkpoint-every", str(every)]
     t0 = time.time()
-    with open(out / "fdem.log", "w", encoding="utf-8") as log:
-        log.write("$ " + " ".join(cmd) + "\n")
-        log.flush()
-        try:
-            proc = subprocess.run(cmd, stdin=subprocess.DEVNULL, stdout=log,
-                                  stderr=subprocess.STDOUT, preexec_fn=_die_with_parent,
-                                  check=False)
-            code: int | None = proc.returncode
-            launch_error = None
-        except OSError as e:
-            code, launch_error = None, f"cannot start {spec['binary']}: {e.strerror or e}"
+    code: int | None = None
+    launch_error = None
+    cmd: list[str] = []
+    resumed = False
+    if resume:
+        cmd = [spec["binary"], "run", str(case_path), "--resume", str(out), *tail]
+        code, launch_error = _fdem(cmd, out / "fdem.log", "a")
+        resumed = code != EXIT_NOT_RESUMABLE
+    if not resumed and launch_error is None:
+        case_path.write_text(case_text, encoding="utf-8")
+        # --overwrite: the folder holds no finished run (finished_record above), so what
+        # files it holds are an unfinished run's of this sweep, which this run replaces
+        cmd = [spec["binary"], "run", str(case_path), "--out", str(out), *tail, "--overwrite"]
+        code, launch_error = _fdem(cmd, out / "fdem.log", "a" if resume else "w")
     wall = time.time() - t0
     summary = None
     try:
@@ -453,13 +496,16 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     except (OSError, ValueError):
         pass
     record.update({"exit_code": code, "wall_time_s": wall, "summary": summary,
-                   "command": cmd, "started": t0, "reused": False})
+                   "command": cmd, "started": t0, "reused": False, "resumed": resumed})
     reason = summary.get("stop_reason") if summary else None
     if code == 0 and reason in FINISHED_REASONS:
         record.update({"status": "done", "error": None})
     else:
         if launch_error:
             error = launch_error
+        elif code == EXIT_RESUMABLE:
+            error = ("fdem run was stopped by a signal with a checkpoint: the next sweep "
+                     "into this folder resumes it")
         else:
             how = (f"killed by signal {-code}" if code is not None and code < 0
                    else f"exit code {code}")
@@ -473,21 +519,24 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
 START_TOPIC = "fdem-sweep-start"
 
 
-def _announce_start(spec: dict[str, Any]) -> None:
-    """Tell the driver (dask's event log, :data:`START_TOPIC`) that the run starts now:
-    the scheduler's "processing" also counts tasks queued on a busy worker."""
+def _announce_start(spec: dict[str, Any], resumed: bool = False) -> None:
+    """Tell the driver (dask's event log, :data:`START_TOPIC`) that the run starts now
+    (or resumes from its checkpoint): the scheduler's "processing" also counts tasks
+    queued on a busy worker."""
     try:
         from distributed import get_worker
 
-        get_worker().log_event(START_TOPIC, {"label": spec.get("label"), "time": time.time()})
+        get_worker().log_event(START_TOPIC, {"label": spec.get("label"), "time": time.time(),
+                                             "resumed": resumed})
     except (ImportError, ValueError, AttributeError):
         pass  # not on a dask worker
 
 
-def _task_spec(spec: RunSpec, binary: str, threads: int) -> dict[str, Any]:
+def _task_spec(spec: RunSpec, binary: str, threads: int,
+               checkpoint_every: str | None = None) -> dict[str, Any]:
     return {"sweep": spec.sweep, "name": spec.name, "label": spec.label, "coords": spec.coords,
             "case_text": spec.case_text, "out": str(spec.out.resolve()),
-            "binary": binary, "threads": threads}
+            "binary": binary, "threads": threads, "checkpoint_every": checkpoint_every}
 
 
 # --- the driver -------------------------------------------------------------------------
@@ -622,6 +671,8 @@ class ClusterOptions:
     workers: int | None = None
     threads_per_run: int = 1
     retries: int = 2
+    #: ``fdem run --checkpoint-every`` of each run (``None``: fdem's default, 5m)
+    checkpoint_every: str | None = None
 
     def local_workers(self) -> int:
         if self.workers is not None:
@@ -738,10 +789,14 @@ def run_sweeps(
                      f"thread(s) each, binary {binary}")
     started: dict[str, float] = {}
 
+    resumes: list[str] = []
+
     def on_start(event: Any) -> None:
         _, msg = event
         if isinstance(msg, dict) and msg.get("label"):
             started[str(msg["label"])] = float(msg.get("time", time.time()))
+            if msg.get("resumed"):
+                resumes.append(str(msg["label"]))
 
     client.subscribe_topic(START_TOPIC, on_start)
     try:
@@ -749,7 +804,8 @@ def run_sweeps(
         if priority is not None:
             pending.sort(key=priority, reverse=True)
         for rank, s in enumerate(pending):
-            f = client.submit(run_one, _task_spec(s, binary, opts.threads_per_run),
+            f = client.submit(run_one, _task_spec(s, binary, opts.threads_per_run,
+                                                  opts.checkpoint_every),
                               key=f"fdem-run-{s.label}-{_case_digest(s.case_text)[:12]}",
                               pure=False, retries=opts.retries, priority=len(pending) - rank)
             futures[f.key] = (f, s)
@@ -766,6 +822,8 @@ def run_sweeps(
                     progress.finishing += 1  # completed, not yet collected
                 elif t is not None:
                     progress.running[k] = t
+            while resumes:
+                progress.message(f"[sweep] resume {resumes.pop(0)} from its checkpoint")
             progress.show()
             batch = ac.next_batch(block=False)
             if not batch:
@@ -787,7 +845,8 @@ def run_sweeps(
                 progress.finishing = max(0, progress.finishing - 1)
                 if rec["status"] == "done":
                     progress.done += 1
-                    if not rec.get("reused") and rec.get("wall_time_s"):
+                    if not rec.get("reused") and not rec.get("resumed") \
+                            and rec.get("wall_time_s"):
                         progress.durations.append(float(rec["wall_time_s"]))
                     progress.message(f"[sweep] done   {s.label} in "
                                      f"{_fmt_duration(rec.get('wall_time_s'))}"
@@ -824,6 +883,7 @@ def write_table(records: Iterable[dict[str, Any]], path: Path) -> None:
             "sweep": r.get("sweep"), "run": r.get("name"), "coords": r.get("coords"),
             "status": r.get("status"), "error": r.get("error"),
             "exit_code": r.get("exit_code"), "reused": bool(r.get("reused")),
+            "resumed": bool(r.get("resumed")),
             "wall_time_s": r.get("wall_time_s"), "host": r.get("host"),
             "peak_axial_stress_pa": s.get("peak_axial_stress_pa"),
             "stop_reason": s.get("stop_reason"), "folder": r.get("out"),

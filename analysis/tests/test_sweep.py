@@ -195,36 +195,40 @@ def _digest(folder: Path) -> dict[str, tuple[str, int]]:
             for p in sorted(folder.iterdir()) if p.is_file()}
 
 
-def test_resume_after_kill(tmp_path: Path) -> None:
-    """Killed (the whole process group, SIGKILL) once its first run has finished, the
-    sweep started again runs only the second and leaves the first's files as they were."""
+def test_resume_after_kill(tmp_path: Path, local_sweep: Path) -> None:
+    """Killed (the whole process group, SIGKILL) once its first run has finished and the
+    second has a checkpoint, the sweep started again resumes the second from its
+    checkpoint (the progress line says so) and leaves the first's files as they were;
+    its sweep.nc is that of the sweep done in one go."""
     out = tmp_path / "two_angles"
     cmd = [PY, "-m", "fdem_analysis", "sweep", str(SWEEP), "-o", str(out), "--workers", "1",
-           "--no-report", "--fdem", _need_binary()]
+           "--no-report", "--checkpoint-every", "0.05s", "--fdem", _need_binary()]
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
-    first = None
+    first = second = None
     deadline = time.monotonic() + 300
     try:
-        while proc.poll() is None and time.monotonic() < deadline and first is None:
+        while proc.poll() is None and time.monotonic() < deadline and second is None:
             for d in out.glob("alpha_deg=*"):
                 try:
                     s = json.loads((d / "summary.json").read_text())
                 except (OSError, ValueError):
-                    continue
+                    s = {}
                 if s.get("stop_reason") == "post_peak" and (d / "sweep_run.json").is_file():
                     first = d
-            time.sleep(0.05)
+                elif first is not None and d != first and (d / "checkpoint").is_file():
+                    second = d
+            time.sleep(0.01)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     assert first is not None, "the first run did not finish"
+    assert second is not None, "the second run wrote no checkpoint before it finished"
     assert proc.returncode == -signal.SIGKILL, "the sweep ended before it was killed"
-    others = [d for d in out.glob("alpha_deg=*") if d != first]
-    assert not any((d / "summary.json").is_file() for d in others), \
+    assert not (second / "summary.json").is_file(), \
         "the second run had finished too: nothing left to resume"
-    time.sleep(0.5)  # no fdem left writing: the worker's child died with it
+    time.sleep(0.5)  # no fdem left writing: the worker's child stopped with it
     before = _digest(first)
     time.sleep(0.5)
     assert _digest(first) == before
@@ -232,10 +236,23 @@ def test_resume_after_kill(tmp_path: Path) -> None:
     assert p.returncode == 0, p.stdout + p.stderr
     assert "1 of 2 runs already finished: not run again" in p.stdout
     assert "1 run(s) on LocalCluster" in p.stdout
+    assert f"[sweep] resume two_angles/{second.name} from its checkpoint" in p.stdout, p.stdout
+    assert "--resume" in (second / "fdem.log").read_text()
     assert _digest(first) == before, "the finished run's files changed"
+    table = {r["run"]: r for r in json.loads((out / "sweep_table.json").read_text())}
+    assert table[second.name]["resumed"] and table[second.name]["status"] == "done"
+    assert not any((d / "checkpoint").exists() for d in (first, second))
     sums = _summaries(out)
     assert sorted(sums) == ["alpha_deg=30", "alpha_deg=90"]
     assert all(s["stop_reason"] == "post_peak" for s in sums.values())
+    # the same results as the sweep in one go, to the bit, but for the wall clock
+    assert _summaries(out) == _summaries(local_sweep)
+    a, b = open_sweep(out / "sweep.nc"), open_sweep(local_sweep / "sweep.nc")
+    wall = {"wall_time", "triangle_steps_per_second", "run_folder"}
+    assert set(a.data_vars) == set(b.data_vars)
+    for name in a.data_vars:
+        if name not in wall:
+            assert a[name].equals(b[name]), name
     # a third time: nothing to run at all
     p = _sweep_cli(str(SWEEP), "-o", str(out), "--workers", "1", "--no-report")
     assert p.returncode == 0 and "2 of 2 runs already finished" in p.stdout

@@ -7,10 +7,13 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use fdem::run::output::{self, CaseSource, ResultOptions, ResultWriter, WriterStats};
-use fdem::run::{self, progress_fraction, RunError, RunOptions, SeriesWriter, StopReason, Summary};
+use fdem::run::{
+    self, checkpoint, progress_fraction, RunError, RunOptions, SeriesWriter, StopReason, Summary,
+};
 use fdem::setup::case::Case;
 use fdem::solver::Solver;
 use indicatif::{ProgressBar, ProgressStyle};
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -37,8 +40,10 @@ enum Command {
 
 #[derive(Args, Debug)]
 struct RunArgs {
-    /// case file (TOML)
-    case: PathBuf,
+    /// case file (TOML); with --resume, optional: given, it must be the case of the
+    /// checkpoint (with the same overrides)
+    #[arg(required_unless_present = "resume")]
+    case: Option<PathBuf>,
     /// output directory [default: out/<case file stem>]
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -74,6 +79,17 @@ struct RunArgs {
     /// deflate level of result.nc, 0 (off) to 9
     #[arg(long, value_name = "N")]
     deflate: Option<u32>,
+    /// wall time between checkpoints (DIR/checkpoint), e.g. 30s, 10m, 1h; 0 = none but
+    /// the one a stop by a signal writes
+    #[arg(long, value_name = "DURATION", default_value = "5m", value_parser = parse_duration)]
+    checkpoint_every: Duration,
+    /// continue the stopped run of DIR from its last good checkpoint (to the same bits
+    /// as the run in one go)
+    #[arg(long, value_name = "DIR")]
+    resume: Option<PathBuf>,
+    /// keep the checkpoints when the run finishes (they are removed by default)
+    #[arg(long)]
+    keep_checkpoint: bool,
 }
 
 #[derive(Args, Debug)]
@@ -111,6 +127,26 @@ struct MeshArgs {
     /// worker threads [default: all cores]
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
+}
+
+/// A wall-clock duration: a number of seconds with an optional unit `s`, `m` or `h`
+/// (`90`, `30s`, `10m`, `1.5h`); `0` is none.
+fn parse_duration(s: &str) -> Result<Duration, String> {
+    let t = s.trim();
+    let (num, scale) = match t.char_indices().last() {
+        Some((i, 's')) => (&t[..i], 1.0),
+        Some((i, 'm')) => (&t[..i], 60.0),
+        Some((i, 'h')) => (&t[..i], 3600.0),
+        _ => (t, 1.0),
+    };
+    let x: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("not a duration: {s:?} (write it like 30s, 10m or 1h)"))?;
+    if !(x.is_finite() && x >= 0.0) {
+        return Err(format!("must be zero or positive, got {s}"));
+    }
+    Ok(Duration::from_secs_f64(x * scale))
 }
 
 fn parse_positive(s: &str) -> Result<f64, String> {
@@ -155,14 +191,19 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(a) => cmd_run(a),
-        Command::Bench(a) => cmd_bench(a),
-        Command::Mesh(a) => cmd_mesh(a),
+        Command::Bench(a) => cmd_bench(a).map(|()| Ended::Finished),
+        Command::Mesh(a) => cmd_mesh(a).map(|()| Ended::Finished),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(Ended::Finished) => ExitCode::SUCCESS,
+        Ok(Ended::Resumable) => ExitCode::from(EXIT_RESUMABLE),
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            if e.downcast_ref::<NotResumable>().is_some() {
+                ExitCode::from(EXIT_NOT_RESUMABLE)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }
@@ -204,29 +245,173 @@ fn apply_output_args(case: &mut Case, a: &RunArgs) -> Result<()> {
     Ok(())
 }
 
-fn cmd_run(a: RunArgs) -> Result<()> {
-    let mut case = case_from_args(&a.case, a.element_size)?;
-    apply_output_args(&mut case, &a)?;
-    let case_text = std::fs::read_to_string(&a.case).unwrap_or_default();
-    let out = a.out.clone().unwrap_or_else(|| default_out_dir(&a.case));
-    let mut writer = prepare_outputs(&a, &out)?;
+/// `fdem run`'s exit code when a signal stopped the run with a checkpoint:
+/// `fdem run --resume DIR` continues it (EX_TEMPFAIL of sysexits.h: "try again").
+const EXIT_RESUMABLE: u8 = 75;
 
-    let opts = RunOptions::for_case(&case);
-    let stop = opts.stop.clone();
-    install_ctrlc(stop.clone())?;
+/// `fdem run --resume`'s exit code when there is nothing it can resume from (no usable
+/// checkpoint, a run record that does not read, the fields file missing): start again
+/// (EX_NOINPUT of sysexits.h).
+const EXIT_NOT_RESUMABLE: u8 = 66;
+
+/// The context of an error that refuses a resume (exit code [`EXIT_NOT_RESUMABLE`]).
+#[derive(Debug)]
+struct NotResumable(PathBuf);
+
+impl std::fmt::Display for NotResumable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot resume the run of {}", self.0.display())
+    }
+}
+
+/// How a command ended without an error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Ended {
+    Finished,
+    /// stopped by a signal, with a checkpoint to resume from
+    Resumable,
+}
+
+/// What a checkpoint holds of the command line, to rebuild the run on `--resume`.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct RunRecord {
+    case_path: PathBuf,
+    case_text: String,
+    /// the case as run: the file with the command line's overrides applied
+    case: Case,
+    save_state: Option<PathBuf>,
+}
+
+/// The checkpoint sections.
+const SECTION_RUN: &str = "run";
+const SECTION_SOLVER: &str = "solver";
+const SECTION_DRIVER: &str = "driver";
+const SECTION_RESULT: &str = "result_nc";
+
+/// The case of `fdem run CASE` with the command line's overrides.
+fn case_of_args(a: &RunArgs, path: &Path) -> Result<Case> {
+    let mut case = case_from_args(path, a.element_size)?;
+    apply_output_args(&mut case, a)?;
+    Ok(case)
+}
+
+/// The run of DIR to resume: its record ([`checkpoint::RECORD`]). Flags that would change
+/// the run are refused; a CASE given (with its flags) must be the run's.
+fn resume_record(a: &RunArgs, dir: &Path) -> Result<RunRecord> {
+    let changes = [
+        ("--element-size", a.element_size.is_some()),
+        ("--frame-interval", a.frame_interval.is_some()),
+        ("--fields", a.fields.is_some()),
+        ("--precision", a.precision.is_some()),
+        ("--deflate", a.deflate.is_some()),
+        ("--no-netcdf", a.no_netcdf),
+        ("--overwrite", a.overwrite),
+        ("--save-state", a.save_state.is_some()),
+    ];
+    let given: Vec<&str> = changes.iter().filter(|c| c.1).map(|c| c.0).collect();
+    if a.case.is_none() && !given.is_empty() {
+        bail!(
+            "--resume continues the run of its checkpoint as it was started; {} would \
+             change it (give the case and the same flags as the first run to check them, \
+             or start a new run without --resume)",
+            given.join(", ")
+        );
+    }
+    if let Some(out) = &a.out {
+        if out != dir {
+            bail!(
+                "--resume {} and --out {}: a resumed run writes into its own folder",
+                dir.display(),
+                out.display()
+            );
+        }
+    }
+    // the run of the folder: its record, else (written by another fdem, or removed) the
+    // first checkpoint that reads
+    let record = dir.join(checkpoint::RECORD);
+    let rec: RunRecord = if record.exists() {
+        let text =
+            std::fs::read(&record).with_context(|| format!("cannot read {}", record.display()))?;
+        serde_json::from_slice(&text)
+            .with_context(|| format!("{}: the run record does not read", record.display()))?
+    } else {
+        let (ck, file) = checkpoint::read_first(dir)?;
+        serde_json::from_slice(ck.require(SECTION_RUN, &file)?)
+            .with_context(|| format!("{}: its run record does not read", file.display()))?
+    };
+    if let Some(path) = &a.case {
+        let case = case_of_args(a, path)?;
+        let (mine, theirs) = (
+            checkpoint::case_fingerprint(&case),
+            checkpoint::case_fingerprint(&rec.case),
+        );
+        if mine != theirs {
+            bail!(
+                "{} is the run of another case: it ran {} ({}, element size {:e} m), and \
+                 {} with these flags is another case (fingerprint {mine:016x}, the run's \
+                 {theirs:016x})",
+                dir.display(),
+                rec.case_path.display(),
+                rec.case.title,
+                rec.case.mesh.element_size,
+                path.display()
+            );
+        }
+    }
+    Ok(rec)
+}
+
+/// Write the run's record into `out` (atomically: a temporary file, then a rename).
+fn write_record(out: &Path, rec: &RunRecord) -> Result<()> {
+    let path = out.join(checkpoint::RECORD);
+    let tmp = out.join(format!("{}.tmp", checkpoint::RECORD));
+    let text = serde_json::to_string_pretty(rec).context("cannot record the run")?;
+    std::fs::write(&tmp, text + "\n")
+        .and_then(|()| std::fs::rename(&tmp, &path))
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn cmd_run(a: RunArgs) -> Result<Ended> {
+    let (rec, out) = match &a.resume {
+        Some(dir) => (
+            resume_record(&a, dir).context(NotResumable(dir.clone()))?,
+            dir.clone(),
+        ),
+        None => {
+            let path = a.case.clone().context("no case file given")?;
+            let rec = RunRecord {
+                case: case_of_args(&a, &path)?,
+                case_text: std::fs::read_to_string(&path).unwrap_or_default(),
+                case_path: path.clone(),
+                save_state: a.save_state.clone(),
+            };
+            let out = a.out.clone().unwrap_or_else(|| default_out_dir(&path));
+            (rec, out)
+        }
+    };
+    let resuming = a.resume.is_some();
+    if !resuming {
+        prepare_outputs(&a, &out)?;
+        write_record(&out, &rec)?;
+    }
+    let case = rec.case.clone();
+    let mut opts = RunOptions::for_case(&case);
+    opts.checkpoint_every = Some(a.checkpoint_every).filter(|d| !d.is_zero());
+    install_signals(opts.stop.clone())?;
 
     let pool = pool(a.threads)?;
-    pool.install(|| -> Result<()> {
+    pool.install(|| -> Result<Ended> {
         if !a.quiet {
             eprintln!(
-                "fdem: {} ({}), element size {:e} m, {} threads",
-                a.case.display(),
+                "fdem: {}{} ({}), element size {:e} m, {} threads",
+                if resuming { "resuming " } else { "" },
+                rec.case_path.display(),
                 case.title,
                 case.mesh.element_size,
                 rayon::current_num_threads()
             );
         }
-        let mut solver = build_solver(&case, &a.case)?;
+        let mut solver = build_solver(&case, &rec.case_path)?;
         if !a.quiet {
             let ms = solver.mesh_stats();
             eprintln!(
@@ -237,47 +422,194 @@ fn cmd_run(a: RunArgs) -> Result<()> {
                 solver.dt()
             );
         }
+        let identity = checkpoint::Identity::of_run(&case, &solver);
+        let source = CaseSource {
+            path: rec.case_path.display().to_string(),
+            text: rec.case_text.clone(),
+        };
+        let mut series;
+        let result_nc;
+        let resume_state = if resuming {
+            let (state, w, s) = restore(&a, &out, &identity, &case, &opts, &source, &mut solver)
+                .context(NotResumable(out.clone()))?;
+            series = s;
+            result_nc = RefCell::new(w);
+            Some(state)
+        } else {
+            series = SeriesWriter::create(&out.join("series.csv"))?;
+            result_nc = RefCell::new(open_result_nc(&case, &opts, &solver, &out, &source)?);
+            None
+        };
 
-        let mut result_nc = open_result_nc(&case, &a.case, &case_text, &opts, &solver, &out)?;
-
+        let run_json = serde_json::to_vec(&rec).context("cannot record the run")?;
+        let mut ckstats = CheckpointStats::default();
         let bar = progress_bar(a.quiet);
         let started = Instant::now();
+        let stop = opts.stop.clone();
         let mut write_error: Option<RunError> = None;
-        let result = run::run(&mut solver, &case, &opts, &mut |solver, row, obs| {
+        let mut on_sample = |solver: &Solver, row: &run::SeriesRow, obs: &fdem::Observables| {
             if write_error.is_none() {
-                if let Err(e) = writer.write_row(row) {
+                if let Err(e) = series.write_row(row) {
                     write_error = Some(e);
                     // no point simulating what cannot be recorded
                     stop.store(true, Ordering::SeqCst);
                 }
             }
-            if let Some(w) = result_nc.as_mut() {
+            if let Some(w) = result_nc.borrow_mut().as_mut() {
                 w.sample(solver, row).map_err(|e| e.to_string())?;
             }
             show_progress(&bar, &case, obs, started);
             Ok(())
-        });
+        };
+        let mut on_checkpoint = |solver: &Solver, st: &run::DriverState| {
+            let t0 = Instant::now();
+            let mut sections = vec![
+                (SECTION_RUN.to_string(), run_json.clone()),
+                (
+                    SECTION_SOLVER.to_string(),
+                    solver.save_state().map_err(|e| e.to_string())?,
+                ),
+                (
+                    SECTION_DRIVER.to_string(),
+                    bincode::serialize(st).map_err(|e| e.to_string())?,
+                ),
+            ];
+            if let Some(w) = result_nc.borrow_mut().as_mut() {
+                sections.push((
+                    SECTION_RESULT.to_string(),
+                    w.checkpoint(solver).map_err(|e| e.to_string())?,
+                ));
+            }
+            let ck = checkpoint::Checkpoint {
+                identity: identity.clone(),
+                sections,
+            };
+            let bytes = checkpoint::write_atomic(&out, &ck).map_err(|e| e.to_string())?;
+            ckstats.add(bytes, t0.elapsed().as_secs_f64());
+            Ok(())
+        };
+        let result = match resume_state {
+            Some(st) => run::resume(
+                &mut solver,
+                &case,
+                &opts,
+                st,
+                &mut on_sample,
+                &mut on_checkpoint,
+            ),
+            None => run::run_with_checkpoints(
+                &mut solver,
+                &case,
+                &opts,
+                &mut on_sample,
+                &mut on_checkpoint,
+            ),
+        };
         bar.finish_and_clear();
-        let ended = Ended {
+        let ended = RunEnd {
             result,
             write_error,
-            result_nc,
+            result_nc: result_nc.into_inner(),
+            checkpoints: ckstats,
         };
-        conclude(&a, &out, &solver, ended)
+        conclude(&a, rec.save_state.as_deref(), &out, &solver, ended)
     })
 }
 
+/// A resumed run's state from the last good checkpoint of `out`: the solver's state
+/// loaded into `solver`, the driver's state, `result.nc` reopened at the checkpoint and
+/// `series.csv` written again with the checkpoint's rows.
+fn restore(
+    a: &RunArgs,
+    out: &Path,
+    identity: &checkpoint::Identity,
+    case: &Case,
+    opts: &RunOptions,
+    source: &CaseSource,
+    solver: &mut Solver,
+) -> Result<(run::DriverState, Option<ResultWriter>, SeriesWriter)> {
+    let loaded = checkpoint::load_latest(out, identity)?;
+    let file = &loaded.file;
+    // said even with --quiet: the run goes back further than its last checkpoint
+    for why in &loaded.refused {
+        eprintln!(
+            "fdem: checkpoint refused: {why}; resuming from {}",
+            file.display()
+        );
+    }
+    let ck = &loaded.checkpoint;
+    solver
+        .load_state(ck.require(SECTION_SOLVER, file)?)
+        .with_context(|| format!("{}: the solver state does not load", file.display()))?;
+    let state: run::DriverState = bincode::deserialize(ck.require(SECTION_DRIVER, file)?)
+        .with_context(|| format!("{}: the driver state does not read", file.display()))?;
+    let result_nc = match (case.output.netcdf, ck.section(SECTION_RESULT)) {
+        (false, _) => None,
+        (true, None) => bail!("{}: no result.nc state in it", file.display()),
+        (true, Some(bytes)) => {
+            let ropts = result_options(case, opts)?;
+            Some(ResultWriter::resume(
+                &out.join("result.nc"),
+                solver,
+                ropts,
+                source,
+                bytes,
+            )?)
+        }
+    };
+    // series.csv again: the checkpoint's rows, then the new ones
+    let mut series = SeriesWriter::create(&out.join("series.csv"))?;
+    for row in &state.series {
+        series.write_row(row)?;
+    }
+    if !a.quiet {
+        eprintln!(
+            "fdem: resumed from {} at t = {:e} s ({} samples, {} steps)",
+            file.display(),
+            state.now,
+            state.series.len(),
+            state.steps
+        );
+    }
+    Ok((state, result_nc, series))
+}
+
+/// Checkpoints written by a run: how many, the last one's size and the time they took.
+#[derive(Debug, Clone, Copy, Default)]
+struct CheckpointStats {
+    written: usize,
+    last_bytes: u64,
+    seconds: f64,
+}
+
+impl CheckpointStats {
+    fn add(&mut self, bytes: u64, seconds: f64) {
+        self.written += 1;
+        self.last_bytes = bytes;
+        self.seconds += seconds;
+    }
+}
+
 /// What a run left to conclude: its result, a `series.csv` write error, `result.nc`'s
-/// writer.
-struct Ended {
+/// writer and its checkpoints.
+struct RunEnd {
     result: std::result::Result<run::RunOutcome, RunError>,
     write_error: Option<RunError>,
     result_nc: Option<ResultWriter>,
+    checkpoints: CheckpointStats,
 }
 
-/// After the run: `summary.json`, `result.nc` closed with the summary, the state saved, the
-/// summary printed; a solver or output failure is an error that says what was kept.
-fn conclude(a: &RunArgs, out: &Path, solver: &Solver, mut ended: Ended) -> Result<()> {
+/// After the run: `summary.json`, `result.nc` closed with the summary, the state saved,
+/// the summary printed, the checkpoints removed (kept with `--keep-checkpoint`); a solver
+/// or output failure is an error that says what was kept. A stop by a signal leaves
+/// `result.nc` as synced at its checkpoint, for `--resume`.
+fn conclude(
+    a: &RunArgs,
+    save_state_to: Option<&Path>,
+    out: &Path,
+    solver: &Solver,
+    mut ended: RunEnd,
+) -> Result<Ended> {
     let (outcome, solver_error, output_error) = match ended.result {
         Ok(o) => (o, None, None),
         Err(RunError::Solver { source, partial }) => (*partial, Some(source), None),
@@ -285,16 +617,46 @@ fn conclude(a: &RunArgs, out: &Path, solver: &Solver, mut ended: Ended) -> Resul
         Err(e) => return Err(e.into()),
     };
     run::write_summary_json(&out.join("summary.json"), &outcome.summary)?;
+    let ck = ended.checkpoints;
+    let ck_line = (ck.written > 0).then(|| {
+        format!(
+            "checkpoints:           {} written, {:.2} MB each, {:.3} s per write",
+            ck.written,
+            ck.last_bytes as f64 / 1e6,
+            ck.seconds / ck.written as f64
+        )
+    });
     if let Some(message) = output_error {
         // the writer has stopped; what it synced stays readable
         drop(ended.result_nc.take());
         print_summary(&outcome.summary, out);
         bail!(
             "{message}; the run stopped at t = {:e} s, and the series, the summary and \
-             the frames written so far are in {}",
+             the frames written so far are in {}{}",
+            outcome.summary.end_time_s,
+            out.display(),
+            if checkpoint::exists_in(out) {
+                " (with the last checkpoint: free the space and `fdem run --resume` it)"
+            } else {
+                ""
+            }
+        );
+    }
+    if outcome.reason == StopReason::Interrupted && ended.write_error.is_none() {
+        // stopped by a signal at a sample with its checkpoint: result.nc is closed as
+        // synced at it, without an end frame, for the resume to go on with
+        drop(ended.result_nc.take());
+        print_summary(&outcome.summary, out);
+        if let Some(l) = &ck_line {
+            println!("{l}");
+        }
+        eprintln!(
+            "fdem: stopped at t = {:e} s with a checkpoint; continue with `fdem run \
+             --resume {}` (exit code {EXIT_RESUMABLE})",
             outcome.summary.end_time_s,
             out.display()
         );
+        return Ok(Ended::Resumable);
     }
     let mut result_line = None;
     if let Some(w) = ended.result_nc.take() {
@@ -316,63 +678,80 @@ fn conclude(a: &RunArgs, out: &Path, solver: &Solver, mut ended: Ended) -> Resul
             out.display()
         );
     }
-    if let Some(p) = &a.save_state {
+    if let Some(p) = save_state_to {
         save_state(solver, p, a.quiet)?;
+    }
+    if !a.keep_checkpoint {
+        checkpoint::remove(out)?;
     }
     print_summary(&outcome.summary, out);
     if let Some(l) = &result_line {
         println!("{l}");
     }
-    if outcome.reason == StopReason::Interrupted {
-        eprintln!("interrupted: the series and summary so far are kept");
+    if let Some(l) = &ck_line {
+        println!("{l}");
     }
-    Ok(())
+    Ok(Ended::Finished)
 }
 
 /// The run's output folder, checked before any meshing or stepping (an unwritable one, or
-/// one holding an earlier run without `--overwrite`, fails), with `series.csv` opened in
-/// it, and the folder of `--save-state` made.
-fn prepare_outputs(a: &RunArgs, out: &Path) -> Result<SeriesWriter> {
+/// one holding an earlier run without `--overwrite`, fails; with it, the earlier run's
+/// checkpoints are removed), and the folder of `--save-state` made.
+fn prepare_outputs(a: &RunArgs, out: &Path) -> Result<()> {
     if !a.overwrite {
-        if let Some(m) = output::refuse_overwrite(out, "pass --overwrite to replace them") {
+        let how = if checkpoint::exists_in(out) {
+            format!(
+                "it has a checkpoint: continue that run with `fdem run --resume {}`, or \
+                 pass --overwrite to start again",
+                out.display()
+            )
+        } else {
+            "pass --overwrite to replace them".to_string()
+        };
+        if let Some(m) = output::refuse_overwrite(out, &how) {
             bail!("{m}");
         }
     }
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create the output directory {}", out.display()))?;
-    let writer = SeriesWriter::create(&out.join("series.csv"))?;
+    checkpoint::remove(out)?;
+    let _ = std::fs::remove_file(output::before_resume(&out.join("result.nc")));
     if let Some(p) = &a.save_state {
         if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("cannot create {}", dir.display()))?;
         }
     }
-    Ok(writer)
+    Ok(())
+}
+
+/// `result.nc`'s options for `case`.
+fn result_options(case: &Case, opts: &RunOptions) -> Result<ResultOptions> {
+    let interval = run::sample_interval(case, opts.series_interval)?;
+    Ok(ResultOptions::for_case(
+        case,
+        interval,
+        run::estimated_stop_time(case),
+    ))
 }
 
 /// `result.nc`'s writer when the case writes it (`output.netcdf`).
 fn open_result_nc(
     case: &Case,
-    case_path: &Path,
-    case_text: &str,
     opts: &RunOptions,
     solver: &Solver,
     out: &Path,
+    source: &CaseSource,
 ) -> Result<Option<ResultWriter>> {
     if !case.output.netcdf {
         return Ok(None);
     }
-    let interval = run::sample_interval(case, opts.series_interval)?;
-    let ropts = ResultOptions::for_case(case, interval, run::estimated_stop_time(case));
-    let source = CaseSource {
-        path: case_path.display().to_string(),
-        text: case_text.to_string(),
-    };
+    let ropts = result_options(case, opts)?;
     Ok(Some(ResultWriter::create(
         &out.join("result.nc"),
         solver,
         ropts,
-        &source,
+        source,
     )?))
 }
 
@@ -425,16 +804,60 @@ fn save_state(solver: &Solver, path: &Path, quiet: bool) -> Result<()> {
     Ok(())
 }
 
-/// Ctrl-C sets `stop` (the run ends after the current sample); a second Ctrl-C exits at once.
-fn install_ctrlc(stop: Arc<AtomicBool>) -> Result<()> {
-    ctrlc::set_handler(move || {
-        if stop.swap(true, Ordering::SeqCst) {
-            eprintln!("\nfdem: second interrupt, exiting now");
-            std::process::exit(130);
+/// Signals that stop a run with a checkpoint: Ctrl-C, SLURM's and a service manager's
+/// SIGTERM, and SIGUSR1 (`sbatch --signal=B:USR1@60`).
+const STOP_SIGNALS: [libc::c_int; 3] = [libc::SIGINT, libc::SIGTERM, libc::SIGUSR1];
+
+/// The run's stop flag, for the signal handler.
+static STOP_FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+/// Signals received.
+static SIGNALS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// The first stop signal sets the flag (the run writes a checkpoint at its next sample
+/// and exits with [`EXIT_RESUMABLE`]); a second one exits at once with 128 + the signal,
+/// losing what came after the last checkpoint. Only async-signal-safe calls inside.
+extern "C" fn on_stop_signal(sig: libc::c_int) {
+    let say = |m: &[u8]| {
+        // SAFETY: write(2) on stderr with a valid buffer is async-signal-safe
+        unsafe { libc::write(2, m.as_ptr().cast(), m.len()) };
+    };
+    if SIGNALS.fetch_add(1, Ordering::SeqCst) > 0 {
+        say(b"\nfdem: second stop signal: exiting now (the last checkpoint is kept)\n");
+        // SAFETY: _exit is async-signal-safe and ends the process at once
+        unsafe { libc::_exit(128 + sig) };
+    }
+    if let Some(flag) = STOP_FLAG.get() {
+        flag.store(true, Ordering::SeqCst);
+    }
+    say(
+        b"\nfdem: stop signal: writing a checkpoint at the next sample, then stopping \
+          (signal again to stop at once)\n",
+    );
+}
+
+/// Install [`on_stop_signal`] for [`STOP_SIGNALS`], setting `stop`.
+fn install_signals(stop: Arc<AtomicBool>) -> Result<()> {
+    STOP_FLAG
+        .set(stop)
+        .map_err(|_| anyhow!("the signal handlers are installed twice"))?;
+    for sig in STOP_SIGNALS {
+        // SAFETY: a zeroed sigaction with a plain handler, an empty mask and no flags but
+        // SA_RESTART is valid; the handler only makes async-signal-safe calls.
+        let ok = unsafe {
+            let mut sa: libc::sigaction = std::mem::zeroed();
+            sa.sa_sigaction = on_stop_signal as *const () as libc::sighandler_t;
+            sa.sa_flags = libc::SA_RESTART;
+            libc::sigemptyset(&mut sa.sa_mask);
+            libc::sigaction(sig, &sa, std::ptr::null_mut()) == 0
+        };
+        if !ok {
+            bail!(
+                "cannot install the handler of signal {sig}: {}",
+                std::io::Error::last_os_error()
+            );
         }
-        eprintln!("\nfdem: interrupt: stopping after the current sample (Ctrl-C again to abort)");
-    })
-    .context("cannot install the Ctrl-C handler")
+    }
+    Ok(())
 }
 
 fn progress_bar(quiet: bool) -> ProgressBar {

@@ -36,6 +36,9 @@ pub const FORMAT_VERSION: u32 = 1;
 pub const CURRENT: &str = "checkpoint";
 pub const PREVIOUS: &str = "checkpoint.prev";
 pub const TEMPORARY: &str = "checkpoint.tmp";
+/// The run's own record (how it was started: the case as run), written by `fdem run` at
+/// the start; a resume takes the run from it and refuses a checkpoint of another run.
+pub const RECORD: &str = "checkpoint.json";
 
 /// Bytes of the fixed parts: magic, version, body length, checksum.
 const HEAD: usize = 8 + 4 + 8;
@@ -84,6 +87,47 @@ impl Identity {
         }
         None
     }
+}
+
+impl Identity {
+    /// The identity of a run of `case` on `solver`'s mesh with this fdem.
+    pub fn of_run(case: &crate::setup::case::Case, solver: &crate::solver::Solver) -> Identity {
+        Identity {
+            solver_version: env!("CARGO_PKG_VERSION").to_string(),
+            case_fingerprint: case_fingerprint(case),
+            element_size: case.mesh.element_size,
+            triangles: solver.n_triangles() as u64,
+            joints: solver.n_joints() as u64,
+        }
+    }
+}
+
+/// The first checkpoint of `dir` that reads ([`CURRENT`], else [`PREVIOUS`]), before any
+/// identity is known (a resume takes its case from it), and the file it came from.
+pub fn read_first(dir: &Path) -> Result<(Checkpoint, PathBuf), CheckpointError> {
+    let mut reasons = Vec::new();
+    for name in [CURRENT, PREVIOUS] {
+        let path = dir.join(name);
+        if !path.exists() {
+            continue;
+        }
+        match Checkpoint::read(&path) {
+            Ok(ck) => return Ok((ck, path)),
+            Err(e) => reasons.push(e.to_string()),
+        }
+    }
+    if reasons.is_empty() {
+        reasons.push(format!("neither {CURRENT} nor {PREVIOUS} exists"));
+    }
+    Err(CheckpointError::NoneUsable {
+        dir: dir.to_path_buf(),
+        reasons,
+    })
+}
+
+/// Whether `dir` holds a checkpoint file (good or not).
+pub fn exists_in(dir: &Path) -> bool {
+    [CURRENT, PREVIOUS].iter().any(|n| dir.join(n).exists())
 }
 
 /// A fingerprint of a case as parsed (its JSON form, so that comments, layout and key
@@ -328,9 +372,10 @@ pub fn load_latest(dir: &Path, run: &Identity) -> Result<Loaded, CheckpointError
     })
 }
 
-/// Remove the checkpoints of `dir` (a finished run). Missing files are not an error.
+/// Remove the checkpoints of `dir` and the run's [`RECORD`] (a finished run). Missing
+/// files are not an error.
 pub fn remove(dir: &Path) -> Result<(), CheckpointError> {
-    for name in [CURRENT, PREVIOUS, TEMPORARY] {
+    for name in [CURRENT, PREVIOUS, TEMPORARY, RECORD] {
         let path = dir.join(name);
         match std::fs::remove_file(&path) {
             Ok(()) => {}

@@ -924,8 +924,23 @@ fn run_from<M: Model>(
     // change strictly before it and not `isclose` to it; the inputs in effect at the
     // current point are set before each advance.
     let mut last_checkpoint = Instant::now();
+    // a checkpoint of the current sample is written (none at the start of a resume: its
+    // checkpoint is the one it resumed from)
+    let mut checkpointed = resumed;
+    let mut write_checkpoint = |model: &M, st: &mut DriverState| {
+        st.wall_before_s = wall_before + wall.elapsed().as_secs_f64();
+        let written = checkpoint(model, st);
+        st.wall_before_s = wall_before;
+        written
+    };
     let reason = loop {
         if opts.stop.load(Ordering::SeqCst) {
+            // a stop by the flag (a signal) is resumable from this sample
+            if !checkpointed {
+                if let Err(message) = write_checkpoint(model, &mut st) {
+                    return Err(output_error(st, message));
+                }
+            }
             break StopReason::Interrupted;
         }
         let (t, on_regular, at_end) = next_point(
@@ -963,18 +978,15 @@ fn run_from<M: Model>(
         if let Some(reason) = stop_after(&row, &obs, at_end, post_peak, stop, opts) {
             break reason;
         }
-        let signalled = opts.stop.load(Ordering::SeqCst);
-        if signalled
-            || opts
-                .checkpoint_every
-                .is_some_and(|d| last_checkpoint.elapsed() >= d)
+        checkpointed = false;
+        if opts
+            .checkpoint_every
+            .is_some_and(|d| last_checkpoint.elapsed() >= d)
         {
-            st.wall_before_s = wall_before + wall.elapsed().as_secs_f64();
-            let written = checkpoint(model, &st);
-            st.wall_before_s = wall_before;
-            if let Err(message) = written {
+            if let Err(message) = write_checkpoint(model, &mut st) {
                 return Err(output_error(st, message));
             }
+            checkpointed = true;
             last_checkpoint = Instant::now();
         }
     };

@@ -11,4 +11,5 @@ mod flawed_meshes;
 mod integration;
 mod layers;
 mod netcdf;
+mod resume;
 mod verification;

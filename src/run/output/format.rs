@@ -1148,6 +1148,84 @@ pub fn write_frame(file: &mut FileMut, double: bool, index: usize, f: &Frame) ->
 /// was cut off by a kill before its sync.
 pub const COMPLETE_MARK: &str = "frame_series_index";
 
+/// How many records of each unlimited dimension: the series rows, the break events and
+/// the field frames.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Records {
+    pub rows: usize,
+    pub events: usize,
+    pub frames: usize,
+}
+
+/// The records a file holds in full: the lengths of its unlimited dimensions, with the
+/// frames counted up to the first one without its completeness mark ([`COMPLETE_MARK`]).
+pub fn records_in(file: &netcdf::File) -> NcResult<Records> {
+    let len = |d: &str| file.dimension_len(d).unwrap_or(0);
+    let frames = match file.variable(COMPLETE_MARK) {
+        Some(v) if len("time") > 0 => v
+            .get_values::<i32, _>(..)?
+            .iter()
+            .take_while(|&&i| i >= 0)
+            .count(),
+        _ => 0,
+    };
+    Ok(Records {
+        rows: len("series_time"),
+        events: len("event"),
+        frames,
+    })
+}
+
+/// Copy the first `n` records of every series, event and frame variable of `from` (a file
+/// of the same layout, as a run killed or stopped left it) into `to`, value for value
+/// (a field stored as f32 is copied as f32); one frame at a time.
+pub fn copy_records(from: &netcdf::File, to: &mut FileMut, n: Records) -> NcResult<()> {
+    fn copy<T: netcdf::NcTypeDescriptor + Copy>(
+        from: &netcdf::Variable<'_>,
+        to: &mut FileMut,
+        name: &str,
+        count: usize,
+        per_frame: bool,
+    ) -> NcResult<()> {
+        if per_frame {
+            for i in 0..count {
+                let x = from.get_values::<T, _>((i..i + 1, ..))?;
+                var(to, name)?.put_values(&x, (i..i + 1, ..))?;
+            }
+            Ok(())
+        } else {
+            let x = from.get_values::<T, _>(0..count)?;
+            var(to, name)?.put_values(&x, 0..count)
+        }
+    }
+    for v in VARIABLES {
+        let (count, per_frame) = match v.source {
+            Source::Series(_) => (n.rows, false),
+            Source::Event(_) => (n.events, false),
+            Source::FrameScalar(_) => (n.frames, false),
+            Source::Field(_) => (n.frames, true),
+            _ => continue,
+        };
+        if count == 0 || to.variable(v.name).is_none() {
+            continue;
+        }
+        let Some(src) = from.variable(v.name) else {
+            return Err(netcdf::Error::Str(format!("it has no variable {}", v.name)));
+        };
+        let double =
+            src.vartype() == netcdf::types::NcVariableType::Float(netcdf::types::FloatType::F64);
+        match v.kind {
+            Kind::F64 => copy::<f64>(&src, to, v.name, count, per_frame)?,
+            Kind::Field if double => copy::<f64>(&src, to, v.name, count, per_frame)?,
+            Kind::Field => copy::<f32>(&src, to, v.name, count, per_frame)?,
+            Kind::I32 => copy::<i32>(&src, to, v.name, count, per_frame)?,
+            Kind::I64 => copy::<i64>(&src, to, v.name, count, per_frame)?,
+            Kind::I8 => copy::<i8>(&src, to, v.name, count, per_frame)?,
+        }
+    }
+    Ok(())
+}
+
 /// Set the `frame_kind` of frame `index` again (the end flag added to the last frame).
 pub fn write_frame_kind(file: &mut FileMut, index: usize, kind: u32) -> NcResult<()> {
     var(file, "frame_kind")?.put_values(&[kind as i32], index..index + 1)

@@ -91,7 +91,7 @@ pub struct SampleInfo {
 /// are held back until the stress falls below 90 % of the peak at a sample with a broken
 /// joint (or a higher peak, the end, or [`MAX_HELD_FRAMES`] frames), then released in time
 /// order. A superseded candidate is dropped unless it is also a frame for another reason.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FrameScheduler<T> {
     interval: f64,
     next_regular: f64,
@@ -180,7 +180,7 @@ impl<T> FrameScheduler<T> {
 }
 
 /// The fields of one frame, in f64 (narrowed by the writer when the file is f32).
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Frame {
     pub kind: u32,
     pub series_index: usize,

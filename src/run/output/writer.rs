@@ -11,8 +11,8 @@
 //! (with the file's path), the run stops, and what was synced stays readable.
 
 use super::format::{
-    batch_bytes, define, frame_bytes, write_batch, write_frame, write_frame_kind, CaseSource,
-    Header, ResultOptions,
+    batch_bytes, copy_records, define, frame_bytes, records_in, write_batch, write_frame,
+    write_frame_kind, CaseSource, Header, Records, ResultOptions,
 };
 use super::frames::{capture_frame, Frame, FrameScheduler, SampleInfo, FRAME_END};
 use crate::run::driver::{SeriesRow, Summary};
@@ -20,7 +20,7 @@ use crate::solver::records::BreakEvent;
 use crate::solver::Solver;
 use netcdf::AttributeValue;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{channel, sync_channel, Receiver, SyncSender};
+use std::sync::mpsc::{channel, sync_channel, Receiver, Sender, SyncSender};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
@@ -93,6 +93,8 @@ enum Msg {
     Frame { index: usize, frame: Box<Frame> },
     /// a new `frame_kind` for frame `index`
     Kind { index: usize, kind: u32 },
+    /// answer once everything before is written and synced (a checkpoint's barrier)
+    Sync(Sender<()>),
     /// global attributes to add, then close
     Finish {
         attrs: Vec<(String, AttributeValue)>,
@@ -118,6 +120,28 @@ pub struct ResultWriter {
     failed: Option<OutputError>,
 }
 
+/// What a checkpoint holds of a [`ResultWriter`]: the frame scheduler (with the frames it
+/// holds back), the counts of rows seen and of rows, events and frames written, and the
+/// last frame written.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct WriterState {
+    scheduler: FrameScheduler<Frame>,
+    rows_seen: usize,
+    rows_sent: usize,
+    events_sent: usize,
+    frames_sent: usize,
+    last_sent: Option<(usize, u32)>,
+    capture_seconds: f64,
+    blocked_seconds: f64,
+}
+
+/// Where [`ResultWriter::resume`] keeps the stopped run's file while it copies from it.
+pub fn before_resume(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".before-resume");
+    path.with_file_name(name)
+}
+
 impl std::fmt::Debug for ResultWriter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ResultWriter")
@@ -136,6 +160,68 @@ impl ResultWriter {
         solver: &Solver,
         opts: ResultOptions,
         source: &CaseSource,
+    ) -> Result<ResultWriter, OutputError> {
+        let scheduler = FrameScheduler::new(opts.frame_interval, solver.time());
+        let state = WriterState {
+            scheduler,
+            rows_seen: 0,
+            rows_sent: 0,
+            events_sent: 0,
+            frames_sent: 0,
+            last_sent: None,
+            capture_seconds: 0.0,
+            blocked_seconds: 0.0,
+        };
+        Self::start(path, solver, opts, source, state, None)
+    }
+
+    /// Go on writing the `result.nc` of a stopped run from a checkpoint's writer state
+    /// ([`ResultWriter::checkpoint`]), with `solver` at the checkpoint's sample. The file
+    /// is written anew: the one the run left is moved to `result.nc.before-resume`, its
+    /// records up to the checkpoint (synced before the checkpoint was written) are copied
+    /// value for value, and it is removed; what the run wrote after the checkpoint is
+    /// written again, the same. A resume cut off in the middle of the copy is resumed
+    /// from `result.nc.before-resume` again. Fails, naming the file, when it is missing
+    /// or holds fewer records than the checkpoint says were synced.
+    pub fn resume(
+        path: &Path,
+        solver: &Solver,
+        opts: ResultOptions,
+        source: &CaseSource,
+        checkpoint: &[u8],
+    ) -> Result<ResultWriter, OutputError> {
+        let err = |message: String| OutputError {
+            path: path.to_path_buf(),
+            message,
+        };
+        let state: WriterState = bincode::deserialize(checkpoint)
+            .map_err(|e| err(format!("the checkpoint's writer state does not read: {e}")))?;
+        let before = before_resume(path);
+        if !before.exists() {
+            std::fs::rename(path, &before).map_err(|e| {
+                err(format!(
+                    "cannot resume the fields: the file of the stopped run cannot be moved \
+                     to {}: {e}",
+                    before.display()
+                ))
+            })?;
+        }
+        let records = Records {
+            rows: state.rows_sent,
+            events: state.events_sent,
+            frames: state.frames_sent,
+        };
+        Self::start(path, solver, opts, source, state, Some((before, records)))
+    }
+
+    /// The writer of a new file, or of one resumed from `from` with its first `records`.
+    fn start(
+        path: &Path,
+        solver: &Solver,
+        opts: ResultOptions,
+        source: &CaseSource,
+        state: WriterState,
+        from: Option<(PathBuf, Records)>,
     ) -> Result<ResultWriter, OutputError> {
         let err = |message: String| OutputError {
             path: path.to_path_buf(),
@@ -158,31 +244,62 @@ impl ResultWriter {
         let thread_path = path.to_path_buf();
         let handle = std::thread::Builder::new()
             .name("fdem-netcdf".into())
-            .spawn(move || writer_thread(&thread_path, header, rx, ready_tx))
+            .spawn(move || writer_thread(&thread_path, header, from, rx, ready_tx))
             .map_err(|e| err(format!("cannot start the writer thread: {e}")))?;
         let ready = ready_rx
             .recv()
             .unwrap_or_else(|_| Err("the writer thread stopped".into()));
         if let Err(message) = ready {
             let _ = handle.join();
-            return Err(err(format!("cannot create the result file: {message}")));
+            return Err(err(message));
         }
-        let start = solver.time();
         Ok(ResultWriter {
             path: path.to_path_buf(),
-            scheduler: FrameScheduler::new(opts.frame_interval, start),
+            scheduler: state.scheduler,
             opts,
             tx: Some(tx),
             handle: Some(handle),
             rows: Vec::new(),
-            rows_sent: 0,
-            rows_seen: 0,
-            events_sent: 0,
-            frames_sent: 0,
-            last_sent: None,
-            capture_seconds: 0.0,
-            blocked_seconds: 0.0,
+            rows_sent: state.rows_sent,
+            rows_seen: state.rows_seen,
+            events_sent: state.events_sent,
+            frames_sent: state.frames_sent,
+            last_sent: state.last_sent,
+            capture_seconds: state.capture_seconds,
+            blocked_seconds: state.blocked_seconds,
             failed: None,
+        })
+    }
+
+    /// The writer's state for a checkpoint at the current sample, after sending the rows
+    /// and events not yet sent and waiting until the writer thread has written and synced
+    /// everything: the file then holds every record the state counts, and the frames the
+    /// scheduler holds back travel in the state.
+    pub fn checkpoint(&mut self, solver: &Solver) -> Result<Vec<u8>, OutputError> {
+        if let Some(e) = &self.failed {
+            return Err(e.clone());
+        }
+        self.send_batch(solver)?;
+        let (done_tx, done_rx) = channel();
+        self.send(Msg::Sync(done_tx))?;
+        if done_rx.recv().is_err() {
+            let e = self.thread_error();
+            self.failed = Some(e.clone());
+            return Err(e);
+        }
+        let state = WriterState {
+            scheduler: self.scheduler.clone(),
+            rows_seen: self.rows_seen,
+            rows_sent: self.rows_sent,
+            events_sent: self.events_sent,
+            frames_sent: self.frames_sent,
+            last_sent: self.last_sent,
+            capture_seconds: self.capture_seconds,
+            blocked_seconds: self.blocked_seconds,
+        };
+        bincode::serialize(&state).map_err(|e| OutputError {
+            path: self.path.clone(),
+            message: format!("cannot serialise the writer state: {e}"),
         })
     }
 
@@ -399,29 +516,73 @@ fn check_room(path: &Path, bytes: u64, what: &str) -> Result<(), String> {
     }
 }
 
+/// Copy the first `n` records of the stopped run's file `before` into `file`, and its
+/// `history` with the resume added to it.
+fn copy_from(file: &mut netcdf::FileMut, before: &Path, n: Records) -> Result<(), String> {
+    let old = netcdf::open(before).map_err(|e| format!("it does not open: {e}"))?;
+    let has = records_in(&old).map_err(|e| format!("it does not read: {e}"))?;
+    if has.rows < n.rows || has.events < n.events || has.frames < n.frames {
+        return Err(format!(
+            "it holds {} series rows, {} events and {} whole frames, and the checkpoint \
+             needs {}, {} and {}",
+            has.rows, has.events, has.frames, n.rows, n.events, n.frames
+        ));
+    }
+    copy_records(&old, file, n).map_err(|e| format!("the copy failed: {e}"))?;
+    if let Some(Ok(AttributeValue::Str(h))) = old.attribute("history").map(|a| a.value()) {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        let h = format!("{h}; resumed from a checkpoint (unix time {now} s)");
+        file.add_attribute("history", h)
+            .map_err(|e| format!("cannot write history: {e}"))?;
+    }
+    Ok(())
+}
+
 fn writer_thread(
     path: &Path,
     header: Header,
+    from: Option<(PathBuf, Records)>,
     rx: Receiver<Msg>,
     ready: std::sync::mpsc::Sender<Result<(), String>>,
 ) -> Result<WriterStats, String> {
     let t0 = Instant::now();
+    let fail = |msg: String| {
+        let _ = ready.send(Err(msg.clone()));
+        Err(msg)
+    };
     let mut file = match netcdf::create(path) {
         Ok(f) => f,
-        Err(e) => {
-            let _ = ready.send(Err(e.to_string()));
-            return Err(e.to_string());
-        }
+        Err(e) => return fail(format!("cannot create the result file: {e}")),
     };
     if let Err(e) = define(&mut file, &header) {
-        let msg = format!("cannot write the mesh: {e}");
-        let _ = ready.send(Err(msg.clone()));
-        return Err(msg);
+        return fail(format!(
+            "cannot create the result file: cannot write the mesh: {e}"
+        ));
+    }
+    if let Some((before, records)) = &from {
+        if let Err(m) = copy_from(&mut file, before, *records) {
+            return fail(format!(
+                "cannot resume the fields from {}: {m}",
+                before.display()
+            ));
+        }
+        if let Err(e) = file.sync() {
+            return fail(format!("cannot write the resumed file: {e}"));
+        }
+        let _ = std::fs::remove_file(before);
     }
     let _ = ready.send(Ok(()));
     let double = header.opts.double;
     drop(header);
-    let mut stats = WriterStats::default();
+    // a resumed file counts the records copied into it
+    let mut stats = WriterStats {
+        frames: from.as_ref().map_or(0, |f| f.1.frames),
+        series_rows: from.as_ref().map_or(0, |f| f.1.rows),
+        events: from.as_ref().map_or(0, |f| f.1.events),
+        ..WriterStats::default()
+    };
     let mut busy = t0.elapsed();
     let result = (|| -> Result<(), String> {
         while let Ok(msg) = rx.recv() {
@@ -458,6 +619,9 @@ fn writer_thread(
                     write_frame_kind(&mut file, index, kind)
                         .and_then(|()| file.sync())
                         .map_err(|e| format!("cannot write frame_kind {index}: {e}"))?;
+                }
+                Msg::Sync(done) => {
+                    let _ = done.send(());
                 }
                 Msg::Finish { attrs } => {
                     for (k, v) in attrs {
