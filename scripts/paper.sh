@@ -10,7 +10,9 @@
 # seed's 1e-3 made docs/paper: its 15 runs took 689 min on one core each on a slower
 # 2-core machine, so at most about 6 h there. Output: out/paper-H/ (REPORT.md,
 # figures/, the run folders); FDEM_PAPER_OUT overrides it. Finished runs are not run
-# again, so a killed study started again finishes only the rest. Extra options go to
+# again and half-done ones resume from their checkpoints (every 5 minutes of a run, and
+# at a stop signal: docs/checkpoints.md), so a killed study started again loses at most
+# a few minutes a run and finishes only the rest. Extra options go to
 # `python -m fdem_analysis paper`, e.g. --workers N, --scheduler tcp://host:8786,
 # --threads-per-run T, --notes docs/paper/NOTES.md --publish docs/paper (how
 # docs/paper/ was made).

@@ -93,13 +93,27 @@ fn rows(out: &Path) -> usize {
     std::fs::read_to_string(out.join("series.csv")).map_or(0, |s| s.lines().count())
 }
 
-/// Wait until the run writing `out` has `n` series rows and a checkpoint.
-fn wait_for(child: &mut Child, out: &Path, n: usize) {
+/// The length of the first `n` lines of the run in one go's `series.csv` (the header and
+/// `n - 1` rows): a run of the same case has `n` lines once its file is that long (the
+/// files are the same bytes), which is cheap to watch.
+fn lines_bytes(one_go: &Path, n: usize) -> u64 {
+    let text = std::fs::read_to_string(one_go.join("series.csv")).expect("series.csv");
+    text.split_inclusive('\n')
+        .take(n)
+        .map(|l| l.len() as u64)
+        .sum()
+}
+
+/// Wait until the run writing `out` has `n` lines of `series.csv` (as the run in one go
+/// `one_go` has them) and a checkpoint.
+fn wait_for(child: &mut Child, out: &Path, one_go: &Path, n: usize) {
+    let bytes = lines_bytes(one_go, n);
+    let len = || std::fs::metadata(out.join("series.csv")).map_or(0, |m| m.len());
     let t0 = Instant::now();
-    while rows(out) < n || !out.join("checkpoint").exists() {
+    while len() < bytes || !out.join("checkpoint").exists() {
         if let Some(status) = child.try_wait().expect("wait") {
             panic!(
-                "the run ended ({status}) at {} rows, before row {n}",
+                "the run ended ({status}) at {} lines, before line {n}",
                 rows(out)
             );
         }
@@ -107,7 +121,7 @@ fn wait_for(child: &mut Child, out: &Path, n: usize) {
             t0.elapsed() < Duration::from_secs(120),
             "the run does not progress"
         );
-        std::thread::sleep(Duration::from_millis(2));
+        std::thread::sleep(Duration::from_millis(1));
     }
 }
 
@@ -233,7 +247,7 @@ fn killed_runs_resume_to_the_same_bits() {
     run_in_one_go(&two, 2);
     assert_same_run(&one, &two, "1 and 2 threads in one go");
     let (first_break, peak, last) = landmarks(&one);
-    assert!(first_break > 800 && peak > first_break && last > peak + 100);
+    assert!(first_break > 800 && peak > first_break && last > peak + 500);
 
     let mut seed = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -259,7 +273,7 @@ fn killed_runs_resume_to_the_same_bits() {
         let out = dir.path().join(format!("killed{k}"));
         let threads = 1 + k % 2;
         let mut child = start(&out, threads, "0.1s");
-        wait_for(&mut child, &out, row);
+        wait_for(&mut child, &out, &one, row);
         signal(&child, libc::SIGKILL);
         child.wait().expect("reaped");
         let killed_at = rows(&out);
@@ -267,8 +281,8 @@ fn killed_runs_resume_to_the_same_bits() {
         if k == 1 {
             // the resume is killed too, later, and resumed again
             let mut again = start_resume(&out, other, "0.1s");
-            let later = (killed_at + 400).min(last - 50);
-            wait_for(&mut again, &out, later);
+            let later = (killed_at + 400).min(last - 300);
+            wait_for(&mut again, &out, &one, later);
             signal(&again, libc::SIGKILL);
             again.wait().expect("reaped");
         }
@@ -301,10 +315,11 @@ fn sigterm_stops_resumably_and_a_second_signal_at_once() {
     let mut child = start(&out, 2, "0");
     // no periodic checkpoint: wait for rows only
     let t0 = Instant::now();
-    while rows(&out) < first_break {
+    let bytes = lines_bytes(&one, first_break);
+    while std::fs::metadata(out.join("series.csv")).map_or(0, |m| m.len()) < bytes {
         assert!(child.try_wait().expect("wait").is_none(), "ended early");
         assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
-        std::thread::sleep(Duration::from_millis(2));
+        std::thread::sleep(Duration::from_millis(1));
     }
     signal(&child, libc::SIGTERM);
     let o = child.wait_with_output().expect("reaped");
@@ -335,7 +350,7 @@ fn sigterm_stops_resumably_and_a_second_signal_at_once() {
 
     let out = dir.path().join("twice");
     let mut child = start(&out, 1, "0.1s");
-    wait_for(&mut child, &out, peak - 200);
+    wait_for(&mut child, &out, &one, peak - 200);
     // two signals of one kind sent at once merge into one: a Ctrl-C, then a SIGTERM
     // (the exit code is 128 + the one handled second)
     signal(&child, libc::SIGINT);
@@ -381,7 +396,7 @@ fn damaged_and_foreign_checkpoints_are_refused() {
     // a stopped run with a checkpoint and one before it
     let stopped = dir.path().join("stopped");
     let mut child = start(&stopped, 2, "0.1s");
-    wait_for(&mut child, &stopped, peak - 300);
+    wait_for(&mut child, &stopped, &one, peak - 300);
     while !stopped.join("checkpoint.prev").exists() {
         std::thread::sleep(Duration::from_millis(5));
     }
