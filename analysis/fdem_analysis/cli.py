@@ -144,6 +144,15 @@ def make_parser() -> argparse.ArgumentParser:
                          "export (GeoPackage) into this folder")
     co.add_argument("--no-export", action="store_true",
                     help="do not write the GeoPackage of the traces")
+    mr = sub.add_parser("mesh-realisations", help="the statistics of each mesh.seed's mesh "
+                                                  "(fdem mesh): counts, angles, sizes, c")
+    mr.add_argument("cases", type=Path, nargs="+", help="case files")
+    mr.add_argument("--seeds", default="0-4", help="seeds, e.g. 0-4 or 0,3,7 [default: 0-4]")
+    mr.add_argument("--element-size", type=float, default=None, metavar="H",
+                    help="element size [m] [default: the cases' own]")
+    mr.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    mr.add_argument("--fdem", default=None, metavar="PATH",
+                    help="the fdem binary [default: $FDEM_BIN, else target/release/fdem]")
     pv = sub.add_parser("paraview", help="a frame as ParaView shows it (VTK's UGRID reader, "
                                          "warped, coloured by a face field), off screen")
     pv.add_argument("result", type=Path, help="the run's result.nc")
@@ -382,6 +391,24 @@ def _coalescence(args: argparse.Namespace) -> int:
         return 1
 
 
+def _mesh_realisations(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    from . import meshstats
+    from .sweep import default_binary
+
+    try:
+        seeds = meshstats.parse_seeds(args.seeds)
+    except ValueError as e:
+        parser.error(f"--seeds: {e}")
+    try:
+        rows = meshstats.main(args.fdem or default_binary(), args.cases, seeds,
+                              args.element_size, args.out)
+    except (RuntimeError, OSError) as e:
+        print(f"fdem_analysis: error: {str(e).splitlines()[0]}", file=sys.stderr)
+        return 1
+    print(f"{len(rows)} meshes: {args.out / 'mesh_realisations.md'}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = make_parser()
@@ -390,6 +417,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _sweep_commands(parser, args)
     if args.command == "paraview":
         return _paraview(parser, args)
+    if args.command == "mesh-realisations":
+        return _mesh_realisations(parser, args)
     if args.command == "coalescence":
         return _coalescence(args)
     paths = [args.result] if args.command == "report" else list(args.results)

@@ -79,6 +79,8 @@ pub type Res<T = ()> = Result<T, Refusal>;
 pub struct Params {
     pub case: String,
     pub element_size: f64,
+    /// `mesh.seed` to use; -1 = the case's
+    pub mesh_seed: i32,
     pub output_dir: String,
     pub field_interval: f64,
     pub threads: i32,
@@ -97,6 +99,10 @@ impl Default for Params {
         Params {
             case: vars::START_CASE.to_string(),
             element_size: real(vr::ELEMENT_SIZE),
+            mesh_seed: match vars::find(vr::MESH_SEED).map(|v| v.start) {
+                Some(Start::Integer(n)) => n,
+                _ => -1,
+            },
             output_dir: String::new(),
             field_interval: real(vr::FIELD_INTERVAL),
             threads: 0,
@@ -291,7 +297,7 @@ impl Drop for JoinedPool {
 }
 
 /// Key of the cached model: (case file, its text, element size).
-type ModelKey = (PathBuf, String, u64);
+type ModelKey = (PathBuf, String, u64, u64);
 
 /// One FMU instance.
 pub struct Instance {
@@ -450,10 +456,18 @@ impl Instance {
                 ))
             })?;
         }
+        if let Ok(seed) = u64::try_from(p.mesh_seed) {
+            case.mesh.seed = seed;
+        }
         let threads = usize::try_from(p.threads).unwrap_or(0);
         let pool = JoinedPool::new(threads)
             .map_err(|e| Refusal::error(format!("cannot start {threads} solver threads: {e}")))?;
-        let key: ModelKey = (path.clone(), text.clone(), case.mesh.element_size.to_bits());
+        let key: ModelKey = (
+            path.clone(),
+            text.clone(),
+            case.mesh.element_size.to_bits(),
+            case.mesh.seed,
+        );
         let t0 = Instant::now();
         let cached = self
             .model_cache
@@ -692,6 +706,10 @@ impl Instance {
                     self.params.threads = x;
                     self.parameters_changed();
                 }
+                vr::MESH_SEED => {
+                    self.params.mesh_seed = x;
+                    self.parameters_changed();
+                }
                 // the model does not depend on it: no rebuild
                 vr::MAX_SUBSTEPS => self.params.max_substeps = x,
                 _ => unreachable_vr(r)?,
@@ -809,7 +827,7 @@ impl Instance {
     pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Res {
         let need_outputs = vrs
             .iter()
-            .any(|&r| r != vr::THREADS && r != vr::MAX_SUBSTEPS);
+            .any(|&r| ![vr::THREADS, vr::MAX_SUBSTEPS, vr::MESH_SEED].contains(&r));
         let out = if need_outputs {
             Some(self.outputs()?)
         } else {
@@ -821,6 +839,7 @@ impl Instance {
             *slot = match (r, out) {
                 (vr::THREADS, _) => self.params.threads,
                 (vr::MAX_SUBSTEPS, _) => self.params.max_substeps,
+                (vr::MESH_SEED, _) => self.params.mesh_seed,
                 (_, Some(o)) => match r {
                     vr::BROKEN_JOINTS_TENSILE => clamp(o.obs.broken.tensile),
                     vr::BROKEN_JOINTS_SHEAR => clamp(o.obs.broken.shear),

@@ -140,6 +140,7 @@ pub mod vr {
     pub const THREADS: u32 = 14;
     pub const OVERWRITE: u32 = 15;
     pub const MAX_SUBSTEPS: u32 = 16;
+    pub const MESH_SEED: u32 = 17;
     pub const AXIAL_FORCE: u32 = 20;
     pub const AXIAL_STRESS: u32 = 21;
     pub const AXIAL_STRAIN: u32 = 22;
@@ -243,7 +244,7 @@ pub const TIME_VAR: Var = Var {
 };
 
 /// Every variable but time, in model-description order.
-pub const VARIABLES: [Var; 24] = [
+pub const VARIABLES: [Var; 25] = [
     input(
         "platen_velocity",
         vr::PLATEN_VELOCITY,
@@ -277,6 +278,15 @@ pub const VARIABLES: [Var; 24] = [
         Start::Real(0.0),
         Some(0.0),
         "target element size; 0 = the case's",
+    ),
+    parameter(
+        "mesh_seed",
+        vr::MESH_SEED,
+        Type::Integer,
+        None,
+        Start::Integer(-1),
+        Some(-1.0),
+        "mesh realisation (the case key mesh.seed): 0 = the mesh as always, another integer = a different mesh of the same element size and quality; -1 = the case's",
     ),
     parameter(
         "output_dir",

@@ -36,6 +36,7 @@
       <Start value="ucs"/>
     </String>
     <Float64 name="element_size" valueReference="11" description="target element size; 0 = the case's" causality="parameter" variability="fixed" initial="exact" declaredType="Length" min="0" start="0"/>
+    <Int32 name="mesh_seed" valueReference="17" description="mesh realisation (the case key mesh.seed): 0 = the mesh as always, another integer = a different mesh of the same element size and quality; -1 = the case's" causality="parameter" variability="fixed" initial="exact" min="-1" start="-1"/>
     <String name="output_dir" valueReference="12" description="directory for result.nc (NetCDF-4, UGRID) and summary.json, created if missing; empty = no files" causality="parameter" variability="fixed" initial="exact">
       <Start value=""/>
     </String>

@@ -50,6 +50,10 @@ struct RunArgs {
     /// element size h [m], overriding the case's
     #[arg(long, value_name = "H", value_parser = parse_positive, allow_negative_numbers = true)]
     element_size: Option<f64>,
+    /// mesh realisation, overriding the case's `mesh.seed` (0: the mesh as always; another
+    /// integer: a different mesh of the same element size and quality)
+    #[arg(long, value_name = "N")]
+    mesh_seed: Option<u64>,
     /// worker threads [default: all cores]
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
@@ -109,6 +113,10 @@ struct BenchArgs {
     /// element size h [m], overriding the case's
     #[arg(long, value_name = "H", value_parser = parse_positive, allow_negative_numbers = true)]
     element_size: Option<f64>,
+    /// mesh realisation, overriding the case's `mesh.seed` (0: the mesh as always; another
+    /// integer: a different mesh of the same element size and quality)
+    #[arg(long, value_name = "N")]
+    mesh_seed: Option<u64>,
     /// start from a state saved by `fdem run --save-state FILE`
     #[arg(long, value_name = "FILE")]
     state: Option<PathBuf>,
@@ -124,6 +132,10 @@ struct MeshArgs {
     /// element size h [m], overriding the case's
     #[arg(long, value_name = "H", value_parser = parse_positive, allow_negative_numbers = true)]
     element_size: Option<f64>,
+    /// mesh realisation, overriding the case's `mesh.seed` (0: the mesh as always; another
+    /// integer: a different mesh of the same element size and quality)
+    #[arg(long, value_name = "N")]
+    mesh_seed: Option<u64>,
     /// worker threads [default: all cores]
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
@@ -166,13 +178,16 @@ fn with_element_size(case: &Case, h: f64) -> Case {
     case.with_element_size(h)
 }
 
-/// Load a case and apply an element-size override.
-fn case_from_args(path: &Path, element_size: Option<f64>) -> Result<Case> {
-    let case = load_case(path)?;
-    Ok(match element_size {
-        Some(h) => with_element_size(&case, h),
-        None => case,
-    })
+/// Load a case and apply the element-size and mesh-seed overrides.
+fn case_from_args(path: &Path, element_size: Option<f64>, seed: Option<u64>) -> Result<Case> {
+    let mut case = load_case(path)?;
+    if let Some(h) = element_size {
+        case = with_element_size(&case, h);
+    }
+    if let Some(k) = seed {
+        case.mesh.seed = k;
+    }
+    Ok(case)
 }
 
 /// A rayon pool of `n` threads (`None` or 0 = all cores).
@@ -290,7 +305,7 @@ const SECTION_RESULT: &str = "result_nc";
 
 /// The case of `fdem run CASE` with the command line's overrides.
 fn case_of_args(a: &RunArgs, path: &Path) -> Result<Case> {
-    let mut case = case_from_args(path, a.element_size)?;
+    let mut case = case_from_args(path, a.element_size, a.mesh_seed)?;
     apply_output_args(&mut case, a)?;
     Ok(case)
 }
@@ -300,6 +315,7 @@ fn case_of_args(a: &RunArgs, path: &Path) -> Result<Case> {
 fn resume_record(a: &RunArgs, dir: &Path) -> Result<RunRecord> {
     let changes = [
         ("--element-size", a.element_size.is_some()),
+        ("--mesh-seed", a.mesh_seed.is_some()),
         ("--frame-interval", a.frame_interval.is_some()),
         ("--fields", a.fields.is_some()),
         ("--precision", a.precision.is_some()),
@@ -944,7 +960,7 @@ fn time_steps(solver: &mut Solver, warmup: u64, steps: u64) -> Result<(f64, Vec<
 }
 
 fn cmd_bench(a: BenchArgs) -> Result<()> {
-    let case = case_from_args(&a.case, a.element_size)?;
+    let case = case_from_args(&a.case, a.element_size, a.mesh_seed)?;
     let state = match &a.state {
         Some(p) => Some(
             std::fs::read(p)
@@ -1029,17 +1045,44 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
     })
 }
 
+/// The 5, 25, 50, 75 and 95 % quantiles of `x` (nearest rank), as `{"5": .., ...}`.
+fn quantiles(mut x: Vec<f64>) -> serde_json::Map<String, serde_json::Value> {
+    x.sort_by(f64::total_cmp);
+    [5, 25, 50, 75, 95]
+        .iter()
+        .filter(|_| !x.is_empty())
+        .map(|&q| {
+            let i = ((q as f64 / 100.0) * (x.len() - 1) as f64).round() as usize;
+            (q.to_string(), serde_json::json!(x[i]))
+        })
+        .collect()
+}
+
 fn cmd_mesh(a: MeshArgs) -> Result<()> {
-    let case = case_from_args(&a.case, a.element_size)?;
+    let case = case_from_args(&a.case, a.element_size, a.mesh_seed)?;
     let pool = pool(a.threads)?;
     pool.install(|| -> Result<()> {
         let solver = build_solver(&case, &a.case)?;
         let mut v = serde_json::to_value(solver.mesh_stats()).context("mesh stats to JSON")?;
         if let Some(obj) = v.as_object_mut() {
+            let model = solver.model();
+            let h = case.mesh.element_size;
+            let lengths: Vec<f64> = model.ranges.iter().map(|r| r.length / h).collect();
+            let areas: Vec<f64> = model.area0.iter().map(|a| a / (h * h)).collect();
             obj.insert("joints".into(), serde_json::json!(solver.n_joints()));
+            obj.insert("element_size_m".into(), serde_json::json!(h));
+            obj.insert("mesh_seed".into(), serde_json::json!(case.mesh.seed));
             obj.insert(
-                "element_size_m".into(),
-                serde_json::json!(case.mesh.element_size),
+                "joint_compliance_c".into(),
+                serde_json::json!(model.joint_compliance),
+            );
+            obj.insert(
+                "joint_length_quantiles_h".into(),
+                serde_json::json!(quantiles(lengths)),
+            );
+            obj.insert(
+                "triangle_area_quantiles_h2".into(),
+                serde_json::json!(quantiles(areas)),
             );
         }
         println!(

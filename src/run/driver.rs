@@ -359,6 +359,8 @@ pub struct Summary {
     pub end_time_s: f64,
     /// [m]
     pub element_size_m: f64,
+    /// the mesh realisation (`mesh.seed`; 0: the mesh as always)
+    pub mesh_seed: u64,
     /// [s]
     pub wall_time_s: f64,
     /// triangles * steps / wall time [s-1]
@@ -692,6 +694,7 @@ pub fn summarize(series: &[SeriesRow], inp: &SummaryInputs<'_>) -> Summary {
         dt_gershgorin_s: inp.model.dt_gershgorin,
         end_time_s: last.time,
         element_size_m: inp.case.mesh.element_size,
+        mesh_seed: inp.case.mesh.seed,
         wall_time_s: inp.wall_time_s,
         triangle_steps_per_second: tsps,
         threads: inp.model.threads,
@@ -1262,7 +1265,10 @@ mod tests {
                 flat_angle_deg: None,
                 flaws: vec![],
             },
-            mesh: MeshSpec { element_size: 1e-3 },
+            mesh: MeshSpec {
+                element_size: 1e-3,
+                seed: 0,
+            },
             loading: Loading {
                 platen_velocity: 0.1,
                 platen_friction: 0.1,
@@ -1689,6 +1695,7 @@ mod tests {
             "triangle_steps_per_second",
             "case",
             "element_size_m",
+            "mesh_seed",
             "stop_reason",
             "end_time_s",
             "peak_time_s",

@@ -188,6 +188,16 @@ impl Flaw {
 pub struct MeshSpec {
     /// target element size h [m]
     pub element_size: f64,
+    /// mesh realisation: 0 (the default) the mesh as always, another integer a different
+    /// mesh of the same element size and quality
+    /// ([`mesh_realisation`](crate::setup::mesh::mesh_realisation)); left out of the
+    /// case's serialised form when 0, so that the cases before it keep their fingerprints
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub seed: u64,
+}
+
+fn is_zero(x: &u64) -> bool {
+    *x == 0
 }
 
 /// Platen loading and when to stop.

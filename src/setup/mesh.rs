@@ -418,6 +418,75 @@ fn separated(f: &PreparedFlaw, g: &PreparedFlaw, tol: f64) -> bool {
     })
 }
 
+/// Spacing of the interior points that seed a mesh realisation's refinement, in element
+/// sizes, and their clearance from the outline and the flaws.
+pub const SEED_SPACING: f64 = 6.0;
+const SEED_CLEARANCE: f64 = 1.5;
+
+/// splitmix64: the pseudo-random numbers of a mesh realisation.
+struct SplitMix(u64);
+
+impl SplitMix {
+    /// Uniform in [0, 1).
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The interior points of mesh realisation `seed` (none for seed 0): a square lattice of
+/// spacing [`SEED_SPACING`] h with a random offset, each point moved by up to a quarter
+/// spacing, kept [`SEED_CLEARANCE`] h away from the outline and the flaws. They change
+/// the triangulation the refinement starts from, and so the whole arrangement it grows,
+/// without touching the outline's and the flaws' points.
+fn seed_points(domain: &Domain, flaws: &[PreparedFlaw], h: f64, seed: u64) -> Vec<P> {
+    if seed == 0 {
+        return Vec::new();
+    }
+    let mut rng = SplitMix(seed ^ 0x6a09_e667_f3bc_c909);
+    let s = SEED_SPACING * h;
+    let clear = SEED_CLEARANCE * h;
+    // `clear` inside the outline and away from every flaw (a slot as its centre line
+    // widened by half its aperture)
+    let is_clear = |p: P| {
+        domain.clearance(p) > clear
+            && flaws.iter().all(|f| {
+                let d = sub(p, f.a);
+                let t = dot(d, f.dir).clamp(0.0, f.length);
+                norm(sub(d, scale(f.dir, t))) - 0.5 * f.aperture >= clear
+            })
+    };
+    let [w, hgt] = domain.extent();
+    let (ox, oy) = (rng.uniform() * s, rng.uniform() * s);
+    let (nx, ny) = ((w / s).ceil() as usize + 1, (hgt / s).ceil() as usize + 1);
+    let mut out = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            let p = [
+                -0.5 * w + ox + i as f64 * s + 0.5 * s * (rng.uniform() - 0.5),
+                -0.5 * hgt + oy + j as f64 * s + 0.5 * s * (rng.uniform() - 0.5),
+            ];
+            if is_clear(p) {
+                out.push(p);
+            }
+        }
+    }
+    if out.is_empty() {
+        // a specimen a few spacings across: one point drawn anywhere it is clear
+        for _ in 0..1000 {
+            let p = [(rng.uniform() - 0.5) * w, (rng.uniform() - 0.5) * hgt];
+            if is_clear(p) {
+                out.push(p);
+                break;
+            }
+        }
+    }
+    out
+}
+
 /// Append a closed (`closed`) or open polyline through `corners`, every side split into
 /// pieces no longer than `h`, as vertices and constraint edges.
 fn push_polyline(
@@ -475,6 +544,17 @@ fn morton(x: u32, y: u32) -> u32 {
 /// invalid `h`, missing or invalid dimensions, flaws that are invalid, not strictly inside
 /// the outline or intersecting each other, and meshes over [`MAX_TRIANGLES`].
 pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
+    mesh_realisation(geom, h, 0)
+}
+
+/// [`mesh_geometry`]'s mesh realisation `seed` (the case key `mesh.seed`): seed 0 is
+/// that mesh; any other seed adds interior points ([`seed_points`]: a randomly offset and
+/// jittered lattice of spacing [`SEED_SPACING`] h) to the triangulation of the outline
+/// and the flaws before the same Delaunay refinement to the same angle and area bounds.
+/// The outline and the flaws are split as for seed 0; the interior arrangement differs
+/// everywhere, with the same quality and sizes (`docs/convergence/`). Deterministic: a
+/// seed gives the same mesh on any machine and thread count.
+pub fn mesh_realisation(geom: &Geometry, h: f64, seed: u64) -> Result<Mesh, MeshError> {
     if !(h.is_finite() && h > 0.0) {
         return Err(MeshError::InvalidElementSize(h));
     }
@@ -491,7 +571,15 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
     }
     let has_slots = flaws.iter().any(PreparedFlaw::is_slot);
     let has_cracks = flaws.iter().any(|f| !f.is_slot());
-    let cdt = refined_triangulation(pts, cons, estimated, h, has_slots && !has_cracks)?;
+    let interior = seed_points(&domain, &flaws, h, seed);
+    if seed != 0 && interior.is_empty() {
+        return Err(MeshError::InvalidGeometry(format!(
+            "mesh.seed = {seed} has nothing to change at element size {h:e} m: no point of \
+             the specimen is {SEED_CLEARANCE} h from the outline and the flaws (use seed 0, \
+             or a finer mesh)"
+        )));
+    }
+    let cdt = refined_triangulation(pts, cons, &interior, estimated, h, has_slots && !has_cracks)?;
     let (raw_pos, raw_tris) = raw_triangles(&cdt, &flaws)?;
     drop(cdt);
     let (vertices, triangles) = renumbered(&raw_pos, &raw_tris);
@@ -558,6 +646,7 @@ type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
 fn refined_triangulation(
     pts: Vec<P>,
     cons: Vec<[usize; 2]>,
+    interior: &[P],
     estimated: f64,
     h: f64,
     exclude_outer: bool,
@@ -580,6 +669,14 @@ fn refined_triangulation(
         return Err(MeshError::Failed(
             "duplicate boundary vertices (flaws too close to each other or to the outline?)".into(),
         ));
+    }
+    // a realisation's interior points one by one, in their order: spade's bulk load
+    // inserts the vertices it skips while it keeps its hull convex in the order of a
+    // `HashSet` (seeded at random in every process), which made the mesh of a seed differ
+    // from call to call; the constraint points alone never take that path
+    for p in interior {
+        cdt.insert(Point2::new(p[0], p[1]))
+            .map_err(|e| MeshError::Failed(format!("inserting a realisation's point: {e:?}")))?;
     }
 
     // Outer-face exclusion uses the winding parity of the constraints, which a dangling
@@ -1182,6 +1279,73 @@ mod tests {
         let c = mesh_geometry(&disc(0.0254, vec![]), 2.5e-3).expect("mesh");
         let d = mesh_geometry(&disc(0.0254, vec![]), 2.5e-3).expect("mesh");
         assert_eq!(c, d);
+    }
+
+    /// Mesh realisations: seed 0 is `mesh_geometry`'s mesh; other seeds give meshes whose
+    /// interior vertices are almost all elsewhere (at most 10 % within 0.05 h of one of
+    /// seed 0's at this coarse 2.5 mm, with few seed points; at 1 mm 1.2-1.3 %, what
+    /// chance alone puts there), with the outline and flaw points of
+    /// seed 0, the same quality bounds (`check`: min angle >= 20 degrees, mean edge
+    /// 0.8-1.2 h, max edge <= 2 h), a triangle count within 3 % and a mean edge within 2 %
+    /// of seed 0's; a seed gives the same mesh each time.
+    #[test]
+    fn realisations_differ_with_the_same_quality() {
+        let h = 2.5e-3;
+        for g in [
+            rect(
+                0.06,
+                0.12,
+                vec![
+                    flaw([0.0, 0.0], 0.02, 45.0, 0.0),
+                    flaw([0.0, 0.04], 0.01, 0.0, 1e-3),
+                ],
+            ),
+            disc(0.0254, vec![]),
+        ] {
+            let m0 = mesh_geometry(&g, h).expect("mesh");
+            assert_eq!(mesh_realisation(&g, h, 0).expect("mesh"), m0);
+            let near = |p: &P, m: &Mesh| m.vertices.iter().any(|q| norm(sub(*p, *q)) < 0.05 * h);
+            let boundary0: Vec<&P> = m0
+                .vertices
+                .iter()
+                .filter(|p| {
+                    let [w, hh] = [0.03, 0.06];
+                    let on_rect = (p[0].abs() - w).abs() < 1e-12 || (p[1].abs() - hh).abs() < 1e-12;
+                    on_rect || (norm(**p) - 0.0254).abs() < 1e-9
+                })
+                .collect();
+            for seed in 1..5 {
+                let m = mesh_realisation(&g, h, seed).expect("mesh");
+                check(&m, h);
+                assert_eq!(
+                    m,
+                    mesh_realisation(&g, h, seed).expect("mesh"),
+                    "seed {seed}: another mesh the second time"
+                );
+                let (n0, n) = (m0.stats.triangles as f64, m.stats.triangles as f64);
+                assert!(
+                    (n / n0 - 1.0).abs() < 0.03,
+                    "seed {seed}: {n} triangles, seed 0 {n0}"
+                );
+                let (e0, e) = (m0.stats.mean_edge, m.stats.mean_edge);
+                assert!(
+                    (e / e0 - 1.0).abs() < 0.02,
+                    "seed {seed}: mean edge {e}, seed 0 {e0}"
+                );
+                for p in &boundary0 {
+                    assert!(
+                        m.vertices.contains(p),
+                        "seed {seed}: outline point {p:?} moved"
+                    );
+                }
+                let interior = m.vertices.len() - boundary0.len();
+                let same = m.vertices.iter().filter(|p| near(p, &m0)).count() - boundary0.len();
+                assert!(
+                    (same as f64) < 0.10 * interior as f64,
+                    "seed {seed}: {same} of {interior} interior vertices where seed 0 has one"
+                );
+            }
+        }
     }
 
     #[test]

@@ -49,7 +49,7 @@ impl Solver {
                 "element size must be positive and finite, got {h}"
             )));
         }
-        let mesh = crate::setup::mesh::mesh_geometry(&case.geometry, h)?;
+        let mesh = crate::setup::mesh::mesh_realisation(&case.geometry, h, case.mesh.seed)?;
         let mut c = case.clone();
         c.mesh.element_size = h;
         Self::from_mesh(&c, mesh)

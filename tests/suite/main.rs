@@ -11,5 +11,6 @@ mod flawed_meshes;
 mod integration;
 mod layers;
 mod netcdf;
+mod realisations;
 mod resume;
 mod verification;

@@ -1126,3 +1126,39 @@ fn two_instances_in_two_threads_match_single_runs() {
     assert_runs_bitwise(&got_a, &want_a, "instance a (0.1 m/s) in its thread");
     assert_runs_bitwise(&got_b, &want_b, "instance b (0.2 m/s) in its thread");
 }
+
+/// `mesh_seed`: -1 (the case's, 0 for the shipped ucs) by default; set to 2, the model is
+/// another mesh of the case (its stresses differ from the default's at the same points,
+/// by less than the mesh scatter); below -1 it is refused and nothing changes.
+#[test]
+fn fmi2_mesh_seed_picks_the_realisation() {
+    let import = import2();
+    let default = reference(&import, VELOCITY);
+    let mut plain = fmi2_ready(&import, "plain", VELOCITY);
+    let mut seed = [0];
+    plain
+        .get_integer(&[vr::MESH_SEED], &mut seed)
+        .expect("fmi2GetInteger mesh_seed");
+    assert_eq!(seed, [-1], "the default");
+    drop(plain);
+    let mut i = fmi2_instantiate(&import, "seeded");
+    fmi2_setup(&mut i, ELEMENT_SIZE, VELOCITY, STOP_TIME);
+    assert!(
+        i.set_integer(&[vr::MESH_SEED], &[-2]).is_err(),
+        "-2 refused"
+    );
+    i.set_integer(&[vr::MESH_SEED], &[2])
+        .expect("fmi2SetInteger mesh_seed");
+    fmi2_initialize(&mut i);
+    i.get_integer(&[vr::MESH_SEED], &mut seed)
+        .expect("fmi2GetInteger mesh_seed");
+    assert_eq!(seed, [2]);
+    let mut seeded = vec![i.outputs()];
+    seeded.extend(i.run(0, STEPS));
+    let (a, b) = (
+        default[STEPS].real(vr::AXIAL_STRESS),
+        seeded[STEPS].real(vr::AXIAL_STRESS),
+    );
+    assert!(a != b, "seed 2 gives the default mesh's stress {a}");
+    assert!(rel(b, a) < 0.1, "seed 2: {b} against {a}");
+}

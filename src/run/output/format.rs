@@ -934,6 +934,7 @@ fn model_attrs(a: &mut Attrs, model: &Model) {
         a.put("dt_eigenvalue_s", model.dt_eigenvalue);
     }
     a.put("element_size_m", model.h);
+    a.put("mesh_seed", case.mesh.seed as i64);
     a.put("n_triangles", model.n_triangles() as i64);
     a.put("n_joints", model.n_joints() as i64);
     a.put("joint_penalty_pa", model.joint_law.penalty);
