@@ -106,12 +106,8 @@ impl Identity {
 /// identity is known (a resume takes its case from it), and the file it came from.
 pub fn read_first(dir: &Path) -> Result<(Checkpoint, PathBuf), CheckpointError> {
     let mut reasons = Vec::new();
-    for name in [CURRENT, PREVIOUS] {
-        let path = dir.join(name);
-        if !path.exists() {
-            continue;
-        }
-        match Checkpoint::read(&path) {
+    for (path, read) in candidates(dir) {
+        match read {
             Ok(ck) => return Ok((ck, path)),
             Err(e) => reasons.push(e.to_string()),
         }
@@ -123,6 +119,21 @@ pub fn read_first(dir: &Path) -> Result<(Checkpoint, PathBuf), CheckpointError> 
         dir: dir.to_path_buf(),
         reasons,
     })
+}
+
+/// The checkpoint files of `dir` that exist, newest first ([`CURRENT`], [`PREVIOUS`]),
+/// each read as it is reached.
+fn candidates(
+    dir: &Path,
+) -> impl Iterator<Item = (PathBuf, Result<Checkpoint, CheckpointError>)> + '_ {
+    [CURRENT, PREVIOUS]
+        .into_iter()
+        .map(|name| dir.join(name))
+        .filter(|path| path.exists())
+        .map(|path| {
+            let read = Checkpoint::read(&path);
+            (path, read)
+        })
 }
 
 /// Whether `dir` holds a checkpoint file (good or not).
@@ -343,12 +354,8 @@ pub struct Loaded {
 /// names every file tried and why it was refused.
 pub fn load_latest(dir: &Path, run: &Identity) -> Result<Loaded, CheckpointError> {
     let mut refused = Vec::new();
-    for name in [CURRENT, PREVIOUS] {
-        let path = dir.join(name);
-        if !path.exists() {
-            continue;
-        }
-        match Checkpoint::read(&path) {
+    for (path, read) in candidates(dir) {
+        match read {
             Ok(ck) => match ck.identity.mismatch(run) {
                 None => {
                     return Ok(Loaded {
