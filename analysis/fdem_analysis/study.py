@@ -209,6 +209,19 @@ def report_sweep(folder: Path, out: Path | None = None, dpi: int = 120,
         runs, title=f"{title}: broken joints shortly after the peak "
                     "(blue shear, orange tensile)"))
     save("damage_shares.png", sweepplots.damage_shares(ds))
+    if sweepplots.REALISATION in ds.dims and len(ds.dims) > 1:
+        # an ensemble of meshes: the statistics per configuration and the peaks with
+        # their intervals
+        from .ensemble import ensemble_stats
+
+        st = ensemble_stats(ds, dim=sweepplots.REALISATION)
+        st.to_netcdf(out / "ensemble.nc")
+        print(f"[report-sweep] {out / 'ensemble.nc'}", file=stream, flush=True)
+        written["ensemble.nc"] = out / "ensemble.nc"
+        save("peak_stress_ensemble.png", sweepplots.peak_ensemble(
+            ds, references=references,
+            title=f"Peak axial stress over {ds.sizes[sweepplots.REALISATION]} meshes: "
+                  f"{title}"))
     sel = _progression_run(ds)
     if sel is not None:
         path = run_folder(ds, folder, **sel) / "result.nc"

@@ -185,6 +185,76 @@ def peak_vs_axis(
     return fig
 
 
+#: The dimension of a sweep's mesh realisations (`"mesh.seed" = { name = "realisation",
+#: ... }`): the ensemble figures and statistics are taken along it.
+REALISATION = "realisation"
+
+
+def peak_ensemble(ds: xr.Dataset, dim: str = REALISATION, variable: str = "peak_axial_stress",
+                  references: Sequence[Reference] = (), title: str | None = None) -> Figure:
+    """``variable`` [MPa] against the sweep's first other axis: every mesh's value faint,
+    the mean with its 95 % interval (Student t over the realisations), one line per
+    combination of the remaining axes, with ``references``."""
+    from .ensemble import ensemble_stats
+
+    fig = Figure(figsize=(7.5, 5.6), layout="constrained")
+    ax = fig.add_subplot()
+    others = [d for d in ds[variable].dims if d != dim]
+    if dim not in ds.dims or not others:
+        ax.text(0.5, 0.5, f"no {dim} axis with another axis beside it", ha="center",
+                transform=ax.transAxes)
+        return fig
+    x_dim = others[0]
+    st = ensemble_stats(ds[[variable]], dim=dim)
+    rest = others[1:]
+    groups = [{}] if not rest else [
+        dict(zip(rest, combo)) for combo in itertools.product(*(ds[d].values for d in rest))]
+    markers = itertools.cycle("os^Dv<>")
+    for sel in groups:
+        part, stp = ds.sel(sel), st.sel(sel)
+        x = np.asarray(part[x_dim].values, dtype=float)
+        vals = np.asarray(part[variable].transpose(x_dim, dim).values, dtype=float) / 1e6
+        label = ", ".join(f"{k} = {v}" for k, v in sel.items())
+        mean = np.asarray(stp[f"{variable}_mean"].values, dtype=float) / 1e6
+        lo = np.asarray(stp[f"{variable}_low"].values, dtype=float) / 1e6
+        hi = np.asarray(stp[f"{variable}_high"].values, dtype=float) / 1e6
+        n = np.asarray(stp[f"{variable}_n"].values, dtype=float)
+        (line,) = ax.plot(x, mean, marker=next(markers), ms=7, lw=1.4,
+                          label=f"{label}: mean and 95 % interval" if label
+                          else "mean and 95 % interval")
+        ax.vlines(x, lo, hi, color=line.get_color(), lw=2.5, alpha=0.6)
+        # each mesh beside its mean's bar, spread a little along x so none hides another
+        step = 0.012 * (np.ptp(x) if len(x) > 1 and np.ptp(x) > 0 else 1.0)
+        for j in range(vals.shape[1]):
+            ax.plot(x + step * (j + 1), vals[:, j], ls="none", marker=".", ms=6,
+                    color=line.get_color(), alpha=0.45,
+                    label="each mesh" if j == 0 and sel == groups[0] else None)
+        for xi, mi, ni in zip(x, mean, n):
+            if math.isfinite(mi):
+                ax.annotate(f"{mi:.0f} (N={ni:.0f})", (xi, mi), xytext=(-7, -3),
+                            textcoords="offset points", fontsize=7, ha="right",
+                            color=line.get_color())
+    for ref in references:
+        if ref.x is None:
+            ax.axhline(ref.y[0] / 1e6, color=ref.colour, ls=ref.style, lw=1.2,
+                       label=f"{ref.label} ({ref.y[0] / 1e6:.1f} MPa)")
+        else:
+            ax.plot(np.asarray(ref.x, dtype=float), np.asarray(ref.y, dtype=float) / 1e6,
+                    ls="none" if ref.style == "none" else ref.style, marker="x", ms=9,
+                    mew=2, color=ref.colour, label=ref.label)
+    ax.set_xlabel(axis_label(x_dim))
+    if x_dim == "alpha_deg":
+        ax.set_xlim(-5, 95)
+        ax.set_xticks(range(0, 91, 15))
+    ax.set_ylabel("peak axial stress [MPa]" if variable == "peak_axial_stress"
+                  else f"{axis_label(variable)} [MPa]")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    fig.legend(fontsize=8, loc="outside lower center", ncols=2)
+    ax.set_title(title or f"Peak axial stress over {ds.sizes[dim]} meshes", fontsize=10)
+    return fig
+
+
 def panel_grid(
     runs: Sequence[tuple[str, Path]],
     draw: Callable[[Axes, str, xr.Dataset], LineCollection],

@@ -485,3 +485,35 @@ base = "{REPO / 'cases' / 'single_flaw.toml'}"
     assert back["run_folder"].values[1, 0] == "alpha_deg=90__mu=0"
     assert list(back["mu"].values) == [0.0, 0.25, 0.5]
     assert json.loads(back.attrs["axes_json"])[1]["key"] == "loading.platen_friction"
+
+
+def test_ensemble_sweep_statistics(tmp_path: Path) -> None:
+    """Two angles on three mesh realisations each on a LocalCluster: sweep.nc has the
+    realisation axis, every run another mesh; ensemble.nc's mean, sd and t interval
+    equal a hand computation on the runs' summary.json; the ensemble figure is drawn."""
+    from scipy import stats as sps
+
+    out = tmp_path / "ensemble"
+    p = _sweep_cli(str(CASES / "sweep_ensemble.toml"), "-o", str(out), "--workers", "2")
+    assert p.returncode == 0, p.stdout + p.stderr
+    ds = open_sweep(out / "sweep.nc")
+    assert ds["peak_axial_stress"].dims == ("alpha_deg", "realisation")
+    assert list(ds["realisation"].values) == [1, 2, 3]
+    st = xr.open_dataset(out / "figures" / "ensemble.nc")
+    for i, a in enumerate((30, 90)):
+        peaks, meshes = [], set()
+        for k in (1, 2, 3):
+            s = json.loads((out / f"alpha_deg={a}__realisation={k}" / "summary.json")
+                           .read_text())
+            assert s["mesh_seed"] == k
+            peaks.append(s["peak_axial_stress_pa"])
+            meshes.add(json.dumps(s["mesh"], sort_keys=True))
+        assert len(meshes) == 3, f"alpha {a}: three different meshes"
+        m, sd = np.mean(peaks), np.std(peaks, ddof=1)
+        hw = sps.t.ppf(0.975, 2) * sd / np.sqrt(3)
+        np.testing.assert_allclose(float(st["peak_axial_stress_mean"][i]), m, rtol=1e-12)
+        np.testing.assert_allclose(float(st["peak_axial_stress_sd"][i]), sd, rtol=1e-12)
+        np.testing.assert_allclose(float(st["peak_axial_stress_low"][i]), m - hw, rtol=1e-12)
+        np.testing.assert_allclose(float(st["peak_axial_stress_high"][i]), m + hw, rtol=1e-12)
+        assert float(st["peak_axial_stress_n"][i]) == 3
+    assert (out / "figures" / "peak_stress_ensemble.png").stat().st_size > 10_000
