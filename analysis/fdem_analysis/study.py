@@ -218,6 +218,10 @@ def report_sweep(folder: Path, out: Path | None = None, dpi: int = 120,
         st.to_netcdf(out / "ensemble.nc")
         print(f"[report-sweep] {out / 'ensemble.nc'}", file=stream, flush=True)
         written["ensemble.nc"] = out / "ensemble.nc"
+        save("stress_strain_ensemble.png", sweepplots.stress_strain_band(
+            ds, title=f"Stress-strain curves over {ds.sizes[sweepplots.REALISATION]} "
+                      f"meshes: {title}\nmean and 95 % interval to the first peak; faint: "
+                      "each mesh, * its peak"))
         save("peak_stress_ensemble.png", sweepplots.peak_ensemble(
             ds, references=references,
             title=f"Peak axial stress over {ds.sizes[sweepplots.REALISATION]} meshes: "

@@ -255,6 +255,64 @@ def peak_ensemble(ds: xr.Dataset, dim: str = REALISATION, variable: str = "peak_
     return fig
 
 
+def stress_strain_band(ds: xr.Dataset, dim: str = REALISATION,
+                       title: str | None = None) -> Figure:
+    """The stress-strain curves of an ensemble (seed Figs. 13 and 21 with their
+    uncertainty): per value of the sweep's first other axis, the mean curve over the
+    realisations with its 95 % t interval as a band up to the first of the meshes'
+    peaks (beyond it a mean mixes broken and unbroken meshes), every mesh's own curve
+    faint and its peak starred."""
+    from .ensemble import ensemble_stats
+
+    fig = Figure(figsize=(7.5, 5), layout="constrained")
+    ax = fig.add_subplot()
+    curves = ds["axial_stress"]
+    others = [d for d in curves.dims if d not in (dim, "strain")]
+    strain = np.asarray(ds["strain"].values) * 100
+    if dim not in curves.dims or not others:
+        ax.text(0.5, 0.5, f"no {dim} axis with another axis beside it", ha="center",
+                transform=ax.transAxes)
+        return fig
+    x_dim = others[0]
+    sel_rest = {d: 0 for d in others[1:]}
+    part = curves.isel(sel_rest) if sel_rest else curves
+    st = ensemble_stats(part.to_dataset(name="axial_stress"), dim=dim)
+    cmap = colormaps["viridis"]
+    n_x = part.sizes[x_dim]
+    n_mesh = part.sizes[dim]
+    for k in range(n_x):
+        colour = cmap(k / max(n_x - 1, 1))
+        value = part[x_dim].values[k]
+        runs = np.asarray(part.isel({x_dim: k}).transpose(dim, "strain").values, dtype=float)
+        for run in runs:
+            ax.plot(strain, run / 1e6, color=colour, lw=0.6, alpha=0.3)
+        stk = st.isel({x_dim: k})
+        # the pre-peak branch of every mesh: a mean across a peak would mix meshes that
+        # have broken with meshes that have not
+        peaks = ds["axial_strain_at_peak"].isel(sel_rest) if sel_rest else ds["axial_strain_at_peak"]
+        peaks = np.asarray(peaks.isel({x_dim: k}).values, dtype=float)
+        first_peak = np.nanmin(peaks) * 100 if np.isfinite(peaks).any() else -1.0
+        every = (np.asarray(stk["axial_stress_n"].values) == n_mesh) & (strain <= first_peak)
+        peak_stress = ds["peak_axial_stress"].isel(sel_rest) if sel_rest else ds["peak_axial_stress"]
+        ax.plot(peaks * 100, np.asarray(peak_stress.isel({x_dim: k}).values, dtype=float) / 1e6,
+                "*", ms=8, color=colour, mec="black", mew=0.4, alpha=0.8)
+        mean = np.where(every, stk["axial_stress_mean"].values, np.nan) / 1e6
+        lo = np.where(every, stk["axial_stress_low"].values, np.nan) / 1e6
+        hi = np.where(every, stk["axial_stress_high"].values, np.nan) / 1e6
+        ax.fill_between(strain, lo, hi, color=colour, alpha=0.3, lw=0)
+        ax.plot(strain, mean, color=colour, lw=1.6,
+                label=f"{axis_label(x_dim)} = {value}: mean of {n_mesh} meshes")
+    ax.set_xlabel("axial strain [%]")
+    ax.set_ylabel("axial stress [MPa]")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "Stress-strain curves over the meshes\nmean and 95 % interval to "
+                          "the first peak; faint: each mesh, * its peak", fontsize=10)
+    return fig
+
+
 def panel_grid(
     runs: Sequence[tuple[str, Path]],
     draw: Callable[[Axes, str, xr.Dataset], LineCollection],

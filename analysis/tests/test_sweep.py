@@ -517,3 +517,4 @@ def test_ensemble_sweep_statistics(tmp_path: Path) -> None:
         np.testing.assert_allclose(float(st["peak_axial_stress_high"][i]), m + hw, rtol=1e-12)
         assert float(st["peak_axial_stress_n"][i]) == 3
     assert (out / "figures" / "peak_stress_ensemble.png").stat().st_size > 10_000
+    assert (out / "figures" / "stress_strain_ensemble.png").stat().st_size > 10_000
