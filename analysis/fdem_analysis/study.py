@@ -222,6 +222,7 @@ def report_sweep(folder: Path, out: Path | None = None, dpi: int = 120,
             ds, title=f"Stress-strain curves over {ds.sizes[sweepplots.REALISATION]} "
                       f"meshes: {title}\nmean and 95 % interval to the first peak; faint: "
                       "each mesh, * its peak"))
+        save("damage_shares_ensemble.png", sweepplots.damage_shares_ensemble(ds))
         save("peak_stress_ensemble.png", sweepplots.peak_ensemble(
             ds, references=references,
             title=f"Peak axial stress over {ds.sizes[sweepplots.REALISATION]} meshes: "

@@ -419,10 +419,65 @@ def damage_shares(ds: xr.Dataset, title: str | None = None) -> Figure:
     return fig
 
 
+def damage_shares_ensemble(ds: xr.Dataset, dim: str = REALISATION,
+                           title: str | None = None) -> Figure:
+    """:func:`damage_shares` over an ensemble: each run's tensile, shear and mixed share
+    of its broken joints, then per value of the first other axis the mean share with its
+    95 % t interval over the realisations, one panel per stage."""
+    from .ensemble import ensemble_stats
+
+    stages = [str(s) for s in ds["stage"].values]
+    fig = Figure(figsize=(4.0 * len(stages) + 0.5, 4.2), layout="constrained")
+    axes = fig.subplots(1, len(stages), sharey=True, squeeze=False)[0]
+    counts = ds["broken_by_stage"]
+    others = [d for d in counts.dims if d not in (dim, "stage", "damage_class")]
+    if dim not in counts.dims or not others:
+        axes[0].text(0.5, 0.5, f"no {dim} axis with another axis beside it", ha="center",
+                     transform=axes[0].transAxes)
+        return fig
+    x_dim = others[0]
+    rest = {d: 0 for d in others[1:]}
+    counts = counts.isel(rest) if rest else counts
+    total = counts.sum("damage_class")
+    shares = (counts / total.where(total > 0)) * 100
+    st = ensemble_stats(shares.to_dataset(name="share"), dim=dim)
+    x = np.asarray(counts[x_dim].values, dtype=float)
+    names = {"first_breaks": "first breaks", "peak": "at the peak", "end": "at the end"}
+    n_mesh = counts.sizes[dim]
+    for ax, stage in zip(axes, stages):
+        for cls in DAMAGE_CLASSES:
+            pick = {"stage": stage, "damage_class": cls}
+            mean = np.asarray(st["share_mean"].sel(pick).values, dtype=float)
+            lo = np.asarray(st["share_low"].sel(pick).values, dtype=float)
+            hi = np.asarray(st["share_high"].sel(pick).values, dtype=float)
+            colour = CLASS_COLOURS[cls]
+            ax.plot(x, mean, marker="o", color=colour, label=cls)
+            ax.fill_between(x, np.clip(lo, 0, 100), np.clip(hi, 0, 100), color=colour,
+                            alpha=0.2, lw=0)
+            each = np.asarray(shares.sel(pick).transpose(x_dim, dim).values, dtype=float)
+            for j in range(each.shape[1]):
+                ax.plot(x, each[:, j], ls="none", marker=".", ms=4, color=colour, alpha=0.4)
+        ax.set_title(f"{names.get(stage, stage)}", fontsize=9)
+        ax.set_xlabel(axis_label(x_dim))
+        if x_dim == "alpha_deg":
+            ax.set_xticks(range(0, 91, 15))
+        ax.set_ylim(0, 100)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("share of broken joints [%]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title or f"Damage type of the broken joints over {n_mesh} meshes: mean, "
+                          "95 % interval (band) and each mesh (dots)", fontsize=9)
+    return fig
+
+
 __all__ = [
+    "REALISATION",
     "Reference",
     "after_peak_frame",
     "damage_shares",
+    "damage_shares_ensemble",
+    "peak_ensemble",
+    "stress_strain_band",
     "fracture_grid",
     "panel_grid",
     "peak_vs_axis",

@@ -518,3 +518,4 @@ def test_ensemble_sweep_statistics(tmp_path: Path) -> None:
         assert float(st["peak_axial_stress_n"][i]) == 3
     assert (out / "figures" / "peak_stress_ensemble.png").stat().st_size > 10_000
     assert (out / "figures" / "stress_strain_ensemble.png").stat().st_size > 10_000
+    assert (out / "figures" / "damage_shares_ensemble.png").stat().st_size > 10_000
