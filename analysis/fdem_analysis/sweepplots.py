@@ -137,6 +137,24 @@ class Reference:
     colour: str = "#555555"
 
 
+def _draw_references(ax: Axes, references: Sequence[Reference]) -> None:
+    """``references`` on a stress axis in MPa: a horizontal line (``x`` None) or points."""
+    for ref in references:
+        if ref.x is None:
+            ax.axhline(ref.y[0] / 1e6, color=ref.colour, ls=ref.style, lw=1.2,
+                       label=f"{ref.label} ({ref.y[0] / 1e6:.1f} MPa)")
+        else:
+            ax.plot(np.asarray(ref.x, dtype=float), np.asarray(ref.y, dtype=float) / 1e6,
+                    ls="none" if ref.style == "none" else ref.style, marker="x", ms=9,
+                    mew=2, color=ref.colour, label=ref.label)
+
+
+def _alpha_ticks(ax: Axes) -> None:
+    """A flaw-angle axis: 0-90 degrees in steps of 15."""
+    ax.set_xlim(-5, 95)
+    ax.set_xticks(range(0, 91, 15))
+
+
 def peak_vs_axis(
     sweeps: Sequence[tuple[str, xr.Dataset]],
     references: Sequence[Reference] = (),
@@ -163,18 +181,10 @@ def peak_vs_axis(
                     ax.annotate(f"{yi:.0f}", (xi, yi), xytext=(0, 7),
                                 textcoords="offset points", ha="center", fontsize=8,
                                 color=line.get_color())
-    for ref in references:
-        if ref.x is None:
-            ax.axhline(ref.y[0] / 1e6, color=ref.colour, ls=ref.style, lw=1.2,
-                       label=f"{ref.label} ({ref.y[0] / 1e6:.1f} MPa)")
-        else:
-            ax.plot(np.asarray(ref.x, dtype=float), np.asarray(ref.y, dtype=float) / 1e6,
-                    ls="none" if ref.style == "none" else ref.style, marker="x", ms=9,
-                    mew=2, color=ref.colour, label=ref.label)
+    _draw_references(ax, references)
     ax.set_xlabel(xlabel or "")
     if xlabel == axis_label("alpha_deg"):
-        ax.set_xlim(-5, 95)
-        ax.set_xticks(range(0, 91, 15))
+        _alpha_ticks(ax)
     ax.set_ylabel("peak axial stress [MPa]")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
@@ -234,18 +244,10 @@ def peak_ensemble(ds: xr.Dataset, dim: str = REALISATION, variable: str = "peak_
                 ax.annotate(f"{mi:.0f} (N={ni:.0f})", (xi, mi), xytext=(-7, -3),
                             textcoords="offset points", fontsize=7, ha="right",
                             color=line.get_color())
-    for ref in references:
-        if ref.x is None:
-            ax.axhline(ref.y[0] / 1e6, color=ref.colour, ls=ref.style, lw=1.2,
-                       label=f"{ref.label} ({ref.y[0] / 1e6:.1f} MPa)")
-        else:
-            ax.plot(np.asarray(ref.x, dtype=float), np.asarray(ref.y, dtype=float) / 1e6,
-                    ls="none" if ref.style == "none" else ref.style, marker="x", ms=9,
-                    mew=2, color=ref.colour, label=ref.label)
+    _draw_references(ax, references)
     ax.set_xlabel(axis_label(x_dim))
     if x_dim == "alpha_deg":
-        ax.set_xlim(-5, 95)
-        ax.set_xticks(range(0, 91, 15))
+        _alpha_ticks(ax)
     ax.set_ylabel("peak axial stress [MPa]" if variable == "peak_axial_stress"
                   else f"{axis_label(variable)} [MPa]")
     ax.set_ylim(bottom=0)
@@ -275,7 +277,9 @@ def stress_strain_band(ds: xr.Dataset, dim: str = REALISATION,
         return fig
     x_dim = others[0]
     sel_rest = {d: 0 for d in others[1:]}
-    part = curves.isel(sel_rest) if sel_rest else curves
+    part = curves.isel(sel_rest)
+    peak_strain = ds["axial_strain_at_peak"].isel(sel_rest)
+    peak_stress = ds["peak_axial_stress"].isel(sel_rest)
     st = ensemble_stats(part.to_dataset(name="axial_stress"), dim=dim)
     cmap = colormaps["viridis"]
     n_x = part.sizes[x_dim]
@@ -289,11 +293,9 @@ def stress_strain_band(ds: xr.Dataset, dim: str = REALISATION,
         stk = st.isel({x_dim: k})
         # the pre-peak branch of every mesh: a mean across a peak would mix meshes that
         # have broken with meshes that have not
-        peaks = ds["axial_strain_at_peak"].isel(sel_rest) if sel_rest else ds["axial_strain_at_peak"]
-        peaks = np.asarray(peaks.isel({x_dim: k}).values, dtype=float)
+        peaks = np.asarray(peak_strain.isel({x_dim: k}).values, dtype=float)
         first_peak = np.nanmin(peaks) * 100 if np.isfinite(peaks).any() else -1.0
         every = (np.asarray(stk["axial_stress_n"].values) == n_mesh) & (strain <= first_peak)
-        peak_stress = ds["peak_axial_stress"].isel(sel_rest) if sel_rest else ds["peak_axial_stress"]
         ax.plot(peaks * 100, np.asarray(peak_stress.isel({x_dim: k}).values, dtype=float) / 1e6,
                 "*", ms=8, color=colour, mec="black", mew=0.4, alpha=0.8)
         mean = np.where(every, stk["axial_stress_mean"].values, np.nan) / 1e6
@@ -437,7 +439,7 @@ def damage_shares_ensemble(ds: xr.Dataset, dim: str = REALISATION,
         return fig
     x_dim = others[0]
     rest = {d: 0 for d in others[1:]}
-    counts = counts.isel(rest) if rest else counts
+    counts = counts.isel(rest)
     total = counts.sum("damage_class")
     shares = (counts / total.where(total > 0)) * 100
     st = ensemble_stats(shares.to_dataset(name="share"), dim=dim)
@@ -460,7 +462,7 @@ def damage_shares_ensemble(ds: xr.Dataset, dim: str = REALISATION,
         ax.set_title(f"{names.get(stage, stage)}", fontsize=9)
         ax.set_xlabel(axis_label(x_dim))
         if x_dim == "alpha_deg":
-            ax.set_xticks(range(0, 91, 15))
+            _alpha_ticks(ax)
         ax.set_ylim(0, 100)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("share of broken joints [%]")
