@@ -15,7 +15,9 @@
 # a few minutes a run and finishes only the rest. Extra options go to
 # `python -m fdem_analysis paper`, e.g. --workers N, --scheduler tcp://host:8786,
 # --threads-per-run T, --notes docs/paper/NOTES.md --publish docs/paper (how
-# docs/paper/ was made).
+# docs/paper/ was made), --realisations N (every configuration, the calibration too, on
+# the meshes mesh.seed = 1..N: means, 95 % intervals and statistical verdicts; N times
+# the runs; docs/sweeps.md).
 set -euo pipefail
 # shellcheck source=scripts/common.sh
 . "$(dirname "${BASH_SOURCE[0]}")/common.sh"

@@ -120,6 +120,11 @@ def make_parser() -> argparse.ArgumentParser:
     pp.add_argument("--coalescence-only", action="store_true",
                     help="write only the coalescence section, COALESCENCE.md (with "
                          "--notes as its introduction), not REPORT.md")
+    pp.add_argument("--realisations", type=int, default=None, metavar="N",
+                    help="run every configuration, the calibration too, on the meshes "
+                         "mesh.seed = 1..N of the same element size, and report means, "
+                         "95 %% intervals and statistical verdicts (N >= 2; 5 or more for "
+                         "verdicts worth committing)")
     cv = sub.add_parser("convergence", help="mesh convergence of the Brazilian, UCS and "
                                             "45-degree flaw tests (docs/convergence.md)")
     _cluster_options(cv)
@@ -238,6 +243,11 @@ def _positive(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None
     every = getattr(args, "checkpoint_every", None)
     if every is not None and not re.fullmatch(r"\s*\d+(\.\d*)?\s*[smh]?\s*", every):
         parser.error(f"--checkpoint-every must be a duration like 30s, 10m or 1h, got {every!r}")
+    n = getattr(args, "realisations", None)
+    if n is not None and n < 2:
+        parser.error(f"--realisations must be >= 2 (an ensemble of meshes), got {n}")
+    if n is not None and getattr(args, "coalescence_only", False):
+        parser.error("--realisations and --coalescence-only do not go together")
     h = args.element_size
     if h is not None and not (math.isfinite(h) and h > 0):
         parser.error(f"--element-size must be positive, got {h}")

@@ -15,19 +15,34 @@ numbers beside the seed's. Layout::
 With ``--coalescence-only``, ``DIR/COALESCENCE.md`` (the coalescence section alone, the
 notes file as its introduction) instead of ``REPORT.md``.
 
+With ``--realisations N`` every group is run on the meshes ``mesh.seed`` = 1 .. N of the
+same element size (:func:`ensemble`): the flaw sweeps get a second axis, ``realisation``,
+and each calibration case becomes a one-axis sweep of its own (``DIR/calibration/ucs/``,
+``DIR/calibration/brazilian/``, each with its ``sweep.nc``). The report is then
+:mod:`fdem_analysis.ensemble_report`'s: every number a mean with its 95 % interval, every
+seed statement a verdict with its test.
+
 Resumable like a sweep: finished runs are not run again.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from pathlib import Path
 from typing import Any
 
+import tomlkit
+
 from .study import failed_runs, prepare_folder, print_failures, run_cost, write_sweep_outputs
-from .sweep import ClusterOptions, SweepLock, default_binary, load_sweep, run_sweeps
+from .sweep import (Axis, ClusterOptions, Sweep, SweepError, SweepLock, default_binary,
+                    load_sweep, run_sweeps)
+from .sweepplots import REALISATION
+
+#: The case key a realisation sets (its values are the mesh seeds 1 .. N).
+SEED_KEY = "mesh.seed"
 
 #: The groups of the study: (key, file under cases/, folder under DIR).
 GROUPS = (
@@ -58,6 +73,31 @@ def _timing(out: Path, wall: float, runs_here: int, started: float) -> dict[str,
     return old
 
 
+def ensemble(sweep: Sweep, n: int) -> Sweep:
+    """``sweep`` on the meshes ``mesh.seed`` = 1 .. ``n``: its axes with ``realisation``
+    last (a single case becomes a one-axis sweep of its own name). Seed 0, the mesh the
+    single-mesh study used, is left out, so that every mesh of an ensemble is drawn by the
+    same process (docs/convergence/mesh_realisations.md)."""
+    if n < 1:
+        raise SweepError(f"--realisations must be at least 1, not {n}")
+    if any(a.key == SEED_KEY or a.name == REALISATION for a in sweep.axes):
+        raise SweepError(f"{sweep.source}: has an axis over {SEED_KEY} already")
+    values = tuple(range(1, n + 1))
+    axis = Axis(SEED_KEY, REALISATION, values)
+    if sweep.axes:
+        doc = tomlkit.parse(sweep.file_text())
+    else:
+        doc = tomlkit.document()
+        doc.add(tomlkit.comment(f"{sweep.source.name} on {n} meshes, made by "
+                                "`python -m fdem_analysis paper --realisations`"))
+        doc["name"] = sweep.name
+        doc["title"] = sweep.title
+        doc["base"] = str(sweep.base)
+        doc["axes"] = tomlkit.table()
+    doc["axes"][SEED_KEY] = {"name": REALISATION, "values": list(values)}
+    return dataclasses.replace(sweep, axes=[*sweep.axes, axis], text=tomlkit.dumps(doc))
+
+
 def _intro(notes: Path | None) -> list[str]:
     """The introduction of a coalescence-only report: the notes file's text, if any."""
     if notes is None or not notes.is_file():
@@ -71,8 +111,15 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
     cases = args.cases or repo_cases()
     out: Path = args.out
     groups = []
+    n_real = getattr(args, "realisations", None)
     for key, rel, folder in GROUPS:
-        groups.append((key, load_sweep(cases / rel), out / folder))
+        sweep = load_sweep(cases / rel)
+        where = out / folder
+        if n_real is not None:
+            # the calibration cases become sweeps of their own: one folder each
+            where = where if sweep.axes else where / key
+            sweep = ensemble(sweep, n_real)
+        groups.append((key, sweep, where))
     binary = args.fdem or default_binary()
     with SweepLock(out):
         for key, sweep, folder in groups:
@@ -93,6 +140,17 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
         runs_here = sum(1 for r in records if r.get("status") == "done" and not r.get("reused"))
         from .report import write_coalescence_report, write_report
 
+        if n_real is not None:
+            from .ensemble_report import write_ensemble_report
+
+            write_ensemble_report(
+                out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
+                timing=lambda: _timing(out, time.time() - t0, runs_here, t0), dpi=args.dpi,
+                notes=args.notes, publish=args.publish, element_size=args.element_size,
+                threads_per_run=opts.threads_per_run, started=t0,
+                workers=None if opts.scheduler else opts.local_workers())
+            print_failures(records)
+            return 1 if failed_runs(records) else 0
         if args.coalescence_only:
             write_coalescence_report(
                 out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},

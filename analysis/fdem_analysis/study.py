@@ -118,7 +118,7 @@ def prepare_folder(sweep: Sweep, out: Path) -> None:
     sweep with more values on its axes, whose finished runs are kept)."""
     out.mkdir(parents=True, exist_ok=True)
     copy = out / "sweep.toml"
-    text = sweep.source.read_text(encoding="utf-8")
+    text = sweep.file_text()
     if copy.is_file():
         held = copy.read_text(encoding="utf-8")
         if _same_sweep(held, text):

@@ -193,6 +193,13 @@ class Sweep:
     base_text: str
     axes: list[Axis] = field(default_factory=list)
     fixed: dict[str, Any] = field(default_factory=dict)
+    #: the sweep file's text when it is not ``source``'s (a sweep made in code, e.g.
+    #: ``paper --realisations``'s ensembles); kept as the folder's ``sweep.toml``
+    text: str | None = None
+
+    def file_text(self) -> str:
+        """The text of the sweep file: :attr:`text`, or ``source``'s."""
+        return self.text if self.text is not None else self.source.read_text(encoding="utf-8")
 
     @property
     def shape(self) -> tuple[int, ...]:

@@ -99,3 +99,23 @@ def test_report_of_killed_run(killed_result: Path, tmp_path: Path) -> None:
     assert p.returncode == 0, p.stderr
     assert "skipped" not in p.stdout
     assert json.loads((tmp_path / "summary.json").read_text())["stop_reason"] is None
+
+
+def test_paper_realisations_refused_by_name(tmp_path: Path) -> None:
+    """--realisations takes an ensemble (N >= 2) and not --coalescence-only; a sweep that
+    already varies mesh.seed is refused by name. Nothing is run or written."""
+    p = cli("paper", "-o", tmp_path / "p", "--realisations", "1")
+    assert p.returncode == 2 and "--realisations must be >= 2" in p.stderr
+    p = cli("paper", "-o", tmp_path / "p", "--realisations", "3", "--coalescence-only")
+    assert p.returncode == 2 and "do not go together" in p.stderr
+    assert not (tmp_path / "p").exists()
+    from fdem_analysis.paper import ensemble
+    from fdem_analysis.sweep import SweepError, load_sweep
+
+    import pytest
+
+    twice = ensemble(load_sweep(ANALYSIS / "tests" / "cases" / "sweep_two_angles.toml"), 2)
+    assert [a.name for a in twice.axes][-1] == "realisation"
+    assert '"mesh.seed"' in twice.file_text() and "values = [1, 2]" in twice.file_text()
+    with pytest.raises(SweepError, match="axis over mesh.seed already"):
+        ensemble(twice, 2)

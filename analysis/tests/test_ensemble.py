@@ -113,3 +113,73 @@ def test_ensemble_stats_by_hand() -> None:
     assert list(st["peak_axial_stress_mean"].coords["alpha_deg"].values) == [30, 90]
     with pytest.raises(ValueError, match="no dimension"):
         ensemble_stats(ds, dim="seed")
+
+
+# --- the ensemble report's own rules (fdem_analysis.ensemble_report) -----------------------
+
+from fdem_analysis.ensemble_report import (  # noqa: E402
+    clopper_pearson,
+    lack_of_fit,
+    overall_difference,
+    share_verdict,
+)
+
+
+def test_clopper_pearson_by_hand() -> None:
+    # k = n: the lower bound solves p^n = 1 - level; k = 0: the upper solves (1-p)^n = 1 - level
+    lo, hi = clopper_pearson(5, 5)
+    assert lo == pytest.approx(0.05 ** (1 / 5), rel=1e-9) and hi == 1.0
+    lo, hi = clopper_pearson(0, 5)
+    assert lo == 0.0 and hi == pytest.approx(1 - 0.05 ** (1 / 5), rel=1e-9)
+    # 3 of 5: the binomial tail sums equal 5 % at the bounds
+    lo, hi = clopper_pearson(3, 5)
+    assert stats.binom.sf(2, 5, lo) == pytest.approx(0.05, abs=1e-9)
+    assert stats.binom.cdf(3, 5, hi) == pytest.approx(0.05, abs=1e-9)
+
+
+def test_share_verdicts() -> None:
+    assert share_verdict(5, 5)[0] == "agrees"  # lower bound 0.549 > 1/2
+    assert share_verdict(0, 5)[0] == "differs"
+    v, need, lo, hi = share_verdict(4, 5)
+    assert v == "not resolved" and lo < 0.5 < hi
+    # the same share of 80 % on more meshes: the first N whose lower bound clears 1/2
+    want = next(m for m in range(6, 100)
+                if clopper_pearson(round(0.8 * m), m)[0] > 0.5)
+    assert need == want
+    # 2 of 2: not enough meshes to say (bound 0.22); 5 of 5 would be
+    assert share_verdict(2, 2)[:2] == ("not resolved", 5)
+
+
+def test_lack_of_fit_finds_a_bend_and_passes_a_line() -> None:
+    rng = np.random.default_rng(3)
+    x = np.repeat(np.arange(0.0, 91.0, 15.0), 5)
+    noise = rng.normal(0, 2.0, x.size)
+    f, p, r2 = lack_of_fit(x, 80 + 0.5 * x + noise)
+    assert p > 0.05 and r2 > 0.95
+    f, p, r2 = lack_of_fit(x, 80 + 0.01 * (x - 45) ** 2 + noise)
+    assert p < 1e-6
+    # by hand: the line's residual sum minus the pure error, over k - 2, against the pure
+    # error over n - k
+    y = 80 + 0.01 * (x - 45) ** 2 + noise
+    slope, icpt = np.polyfit(x, y, 1)
+    ss_res = ((y - icpt - slope * x) ** 2).sum()
+    ss_pe = sum(((y[x == v] - y[x == v].mean()) ** 2).sum() for v in np.unique(x))
+    want = ((ss_res - ss_pe) / 5) / (ss_pe / 28)
+    assert f == pytest.approx(want, rel=1e-9)
+    assert p == pytest.approx(stats.f.sf(want, 5, 28), rel=1e-9)
+
+
+def test_overall_difference_by_hand() -> None:
+    a = [np.array([60.0, 64.0, 62.0]), np.array([70.0, 72.0, 74.0])]
+    b = [np.array([80.0, 84.0, 82.0]), np.array([75.0, 79.0, 77.0])]
+    v = overall_difference(a, b, margin=3.0)
+    # mean of (20, 5) = 12.5; var = (4/3 + 4/3 + 4/3 + 4/3) / 4 (each sample var 4)
+    assert v.estimate == pytest.approx(12.5)
+    se = math.sqrt(4 * (4.0 / 3) / 4)
+    dof = (4 * 4.0 / 3) ** 2 / (4 * (4.0 / 3) ** 2 / 2)
+    hw = stats.t.ppf(0.975, dof) * se
+    assert v.low == pytest.approx(12.5 - hw) and v.high == pytest.approx(12.5 + hw)
+    assert v.verdict == "agrees"
+    # no difference at all: below a margin of 10 -> differs
+    same = [np.array([60.0, 61.0, 59.0, 60.5])] * 2
+    assert overall_difference(same, [s + 0.1 for s in same], margin=10.0).verdict == "differs"

@@ -226,3 +226,91 @@ def test_paper_on_small_cases(tmp_path: Path) -> None:
     for name in ("single_flaw_coalescence.png", "coalescence_stresses.png"):
         assert (pub2 / "figures" / name).is_file() and f"figures/{name}" in text
     assert (pub2 / "double_flaw_coalescence_links.csv").is_file()
+
+
+def test_paper_ensemble_on_small_cases(tmp_path: Path) -> None:
+    """``paper --realisations 2``: every configuration on the meshes mesh.seed = 1, 2, the
+    calibration too; the report's means and intervals and the "double below single"
+    verdict equal a scipy computation on the runs' own summaries."""
+    if not fdem_binary().is_file():
+        pytest.skip(f"no fdem binary at {fdem_binary()}")
+    from scipy import stats
+
+    cases = small_cases(tmp_path / "cases", single=[0, 90], double=[90])
+    out = tmp_path / "paper"
+    pub = tmp_path / "published"
+    cmd = [sys.executable, "-m", "fdem_analysis", "--dpi", "50", "paper", "-o", str(out),
+           "--cases", str(cases), "--workers", "2", "--fdem", str(fdem_binary()),
+           "--realisations", "2", "--publish", str(pub)]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO)
+    assert p.returncode == 0, p.stdout + p.stderr
+    report = (out / "REPORT.md").read_text()
+    assert report.startswith("# The seed paper's study with fdem on 2 meshes per configuration")
+
+    def summaries(folder: Path) -> list[dict]:
+        got = [json.loads((folder / f"realisation={r}" / "summary.json").read_text())
+               for r in (1, 2)]
+        assert [s["mesh_seed"] for s in got] == [1, 2]
+        return got
+
+    def iv(values: list[float]) -> str:
+        a = np.asarray(values) / 1e6
+        hw = stats.t.ppf(0.975, len(a) - 1) * a.std(ddof=1) / np.sqrt(len(a))
+        return f"{a.mean():.1f} [{a.mean() - hw:.1f}, {a.mean() + hw:.1f}]"
+
+    ucs = summaries(out / "calibration" / "ucs")
+    assert ucs[0]["triangles"] != ucs[1]["triangles"] or ucs[0]["steps"] != ucs[1]["steps"]
+    assert f"| UCS [MPa] | 212.1 | 209 | {iv([s['peak_axial_stress_pa'] for s in ucs])} |" \
+        in report
+    peaks = {}
+    for sweep, alphas in (("single_flaw", (0, 90)), ("double_flaw", (90,))):
+        for a in alphas:
+            vals = []
+            for r in (1, 2):
+                s = json.loads((out / sweep / f"alpha_deg={a}__realisation={r}" /
+                                "summary.json").read_text())
+                assert s["mesh_seed"] == r
+                vals.append(s["peak_axial_stress_pa"])
+            peaks[(sweep, a)] = vals
+            assert f"| {a} | 2/2 | {iv(vals)} |" in report, (sweep, a)
+    import xarray as xr
+
+    with xr.open_dataset(pub / "single_flaw_sweep.nc") as ds:
+        assert ds.sizes["realisation"] == 2 and ds.sizes["alpha_deg"] == 2
+    with xr.open_dataset(pub / "ucs_sweep.nc") as ds:
+        assert list(ds["realisation"].values) == [1, 2]
+    study = json.loads((out / "study.json").read_text())
+    assert study["realisations"] == 2
+    verdicts = {v["statement"]: v for v in study["verdicts"]}
+    assert {v["verdict"] for v in verdicts.values()} <= {"agrees", "differs", "not resolved",
+                                                         "n/a"}
+    # double below single at 90: Welch's interval of single - double against 5 % of the
+    # single flaw's mean
+    s90, d90 = np.asarray(peaks[("single_flaw", 90)]), np.asarray(peaks[("double_flaw", 90)])
+    d = s90.mean() - d90.mean()
+    va, vb = d90.var(ddof=1) / 2, s90.var(ddof=1) / 2
+    dof = (va + vb) ** 2 / (va ** 2 + vb ** 2)
+    hw = stats.t.ppf(0.975, dof) * np.sqrt(va + vb)
+    want = ("agrees" if d - hw > 0 else "differs" if d + hw < 0.05 * s90.mean()
+            else "not resolved")
+    assert verdicts["double flaw below single flaw at each alpha"]["verdict"] == want
+    assert f"90: {d / 1e6:.1f} [{(d - hw) / 1e6:.1f}, {(d + hw) / 1e6:.1f}]" in \
+        verdicts["double flaw below single flaw at each alpha"]["measured"]
+    # the coalescence statements are counted over the meshes
+    co = verdicts["double flaw: mode I opening at the horizontal flaw's centre in every case"]
+    assert co["measured"].startswith(("holds on 0 of 2", "holds on 1 of 2", "holds on 2 of 2"))
+    assert len(co["parts"]) == 2
+    for name in ("fig04_ucs_stress_strain_ensemble.png", "fig05_brazilian_fracture.png",
+                 "fig13_single_flaw_stress_strain_ensemble.png",
+                 "fig14_22_peak_vs_alpha_ensemble.png", "shares_double_flaw_ensemble.png",
+                 "fig07-12_single_flaw_fracture_patterns.png",
+                 "coalescence_stresses_ensemble.png", "double_flaw_coalescence.png"):
+        assert f"figures/{name}" in report, name
+        assert (pub / "figures" / name).is_file(), name
+    for needle in ("## 5. The seed's statements, tested on the ensemble",
+                   "## 6. What the study resolves at this N", "The calibration's uncertainty",
+                   "meshes that would resolve it", "| **all runs** | **10** |"):
+        assert needle in report, needle
+    with xr.open_dataset(pub / "double_flaw_ensemble.nc") as st:
+        np.testing.assert_allclose(float(st["peak_axial_stress_mean"].sel(alpha_deg=90)),
+                                   d90.mean(), rtol=1e-12)

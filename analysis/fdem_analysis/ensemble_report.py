@@ -1,0 +1,1167 @@
+"""``REPORT.md`` of the seed paper's study on N meshes per configuration
+(``python -m fdem_analysis paper --realisations N``).
+
+Every configuration (the two calibration tests, every angle of both flaw sweeps) is run on
+the meshes ``mesh.seed`` = 1 .. N of one element size. Each number is then the mean over
+the meshes with its 95 % confidence interval (:mod:`fdem_analysis.ensemble`), and each of
+the seed's statements is a verdict of a stated test against a stated margin: **agrees**,
+**differs**, or **not resolved at N meshes** with the number of meshes that would resolve
+it at the measured scatter. The coalescence statements are tested on every mesh by the
+rules of :mod:`fdem_analysis.coalescence_study`; their verdict rests on the share of the
+meshes where the statement holds (a Clopper-Pearson bound against one half).
+
+The seed's numbers are those its text quotes (``../shared/design/study.md``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+from scipy import stats
+
+from . import plots, sweepplots
+from .ensemble import (LEVEL, Interval, Verdict, difference, interval, trend,
+                       verdict_positive, verdict_within)
+from .io import DAMAGE_CLASSES, open_result
+from .report import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL_STRAIN,
+                     SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
+                     TOL_VALUE, _calibration, _dur, _flaw_table, _invocations_note,
+                     _material_text, _study_time, brazilian_strength, provenance)
+from .study import sweep_runs
+from .sweep import Sweep
+from .sweepdata import open_sweep, run_folder
+
+R = sweepplots.REALISATION
+
+#: The margins: the smallest effect that counts for each kind of statement.
+#: a rise with alpha counts when the fitted line rises by this share of the sweep's mean
+#: peak over 0-90 degrees
+MARGIN_RISE = 0.10
+#: "double below single" counts when the double flaw is lower by this share of the
+#: single flaw's mean peak
+MARGIN_BELOW = 0.05
+#: "more shear as alpha grows": the shear share rises by this much (a fraction) over 0-90
+MARGIN_SHARE_RISE = 0.10
+#: the significance of the lack-of-fit test of "about linearly"
+ALPHA_LINEAR = 0.05
+#: a statement tested on every mesh (coalescence) holds on the ensemble when the one-sided
+#: 95 % Clopper-Pearson lower bound of the share of meshes where it holds is above this
+SHARE_MAJORITY = 0.5
+
+
+# --- formatting ---------------------------------------------------------------------------
+
+
+def _f(v: float, scale: float = 1e-6, digits: int = 1) -> str:
+    return "n/a" if v is None or not math.isfinite(v) else f"{v * scale:.{digits}f}"
+
+
+def iv_text(iv: Interval, scale: float = 1e-6, digits: int = 1) -> str:
+    """``81.3 [76.1, 86.5]``: the mean and its 95 % interval (``81.3`` alone with fewer
+    than two values)."""
+    if iv.n == 0:
+        return "n/a"
+    if not math.isfinite(iv.low):
+        return _f(iv.mean, scale, digits)
+    return (f"{_f(iv.mean, scale, digits)} [{_f(iv.low, scale, digits)}, "
+            f"{_f(iv.high, scale, digits)}]")
+
+
+def _sd_text(iv: Interval, scale: float = 1e-6, digits: int = 1) -> str:
+    if not math.isfinite(iv.sd):
+        return "n/a"
+    rel = f" ({abs(iv.sd / iv.mean) * 100:.0f} %)" if iv.mean else ""
+    return f"{_f(iv.sd, scale, digits)}{rel}"
+
+
+def _rel(v: float, ref: float) -> str:
+    return "n/a" if not math.isfinite(v) else f"{(v - ref) / ref * 100:+.1f} %"
+
+
+# --- the data -------------------------------------------------------------------------------
+
+
+@dataclass
+class Ensemble:
+    """One group of the study: its sweep, folder and ``sweep.nc`` (dims ``alpha_deg``,
+    ``realisation`` for a flaw sweep; ``realisation`` alone for a calibration test)."""
+
+    key: str
+    sweep: Sweep
+    folder: Path
+    ds: xr.Dataset
+
+    @property
+    def n_meshes(self) -> int:
+        return int(self.ds.sizes[R])
+
+    def alpha(self) -> np.ndarray:
+        return np.asarray(self.ds["alpha_deg"].values, dtype=float)
+
+    def values(self, name: str, **sel: Any) -> np.ndarray:
+        """``name`` as (alpha, realisation) floats (realisation alone for a calibration
+        test), NaN where a run failed."""
+        ds = self.ds.sel(sel) if sel else self.ds
+        da = ds[name]
+        dims = [d for d in ("alpha_deg", R) if d in da.dims]
+        v = np.asarray(da.transpose(*dims).values, dtype=float)
+        done = np.asarray((ds["status"] == "done").transpose(*dims).values)
+        return np.where(done, v, np.nan)
+
+    def shares(self, stage: str) -> dict[str, np.ndarray]:
+        """Each damage class's share of the joints broken by ``stage``, (alpha,
+        realisation)."""
+        c = self.ds["broken_by_stage"].sel(stage=stage)
+        total = c.sum("damage_class")
+        dims = [d for d in ("alpha_deg", R) if d in c.dims]
+        done = np.asarray((self.ds["status"] == "done").transpose(*dims).values)
+        out = {}
+        for cls in DAMAGE_CLASSES:
+            v = np.asarray((c.sel(damage_class=cls) / total.where(total > 0))
+                           .transpose(*dims).values, dtype=float)
+            out[cls] = np.where(done, v, np.nan)
+        return out
+
+    def run_dir(self, alpha: float | None, realisation: int) -> Path:
+        sel: dict[str, Any] = {R: realisation}
+        if alpha is not None:
+            sel["alpha_deg"] = alpha
+        idx = {d: int(np.nonzero(np.asarray(self.ds[d].values) == v)[0][0])
+               for d, v in sel.items()}
+        return run_folder(self.ds, self.folder, **idx)
+
+
+@dataclass
+class Row:
+    """A statement tested on the ensemble: what we measured, the rule, the verdict and,
+    when not resolved, the meshes per configuration that would resolve it."""
+
+    statement: str
+    source: str
+    measured: str
+    rule: str
+    verdict: str
+    n_to_resolve: int | None = None
+    why: str = ""
+    parts: list[dict[str, Any]] = field(default_factory=list)
+
+
+def _combine(verdicts: Sequence[Verdict]) -> tuple[str, int | None]:
+    """The verdict of "at each alpha": agrees when every part agrees, differs when one
+    differs, else not resolved (with the most meshes any part needs)."""
+    vs = [v.verdict for v in verdicts]
+    if not vs:
+        return "n/a", None
+    if all(v == "agrees" for v in vs):
+        return "agrees", None
+    if any(v == "differs" for v in vs):
+        return "differs", None
+    need = [v.n_to_resolve for v in verdicts if v.verdict == "not resolved" and v.n_to_resolve]
+    return "not resolved", max(need) if need else None
+
+
+def _vtext(v: Verdict, scale: float = 1e-6, digits: int = 1, unit: str = "MPa") -> str:
+    est = f"{_f(v.estimate, scale, digits)} [{_f(v.low, scale, digits)}, " \
+          f"{_f(v.high, scale, digits)}] {unit}".rstrip()
+    p = f", p = {v.p_value:.2g}" if v.p_value is not None and math.isfinite(v.p_value) else ""
+    return f"{est}{p}"
+
+
+def clopper_pearson(k: int, n: int, level: float = LEVEL) -> tuple[float, float]:
+    """One-sided ``level`` Clopper-Pearson bounds (lower, upper) of a share ``k / n``."""
+    if n == 0:
+        return math.nan, math.nan
+    a = 1.0 - level
+    lo = 0.0 if k == 0 else float(stats.beta.ppf(a, k, n - k + 1))
+    hi = 1.0 if k == n else float(stats.beta.ppf(1 - a, k + 1, n - k))
+    return lo, hi
+
+
+def share_verdict(k: int, n: int, level: float = LEVEL) -> tuple[str, int | None, float,
+                                                                 float]:
+    """A statement that holds on ``k`` of ``n`` meshes: agrees when the one-sided lower
+    bound of the share is above :data:`SHARE_MAJORITY` (it holds on most meshes), differs
+    when the upper bound is below it, else not resolved with the meshes that would
+    resolve it at the same share (the smallest N' whose bound clears one half)."""
+    lo, hi = clopper_pearson(k, n, level)
+    if lo > SHARE_MAJORITY:
+        return "agrees", None, lo, hi
+    if hi < SHARE_MAJORITY:
+        return "differs", None, lo, hi
+    share = k / n if n else math.nan
+    need = None
+    if n and share != SHARE_MAJORITY:
+        for m in range(n + 1, 501):
+            km = round(share * m)
+            lo_m, hi_m = clopper_pearson(km, m, level)
+            if lo_m > SHARE_MAJORITY or hi_m < SHARE_MAJORITY:
+                need = m
+                break
+    return "not resolved", need, lo, hi
+
+
+def lack_of_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """The lack-of-fit F test of a straight line through replicated points: (F, p, R^2 of
+    the configuration means). The pure error is the scatter between the meshes of one
+    angle."""
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    levels = np.unique(x)
+    k, n = len(levels), len(x)
+    if k < 3 or n <= k:
+        return math.nan, math.nan, math.nan
+    fit = stats.linregress(x, y)
+    resid = y - (fit.intercept + fit.slope * x)
+    ss_res = float((resid ** 2).sum())
+    means = np.array([y[x == v].mean() for v in levels])
+    ss_pe = float(sum(((y[x == v] - m) ** 2).sum() for v, m in zip(levels, means)))
+    ss_lof = ss_res - ss_pe
+    df_lof, df_pe = k - 2, n - k
+    if ss_pe <= 0:
+        return math.inf, 0.0, math.nan
+    f = (ss_lof / df_lof) / (ss_pe / df_pe)
+    p = float(stats.f.sf(f, df_lof, df_pe))
+    pred = fit.intercept + fit.slope * levels
+    r2 = 1 - float(((means - pred) ** 2).sum()) / float(((means - means.mean()) ** 2).sum())
+    return float(f), p, r2
+
+
+# --- the statements -------------------------------------------------------------------------
+
+
+def _flat(x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(alpha of every run, value of every run) from (alpha,) and (alpha, realisation)."""
+    return np.repeat(x, v.shape[1]), v.ravel()
+
+
+def calibration_rows(ucs: Ensemble | None, br: Ensemble | None,
+                     calib: dict[str, list[dict[str, Any] | None]]) -> list[Row]:
+    rows: list[Row] = []
+    if ucs is not None:
+        iv = interval(ucs.values("peak_axial_stress"))
+        v = verdict_within("UCS", iv, SEED_UCS_EXP, TOL_CALIBRATION * SEED_UCS_EXP)
+        rows.append(Row("UCS 212.1 MPa (HOSS), 209 MPa measured", "Fig. 4, text",
+                        f"{iv_text(iv)} MPa ({_rel(iv.mean, SEED_UCS_SIM)} of HOSS, "
+                        f"{_rel(iv.mean, SEED_UCS_EXP)} of the experiment), N = {iv.n}",
+                        f"the interval within {TOL_CALIBRATION:.0%} of the measured 209 MPa "
+                        "(the band holds HOSS's 212.1 MPa)", v.verdict, v.n_to_resolve))
+        e = [c.get("youngs_modulus_pa") if c else None for c in calib.get("ucs", [])]
+        iv = interval([x for x in e if x is not None])
+        v = verdict_within("E", iv, SEED_E, TOL_CALIBRATION * SEED_E)
+        rows.append(Row("the specimen's modulus is the material's, E = 55 GPa", "Table 1",
+                        f"secant modulus (20-50 % of the peak) {iv_text(iv, 1e-9)} GPa",
+                        f"the interval within {TOL_CALIBRATION:.0%} of 55 GPa", v.verdict,
+                        v.n_to_resolve))
+    if br is not None:
+        t = [brazilian_strength(c) for c in calib.get("brazilian", [])]
+        iv = interval([x for x in t if x is not None])
+        v = verdict_within("BD", iv, SEED_BD_EXP, TOL_CALIBRATION * SEED_BD_EXP)
+        rows.append(Row("Brazilian 2P/(pi D) 9.9 MPa (HOSS), 9.2 MPa measured",
+                        "Fig. 5, text",
+                        f"{iv_text(iv, 1e-6, 2)} MPa ({_rel(iv.mean, SEED_BD_SIM)} of HOSS, "
+                        f"{_rel(iv.mean, SEED_BD_EXP)} of the experiment), N = {iv.n}",
+                        f"the interval within {TOL_CALIBRATION:.0%} of the measured 9.2 MPa",
+                        v.verdict, v.n_to_resolve,
+                        "the flattened disc's k 2P_c/(pi D) at crack initiation (Wang et al. "
+                        "2004), calibrated to 9.2 MPa on the single mesh of seed 0 at "
+                        "h = 1 mm (cases/README.md)"))
+    return rows
+
+
+def flaw_rows(single: Ensemble | None, double: Ensemble | None) -> list[Row]:
+    rows: list[Row] = []
+    for sd, name in ((single, "single"), (double, "double")):
+        if sd is None:
+            continue
+        a = sd.alpha()
+        p = sd.values("peak_axial_stress")
+        x, y = _flat(a, p)
+        mean_peak = float(np.nanmean(p))
+        margin = MARGIN_RISE * mean_peak / 90.0
+        v = trend(x, y, f"{name} flaw: the peak rises with alpha", margin)
+        fig = "Fig. 14" if name == "single" else "Fig. 22"
+        rows.append(Row(
+            f"{name} flaw: the peak stress rises with alpha", f"{fig}, text",
+            f"slope {_f(v.estimate, 1e-6, 3)} [{_f(v.low, 1e-6, 3)}, {_f(v.high, 1e-6, 3)}] "
+            f"MPa/deg over {np.isfinite(y).sum()} runs; {v.test.split(', ', 1)[-1]}, "
+            f"one-sided p = {v.p_value:.2g}" if v.p_value is not None else "n/a",
+            f"least-squares slope's 95 % t interval above 0; differs when it lies below "
+            f"{MARGIN_RISE:.0%} of the mean peak over 90 deg ({_f(margin, 1e-6, 3)} MPa/deg)",
+            v.verdict, v.n_to_resolve))
+        if name == "single":
+            f, pv, r2 = lack_of_fit(x, y)
+            ok = None if not math.isfinite(pv) else pv >= ALPHA_LINEAR
+            rows.append(Row(
+                "single flaw: about linearly", "abstract",
+                f"lack-of-fit F = {f:.2f}, p = {pv:.2g}; R^2 of the angles' means about the "
+                f"line {r2:.2f}",
+                f"a straight line through every run is not rejected by the lack-of-fit F "
+                f"test at {ALPHA_LINEAR:.0%} (the pure error is the meshes' scatter)",
+                "n/a" if ok is None else ("agrees" if ok else "differs")))
+    if single is not None:
+        a = single.alpha()
+        if np.any(a == 0):
+            i0 = int(np.nonzero(a == 0)[0][0])
+            iv = interval(single.values("peak_axial_stress")[i0])
+            v = verdict_within("", iv, SEED_SINGLE_0, TOL_VALUE * SEED_SINGLE_0)
+            rows.append(Row("single flaw at alpha = 0: about 90 MPa", "text (with Fig. 22)",
+                            f"{iv_text(iv)} MPa ({_rel(iv.mean, SEED_SINGLE_0)})",
+                            f"the interval within {TOL_VALUE:.0%} of 90 MPa", v.verdict,
+                            v.n_to_resolve))
+            iv = interval(single.values("axial_strain_at_peak")[i0])
+            v = verdict_within("", iv, SEED_FAIL_STRAIN, TOL_STRAIN * SEED_FAIL_STRAIN)
+            rows.append(Row("single flaw at alpha = 0 fails near 0.2 % axial strain",
+                            "text (Fig. 21)", f"peak at {iv_text(iv, 100, 3)} %",
+                            f"the interval within {TOL_STRAIN:.0%} of 0.2 %", v.verdict,
+                            v.n_to_resolve))
+        sh = single.shares("end")["shear"]
+        x, y = _flat(a, sh)
+        v = trend(x, y, "", MARGIN_SHARE_RISE / 90.0)
+        rows.append(Row(
+            "single flaw: more shear fracturing as alpha grows",
+            "text (Figs. 7-12), discussion",
+            f"shear share of the broken joints at the end: slope "
+            f"{_f(v.estimate * 90, 100, 1)} [{_f(v.low * 90, 100, 1)}, "
+            f"{_f(v.high * 90, 100, 1)}] points per 90 deg; "
+            + ", ".join(f"{x_:g}: {_f(m, 100, 0)} %" for x_, m in
+                        zip(a, np.nanmean(sh, axis=1))),
+            f"the slope's 95 % interval above 0; differs below {MARGIN_SHARE_RISE * 100:.0f} "
+            "points over 90 deg", v.verdict, v.n_to_resolve))
+    for sd, name in ((single, "single"), (double, "double")):
+        if sd is None:
+            continue
+        a = sd.alpha()
+        f, e = sd.shares("first_breaks"), sd.shares("end")
+        sel = a < 60 if name == "single" else np.ones(len(a), bool)
+        where = "alpha < 60" if name == "single" else "every alpha"
+        if not sel.any():
+            continue
+        early = [_paired(f["tensile"][i] - f["shear"][i]) for i in np.nonzero(sel)[0]]
+        later = [_paired(e["shear"][i] - f["shear"][i]) for i in np.nonzero(sel)[0]]
+        verdict, need = _combine(early + later)
+        rows.append(Row(
+            f"{name} flaw: tensile cracks first, shear later ({where})",
+            "discussion, Figs. 6 and 15",
+            "tensile - shear share of the first breaks; shear share at the end - of the "
+            "first breaks [points]: " + "; ".join(
+                f"{a[i]:g}: {_f(u.estimate, 100, 0)} [{_f(u.low, 100, 0)}, "
+                f"{_f(u.high, 100, 0)}] / {_f(w.estimate, 100, 0)} [{_f(w.low, 100, 0)}, "
+                f"{_f(w.high, 100, 0)}]" for i, u, w in zip(np.nonzero(sel)[0], early, later)),
+            f"each mesh's two differences (paired); both t intervals above 0 at {where}",
+            verdict, need))
+    if double is not None:
+        a = double.alpha()
+        p = double.values("peak_axial_stress")
+        hi = (a >= 60) & (a <= 90)
+        if hi.any():
+            parts = [verdict_within("", interval(p[i]), SEED_DOUBLE_HIGH,
+                                    TOL_VALUE * SEED_DOUBLE_HIGH) for i in np.nonzero(hi)[0]]
+            pooled = interval(p[hi])
+            pv = verdict_within("", pooled, SEED_DOUBLE_HIGH, TOL_VALUE * SEED_DOUBLE_HIGH)
+            verdict, need = _combine(parts)
+            rows.append(Row(
+                "double flaw: about 90 MPa at alpha = 60-90", "Fig. 22, text",
+                ", ".join(f"{x:g}: {iv_text(interval(p[i]))}" for x, i in
+                          zip(a[hi], np.nonzero(hi)[0])) + f" MPa; the 60-90 runs pooled: "
+                f"{iv_text(pooled)} ({pv.verdict})",
+                f"each angle's interval within {TOL_VALUE:.0%} of 90 MPa", verdict, need))
+        e = double.values("axial_strain_at_peak")
+        parts = [verdict_within("", interval(e[i]), SEED_FAIL_STRAIN,
+                                TOL_STRAIN * SEED_FAIL_STRAIN) for i in range(len(a))]
+        verdict, need = _combine(parts)
+        rows.append(Row(
+            "double flaw: catastrophic failure near 0.2 % axial strain at every alpha",
+            "Fig. 21, text", "peak strain [%]: " + ", ".join(
+                f"{x:g}: {iv_text(interval(e[i]), 100, 3)}" for i, x in enumerate(a)),
+            f"each angle's interval within {TOL_STRAIN:.0%} of 0.2 %", verdict, need))
+        if single is not None:
+            sa, sp = single.alpha(), single.values("peak_axial_stress")
+            common = [x for x in a if np.any(sa == x)]
+            parts, cells = [], []
+            for x in common:
+                s_vals = sp[int(np.nonzero(sa == x)[0][0])]
+                d_vals = p[int(np.nonzero(a == x)[0][0])]
+                v = difference(d_vals, s_vals, "", MARGIN_BELOW * float(np.nanmean(s_vals)))
+                parts.append(v)
+                cells.append(f"{x:g}: {_f(v.estimate)} [{_f(v.low)}, {_f(v.high)}]")
+            overall = overall_difference(
+                [p[int(np.nonzero(a == x)[0][0])] for x in common],
+                [sp[int(np.nonzero(sa == x)[0][0])] for x in common],
+                MARGIN_BELOW * float(np.nanmean(sp)))
+            verdict, need = _combine(parts)
+            rows.append(Row(
+                "double flaw below single flaw at each alpha", "Fig. 22, text",
+                "single - double [MPa]: " + "; ".join(cells),
+                f"Welch's 95 % interval of single - double above 0 at every alpha; differs "
+                f"where it lies below {MARGIN_BELOW:.0%} of the single flaw's mean",
+                verdict, need))
+            rows.append(Row(
+                "double flaw below single flaw, over the angles", "Fig. 22, text",
+                f"mean over {len(common)} angles of single - double: {_vtext(overall)}",
+                f"the 95 % interval of the mean difference above 0 (Welch-Satterthwaite "
+                f"degrees of freedom); differs below {MARGIN_BELOW:.0%} of the single "
+                "flaw's mean", overall.verdict, overall.n_to_resolve))
+    return rows
+
+
+def _paired(d: np.ndarray) -> Verdict:
+    """A per-mesh difference claimed positive: its t interval, margin 0."""
+    iv = interval(d, method="t")
+    return verdict_positive("", iv.mean, iv.low, iv.high, iv.n, 0.0, "paired t")
+
+
+def overall_difference(a: Sequence[np.ndarray], b: Sequence[np.ndarray], margin: float,
+                       level: float = LEVEL) -> Verdict:
+    """"``a`` below ``b`` over the configurations": the mean over the configurations of
+    mean(b) - mean(a), its standard error from each mean's own variance and the
+    Welch-Satterthwaite degrees of freedom; tested against ``margin``."""
+    diffs, var_terms, dof_terms = [], [], []
+    n_min = None
+    for aa, bb in zip(a, b):
+        aa, bb = aa[np.isfinite(aa)], bb[np.isfinite(bb)]
+        if len(aa) < 2 or len(bb) < 2:
+            continue
+        diffs.append(bb.mean() - aa.mean())
+        for s in (aa, bb):
+            v = s.var(ddof=1) / len(s)
+            var_terms.append(v)
+            dof_terms.append(v ** 2 / (len(s) - 1))
+        n = min(len(aa), len(bb))
+        n_min = n if n_min is None else min(n_min, n)
+    k = len(diffs)
+    if not k:
+        return Verdict("", "not resolved", math.nan, math.nan, math.nan, 0, "")
+    d = float(np.mean(diffs))
+    var = float(sum(var_terms)) / k ** 2
+    se = math.sqrt(var)
+    dof = (sum(var_terms) ** 2 / sum(dof_terms)) if sum(dof_terms) > 0 else 1.0
+    q = float(stats.t.ppf(0.5 + 0.5 * level, dof))
+    p = float(stats.t.sf(d / se, dof)) if se > 0 else math.nan
+    return verdict_positive("", d, d - q * se, d + q * se, n_min or 0, margin,
+                            "mean of the Welch differences", p)
+
+
+# --- coalescence over the meshes ------------------------------------------------------------
+
+
+def analyse_runs(ens: Ensemble) -> dict[int, list[tuple[float, Any]]]:
+    """Each mesh's coalescence results, (alpha, Coalescence) in the sweep's order (a run
+    without a result or without breaks is left out)."""
+    from .coalescence import analyse
+    from .crackgraph import CrackGraphError
+
+    out: dict[int, list[tuple[float, Any]]] = {}
+    for r in ens.ds[R].values:
+        runs = []
+        for a in ens.alpha():
+            path = ens.run_dir(a, int(r)) / "result.nc"
+            if not path.is_file():
+                continue
+            try:
+                with open_result(path) as ds:
+                    runs.append((float(a), analyse(ds)))
+            except CrackGraphError:
+                continue
+        out[int(r)] = runs
+    return out
+
+
+def coalescence_rows(co: dict[str, dict[int, list[tuple[float, Any]]]]) -> list[Row]:
+    """The seed's coalescence statements (:func:`coalescence_study.checks`) on every mesh,
+    with the share of meshes where each holds."""
+    from .coalescence_study import SweepCoalescence, checks
+
+    meshes = sorted({r for per in co.values() for r in per})
+    by_statement: dict[str, list[tuple[int, Any]]] = {}
+    for r in meshes:
+        single = co.get("single_flaw", {}).get(r)
+        double = co.get("double_flaw", {}).get(r)
+        cs = checks(SweepCoalescence("single_flaw", single) if single else None,
+                    SweepCoalescence("double_flaw", double) if double else None)
+        for c in cs:
+            by_statement.setdefault(c.statement, []).append((r, c))
+    rows = []
+    for statement, per in by_statement.items():
+        n = len(per)
+        k = sum(1 for _, c in per if c.verdict == "agrees")
+        partly = sum(1 for _, c in per if c.verdict == "partly")
+        verdict, need, lo, hi = share_verdict(k, n)
+        rows.append(Row(
+            statement, per[0][1].source,
+            f"holds on {k} of {n} meshes ({k / n * 100:.0f} %; one-sided 95 % bounds "
+            f"{lo * 100:.0f}-{hi * 100:.0f} %), partly on {partly}; mesh 1: "
+            f"{per[0][1].measured}",
+            f"on each mesh: {per[0][1].rule}; on the ensemble: the share's lower bound "
+            f"above {SHARE_MAJORITY:.0%} (Clopper-Pearson)", verdict, need, per[0][1].why,
+            parts=[{"realisation": r, "verdict": c.verdict, "measured": c.measured}
+                   for r, c in per]))
+    return rows
+
+
+def _first(c: Any, kind: str) -> Any:
+    from .coalescence_plots import first_initiation, first_link
+
+    if kind == "initiation":
+        return first_initiation(c)
+    if kind == "through":
+        return c.through_going()
+    return first_link(c, kind)
+
+
+#: The events whose stresses the report gives over the meshes.
+EVENTS = (("initiation", "first initiation at a flaw"),
+          ("flaw-flaw", "first direct flaw - flaw link (coalescence)"),
+          ("flaw-boundary", "first flaw - boundary link"),
+          ("through", "through-going failure"))
+
+
+def event_stresses(runs: dict[int, list[tuple[float, Any]]], alphas: np.ndarray
+                   ) -> dict[str, np.ndarray]:
+    """Per event, its stress [Pa] as (alpha, mesh): NaN where the mesh has none."""
+    meshes = sorted(runs)
+    out = {}
+    for kind, _ in EVENTS:
+        v = np.full((len(alphas), len(meshes)), np.nan)
+        for j, r in enumerate(meshes):
+            for a, c in runs[r]:
+                e = _first(c, kind)
+                i = np.nonzero(alphas == a)[0]
+                if e is not None and len(i):
+                    v[int(i[0]), j] = e.stress
+        out[kind] = v
+    return out
+
+
+def coalescence_table(key: str, ens: Ensemble, runs: dict[int, list[tuple[float, Any]]]
+                      ) -> list[str]:
+    a = ens.alpha()
+    ev = event_stresses(runs, a)
+    n = len(runs)
+    rows = ["| alpha [deg] | peak [MPa] | " + " | ".join(
+        f"{label} [MPa] (meshes with it)" for _, label in EVENTS) + " |",
+        "|---" * (len(EVENTS) + 2) + "|"]
+    p = ens.values("peak_axial_stress")
+    for i, x in enumerate(a):
+        cells = []
+        for kind, _ in EVENTS:
+            vals = ev[kind][i]
+            k = int(np.isfinite(vals).sum())
+            cells.append(f"{iv_text(interval(vals))} ({k}/{n})" if k else f"none (0/{n})")
+        rows.append(f"| {x:g} | {iv_text(interval(p[i]))} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def link_counts(key: str, runs: dict[int, list[tuple[float, Any]]], alphas: np.ndarray
+                ) -> list[str]:
+    """How many of the meshes show each link (the pairs of the coalescence table) at each
+    angle, with its mode on those meshes."""
+    from .coalescence_study import _shown, feature_name
+
+    n = len(runs)
+    counts: dict[tuple[float, str], list[str]] = {}
+    for r, per in runs.items():
+        for a, c in per:
+            for lk in _shown(c):
+                if lk.kind == "through-going":
+                    continue
+                pair = f"{feature_name(lk.a, key)} - {feature_name(lk.b, key)}"
+                if lk.kind == "flaw-boundary":
+                    pair += " (boundary)"
+                label = f"{pair}, {lk.route}"
+                counts.setdefault((a, label), []).append(lk.mode)
+    rows = ["| alpha [deg] | link (route) | meshes with it | its mode on them |",
+            "|---|---|---|---|"]
+    for a in alphas:
+        here = sorted(((lab, modes) for (x, lab), modes in counts.items() if x == a),
+                      key=lambda t: -len(t[1]))
+        for lab, modes in here:
+            mc = ", ".join(f"{m} {modes.count(m)}" for m in sorted(set(modes)))
+            rows.append(f"| {a:g} | {lab} | {len(modes)}/{n} | {mc} |")
+        if not here:
+            rows.append(f"| {a:g} | no link | 0/{n} | |")
+    return rows
+
+
+def stresses_ensemble_figure(sweeps: Sequence[tuple[str, Ensemble, dict[int, Any]]]) -> Any:
+    """The initiation, coalescence and through-going stresses and the peak against alpha
+    over the meshes: the mean with its 95 % interval, each mesh faint."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.4 * len(sweeps) + 0.5, 4.9), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(sweeps), squeeze=False)[0])
+    styles = {"initiation": ("o", "#2ca02c"), "flaw-flaw": ("s", "#d62728"),
+              "flaw-boundary": ("^", "#9467bd"), "through": ("D", "#555555")}
+    for ax, (name, ens, runs) in zip(axes, sweeps):
+        a = ens.alpha()
+        series = {"peak": ens.values("peak_axial_stress"), **event_stresses(runs, a)}
+        labels = {"peak": "peak", **dict(EVENTS)}
+        for k, (kind, vals) in enumerate(series.items()):
+            marker, colour = styles.get(kind, ("*", "black"))
+            ivs = [interval(v) for v in vals]
+            mean = np.array([i.mean for i in ivs]) / 1e6
+            lo = np.array([i.low for i in ivs]) / 1e6
+            hi = np.array([i.high for i in ivs]) / 1e6
+            off = (k - 2) * 0.8
+            ax.plot(a + off, mean, marker=marker, color=colour, lw=1.2, ms=7,
+                    label=labels[kind])
+            ax.vlines(a + off, lo, hi, color=colour, lw=2, alpha=0.6)
+            for j in range(vals.shape[1]):
+                ax.plot(a + off, vals[:, j] / 1e6, ls="none", marker=".", ms=4,
+                        color=colour, alpha=0.35)
+        ax.set_xlabel("flaw inclination angle \u03b1 [\u00b0]")
+        ax.set_xticks(range(0, 91, 15))
+        ax.set_ylabel("axial stress [MPa]")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        ax.set_title(f"{name} ({ens.n_meshes} meshes)", fontsize=9)
+    handles, labels_ = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels_, fontsize=8, loc="outside lower center", ncols=5)
+    fig.suptitle("Initiation, coalescence and failure stresses against \u03b1 over the "
+                 "meshes: mean, 95 % interval (bar), each mesh (dots)", fontsize=10)
+    return fig
+
+
+# --- the calibration's uncertainty ----------------------------------------------------------
+
+
+def calibration_fit(material: dict[str, Any], ucs: Interval | None, bd: Interval | None
+                    ) -> list[dict[str, Any]]:
+    """The material values the ensemble's means would fit, with the intervals their
+    means' intervals give: the Brazilian strength scales as f_t (G_I following f_t^2, so
+    that the cohesive zone stays) and the UCS as c (the joints' Mohr-Coulomb strength
+    governs it): cases/README.md's measured sensitivities of the calibration."""
+    out = []
+    ft, gi, c = (float(material["tensile_strength"]), float(material["fracture_energy_i"]),
+                 float(material["cohesion"]))
+    if bd is not None and bd.n and math.isfinite(bd.mean):
+        k = SEED_BD_EXP / bd.mean
+        lo, hi = ((SEED_BD_EXP / bd.high, SEED_BD_EXP / bd.low) if math.isfinite(bd.low)
+                  else (math.nan, math.nan))
+        out.append({"name": "f_t", "unit": "MPa", "scale": 1e-6, "case": ft, "fit": ft * k,
+                    "low": ft * lo, "high": ft * hi, "from": "Brazilian"})
+        out.append({"name": "G_I", "unit": "J/m2", "scale": 1.0, "case": gi,
+                    "fit": gi * k ** 2, "low": gi * lo ** 2, "high": gi * hi ** 2,
+                    "from": "Brazilian (G_I ~ f_t^2)"})
+    if ucs is not None and ucs.n and math.isfinite(ucs.mean):
+        k = SEED_UCS_EXP / ucs.mean
+        lo, hi = ((SEED_UCS_EXP / ucs.high, SEED_UCS_EXP / ucs.low) if math.isfinite(ucs.low)
+                  else (math.nan, math.nan))
+        out.append({"name": "c", "unit": "MPa", "scale": 1e-6, "case": c, "fit": c * k,
+                    "low": c * lo, "high": c * hi, "from": "UCS"})
+    return out
+
+
+# --- the report -----------------------------------------------------------------------------
+
+
+def _calib_runs(ens: Ensemble | None) -> list[dict[str, Any] | None]:
+    if ens is None:
+        return []
+    return [_calibration(ens.run_dir(None, int(r))) for r in ens.ds[R].values]
+
+
+def _peak_table(ens: Ensemble, seed: dict[float, float]) -> list[str]:
+    a = ens.alpha()
+    n = ens.n_meshes
+    p, e = ens.values("peak_axial_stress"), ens.values("axial_strain_at_peak")
+    fb = ens.values("first_break_stress")
+    mod = ens.values("youngs_modulus")
+    sh = {st: ens.shares(st)["tensile"] for st in ("first_breaks", "end")}
+    rows = ["| alpha [deg] | runs done | peak [MPa], mean [95 % interval] | sd [MPa] (of the "
+            "mean) | seed (text) [MPa] | strain at peak [%] | first break [MPa] | secant "
+            "modulus [GPa] | tensile share: first breaks / end [%] |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for i, x in enumerate(a):
+        ivp = interval(p[i])
+        ref = seed.get(float(x))
+        rows.append(
+            f"| {x:g} | {int(np.isfinite(p[i]).sum())}/{n} | {iv_text(ivp)} | "
+            f"{_sd_text(ivp)} | {'' if ref is None else f'{ref / 1e6:.0f} ({_rel(ivp.mean, ref)})'}"
+            f" | {iv_text(interval(e[i]), 100, 3)} | {iv_text(interval(fb[i]))} | "
+            f"{iv_text(interval(mod[i]), 1e-9, 1)} | "
+            f"{iv_text(interval(sh['first_breaks'][i]), 100, 0)} / "
+            f"{iv_text(interval(sh['end'][i]), 100, 0)} |")
+    return rows
+
+
+def _resolution_table(study: dict[str, Ensemble]) -> list[str]:
+    """What N meshes resolve: per sweep the peak's scatter, the interval's half width and
+    the smallest difference between two configurations a Welch test resolves at 95 %."""
+    rows = ["| sweep | meshes per angle | sd of the peak between meshes: median over the "
+            "angles (range) | 95 % half width of a mean (median) | smallest resolved "
+            "difference of two angles (median) | meshes for a half width of 5 % |",
+            "|---|---|---|---|---|---|"]
+    for key, ens in study.items():
+        p = ens.values("peak_axial_stress")
+        ivs = [interval(v) for v in p]
+        sds = np.array([i.sd / i.mean for i in ivs if i.n > 1])
+        hws = np.array([i.half_width / i.mean for i in ivs if i.n > 1])
+        n = ens.n_meshes
+        q = float(stats.t.ppf(0.975, 2 * n - 2))
+        mdd = q * sds * math.sqrt(2.0 / n)
+        # N with t(N-1) sd / sqrt(N) <= 5 % of the mean
+        sd_med = float(np.median(sds)) if len(sds) else math.nan
+        need = next((m for m in range(2, 2001)
+                     if stats.t.ppf(0.975, m - 1) * sd_med / math.sqrt(m) <= 0.05), None) \
+            if math.isfinite(sd_med) else None
+        rows.append(f"| {key.replace('_', ' ')} | {n} | {np.median(sds) * 100:.1f} % "
+                    f"({sds.min() * 100:.1f}-{sds.max() * 100:.1f} %) | "
+                    f"{np.median(hws) * 100:.1f} % | {np.median(mdd) * 100:.1f} % | "
+                    f"{need if need else 'n/a'} |")
+    return rows
+
+
+def steps_table(study: dict[str, Ensemble]) -> list[str]:
+    """How finely the ensemble resolves each sweep's curve: the step of the mean peak from
+    each angle to the next with Welch's 95 % interval, resolved when it excludes 0."""
+    rows = ["| sweep | step | change of the mean peak [MPa] [95 % interval] | resolved |",
+            "|---|---|---|---|"]
+    for key, ens in study.items():
+        a, p = ens.alpha(), ens.values("peak_axial_stress")
+        for i in range(len(a) - 1):
+            v = difference(p[i], p[i + 1], "", 0.0)
+            res = ("a rise" if v.low > 0 else "a fall" if v.high < 0 else "no")
+            rows.append(f"| {key.replace('_', ' ')} | {a[i]:g} -> {a[i + 1]:g} deg | "
+                        f"{_f(v.estimate)} [{_f(v.low)}, {_f(v.high)}] | {res} |")
+    return rows
+
+
+def _need_text(n: int | None) -> str:
+    if not n:
+        return "not at this estimate (it sits on the threshold)"
+    return f"about {n}" if n <= 100 else "more than 100 (the estimate is near the threshold)"
+
+
+def _timing_rows(groups: dict[str, Ensemble]) -> tuple[list[str], float, int]:
+    rows = ["| configuration | runs | triangles (range) | steps, mean | wall time: sum "
+            "(per run, range) | M triangle-steps/s, mean |", "|---|---|---|---|---|---|"]
+    total, count = 0.0, 0
+    for key, ens in groups.items():
+        alphas = list(ens.alpha()) if "alpha_deg" in ens.ds.dims else [None]
+        for a in alphas:
+            sel = {} if a is None else {"alpha_deg": a}
+            w = ens.values("wall_time", **sel)
+            tri = ens.values("triangles", **sel)
+            steps = ens.values("steps", **sel)
+            rate = ens.values("triangle_steps_per_second", **sel)
+            ok = np.isfinite(w)
+            if not ok.any():
+                continue
+            total += float(w[ok].sum())
+            count += int(ok.sum())
+            name = key if a is None else f"{key}/alpha_deg={a:g}"
+            rows.append(f"| {name} | {int(ok.sum())} | {np.nanmin(tri):.0f}-{np.nanmax(tri):.0f}"
+                        f" | {np.nanmean(steps):.0f} | {_dur(float(w[ok].sum()))} "
+                        f"({_dur(float(w[ok].min()))}-{_dur(float(w[ok].max()))}) | "
+                        f"{np.nanmean(rate) / 1e6:.2f} |")
+    rows.append(f"| **all runs** | **{count}** | | | **{_dur(total)}** | |")
+    return rows, total, count
+
+
+def _verdict_table(rows: Sequence[Row]) -> list[str]:
+    L = ["| statement (seed) | where | ours: mean [95 % interval] | test and rule | verdict "
+         "| meshes that would resolve it |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        why = f" *{r.why}.*" if r.why else ""
+        need = "" if r.verdict != "not resolved" else _need_text(r.n_to_resolve)
+        L.append(f"| {r.statement} | {r.source} | {r.measured} | {r.rule} | **{r.verdict}**"
+                 f"{why} | {need} |")
+    return L
+
+
+def _band_ds(ens: Ensemble, label: str) -> xr.Dataset:
+    """A calibration test's sweep as a one-configuration ensemble for the band figure."""
+    return ens.ds.expand_dims(test=[label])
+
+
+def _both(single: Ensemble | None, double: Ensemble | None) -> xr.Dataset | None:
+    """The two flaw sweeps' peaks in one dataset (dims alpha_deg, realisation, specimen)
+    for Figs. 14/22 over the meshes."""
+    parts, names = [], []
+    for ens, name in ((single, "single flaw"), (double, "double flaw")):
+        if ens is None:
+            continue
+        ds = ens.ds[["peak_axial_stress"]].where(ens.ds["status"] == "done")
+        parts.append(ds)
+        names.append(name)
+    if not parts:
+        return None
+    both = xr.concat(parts, dim=pd.Index(names, name="specimen"), join="outer")
+    return both.transpose("alpha_deg", R, "specimen")
+
+
+def write_ensemble_report(
+    out: Path,
+    groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]],
+    timing: dict[str, Any] | Callable[[], dict[str, Any]],
+    dpi: int = 110,
+    notes: Path | None = None,
+    publish: Path | None = None,
+    element_size: float | None = None,
+    threads_per_run: int = 1,
+    started: float | None = None,
+    workers: int | None = None,
+) -> Path:
+    """Draw the figures and write ``out/REPORT.md`` and ``out/study.json`` of a study on
+    several meshes per configuration; with ``publish``, copy them there with the sweeps'
+    ``sweep.nc`` and tables."""
+    figs = out / "figures"
+    figs.mkdir(parents=True, exist_ok=True)
+    ens: dict[str, Ensemble] = {}
+    for key, (sweep, folder, _records) in groups.items():
+        if (folder / "sweep.nc").is_file():
+            ens[key] = Ensemble(key, sweep, folder, open_sweep(folder / "sweep.nc"))
+    study = {k: e for k, e in ens.items() if "alpha_deg" in e.ds.dims}
+    ucs, br = ens.get("ucs"), ens.get("brazilian")
+    calib = {"ucs": _calib_runs(ucs), "brazilian": _calib_runs(br)}
+    n_meshes = max((e.n_meshes for e in ens.values()), default=0)
+    h = element_size
+    if h is None:
+        for runs in calib.values():
+            for c in runs:
+                if c is not None:
+                    h = c["element_size_m"]
+                    break
+    figures: dict[str, str] = {}
+
+    def save(name: str, fig: Any, dpi_max: int | None = None) -> None:
+        plots.save(fig, figs / name, dpi=min(dpi, dpi_max) if dpi_max else dpi)
+        figures[name] = name
+        print(f"[paper] {figs / name}", flush=True)
+
+    # calibration figures: the band over the meshes and mesh 1's pattern
+    for key, e, fig_id, label in (("ucs", ucs, "fig04", "UCS"),
+                                  ("brazilian", br, "fig05", "Brazilian")):
+        if e is None:
+            continue
+        save(f"{fig_id}_{key}_stress_strain_ensemble.png", sweepplots.stress_strain_band(
+            _band_ds(e, label), title=f"{label}: stress-strain over {e.n_meshes} meshes, "
+            "mean and 95 % interval to the first peak; faint: each mesh"))
+        path = e.run_dir(None, int(e.ds[R].values[0])) / "result.nc"
+        if path.is_file():
+            with open_result(path) as ds:
+                save(f"{fig_id}_{key}_fracture.png", plots.fracture_pattern(
+                    ds, sweepplots.after_peak_frame(ds), threshold=1.0))
+    ids = {"single_flaw": ("fig06", "fig07-12", "fig13"),
+           "double_flaw": ("fig15", "fig16-20", "fig21")}
+    for key, e in study.items():
+        prog, grid, curves = ids.get(key, ("prog", "grid", "curves"))
+        what = "single flaw" if key == "single_flaw" else "double flaw (\u03b1 = secondary)"
+        save(f"{curves}_{key}_stress_strain_ensemble.png", sweepplots.stress_strain_band(
+            e.ds, title=f"Axial stress against strain over {e.n_meshes} meshes, {what}\n"
+            "mean and 95 % interval to the first peak; faint: each mesh, * its peak"))
+        first = e.ds.isel({R: 0})
+        save(f"{grid}_{key}_fracture_patterns.png", sweepplots.fracture_grid(
+            sweep_runs(first, e.folder),
+            title=f"{what}, mesh {int(e.ds[R].values[0])} of {e.n_meshes}: broken joints "
+                  "shortly after the peak (blue shear, orange tensile)"))
+        a = e.alpha()
+        a_prog = 45.0 if np.any(a == 45) else float(a[len(a) // 2])
+        path = e.run_dir(a_prog, int(e.ds[R].values[0])) / "result.nc"
+        if path.is_file():
+            with open_result(path) as ds:
+                save(f"{prog}_{key}_progression.png", plots.damage_progression(ds),
+                     dpi_max=70)
+        save(f"shares_{key}_ensemble.png", sweepplots.damage_shares_ensemble(
+            e.ds, title=f"Damage type of the broken joints, {what}, over {e.n_meshes} "
+                        "meshes: mean, 95 % interval (band), each mesh (dots)"))
+    both = _both(study.get("single_flaw"), study.get("double_flaw"))
+    if both is not None:
+        refs = [sweepplots.Reference("seed text: single flaw \u2248 90 MPa at \u03b1 = 0",
+                                     [SEED_SINGLE_0], [0], style="none", colour="#1f77b4"),
+                sweepplots.Reference("seed text: double flaw \u2248 90 MPa at \u03b1 = 60-90",
+                                     [SEED_DOUBLE_HIGH] * 3, [60, 75, 90], style="none",
+                                     colour="#ff7f0e"),
+                sweepplots.Reference("seed: intact UCS, HOSS", [SEED_UCS_SIM], style=":")]
+        if ucs is not None:
+            refs.append(sweepplots.Reference(
+                "ours: intact UCS, mean", [float(np.nanmean(ucs.values("peak_axial_stress")))],
+                style="--"))
+        save("fig14_22_peak_vs_alpha_ensemble.png", sweepplots.peak_ensemble(
+            both, references=refs, title=f"Peak axial stress against flaw angle over "
+            f"{n_meshes} meshes (seed Figs. 14 and 22)"))
+    # coalescence on every mesh
+    co: dict[str, dict[int, list[tuple[float, Any]]]] = {}
+    for key, e in study.items():
+        co[key] = analyse_runs(e)
+    if co:
+        from .coalescence_plots import coalescence_grid
+        from .coalescence_study import feature_name, sweep_title
+
+        for key, e in study.items():
+            first = e.ds.isel({R: 0})
+            runs = [(lab, p) for lab, p in sweep_runs(first, e.folder) if p.is_file()]
+            if runs:
+                fig, _ = coalescence_grid(
+                    runs, name=lambda k, key=key: feature_name(k, key),
+                    title=f"{sweep_title(key)}, mesh {int(e.ds[R].values[0])}: broken joints "
+                          "shortly after the peak with the linking paths formed by then")
+                save(f"{key}_coalescence.png", fig, dpi_max=110)
+        save("coalescence_stresses_ensemble.png", stresses_ensemble_figure(
+            [(sweep_title(k), study[k], co[k]) for k in co]))
+    rows_cal = calibration_rows(ucs, br, calib)
+    rows_flaw = flaw_rows(study.get("single_flaw"), study.get("double_flaw"))
+    rows_co = coalescence_rows(co) if co else []
+    if callable(timing):
+        timing = timing()
+    prov = provenance()
+    hmm = f"{h * 1e3:g} mm" if h else "the cases' own element size"
+    L: list[str] = [f"# The seed paper's study with fdem on {n_meshes} meshes per "
+                    f"configuration, h = {hmm}", ""]
+    L += ["Euser et al., *Simulation of fracture coalescence in granite via the combined "
+          "finite-discrete element method* (LANL's HOSS), reproduced with fdem on "
+          f"{n_meshes} meshes of the same element size per configuration (`mesh.seed` = "
+          f"1 .. {n_meshes}: the same quality and size distribution, another arrangement; "
+          "`docs/convergence/mesh_realisations.md`). Every number is the mean over the "
+          "meshes with its 95 % confidence interval in brackets, and every statement of "
+          "the seed is tested on the ensemble by a stated test against a stated margin. "
+          "Computed by `python -m fdem_analysis paper --realisations "
+          f"{n_meshes}` from the run folders; the seed's numbers are those its text quotes.",
+          ""]
+    commit = prov["commit"] or "unknown"
+    dirty = " (with uncommitted changes)" if prov["dirty"] else ""
+    tr, runs_total, runs_count = _timing_rows(ens)
+    wall = _study_time(timing)
+    L += ["## How this report was made", "",
+          f"- Command: `scripts/paper.sh {h if h else ''} --realisations {n_meshes}` "
+          f"(`python -m fdem_analysis paper --element-size {h if h else ''} "
+          f"--realisations {n_meshes}`).",
+          f"- Commit `{commit}`{dirty}; the solver (`src/`, `Cargo.lock`) as of commit "
+          f"`{prov['solver_commit'] or 'unknown'}`"
+          f"{' (with uncommitted changes)' if prov['solver_dirty'] else ''}; written "
+          f"{prov['date']} on `{prov['host']}` ({prov['cores']} cores, {prov['cpu']}).",
+          f"- {runs_count} runs on a dask.distributed LocalCluster"
+          f"{f' of {workers} workers' if workers else ''}, one `fdem run` per worker, "
+          f"{threads_per_run} thread(s) each; resumable (finished runs are kept, half-done "
+          "ones resume from their checkpoints).",
+          f"- Wall time of the study: **{_dur(wall)}**{_invocations_note(timing)}; the "
+          f"runs' own wall times add up to {_dur(runs_total)} (the last section).",
+          f"- Element size {hmm} (the seed: 1.0 mm)."
+          + ("" if h and math.isclose(h, 1e-3, rel_tol=1e-6) else
+             " The material was calibrated at 1 mm (`cases/README.md`); at another element "
+             "size the strengths move (`docs/convergence/`), so this ensemble's calibration "
+             "section measures how far."), ""]
+    L += ["## How the numbers and verdicts are made", "",
+          f"- **Interval**: the 95 % confidence interval of the mean over the meshes, "
+          f"Student's t with N - 1 degrees of freedom (a percentile bootstrap where at "
+          "least 8 values are skewed beyond |1|; none here at N < 8). A failed run is left "
+          "out and its configuration's N says so.",
+          "- **Verdicts**: *agrees* when the interval of the quantity a statement is about "
+          "lies on the statement's side (a rise, a difference above 0, a value inside the "
+          "tolerance band); *differs* when it lies wholly beyond the margin that counts (an "
+          "effect smaller than the margin, a value outside the band); *not resolved at N "
+          "meshes* when it overlaps both, with the meshes per configuration that would "
+          "resolve it at the measured scatter (the half width falls as 1/sqrt(N)).",
+          f"- **Margins**: a rise with alpha counts when the fitted line rises by "
+          f"{MARGIN_RISE:.0%} of the sweep's mean peak over 90 degrees; the double flaw "
+          f"below the single when by {MARGIN_BELOW:.0%} of the single's mean; more shear "
+          f"when the shear share rises by {MARGIN_SHARE_RISE * 100:.0f} points over 90 "
+          f"degrees; a quoted value within {TOL_VALUE:.0%}, a strain within "
+          f"{TOL_STRAIN:.0%}, a calibration value within {TOL_CALIBRATION:.0%} of the "
+          "experiment.",
+          "- **Tests**: a trend is the least-squares slope over every run with its t "
+          "interval (n - 2 degrees of freedom), with Spearman's rho and its one-sided "
+          "p-value beside it; \"about linearly\" is the lack-of-fit F test of that line "
+          f"at {ALPHA_LINEAR:.0%} (the meshes' scatter is the pure error); \"A below B\" is "
+          "Welch's interval of the difference of the means; shares of one run are compared "
+          "pairwise (the paired t interval of each mesh's difference).",
+          f"- **Coalescence**: each statement is tested on every mesh by the single-mesh "
+          f"report's rule; it holds on the ensemble when the one-sided 95 % Clopper-Pearson "
+          f"lower bound of the share of meshes where it holds is above {SHARE_MAJORITY:.0%} "
+          f"(at N = 5: 5 of 5), and differs when the upper bound is below it (0 of 5).", ""]
+    L += ["## What is assumed", "",
+          "The seed's Fig. 3 gives the flaw dimensions only in the figure, which we do not "
+          "have. **The flaw geometry below is our assumption**, not the seed's "
+          "(`cases/README.md`). Nothing was tuned to the seed's flawed-specimen numbers: "
+          "they are the test, not the input.", ""]
+    for key, e in study.items():
+        L += [f"**{key.replace('_', ' ')}** ({e.sweep.base.name}):", ""]
+        L += _flaw_table(e.sweep) + [""]
+    L += [_material_text(groups), ""]
+    # 1. calibration
+    L += [f"## 1. Calibration (seed Figs. 4 and 5) over {n_meshes} meshes", "",
+          "| quantity | seed (HOSS) | experiment (Lee & Jeon) | ours: mean [95 % interval] | "
+          "sd between meshes | ours vs HOSS | ours vs experiment |",
+          "|---|---|---|---|---|---|---|"]
+    iv_ucs = iv_bd = None
+    if ucs is not None:
+        iv_ucs = interval(ucs.values("peak_axial_stress"))
+        L.append(f"| UCS [MPa] | 212.1 | 209 | {iv_text(iv_ucs)} | {_sd_text(iv_ucs)} | "
+                 f"{_rel(iv_ucs.mean, SEED_UCS_SIM)} | {_rel(iv_ucs.mean, SEED_UCS_EXP)} |")
+        iv = interval([c["youngs_modulus_pa"] for c in calib["ucs"]
+                       if c and c.get("youngs_modulus_pa") is not None])
+        L.append(f"| modulus [GPa] (secant, 20-50 % of the peak) | n/a | 55 (Table 1 E) | "
+                 f"{iv_text(iv, 1e-9)} | {_sd_text(iv, 1e-9, 2)} | | {_rel(iv.mean, SEED_E)} |")
+        iv = interval(ucs.values("axial_strain_at_peak"))
+        L.append(f"| UCS strain at peak [%] | figure only | | {iv_text(iv, 100, 3)} | "
+                 f"{_sd_text(iv, 100, 3)} | | |")
+    if br is not None:
+        iv_bd = interval([brazilian_strength(c) for c in calib["brazilian"]
+                          if c and brazilian_strength(c) is not None])
+        L.append(f"| Brazilian k 2P_c/(pi D) [MPa] | 9.9 | 9.2 | {iv_text(iv_bd, 1e-6, 2)} | "
+                 f"{_sd_text(iv_bd, 1e-6, 2)} | {_rel(iv_bd.mean, SEED_BD_SIM)} | "
+                 f"{_rel(iv_bd.mean, SEED_BD_EXP)} |")
+    L.append("")
+    import tomllib
+
+    material = tomllib.loads(next(iter(groups.values()))[0].base_text)["material"]
+    fit = calibration_fit(material, iv_ucs, iv_bd)
+    if fit:
+        L += ["**The calibration's uncertainty.** The case's f_t, G_I and c were fitted on "
+              "one mesh (seed 0) at h = 1 mm (`cases/README.md`). Fitted to this ensemble's "
+              "means instead, with the calibration's measured sensitivities (the Brazilian "
+              "strength scales as f_t with G_I following f_t^2; the UCS peak as c, the "
+              "joints' Mohr-Coulomb strength), they would be, with the intervals the means' "
+              "intervals give:", "",
+              "| parameter | the case's | fitted to the ensemble's mean [95 % interval] | "
+              "from | the case's inside the interval |", "|---|---|---|---|---|"]
+        for f_ in fit:
+            s = f_["scale"]
+            inside = (f_["low"] <= f_["case"] <= f_["high"]) if math.isfinite(f_["low"]) \
+                else None
+            L.append(f"| {f_['name']} [{f_['unit']}] | {f_['case'] * s:.4g} | "
+                     f"{f_['fit'] * s:.4g} [{f_['low'] * s:.4g}, {f_['high'] * s:.4g}] | "
+                     f"{f_['from']} | {'n/a' if inside is None else ('yes' if inside else 'no')} |")
+        L.append("")
+    for name, cap in (("fig04_ucs_stress_strain_ensemble.png", "Fig. 4a: UCS over the meshes"),
+                      ("fig04_ucs_fracture.png", "Fig. 4b: UCS broken joints, mesh 1"),
+                      ("fig05_brazilian_stress_strain_ensemble.png",
+                       "Fig. 5a: Brazilian disc over the meshes"),
+                      ("fig05_brazilian_fracture.png", "Fig. 5b: Brazilian broken joints, mesh 1")):
+        if name in figures:
+            L.append(f"![{cap}](figures/{name})")
+    L.append("")
+    seeds = {"single_flaw": {0.0: SEED_SINGLE_0},
+             "double_flaw": {60.0: SEED_DOUBLE_HIGH, 75.0: SEED_DOUBLE_HIGH,
+                             90.0: SEED_DOUBLE_HIGH}}
+    for key, fig_ids in (("single_flaw", ("Figs. 6-14", "fig06", "fig07-12", "fig13")),
+                         ("double_flaw", ("Figs. 15-22", "fig15", "fig16-20", "fig21"))):
+        e = study.get(key)
+        if e is None:
+            continue
+        n = 2 if key == "single_flaw" else 3
+        what = ("Single flaw" if key == "single_flaw"
+                else "Double flaw (alpha = the secondary flaw's angle)")
+        L += [f"## {n}. {what} (seed {fig_ids[0]}) over {e.n_meshes} meshes", ""]
+        L += _peak_table(e, seeds.get(key, {})) + [""]
+        L += ["'First breaks' = the first 20 break events of a run; tensile = damage type "
+              ">= 0.75. The seed quotes values only at the angles in its column.", ""]
+        for name, cap in ((f"{fig_ids[3]}_{key}_stress_strain_ensemble.png",
+                           f"{fig_ids[3]}: stress-strain over the meshes"),
+                          ("fig14_22_peak_vs_alpha_ensemble.png",
+                           "Figs. 14/22: peak against alpha over the meshes"),
+                          (f"shares_{key}_ensemble.png", "damage-type shares over the meshes"),
+                          (f"{fig_ids[2]}_{key}_fracture_patterns.png",
+                           f"{fig_ids[2]}: patterns, mesh 1"),
+                          (f"{fig_ids[1]}_{key}_progression.png",
+                           f"{fig_ids[1]}: progression at 45 deg, mesh 1")):
+            if name in figures:
+                L += [f"![{cap}](figures/{name})", ""]
+    if co:
+        from .coalescence_study import sweep_title
+
+        L += ["## 4. Coalescence over the meshes (seed Figs. 6-20, their text)", "",
+              "Measured on each run's `result.nc` (`fdem_analysis.coalescence`; the "
+              "definitions are the single-mesh report's: a feature's initiation is the "
+              "first break within r0 = 2.5 h of it; a link, the first break after which a "
+              "path of broken joints joins two features; its mode, that of the path's "
+              "length). Stresses are means with their 95 % intervals over the meshes that "
+              "show the event; the count says how many do.", ""]
+        for key, runs in co.items():
+            e = study[key]
+            L += [f"### {sweep_title(key)}", ""]
+            if f"{key}_coalescence.png" in figures:
+                L += [f"![{key}: linking paths, mesh 1](figures/{key}_coalescence.png)", ""]
+            L += ["Stresses of the first events:", ""]
+            L += coalescence_table(key, e, runs) + [""]
+            L += ["How many meshes show each link (tips, centres and the flaws as wholes; "
+                  "direct or indirect route), and its mode on them:", ""]
+            L += link_counts(key, runs, e.alpha()) + [""]
+        if "coalescence_stresses_ensemble.png" in figures:
+            L += ["![Initiation and coalescence stresses over the meshes]"
+                  "(figures/coalescence_stresses_ensemble.png)", ""]
+    all_rows = rows_cal + rows_flaw + rows_co
+    L += ["## 5. The seed's statements, tested on the ensemble", ""]
+    L += _verdict_table(all_rows) + [""]
+    counts = {v: sum(1 for r in all_rows if r.verdict == v)
+              for v in ("agrees", "differs", "not resolved")}
+    L += [f"{counts['agrees']} agree, {counts['differs']} differ and {counts['not resolved']} "
+          f"are not resolved at {n_meshes} meshes.", ""]
+    L += ["## 6. What the study resolves at this N", ""]
+    L += _resolution_table(study) + [""]
+    L += ["The steps between neighbouring angles (not statements of the seed's: how finely "
+          "the ensemble resolves the curves of Figs. 14 and 22):", ""]
+    L += steps_table(study) + [""]
+    unres = [r for r in all_rows if r.verdict == "not resolved"]
+    if unres:
+        L += ["Not resolved, with the meshes per configuration that would resolve each at "
+              "the measured scatter:", ""]
+        for r in unres:
+            L.append(f"- {r.statement}: {_need_text(r.n_to_resolve)}")
+        L.append("")
+    differ = [r for r in all_rows if r.verdict == "differs"]
+    if differ:
+        L += ["Differs, beyond the scatter of the meshes:", ""]
+        for r in differ:
+            L.append(f"- **{r.statement}**: {r.measured}." + (f" {r.why}." if r.why else ""))
+        L.append("")
+    if notes is not None and notes.is_file():
+        L += [notes.read_text(encoding="utf-8").strip(), ""]
+    L += ["## 7. Wall times", "",
+          f"Study: {_dur(wall)} of wall time; each run `fdem run` on one worker, its own "
+          "`summary.json`.", ""]
+    L += tr + [""]
+    text = "\n".join(L).rstrip() + "\n"
+    (out / "REPORT.md").write_text(text, encoding="utf-8")
+    stats_files = []
+    for key, e in ens.items():
+        from .ensemble import ensemble_stats
+
+        st = ensemble_stats(e.ds.where(e.ds["status"] == "done"), dim=R)
+        path = out / f"{key}_ensemble.nc"
+        st.to_netcdf(path)
+        stats_files.append(path)
+    study_json = {
+        "provenance": prov, "timing": timing, "element_size_m": h, "realisations": n_meshes,
+        "margins": {"rise": MARGIN_RISE, "below": MARGIN_BELOW,
+                    "share_rise": MARGIN_SHARE_RISE, "value": TOL_VALUE,
+                    "strain": TOL_STRAIN, "calibration": TOL_CALIBRATION,
+                    "linear_alpha": ALPHA_LINEAR, "share_majority": SHARE_MAJORITY},
+        "verdicts": [asdict(r) for r in all_rows],
+        "calibration_fit": fit,
+    }
+    (out / "study.json").write_text(json.dumps(study_json, indent=2, default=str) + "\n",
+                                    encoding="utf-8")
+    print(f"[paper] wrote {out / 'REPORT.md'} ({len(figures)} figures)", flush=True)
+    if publish is not None:
+        publish.mkdir(parents=True, exist_ok=True)
+        for name in ("REPORT.md", "study.json"):
+            shutil.copy2(out / name, publish / name)
+        for p in stats_files:
+            shutil.copy2(p, publish / p.name)
+        pf = publish / "figures"
+        if pf.exists():
+            shutil.rmtree(pf)
+        pf.mkdir()
+        for name in figures:
+            shutil.copy2(figs / name, pf / name)
+        for key, e in ens.items():
+            for t in ("sweep_table.csv", "sweep.nc"):
+                src = e.folder / t
+                if src.is_file():
+                    shutil.copy2(src, publish / f"{key}_{t}")
+        print(f"[paper] published to {publish}", flush=True)
+    return out / "REPORT.md"
+
+
+__all__ = ["Ensemble", "Row", "calibration_fit", "clopper_pearson", "lack_of_fit",
+           "overall_difference", "share_verdict", "write_ensemble_report"]
