@@ -75,7 +75,7 @@ ensure_venv() {
     local stamp="$VENV/.fdem-analysis-stamp" want
     want=$(sha256sum analysis/pyproject.toml | cut -d' ' -f1)
     if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] &&
-        "$VENV/bin/python" -c "import fdem_analysis, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, xdist, hypothesis, fmpy, distributed, tomlkit, vtkmodules, pythonfmu, libcosimpy, geopandas, importlib.util; assert importlib.util.find_spec('fractopo')" \
+        "$VENV/bin/python" -c "import fdem_analysis, dask_jobqueue, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, xdist, hypothesis, fmpy, distributed, tomlkit, vtkmodules, pythonfmu, libcosimpy, geopandas, importlib.util; assert importlib.util.find_spec('fractopo')" \
             >/dev/null 2>&1; then
         return 0
     fi

@@ -14,6 +14,8 @@ stage "set-up (Debian packages, Rust, the virtual environment, CMake)"
 ensure_all
 ensure_venv
 ensure_offscreen_gl
+# the one-node SLURM of analysis/tests/test_slurm.py (scripts/slurm-local.sh starts it)
+ensure_packages slurm-wlm munge
 
 stage "cargo fmt --all --check"
 cargo fmt --all --check

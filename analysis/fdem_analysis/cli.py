@@ -224,6 +224,45 @@ def _cluster_options(p: argparse.ArgumentParser) -> None:
                    help="wall time between each run's checkpoints (fdem run "
                         "--checkpoint-every: 30s, 10m, 1h; 0 = only at a signal); a stopped "
                         "run resumes from its last one [default: fdem's, 5m]")
+    p.add_argument("--cluster", choices=("local", "slurm"), default="local",
+                   help="where the runs go: a LocalCluster (or --scheduler), or SLURM jobs "
+                        "through dask-jobqueue, one fdem run per job at a time; a job that "
+                        "ends in a run (time limit, pre-emption, scancel) loses only the "
+                        "minutes since the run's checkpoint (docs/sweeps.md) [default: local]")
+    sl = p.add_argument_group("SLURM jobs (--cluster slurm; an option not given comes from "
+                              "dask's jobqueue.slurm configuration, else the default)")
+    sl.add_argument("--slurm-partition", default=None, metavar="NAME",
+                    help="the partition (sbatch -p) [default: the cluster's default]")
+    sl.add_argument("--slurm-account", default=None, metavar="NAME",
+                    help="the account (sbatch -A)")
+    sl.add_argument("--slurm-walltime", default=None, metavar="TIME",
+                    help="each job's time limit (sbatch -t: MM, MM:SS, HH:MM:SS, D-HH:MM) "
+                         "[default: 01:00:00]; longer than --checkpoint-every")
+    sl.add_argument("--slurm-memory", default=None, metavar="SIZE",
+                    help="each job's memory (sbatch --mem) [default: 4GiB]")
+    sl.add_argument("--slurm-lifetime", default=None, metavar="DURATION",
+                    help="each worker leaves after this (dask worker --lifetime, below the "
+                         "walltime) [default: the walltime less 5 min, for walltimes of "
+                         "10 min or more]")
+    sl.add_argument("--slurm-lifetime-stagger", default=None, metavar="DURATION",
+                    help="spread of the workers' lifetimes (--lifetime-stagger)")
+    sl.add_argument("--slurm-signal-lead", type=int, default=0, metavar="SECONDS",
+                    help="SIGTERM the job's worker this long before its time limit "
+                         "(sbatch --signal=B:TERM@SECONDS; SLURM may send it up to 60 s "
+                         "early) [default: 0, none: the time limit's own SIGTERM]")
+    sl.add_argument("--slurm-max-jobs", type=int, default=None, metavar="N",
+                    help="the most jobs at once [default: one per run]")
+    sl.add_argument("--slurm-job-extra", action="append", default=[], metavar="DIRECTIVE",
+                    help="an extra #SBATCH directive, e.g. --slurm-job-extra=--qos=long "
+                         "(repeatable)")
+    sl.add_argument("--slurm-interface", default=None, metavar="IFACE",
+                    help="the network interface the scheduler listens on, that the jobs "
+                         "reach (e.g. ib0)")
+    sl.add_argument("--slurm-log-directory", default=None, metavar="DIR",
+                    help="the jobs' output files")
+    sl.add_argument("--slurm-config", type=Path, default=None, metavar="YAML",
+                    help="a dask-jobqueue YAML file (jobqueue: slurm: ...) read before the "
+                         "options")
 
 
 def _sweep_options(p: argparse.ArgumentParser) -> None:
@@ -243,6 +282,12 @@ def _positive(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None
     every = getattr(args, "checkpoint_every", None)
     if every is not None and not re.fullmatch(r"\s*\d+(\.\d*)?\s*[smh]?\s*", every):
         parser.error(f"--checkpoint-every must be a duration like 30s, 10m or 1h, got {every!r}")
+    if getattr(args, "cluster", "local") == "slurm":
+        if args.scheduler or args.workers is not None:
+            parser.error("--cluster slurm starts its own workers: leave out --scheduler "
+                         "and --workers (--slurm-max-jobs bounds the jobs)")
+        if args.slurm_max_jobs is not None and args.slurm_max_jobs < 1:
+            parser.error(f"--slurm-max-jobs must be >= 1, got {args.slurm_max_jobs}")
     n = getattr(args, "realisations", None)
     if n is not None and n < 2:
         parser.error(f"--realisations must be >= 2 (an ensemble of meshes), got {n}")
@@ -254,9 +299,20 @@ def _positive(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None
 
 
 def _cluster(args: argparse.Namespace) -> ClusterOptions:
+    slurm = None
+    if getattr(args, "cluster", "local") == "slurm":
+        from .slurm import SlurmOptions
+
+        slurm = SlurmOptions(
+            partition=args.slurm_partition, account=args.slurm_account,
+            walltime=args.slurm_walltime, memory=args.slurm_memory,
+            lifetime=args.slurm_lifetime, lifetime_stagger=args.slurm_lifetime_stagger,
+            signal_lead=args.slurm_signal_lead, max_jobs=args.slurm_max_jobs,
+            job_extra=list(args.slurm_job_extra), interface=args.slurm_interface,
+            log_directory=args.slurm_log_directory, config=args.slurm_config)
     return ClusterOptions(scheduler=args.scheduler, workers=args.workers,
                           threads_per_run=args.threads_per_run, retries=args.retries,
-                          checkpoint_every=args.checkpoint_every)
+                          checkpoint_every=args.checkpoint_every, slurm=slurm)
 
 
 def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:

@@ -431,19 +431,45 @@ def resumable(out: Path, case_text: str) -> bool:
     return same_case(old, case_text)
 
 
-def _fdem(cmd: list[str], log_path: Path, mode: str) -> tuple[int | None, str | None]:
+def _fdem(cmd: list[str], log_path: Path, mode: str,
+          keep_fds: tuple[int, ...] = ()) -> tuple[int | None, str | None]:
     """Run ``cmd`` with its output appended to ``log_path``: its exit code, or the
-    reason it could not start."""
+    reason it could not start. ``keep_fds`` stay open in the child (the run folder's
+    lock: it is held until ``fdem`` itself exits, even when its worker dies first)."""
     with open(log_path, mode, encoding="utf-8") as log:
         log.write("$ " + " ".join(cmd) + "\n")
         log.flush()
         try:
             proc = subprocess.run(cmd, stdin=subprocess.DEVNULL, stdout=log,
                                   stderr=subprocess.STDOUT, preexec_fn=_die_with_parent,
-                                  check=False)
+                                  pass_fds=keep_fds, check=False)
             return proc.returncode, None
         except OSError as e:
             return None, f"cannot start {cmd[0]}: {e.strerror or e}"
+
+
+#: The lock of a run folder (``flock``), held by the task and the ``fdem`` it starts.
+RUN_LOCK = ".run.lock"
+#: How long a task waits for the ``fdem`` of a lost worker to finish its checkpoint and
+#: exit (SLURM's SIGTERM reaches it; SIGKILL follows after ``KillWait``).
+RUN_LOCK_WAIT_S = 300.0
+
+
+def _lock_run(out: Path) -> int | None:
+    """Take the run folder's lock, waiting while another ``fdem`` (the run of a worker
+    that was lost, still writing its checkpoint) holds it; the descriptor, or None when it
+    stays held for :data:`RUN_LOCK_WAIT_S`."""
+    fd = os.open(out / RUN_LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    deadline = time.monotonic() + RUN_LOCK_WAIT_S
+    while True:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return fd
+        except BlockingIOError:
+            if time.monotonic() > deadline:
+                os.close(fd)
+                return None
+            time.sleep(0.5)
 
 
 def run_one(spec: dict[str, Any]) -> dict[str, Any]:
@@ -458,7 +484,10 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     --resume DIR``, to the same bits); a resume that fdem refuses (a damaged or foreign
     checkpoint and none before it) starts the run again. A failed ``fdem`` is a returned
     ``failed`` record, not an exception, so that dask does not retry a deterministic
-    failure; only a dying worker is retried.
+    failure; only a dying worker is retried. A run stopped by a signal with a checkpoint
+    (its SLURM job at its time limit, pre-empted, cancelled) returns ``interrupted``: the
+    driver gives it again, and it resumes. The folder's lock (:data:`RUN_LOCK`) keeps two
+    ``fdem`` out of one folder: a task waits for the ``fdem`` of a lost worker to exit.
     """
     out = Path(spec["out"])
     case_text = spec["case_text"]
@@ -472,6 +501,28 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     if done is not None:
         return {**done, **record, "status": "done", "reused": True}
     out.mkdir(parents=True, exist_ok=True)
+    lock = _lock_run(out)
+    if lock is None:
+        return {**record, "status": "failed", "exit_code": None, "summary": None,
+                "wall_time_s": 0.0, "error": f"another fdem run holds {out / RUN_LOCK} for "
+                f"more than {RUN_LOCK_WAIT_S:.0f} s"}
+    try:
+        return _run_locked(spec, out, record, lock)
+    finally:
+        os.close(lock)
+
+
+def _run_locked(spec: dict[str, Any], out: Path, record: dict[str, Any],
+                lock: int) -> dict[str, Any]:
+    case_text = spec["case_text"]
+    # the run of a lost worker may have finished while this task waited for the lock
+    try:
+        done = finished_record(out, case_text)
+    except SweepError as e:
+        return {**record, "status": "failed", "error": str(e), "exit_code": None,
+                "summary": None, "wall_time_s": 0.0}
+    if done is not None:
+        return {**done, **record, "status": "done", "reused": True}
     resume = resumable(out, case_text)
     _announce_start(spec, resumed=resume)
     case_path = out / "case.toml"
@@ -488,14 +539,14 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     resumed = False
     if resume:
         cmd = [spec["binary"], "run", str(case_path), "--resume", str(out), *tail]
-        code, launch_error = _fdem(cmd, out / "fdem.log", "a")
+        code, launch_error = _fdem(cmd, out / "fdem.log", "a", (lock,))
         resumed = code != EXIT_NOT_RESUMABLE
     if not resumed and launch_error is None:
         case_path.write_text(case_text, encoding="utf-8")
         # --overwrite: the folder holds no finished run (finished_record above), so what
         # files it holds are an unfinished run's of this sweep, which this run replaces
         cmd = [spec["binary"], "run", str(case_path), "--out", str(out), *tail, "--overwrite"]
-        code, launch_error = _fdem(cmd, out / "fdem.log", "a" if resume else "w")
+        code, launch_error = _fdem(cmd, out / "fdem.log", "a" if resume else "w", (lock,))
     wall = time.time() - t0
     summary = None
     try:
@@ -507,12 +558,13 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     reason = summary.get("stop_reason") if summary else None
     if code == 0 and reason in FINISHED_REASONS:
         record.update({"status": "done", "error": None})
+    elif code == EXIT_RESUMABLE and not launch_error:
+        record.update({"status": "interrupted", "error": (
+            "fdem run was stopped by a signal with a checkpoint (a job's time limit, a "
+            "pre-emption, a scancel): it resumes from it when it is run again")})
     else:
         if launch_error:
             error = launch_error
-        elif code == EXIT_RESUMABLE:
-            error = ("fdem run was stopped by a signal with a checkpoint: the next sweep "
-                     "into this folder resumes it")
         else:
             how = (f"killed by signal {-code}" if code is not None and code < 0
                    else f"exit code {code}")
@@ -680,6 +732,12 @@ class ClusterOptions:
     retries: int = 2
     #: ``fdem run --checkpoint-every`` of each run (``None``: fdem's default, 5m)
     checkpoint_every: str | None = None
+    #: the jobs of a SLURM cluster (:class:`fdem_analysis.slurm.SlurmOptions`): the runs go
+    #: to SLURM jobs through dask-jobqueue instead of a LocalCluster
+    slurm: Any = None
+    #: the most times a run stopped with a checkpoint (exit 75: a job's time limit, a
+    #: pre-emption) is given again; each time it resumes where it stopped
+    max_resumes: int = 100
 
     def local_workers(self) -> int:
         if self.workers is not None:
@@ -696,9 +754,19 @@ def _has_bokeh() -> bool:
     return importlib.util.find_spec("bokeh") is not None
 
 
-def _connect(opts: ClusterOptions) -> tuple[Any, Any, int]:
+def _connect(opts: ClusterOptions, n_runs: int = 1) -> tuple[Any, Any, int]:
     """(client, cluster or None, worker thread count)."""
     from distributed import Client, LocalCluster
+
+    if opts.slurm is not None:
+        from .slurm import SlurmError, make_cluster
+
+        try:
+            cluster, jobs = make_cluster(opts.slurm, opts.threads_per_run,
+                                         opts.checkpoint_every, n_runs)
+        except SlurmError as e:
+            raise SweepError(str(e)) from None
+        return Client(cluster), cluster, jobs
 
     if opts.scheduler:
         try:
@@ -784,12 +852,18 @@ def run_sweeps(
         old_term = signal.signal(signal.SIGTERM, _terminate)
     else:
         old_term = None
-    client, cluster, slots = _connect(opts)
+    try:
+        client, cluster, slots = _connect(opts, len(pending))
+    except BaseException:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
+        raise
     progress = Progress(len(specs), slots, stream=out_stream)
     progress.done = n_reused
     progress.reused = n_reused
     progress.failed = sum(1 for r in records.values() if r["status"] == "failed")
-    where = opts.scheduler or f"LocalCluster of {slots} worker(s)"
+    where = opts.scheduler or (f"SLURM, up to {slots} job(s)" if opts.slurm is not None
+                               else f"LocalCluster of {slots} worker(s)")
     if cluster is not None and _has_bokeh():
         where += f" (dashboard {client.dashboard_link})"
     progress.message(f"[sweep] {len(pending)} run(s) on {where}, {opts.threads_per_run} "
@@ -810,13 +884,23 @@ def run_sweeps(
         futures = {}
         if priority is not None:
             pending.sort(key=priority, reverse=True)
-        for rank, s in enumerate(pending):
+        attempts: dict[str, int] = {}
+
+        def submit(s: RunSpec, rank: int) -> Any:
+            n = attempts.get(s.label, 0)
+            attempts[s.label] = n + 1
+            suffix = f"-resume{n}" if n else ""
             f = client.submit(run_one, _task_spec(s, binary, opts.threads_per_run,
                                                   opts.checkpoint_every),
-                              key=f"fdem-run-{s.label}-{_case_digest(s.case_text)[:12]}",
-                              pure=False, retries=opts.retries, priority=len(pending) - rank)
+                              key=f"fdem-run-{s.label}-{_case_digest(s.case_text)[:12]}{suffix}",
+                              pure=False, retries=opts.retries, priority=rank)
             futures[f.key] = (f, s)
-        by_key = {k: s for k, (_, s) in futures.items()}
+            by_key[f.key] = s
+            return f
+
+        by_key: dict[str, RunSpec] = {}
+        for rank, s in enumerate(pending):
+            submit(s, len(pending) - rank)
         ac = as_completed([f for f, _ in futures.values()], with_results=False)
         remaining = set(futures)
         while remaining:
@@ -848,8 +932,17 @@ def run_sweeps(
                            "exit_code": None, "wall_time_s": (time.time() - t_start)
                            if t_start else None,
                            "error": f"{type(e).__name__}: {e}"}
-                records[s.label] = rec
                 progress.finishing = max(0, progress.finishing - 1)
+                if rec.get("status") == "interrupted" and attempts[s.label] <= opts.max_resumes:
+                    # its job ended under it (time limit, pre-emption, scancel): again, from
+                    # its checkpoint, on whichever worker is free
+                    progress.message(f"[sweep] {s.label} stopped with a checkpoint (its "
+                                     "worker's job ended): given again to resume")
+                    nf = submit(s, 1_000_000)
+                    remaining.add(nf.key)
+                    ac.add(nf)
+                    continue
+                records[s.label] = rec
                 if rec["status"] == "done":
                     progress.done += 1
                     if not rec.get("reused") and not rec.get("resumed") \

@@ -1,0 +1,232 @@
+"""The sweep runner on a real SLURM (``--cluster slurm``, dask-jobqueue): a one-node
+cluster on this machine that the tests start and stop themselves
+(``scripts/slurm-local.sh``; it needs root, which the test command has).
+
+* three runs on SLURM jobs: ``sweep.nc`` equals the same sweep's on a LocalCluster, the
+  jobs are in ``squeue`` while it runs and gone after it;
+* jobs with a walltime shorter than one run, one of them also ``scancel``-ed in the middle
+  of its run: every run is stopped with a checkpoint, resumed in a later job, and ends
+  with the same bits as on a LocalCluster;
+* bad input named: no SLURM reachable, a partition that does not exist, a walltime not
+  longer than the checkpoint interval;
+* nothing of the cluster is left running.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fdem_analysis.sweepdata import open_sweep
+
+REPO = Path(__file__).resolve().parents[2]
+CASES = Path(__file__).resolve().parent / "cases"
+SCRIPT = REPO / "scripts" / "slurm-local.sh"
+PY = sys.executable
+#: the sweep.nc variables that must be equal bit for bit (not the wall-clock ones)
+EQUAL = ("peak_axial_stress", "axial_strain_at_peak", "youngs_modulus", "broken_by_stage",
+         "axial_stress", "crack_length_tensile", "crack_length_shear", "steps", "end_time",
+         "energy_balance_error", "fragments", "triangles")
+
+
+def fdem_binary() -> str:
+    b = Path(os.environ.get("FDEM_BIN") or REPO / "target" / "release" / "fdem")
+    if not b.is_file():
+        pytest.skip(f"no fdem binary at {b}")
+    return str(b)
+
+
+def _free_ports(n: int) -> list[int]:
+    socks, ports = [], []
+    for _ in range(n):
+        s = socket.socket()
+        s.bind(("127.0.0.1", 0))
+        socks.append(s)
+        ports.append(int(s.getsockname()[1]))
+    for s in socks:
+        s.close()
+    return ports
+
+
+@pytest.fixture(scope="module")
+def slurm(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
+    """A one-node SLURM of this machine: the environment to reach it."""
+    if os.geteuid() != 0:
+        pytest.skip("the local SLURM needs root (slurmd starts the jobs as their users)")
+    d = tmp_path_factory.mktemp("slurm")
+    os.chmod(d, 0o755)
+    ports = _free_ports(2)
+    env = {**os.environ, "FDEM_SLURM_DIR": str(d), "FDEM_SLURM_PORTS": f"{ports[0]},{ports[1]}"}
+    p = subprocess.run([str(SCRIPT), "start"], capture_output=True, text=True, env=env,
+                       timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+    env["SLURM_CONF"] = str(d / "slurm.conf")
+    pids = {n: int((d / f"{n}.pid").read_text()) for n in ("munged", "slurmctld", "slurmd")}
+    try:
+        yield env
+    finally:
+        p = subprocess.run([str(SCRIPT), "stop"], capture_output=True, text=True, env=env,
+                           timeout=120)
+        assert p.returncode == 0, p.stdout + p.stderr
+        for name, pid in pids.items():  # nothing of it is left running
+            with pytest.raises(ProcessLookupError):
+                os.kill(pid, 0)
+            assert not (d / f"{name}.pid").exists()
+
+
+def _squeue(env: dict[str, str]) -> list[str]:
+    p = subprocess.run(["squeue", "-h", "-o", "%i %j %T"], capture_output=True, text=True,
+                       env=env, timeout=30)
+    assert p.returncode == 0, p.stderr
+    return [line for line in p.stdout.splitlines() if line.strip()]
+
+
+def _sweep(sweep: Path, out: Path, env: dict[str, str] | None, *extra: str,
+           timeout: float = 900) -> subprocess.CompletedProcess[str]:
+    cmd = [PY, "-m", "fdem_analysis", "sweep", str(sweep), "-o", str(out), "--no-report",
+           "--fdem", fdem_binary(), *extra]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=REPO,
+                          env=env)
+
+
+def _assert_same(a_dir: Path, b_dir: Path) -> None:
+    a, b = open_sweep(a_dir / "sweep.nc"), open_sweep(b_dir / "sweep.nc")
+    for name in EQUAL:
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+    assert list(a["status"].values) == list(b["status"].values)
+
+
+def test_slurm_sweep_equals_local(slurm: dict[str, str], tmp_path: Path) -> None:
+    sweep = CASES / "sweep_three_angles.toml"
+    local = tmp_path / "local"
+    p = _sweep(sweep, local, None, "--workers", "2")
+    assert p.returncode == 0, p.stdout + p.stderr
+    seen: list[list[str]] = []
+    stop = threading.Event()
+
+    def watch() -> None:
+        while not stop.is_set():
+            seen.append(_squeue(slurm))
+            time.sleep(0.5)
+
+    t = threading.Thread(target=watch, daemon=True)
+    t.start()
+    out = tmp_path / "slurm"
+    try:
+        p = _sweep(sweep, out, slurm, "--cluster", "slurm", "--slurm-walltime", "10",
+                   "--checkpoint-every", "1m", "--slurm-log-directory", str(tmp_path / "logs"))
+    finally:
+        stop.set()
+        t.join()
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "SLURM, up to 3 job(s)" in p.stdout
+    # the jobs were in the queue while it ran, and are gone after it
+    jobs = {line.split()[0] for snap in seen for line in snap if "fdem-sweep" in line}
+    assert jobs, "no fdem-sweep job was ever in squeue"
+    time.sleep(1)
+    assert not [j for j in _squeue(slurm) if "fdem-sweep" in j]
+    _assert_same(local, out)
+    table = json.loads((out / "sweep_table.json").read_text())
+    assert [r["status"] for r in table] == ["done"] * 3
+
+
+def test_walltime_and_scancel_resume_to_the_same_bits(slurm: dict[str, str],
+                                                      tmp_path: Path) -> None:
+    """Jobs of a 1-minute walltime, both on one core (taskset in the job's prologue, from
+    a dask-jobqueue config file), each run a minute of CPU: every run is cut by its job's
+    time limit, and the first job is also cancelled 25 s into its run; each resumes in a
+    new job and ends equal to the LocalCluster's run (made beside it on the other core)."""
+    sweep = CASES / "sweep_long_runs.toml"
+    local = tmp_path / "local"
+    # the reference beside it, on the other core
+    pin = ["taskset", "-c", "1"] if shutil.which("taskset") and os.cpu_count() > 1 else []
+    ref = subprocess.Popen([*pin, PY, "-m", "fdem_analysis", "sweep", str(sweep), "-o",
+                            str(local), "--no-report", "--fdem", fdem_binary(), "--workers",
+                            "2"],
+                           cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+    config = tmp_path / "jobqueue.yaml"
+    config.write_text("jobqueue:\n  slurm:\n    job-script-prologue:\n"
+                      "      - 'taskset -pc 0 $$ > /dev/null'\n")
+    out = tmp_path / "slurm"
+    cancelled: list[str] = []
+
+    def cancel_first() -> None:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and not cancelled:
+            running = [d for d in out.glob("alpha_deg=*") if (d / "fdem.log").is_file()]
+            if running:
+                time.sleep(25)
+                jobs = [line.split()[0] for line in _squeue(slurm)
+                        if "fdem-sweep" in line and "RUNNING" in line]
+                if jobs:
+                    subprocess.run(["scancel", jobs[0]], env=slurm, check=True, timeout=30)
+                    cancelled.append(jobs[0])
+                return
+            time.sleep(0.5)
+
+    t = threading.Thread(target=cancel_first, daemon=True)
+    t.start()
+    p = _sweep(sweep, out, slurm, "--cluster", "slurm", "--slurm-walltime", "1",
+               "--checkpoint-every", "20s", "--slurm-config", str(config),
+               "--slurm-log-directory", str(tmp_path / "logs"), timeout=1200)
+    t.join(timeout=5)
+    ref_out, _ = ref.communicate(timeout=900)
+    assert ref.returncode == 0, ref_out
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert cancelled, "no running job to cancel"
+    _assert_same(local, out)
+    table = json.loads((out / "sweep_table.json").read_text())
+    assert all(r["status"] == "done" and r["resumed"] for r in table), table
+    for d in out.glob("alpha_deg=*"):
+        log = (d / "fdem.log").read_text()
+        assert "--resume" in log, d  # the run went on from its checkpoint
+        summary = json.loads((d / "summary.json").read_text())
+        assert summary["stop_reason"] == "post_peak"
+    assert not [j for j in _squeue(slurm) if "fdem-sweep" in j]
+
+
+def test_bad_slurm_input_is_named(slurm: dict[str, str], tmp_path: Path,
+                                 monkeypatch: pytest.MonkeyPatch,
+                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """Refused before any run, each with what is wrong (the CLI in this process)."""
+    from fdem_analysis import cli
+
+    sweep = str(CASES / "sweep_three_angles.toml")
+    for k, v in slurm.items():
+        monkeypatch.setenv(k, v)
+
+    def refused(out: str, *args: str) -> str:
+        code = cli.main(["sweep", sweep, "-o", str(tmp_path / out), "--no-report", "--fdem",
+                         fdem_binary(), "--cluster", "slurm", *args])
+        err = capsys.readouterr().err
+        assert code == 2, err
+        assert not list((tmp_path / out).glob("alpha_deg=*"))  # no run was started
+        return err
+
+    assert "no partition 'nope' in this SLURM (partitions: local)" in refused(
+        "a", "--slurm-partition", "nope")
+    assert "is not longer than the checkpoint interval" in refused(
+        "b", "--slurm-walltime", "4", "--checkpoint-every", "5m")
+    assert "is not below the walltime" in refused(
+        "c", "--slurm-walltime", "10", "--slurm-lifetime", "15m")
+    bad = tmp_path / "bad.conf"
+    bad.write_text("# not a slurm.conf\n")
+    monkeypatch.setenv("SLURM_CONF", str(bad))
+    assert "SLURM is not reachable: `sinfo` failed" in refused("d")
+    monkeypatch.setenv("PATH", str(Path(PY).parent))
+    assert "no SLURM here: `sinfo` is not on PATH" in refused("e")
+    with pytest.raises(SystemExit):
+        cli.main(["sweep", sweep, "-o", str(tmp_path / "f"), "--cluster", "slurm",
+                  "--workers", "2"])
+    assert "leave out --scheduler and --workers" in capsys.readouterr().err
