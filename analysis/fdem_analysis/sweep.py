@@ -396,11 +396,14 @@ _PR_SET_PDEATHSIG = 1
 
 
 def _die_with_parent() -> None:
-    """In the child, before exec: SIGTERM when the worker that started it dies (Linux):
-    the ``fdem`` of a killed worker writes a checkpoint at its next sample and exits (a
-    second sweep resumes it), and no run goes on writing into its folder."""
+    """In the child, before exec: SIGUSR2 when the worker that started it dies (Linux):
+    the ``fdem`` of a killed worker writes a checkpoint at its next sample and exits (the
+    run resumes on another worker, or in a second sweep), and no run goes on writing into
+    its folder. fdem takes SIGUSR2 as a stop signal that is never a *second* one, so a
+    SLURM job's SIGTERM to every process, and its worker's death that follows at once, do
+    not force the run out before its checkpoint."""
     if _PRCTL is not None:
-        _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGUSR2), 0, 0, 0)
 
 
 def _tail(path: Path, lines: int = 8) -> str:

@@ -191,6 +191,9 @@ def test_walltime_and_scancel_resume_to_the_same_bits(slurm: dict[str, str],
     for d in out.glob("alpha_deg=*"):
         log = (d / "fdem.log").read_text()
         assert "--resume" in log, d  # the run went on from its checkpoint
+        # the job's SIGTERM and its worker's death right after it (SIGUSR2) stop the run
+        # once, with a checkpoint at that sample, never forced out before it
+        assert "stop signal (SIGTERM)" in log and "second stop signal" not in log, log
         summary = json.loads((d / "summary.json").read_text())
         assert summary["stop_reason"] == "post_peak"
     assert not [j for j in _squeue(slurm) if "fdem-sweep" in j]

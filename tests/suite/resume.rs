@@ -306,6 +306,8 @@ fn killed_runs_resume_to_the_same_bits() {
 /// periodic checkpoint before it to the same bits.
 #[test]
 fn sigterm_stops_resumably_and_a_second_signal_at_once() {
+    // (also: SIGUSR2, the parent-death signal of the sweep's runs, and a SIGTERM after it
+    // stop it once, with a checkpoint)
     let dir = tempfile::tempdir().expect("tempdir");
     let one = dir.path().join("one_go");
     run_in_one_go(&one, 1);
@@ -321,11 +323,18 @@ fn sigterm_stops_resumably_and_a_second_signal_at_once() {
         assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
         std::thread::sleep(Duration::from_millis(1));
     }
+    // the sweep runner's parent-death signal (its worker died), then SLURM's SIGTERM: a
+    // checkpoint, not a forced exit (SIGUSR2 is never a second signal)
+    signal(&child, libc::SIGUSR2);
     signal(&child, libc::SIGTERM);
     let o = child.wait_with_output().expect("reaped");
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(RESUMABLE), "{err}");
     assert!(err.contains("--resume"), "{err}");
+    assert!(
+        err.contains("stop signal (SIGUSR2") && !err.contains("second stop signal"),
+        "{err}"
+    );
     assert!(out.join("checkpoint").exists() && out.join("checkpoint.json").exists());
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("json"))
