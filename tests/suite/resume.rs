@@ -324,7 +324,8 @@ fn sigterm_stops_resumably_and_a_second_signal_at_once() {
         std::thread::sleep(Duration::from_millis(1));
     }
     // the sweep runner's parent-death signal (its worker died), then SLURM's SIGTERM: a
-    // checkpoint, not a forced exit (SIGUSR2 is never a second signal)
+    // checkpoint, not a forced exit (SIGUSR2 is never a second signal, in either order of
+    // delivery)
     signal(&child, libc::SIGUSR2);
     signal(&child, libc::SIGTERM);
     let o = child.wait_with_output().expect("reaped");
@@ -332,7 +333,7 @@ fn sigterm_stops_resumably_and_a_second_signal_at_once() {
     assert_eq!(o.status.code(), Some(RESUMABLE), "{err}");
     assert!(err.contains("--resume"), "{err}");
     assert!(
-        err.contains("stop signal (SIGUSR2") && !err.contains("second stop signal"),
+        err.contains("fdem: stop signal (") && !err.contains("second stop signal"),
         "{err}"
     );
     assert!(out.join("checkpoint").exists() && out.join("checkpoint.json").exists());
