@@ -72,8 +72,9 @@ def iv_text(iv: Interval, scale: float = 1e-6, digits: int = 1) -> str:
         return "n/a"
     if not math.isfinite(iv.low):
         return _f(iv.mean, scale, digits)
+    boot = " (bootstrap)" if iv.method == "bootstrap" else ""
     return (f"{_f(iv.mean, scale, digits)} [{_f(iv.low, scale, digits)}, "
-            f"{_f(iv.high, scale, digits)}]")
+            f"{_f(iv.high, scale, digits)}]{boot}")
 
 
 def _sd_text(iv: Interval, scale: float = 1e-6, digits: int = 1) -> str:
@@ -676,8 +677,8 @@ def _peak_table(ens: Ensemble, seed: dict[float, float]) -> list[str]:
     fb = ens.values("first_break_stress")
     mod = ens.values("youngs_modulus")
     sh = {st: ens.shares(st)["tensile"] for st in ("first_breaks", "end")}
-    rows = ["| alpha [deg] | runs done | peak [MPa], mean [95 % interval] | sd [MPa] (of the "
-            "mean) | seed (text) [MPa] | strain at peak [%] | first break [MPa] | secant "
+    rows = ["| alpha [deg] | runs done | peak [MPa], mean [95 % interval] | sd between "
+            "meshes [MPa] (% of the mean) | seed (text) [MPa] | strain at peak [%] | first break [MPa] | secant "
             "modulus [GPa] | tensile share: first breaks / end [%] |",
             "|---|---|---|---|---|---|---|---|---|"]
     for i, x in enumerate(a):
@@ -952,9 +953,9 @@ def write_ensemble_report(
              "section measures how far."), ""]
     L += ["## How the numbers and verdicts are made", "",
           f"- **Interval**: the 95 % confidence interval of the mean over the meshes, "
-          f"Student's t with N - 1 degrees of freedom (a percentile bootstrap where at "
-          "least 8 values are skewed beyond |1|; none here at N < 8). A failed run is left "
-          "out and its configuration's N says so.",
+          f"Student's t with N - 1 degrees of freedom, or a percentile bootstrap (marked "
+          "so) where at least 8 values, the pooled runs of several angles, are skewed "
+          "beyond |1|. A failed run is left out and its configuration's N says so.",
           "- **Verdicts**: *agrees* when the interval of the quantity a statement is about "
           "lies on the statement's side (a rise, a difference above 0, a value inside the "
           "tolerance band); *differs* when it lies wholly beyond the margin that counts (an "
