@@ -311,6 +311,19 @@ def test_paper_ensemble_on_small_cases(tmp_path: Path) -> None:
                    "## 6. What the study resolves at this N", "The calibration's uncertainty",
                    "meshes that would resolve it", "| **all runs** | **10** |"):
         assert needle in report, needle
+    # the coalescence stresses over the meshes: each run's own first initiation, its mean
+    # and t interval over the two meshes
+    from fdem_analysis.coalescence import analyse
+    from fdem_analysis.coalescence_plots import first_initiation
+    from fdem_analysis.io import open_result
+
+    firsts = []
+    for r in (1, 2):
+        with open_result(out / "double_flaw" / f"alpha_deg=90__realisation={r}" /
+                         "result.nc") as ds:
+            firsts.append(first_initiation(analyse(ds)).stress)
+    section = report[report.index("### double flaw"):]
+    assert f"| 90 | {iv(list(d90))} | {iv(firsts)} (2/2) |" in section
     with xr.open_dataset(pub / "double_flaw_ensemble.nc") as st:
         np.testing.assert_allclose(float(st["peak_axial_stress_mean"].sel(alpha_deg=90)),
                                    d90.mean(), rtol=1e-12)

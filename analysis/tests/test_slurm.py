@@ -91,6 +91,17 @@ def _squeue(env: dict[str, str]) -> list[str]:
     return [line for line in p.stdout.splitlines() if line.strip()]
 
 
+def _gone(env: dict[str, str], timeout: float = 60.0) -> list[str]:
+    """The sweep's jobs still in squeue after ``timeout`` s (a cancelled job passes
+    through COMPLETING while SLURM stops its processes: KillWait is 10 s here)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        left = [j for j in _squeue(env) if "fdem-sweep" in j]
+        if not left or time.monotonic() > deadline:
+            return left
+        time.sleep(0.5)
+
+
 def _sweep(sweep: Path, out: Path, env: dict[str, str] | None, *extra: str,
            timeout: float = 900) -> subprocess.CompletedProcess[str]:
     cmd = [PY, "-m", "fdem_analysis", "sweep", str(sweep), "-o", str(out), "--no-report",
@@ -133,8 +144,7 @@ def test_slurm_sweep_equals_local(slurm: dict[str, str], tmp_path: Path) -> None
     # the jobs were in the queue while it ran, and are gone after it
     jobs = {line.split()[0] for snap in seen for line in snap if "fdem-sweep" in line}
     assert jobs, "no fdem-sweep job was ever in squeue"
-    time.sleep(1)
-    assert not [j for j in _squeue(slurm) if "fdem-sweep" in j]
+    assert not _gone(slurm)
     _assert_same(local, out)
     table = json.loads((out / "sweep_table.json").read_text())
     assert [r["status"] for r in table] == ["done"] * 3
@@ -196,7 +206,7 @@ def test_walltime_and_scancel_resume_to_the_same_bits(slurm: dict[str, str],
         assert "stop signal (SIGTERM)" in log and "second stop signal" not in log, log
         summary = json.loads((d / "summary.json").read_text())
         assert summary["stop_reason"] == "post_peak"
-    assert not [j for j in _squeue(slurm) if "fdem-sweep" in j]
+    assert not _gone(slurm)
 
 
 def test_bad_slurm_input_is_named(slurm: dict[str, str], tmp_path: Path,
