@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -35,7 +34,8 @@ from .io import DAMAGE_CLASSES, open_result
 from .report import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL_STRAIN,
                      SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
                      TOL_VALUE, _calibration, _dur, _flaw_table, _invocations_note,
-                     _material_text, _study_time, brazilian_strength, provenance)
+                     _material_text, _study_time, brazilian_strength, provenance,
+                     publish_study)
 from .study import sweep_runs
 from .sweep import Sweep
 from .sweepdata import open_sweep, run_folder
@@ -643,19 +643,25 @@ def calibration_fit(material: dict[str, Any], ucs: Interval | None, bd: Interval
     out = []
     ft, gi, c = (float(material["tensile_strength"]), float(material["fracture_energy_i"]),
                  float(material["cohesion"]))
-    if bd is not None and bd.n and math.isfinite(bd.mean):
-        k = SEED_BD_EXP / bd.mean
-        lo, hi = ((SEED_BD_EXP / bd.high, SEED_BD_EXP / bd.low) if math.isfinite(bd.low)
-                  else (math.nan, math.nan))
+    def scaled(target: float, iv: Interval | None) -> tuple[float, float, float] | None:
+        """target / mean, and its interval from the mean's (None without a mean)."""
+        if iv is None or not iv.n or not math.isfinite(iv.mean):
+            return None
+        if not math.isfinite(iv.low):
+            return target / iv.mean, math.nan, math.nan
+        return target / iv.mean, target / iv.high, target / iv.low
+
+    b = scaled(SEED_BD_EXP, bd)
+    if b is not None:
+        k, lo, hi = b
         out.append({"name": "f_t", "unit": "MPa", "scale": 1e-6, "case": ft, "fit": ft * k,
                     "low": ft * lo, "high": ft * hi, "from": "Brazilian"})
         out.append({"name": "G_I", "unit": "J/m2", "scale": 1.0, "case": gi,
                     "fit": gi * k ** 2, "low": gi * lo ** 2, "high": gi * hi ** 2,
                     "from": "Brazilian (G_I ~ f_t^2)"})
-    if ucs is not None and ucs.n and math.isfinite(ucs.mean):
-        k = SEED_UCS_EXP / ucs.mean
-        lo, hi = ((SEED_UCS_EXP / ucs.high, SEED_UCS_EXP / ucs.low) if math.isfinite(ucs.low)
-                  else (math.nan, math.nan))
+    u = scaled(SEED_UCS_EXP, ucs)
+    if u is not None:
+        k, lo, hi = u
         out.append({"name": "c", "unit": "MPa", "scale": 1e-6, "case": c, "fit": c * k,
                     "low": c * lo, "high": c * hi, "from": "UCS"})
     return out
@@ -952,8 +958,8 @@ def write_ensemble_report(
              "size the strengths move (`docs/convergence/`), so this ensemble's calibration "
              "section measures how far."), ""]
     L += ["## How the numbers and verdicts are made", "",
-          f"- **Interval**: the 95 % confidence interval of the mean over the meshes, "
-          f"Student's t with N - 1 degrees of freedom, or a percentile bootstrap (marked "
+          "- **Interval**: the 95 % confidence interval of the mean over the meshes, "
+          "Student's t with N - 1 degrees of freedom, or a percentile bootstrap (marked "
           "so) where at least 8 values, the pooled runs of several angles, are skewed "
           "beyond |1|. A failed run is left out and its configuration's N says so.",
           "- **Verdicts**: *agrees* when the interval of the quantity a statement is about "
@@ -1144,23 +1150,8 @@ def write_ensemble_report(
                                     encoding="utf-8")
     print(f"[paper] wrote {out / 'REPORT.md'} ({len(figures)} figures)", flush=True)
     if publish is not None:
-        publish.mkdir(parents=True, exist_ok=True)
-        for name in ("REPORT.md", "study.json"):
-            shutil.copy2(out / name, publish / name)
-        for p in stats_files:
-            shutil.copy2(p, publish / p.name)
-        pf = publish / "figures"
-        if pf.exists():
-            shutil.rmtree(pf)
-        pf.mkdir()
-        for name in figures:
-            shutil.copy2(figs / name, pf / name)
-        for key, e in ens.items():
-            for t in ("sweep_table.csv", "sweep.nc"):
-                src = e.folder / t
-                if src.is_file():
-                    shutil.copy2(src, publish / f"{key}_{t}")
-        print(f"[paper] published to {publish}", flush=True)
+        publish_study(out, publish, figures, stats_files,
+                      {key: e.folder for key, e in ens.items()})
     return out / "REPORT.md"
 
 

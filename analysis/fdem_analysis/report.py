@@ -17,7 +17,7 @@ import shutil
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -843,25 +843,36 @@ def write_report(
                                     encoding="utf-8")
     print(f"[paper] wrote {out / 'REPORT.md'} ({len(figures)} figures)", flush=True)
     if publish is not None:
-        publish.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(out / "REPORT.md", publish / "REPORT.md")
-        shutil.copy2(out / "study.json", publish / "study.json")
-        pf = publish / "figures"
-        if pf.exists():
-            shutil.rmtree(pf)
-        pf.mkdir()
-        for name in figures:
-            shutil.copy2(figs / name, pf / name)
-        for sc in co_study.values():
-            for src in write_csvs(sc, out):
-                shutil.copy2(src, publish / src.name)
-        for key, sd in study.items():
-            for t in ("sweep_table.csv", "sweep.nc"):
-                src = sd.folder / t
-                if src.is_file():
-                    shutil.copy2(src, publish / f"{key}_{t}")
-        print(f"[paper] published to {publish}", flush=True)
+        csvs = [src for sc in co_study.values() for src in write_csvs(sc, out)]
+        publish_study(out, publish, figures, csvs,
+                      {key: sd.folder for key, sd in study.items()})
     return out / "REPORT.md"
 
 
-__all__ = ["Check", "linear_fit", "spearman", "write_coalescence_report", "write_report"]
+def publish_study(out: Path, publish: Path, figures: Iterable[str], files: Iterable[Path],
+                  sweeps: dict[str, Path]) -> None:
+    """Copy a study's ``REPORT.md`` and ``study.json`` from ``out`` into ``publish``, with
+    ``files``, the ``figures`` (of ``out/figures``, replacing ``publish/figures``) and each
+    sweep folder's ``sweep_table.csv`` and ``sweep.nc`` as ``<key>_sweep_table.csv`` and
+    ``<key>_sweep.nc``."""
+    publish.mkdir(parents=True, exist_ok=True)
+    for name in ("REPORT.md", "study.json"):
+        shutil.copy2(out / name, publish / name)
+    for src in files:
+        shutil.copy2(src, publish / src.name)
+    pf = publish / "figures"
+    if pf.exists():
+        shutil.rmtree(pf)
+    pf.mkdir()
+    for name in figures:
+        shutil.copy2(out / "figures" / name, pf / name)
+    for key, folder in sweeps.items():
+        for t in ("sweep_table.csv", "sweep.nc"):
+            src = folder / t
+            if src.is_file():
+                shutil.copy2(src, publish / f"{key}_{t}")
+    print(f"[paper] published to {publish}", flush=True)
+
+
+__all__ = ["Check", "linear_fit", "publish_study", "spearman", "write_coalescence_report",
+           "write_report"]

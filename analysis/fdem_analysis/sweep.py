@@ -493,16 +493,12 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     ``fdem`` out of one folder: a task waits for the ``fdem`` of a lost worker to exit.
     """
     out = Path(spec["out"])
-    case_text = spec["case_text"]
     record = {"name": spec["name"], "sweep": spec["sweep"], "coords": spec["coords"],
               "out": str(out), "host": os.uname().nodename, "pid": os.getpid()}
-    try:
-        done = finished_record(out, case_text)
-    except SweepError as e:
-        return {**record, "status": "failed", "error": str(e), "exit_code": None,
-                "summary": None, "wall_time_s": 0.0}
-    if done is not None:
-        return {**done, **record, "status": "done", "reused": True}
+    # a finished folder is left as it is (no lock file is added to it)
+    settled = _settled(out, spec["case_text"], record)
+    if settled is not None:
+        return settled
     out.mkdir(parents=True, exist_ok=True)
     lock = _lock_run(out)
     if lock is None:
@@ -515,10 +511,9 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
         os.close(lock)
 
 
-def _run_locked(spec: dict[str, Any], out: Path, record: dict[str, Any],
-                lock: int) -> dict[str, Any]:
-    case_text = spec["case_text"]
-    # the run of a lost worker may have finished while this task waited for the lock
+def _settled(out: Path, case_text: str, record: dict[str, Any]) -> dict[str, Any] | None:
+    """The record of a run folder that holds a finished run of ``case_text`` (reused), or
+    of another case (refused); None when the run is still to be made."""
     try:
         done = finished_record(out, case_text)
     except SweepError as e:
@@ -526,6 +521,16 @@ def _run_locked(spec: dict[str, Any], out: Path, record: dict[str, Any],
                 "summary": None, "wall_time_s": 0.0}
     if done is not None:
         return {**done, **record, "status": "done", "reused": True}
+    return None
+
+
+def _run_locked(spec: dict[str, Any], out: Path, record: dict[str, Any],
+                lock: int) -> dict[str, Any]:
+    case_text = spec["case_text"]
+    # the run of a lost worker may have finished while this task waited for the lock
+    settled = _settled(out, case_text, record)
+    if settled is not None:
+        return settled
     resume = resumable(out, case_text)
     _announce_start(spec, resumed=resume)
     case_path = out / "case.toml"
