@@ -35,7 +35,7 @@ from .report import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FA
                      SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
                      TOL_VALUE, _calibration, _dur, _flaw_table, _invocations_note,
                      _material_text, _study_time, brazilian_strength, provenance,
-                     publish_study)
+                     provenance_line, publish_study)
 from .study import sweep_runs
 from .sweep import Sweep
 from .sweepdata import open_sweep, run_folder
@@ -934,18 +934,13 @@ def write_ensemble_report(
           "Computed by `python -m fdem_analysis paper --realisations "
           f"{n_meshes}` from the run folders; the seed's numbers are those its text quotes.",
           ""]
-    commit = prov["commit"] or "unknown"
-    dirty = " (with uncommitted changes)" if prov["dirty"] else ""
     tr, runs_total, runs_count = _timing_rows(ens)
     wall = _study_time(timing)
     L += ["## How this report was made", "",
           f"- Command: `scripts/paper.sh {h if h else ''} --realisations {n_meshes}` "
           f"(`python -m fdem_analysis paper --element-size {h if h else ''} "
           f"--realisations {n_meshes}`).",
-          f"- Commit `{commit}`{dirty}; the solver (`src/`, `Cargo.lock`) as of commit "
-          f"`{prov['solver_commit'] or 'unknown'}`"
-          f"{' (with uncommitted changes)' if prov['solver_dirty'] else ''}; written "
-          f"{prov['date']} on `{prov['host']}` ({prov['cores']} cores, {prov['cpu']}).",
+          provenance_line(prov),
           f"- {runs_count} runs on a dask.distributed LocalCluster"
           f"{f' of {workers} workers' if workers else ''}, one `fdem run` per worker, "
           f"{threads_per_run} thread(s) each; resumable (finished runs are kept, half-done "

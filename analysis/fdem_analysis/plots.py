@@ -75,6 +75,16 @@ _MESH_FACE = "#e4e4e4"
 _PALE = 0.5 + 0.5 * np.asarray(colormaps["tab20"].colors)
 
 
+def stress_strain_axes(ax: Axes) -> None:
+    """Axial strain [%] against axial stress [MPa] from 0, a light grid and the legend:
+    the axes of every stress-strain figure of several curves."""
+    ax.set_xlabel("axial strain [%]")
+    ax.set_ylabel("axial stress [MPa]")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+
 def save(fig: Figure, path: PathLike, dpi: int = 150) -> Path:
     """Write ``fig`` as a PNG to ``path`` (parent folders created); returns the path."""
     p = Path(path)
@@ -565,12 +575,7 @@ def stress_strain_overlay(
         if peak is not None:
             ax.plot(peak.strain * 100, peak.stress / 1e6, "*", ms=9, color=line.get_color(),
                     mec="black", mew=0.4)
-    ax.set_xlabel("axial strain [%]")
-    ax.set_ylabel("axial stress [MPa]")
-    ax.set_xlim(left=0)
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    stress_strain_axes(ax)
     ax.set_title(f"Stress-strain curves ({len(datasets)} runs; * = peak)", fontsize=10)
     return fig
 

@@ -213,6 +213,16 @@ def provenance() -> dict[str, Any]:
     }
 
 
+def provenance_line(prov: dict[str, Any]) -> str:
+    """The report's bullet of :func:`provenance`: the commits, the time and the machine."""
+    dirty = " (with uncommitted changes)" if prov["dirty"] else ""
+    solver_dirty = " (with uncommitted changes)" if prov["solver_dirty"] else ""
+    return (f"- Commit `{prov['commit'] or 'unknown'}`{dirty}; the solver (`src/`, "
+            f"`Cargo.lock`) as of commit `{prov['solver_commit'] or 'unknown'}`{solver_dirty}; "
+            f"written {prov['date']} on `{prov['host']}` ({prov['cores']} cores, "
+            f"{prov['cpu']}).")
+
+
 def _cpu_name() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -708,17 +718,12 @@ def write_report(
           "double-flaw sweep (Figs. 15-22). Every number below is computed by "
           "`python -m fdem_analysis paper` from the run folders; the seed's numbers are "
           "those its text quotes (its figures' values are not in the text).", ""]
-    commit = prov["commit"] or "unknown"
-    dirty = " (with uncommitted changes)" if prov["dirty"] else ""
     argv = " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith(
         ("fdem_analysis", "__main__.py", "fdem-analysis")) else f"paper -o {out}"
     L += ["## How this report was made", "",
           f"- Command (this invocation): `python -m fdem_analysis {argv}`; "
           f"`scripts/paper.sh {h if h else ''}` runs the same study.",
-          f"- Commit `{commit}`{dirty}; the solver (`src/`, `Cargo.lock`) as of commit "
-          f"`{prov['solver_commit'] or 'unknown'}`"
-          f"{' (with uncommitted changes)' if prov['solver_dirty'] else ''}; written "
-          f"{prov['date']} on `{prov['host']}` ({prov['cores']} cores, {prov['cpu']}).",
+          provenance_line(prov),
           f"- Runs on a dask.distributed LocalCluster, one `fdem run` per worker, "
           f"{threads_per_run} thread(s) each.",
           f"- Wall time of the whole command: **{_dur(_study_time(timing))}**"

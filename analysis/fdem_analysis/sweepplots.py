@@ -29,7 +29,8 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from .io import DAMAGE_CLASSES, event_frames, frame_flags, n_frames, open_result
-from .plots import CLASS_COLOURS, _damage_type_colorbar, draw_fracture_pattern
+from .plots import (CLASS_COLOURS, _damage_type_colorbar, draw_fracture_pattern,
+                    stress_strain_axes)
 from .summary import find_peak
 
 #: Axis labels of known sweep dimensions.
@@ -114,12 +115,7 @@ def stress_strain_curves(ds: xr.Dataset, title: str | None = None,
             if math.isfinite(peak):
                 ax.plot(float(run["axial_strain_at_peak"].values) * 100, peak / 1e6, "*",
                         ms=9, color=colour, mec="black", mew=0.4)
-    ax.set_xlabel("axial strain [%]")
-    ax.set_ylabel("axial stress [MPa]")
-    ax.set_xlim(left=0)
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    stress_strain_axes(ax)
     ax.set_title(title or f"Stress-strain curves: {ds.attrs.get('sweep_title', '')} (* = peak)",
                  fontsize=10)
     return fig
@@ -304,12 +300,7 @@ def stress_strain_band(ds: xr.Dataset, dim: str = REALISATION,
         ax.fill_between(strain, lo, hi, color=colour, alpha=0.3, lw=0)
         ax.plot(strain, mean, color=colour, lw=1.6,
                 label=f"{axis_label(x_dim)} = {value}: mean of {n_mesh} meshes")
-    ax.set_xlabel("axial strain [%]")
-    ax.set_ylabel("axial stress [MPa]")
-    ax.set_xlim(left=0)
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    stress_strain_axes(ax)
     ax.set_title(title or "Stress-strain curves over the meshes\nmean and 95 % interval to "
                           "the first peak; faint: each mesh, * its peak", fontsize=10)
     return fig
