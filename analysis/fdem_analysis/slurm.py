@@ -221,13 +221,143 @@ def make_cluster(opts: SlurmOptions, threads: int, checkpoint_every: str | None,
     return cluster, jobs
 
 
-def squeue_jobs(name: str = JOB_NAME) -> list[str]:
-    """The ids of this user's queued or running jobs named ``name``."""
+def squeue_jobs(name: str = JOB_NAME) -> list[str] | None:
+    """The ids of this user's jobs named ``name`` that are queued, running or completing;
+    ``None`` where ``squeue`` did not answer (not: no jobs)."""
     import getpass
 
-    p = _run(["squeue", "-h", "-u", getpass.getuser(), "-n", name, "-o", "%i"])
-    return [j.strip() for j in p.stdout.splitlines() if j.strip()] if p.returncode == 0 else []
+    try:
+        p = _run(["squeue", "-h", "-u", getpass.getuser(), "-n", name, "-o", "%i"])
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if p.returncode != 0:
+        return None
+    return [j.strip() for j in p.stdout.splitlines() if j.strip()]
 
 
-__all__ = ["SlurmError", "SlurmOptions", "make_cluster", "parse_duration", "parse_walltime",
+#: How often (s) :class:`JobWatch` looks at ``squeue``, and in how many looks in a row a
+#: job must be missing before it counts as ended (a job is in ``squeue`` from its
+#: ``sbatch`` on, and through COMPLETING).
+WATCH_INTERVAL_S = 5.0
+WATCH_GRACE = 2
+#: After this many rounds of jobs that all ended before their workers connected (no worker
+#: connected in between), the sweep gives up.
+LOST_ROUNDS = 3
+
+
+def _job_log(log_directory: str | None, job_id: str, lines: int = 8) -> tuple[str, str]:
+    """(the path, its last lines) of a job's log: ``LOG_DIRECTORY/fdem-sweep-ID.err`` (the
+    worker's stderr; else its ``.out``), or SLURM's ``slurm-ID.out`` in the folder the
+    jobs were submitted from."""
+    if log_directory:
+        paths = [Path(log_directory) / f"{JOB_NAME}-{job_id}.{ext}" for ext in ("err", "out")]
+    else:
+        paths = [Path.cwd() / f"slurm-{job_id}.out"]
+    for path in paths:
+        try:
+            text = path.read_text(encoding="utf-8", errors="replace").strip()
+        except OSError:
+            continue
+        if text:
+            return str(path), "\n".join(text.splitlines()[-lines:])
+    return str(paths[0]), ""
+
+
+class JobWatch:
+    """Replaces the jobs of an adaptive SLURMCluster that ended before their workers
+    connected.
+
+    dask-jobqueue counts a job as launched from its ``sbatch`` until its worker has come
+    and gone. A job that ends before its worker connects (a node that fails, a job script
+    or module that fails, a time limit reached while the worker starts) is never seen
+    leaving: the cluster keeps counting it and never submits another, and a sweep whose
+    jobs all went that way waits forever with nothing in ``squeue``. :meth:`check`, called
+    every :data:`WATCH_INTERVAL_S` s by the sweep's loop, finds those jobs (not in
+    ``squeue`` in :data:`WATCH_GRACE` looks in a row, their worker never seen) and takes
+    them out of the cluster's plan, so that its adaptive loop submits new ones. After
+    :data:`LOST_ROUNDS` such rounds (a round: the jobs submitted since the last one) with
+    no worker connected in between it raises
+    :class:`SlurmError` with the last job's log: every job fails the same way, and the
+    sweep would never end.
+    """
+
+    def __init__(self, cluster: Any, log_directory: str | None = None) -> None:
+        self.cluster = cluster
+        self.log_directory = log_directory
+        self.missing: dict[str, int] = {}  # job id -> looks in a row it was not in squeue
+        self.connected: set[str] = set()  # job ids whose worker was seen
+        self.rounds = 0
+        #: the cluster's job ids when the last round was counted: jobs of that wave that
+        #: are found ended later (SLURM clears them one by one) are not another round
+        self.wave: set[str] = set()
+        self.lost: list[str] = []  # the job ids replaced, in order
+
+    def _state(self) -> tuple[dict[str, str], set[str]]:
+        """(worker name -> job id of the cluster's jobs, the connected workers' names), read
+        on the cluster's event loop."""
+
+        async def read() -> tuple[dict[str, str], set[str]]:
+            jobs = {str(name): str(job.job_id) for name, job in self.cluster.workers.items()
+                    if getattr(job, "job_id", None) and name in self.cluster.worker_spec}
+            names = {str(w.get("name")) for w in
+                     self.cluster.scheduler_info.get("workers", {}).values()}
+            return jobs, names
+
+        return self.cluster.sync(read)
+
+    def _forget(self, names: list[str]) -> None:
+        async def drop() -> None:
+            for name in names:
+                self.cluster.worker_spec.pop(name, None)
+            # closes the lost jobs' handles (their scancel finds nothing: it is ignored)
+            await self.cluster._correct_state()
+
+        self.cluster.sync(drop)
+
+    def check(self) -> str | None:
+        """One look: a line to report where jobs were replaced, else None. Raises
+        :class:`SlurmError` when the jobs keep ending before their workers connect."""
+        live = squeue_jobs()
+        if live is None:  # squeue did not answer: look again next time
+            return None
+        jobs, names = self._state()
+        if names:
+            self.rounds = 0
+        self.connected.update(jid for name, jid in jobs.items() if name in names)
+        ended = []
+        for name, jid in jobs.items():
+            if jid in live or jid in self.connected:
+                # a job whose worker came and went is replaced by dask-jobqueue itself
+                self.missing.pop(jid, None)
+                continue
+            self.missing[jid] = self.missing.get(jid, 0) + 1
+            if self.missing[jid] >= WATCH_GRACE:
+                ended.append(name)
+        if not ended:
+            return None
+        ids = [jobs[n] for n in ended]
+        for jid in ids:
+            self.missing.pop(jid, None)
+        self.lost.extend(ids)
+        if not names and not set(ids) <= self.wave:
+            # a new wave of jobs ended, all before their workers came: another round
+            self.rounds += 1
+            self.wave = set(jobs.values())
+        path, tail = _job_log(self.log_directory, ids[-1])
+        if self.rounds >= LOST_ROUNDS:
+            raise SlurmError(
+                f"SLURM jobs keep ending before their dask workers connect ({len(self.lost)} "
+                f"jobs, {', '.join(self.lost)}, in {self.rounds} rounds, no worker between "
+                "them): the sweep cannot go on. The runs finished so far are kept, and the "
+                "same command resumes the rest once the jobs work. Check the job's "
+                "environment (its python must import distributed and reach this machine: "
+                "--slurm-interface), and the job's log " + path
+                + (":\n" + tail if tail else " (empty or missing)"))
+        self._forget(ended)
+        return (f"[sweep] SLURM job(s) {', '.join(ids)} ended before their workers "
+                "connected: submitting new ones"
+                + (f" (log {path}: {tail.splitlines()[-1]})" if tail else ""))
+
+
+__all__ = ["JobWatch", "SlurmError", "SlurmOptions", "make_cluster", "parse_duration", "parse_walltime",
            "partitions", "resolve", "squeue_jobs"]

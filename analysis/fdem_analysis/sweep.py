@@ -888,6 +888,13 @@ def run_sweeps(
                 resumes.append(str(msg["label"]))
 
     client.subscribe_topic(START_TOPIC, on_start)
+    watch = None
+    if opts.slurm is not None and cluster is not None:
+        from .slurm import WATCH_INTERVAL_S, JobWatch
+
+        watch = JobWatch(cluster, getattr(getattr(cluster, "_dummy_job", None),
+                                          "log_directory", None))
+    next_watch = time.monotonic() + (WATCH_INTERVAL_S if watch is not None else 0.0)
     try:
         futures = {}
         if priority is not None:
@@ -926,6 +933,16 @@ def run_sweeps(
             progress.show()
             batch = ac.next_batch(block=False)
             if not batch:
+                if watch is not None and time.monotonic() >= next_watch:
+                    from .slurm import SlurmError
+
+                    next_watch = time.monotonic() + WATCH_INTERVAL_S
+                    try:
+                        line = watch.check()
+                    except SlurmError as e:
+                        raise SweepError(str(e)) from None
+                    if line:
+                        progress.message(line)
                 time.sleep(1.0)
                 continue
             for f in batch:

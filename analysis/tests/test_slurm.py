@@ -4,6 +4,8 @@ cluster on this machine that the tests start and stop themselves
 
 * three runs on SLURM jobs: ``sweep.nc`` equals the same sweep's on a LocalCluster, the
   jobs are in ``squeue`` while it runs and gone after it;
+* a job that ends before its worker connects is replaced; jobs that all do end the sweep
+  with a named error;
 * jobs with a walltime shorter than one run, one of them also ``scancel``-ed in the middle
   of its run: every run is stopped with a checkpoint, resumed in a later job, and ends
   with the same bits as on a LocalCluster;
@@ -117,11 +119,19 @@ def _assert_same(a_dir: Path, b_dir: Path) -> None:
     assert list(a["status"].values) == list(b["status"].values)
 
 
-def test_slurm_sweep_equals_local(slurm: dict[str, str], tmp_path: Path) -> None:
-    sweep = CASES / "sweep_three_angles.toml"
-    local = tmp_path / "local"
-    p = _sweep(sweep, local, None, "--workers", "2")
+@pytest.fixture(scope="module")
+def local_three(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """sweep_three_angles.toml on a LocalCluster: the reference."""
+    local = tmp_path_factory.mktemp("local_three")
+    p = _sweep(CASES / "sweep_three_angles.toml", local, None, "--workers", "2")
     assert p.returncode == 0, p.stdout + p.stderr
+    return local
+
+
+def test_slurm_sweep_equals_local(slurm: dict[str, str], local_three: Path,
+                                  tmp_path: Path) -> None:
+    sweep = CASES / "sweep_three_angles.toml"
+    local = local_three
     seen: list[list[str]] = []
     stop = threading.Event()
 
@@ -150,6 +160,54 @@ def test_slurm_sweep_equals_local(slurm: dict[str, str], tmp_path: Path) -> None
     assert [r["status"] for r in table] == ["done"] * 3
 
 
+def _prologue(path: Path, *lines: str) -> Path:
+    """A dask-jobqueue config file whose job scripts run ``lines`` before the worker."""
+    path.write_text("jobqueue:\n  slurm:\n    job-script-prologue:\n"
+                    + "".join(f"      - {json.dumps(line)}\n" for line in lines))
+    return path
+
+
+def test_a_job_lost_before_its_worker_connects_is_replaced(slurm: dict[str, str],
+                                                           local_three: Path,
+                                                           tmp_path: Path) -> None:
+    """The sweep's one job ends before its worker starts (its script exits, as a node or a
+    module that fails would): the cluster would count it forever and submit no other. The
+    sweep's watch finds it gone from squeue, a new job is submitted, and the sweep ends
+    equal to the LocalCluster's."""
+    marker = tmp_path / "first-job"
+    config = _prologue(tmp_path / "jobqueue.yaml",
+                       f"mkdir {marker} 2>/dev/null && echo 'first job: exits' >&2 && exit 3")
+    out = tmp_path / "slurm"
+    p = _sweep(CASES / "sweep_three_angles.toml", out, slurm, "--cluster", "slurm",
+               "--slurm-walltime", "10", "--slurm-max-jobs", "1", "--slurm-config",
+               str(config), "--slurm-log-directory", str(tmp_path / "logs"), timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert marker.is_dir()  # the first job ran its prologue and exited
+    assert "ended before their workers connected: submitting new ones" in p.stdout, p.stdout
+    assert "first job: exits" in p.stdout  # the line names its log's last line
+    _assert_same(local_three, out)
+    assert not _gone(slurm)
+
+
+def test_jobs_that_never_connect_end_the_sweep_by_name(slurm: dict[str, str],
+                                                       tmp_path: Path) -> None:
+    """Every job's script fails: after a few rounds of replacements the sweep stops with
+    an error that names the jobs and quotes the last one's log, instead of waiting for
+    ever; nothing is left in the queue."""
+    config = _prologue(tmp_path / "jobqueue.yaml",
+                       "echo 'module load granite-env: no such module' >&2", "exit 3")
+    out = tmp_path / "slurm"
+    p = _sweep(CASES / "sweep_three_angles.toml", out, slurm, "--cluster", "slurm",
+               "--slurm-walltime", "10", "--slurm-max-jobs", "2", "--slurm-config",
+               str(config), "--slurm-log-directory", str(tmp_path / "logs"), timeout=600)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert "SLURM jobs keep ending before their dask workers connect" in p.stderr, p.stderr
+    assert "in 3 rounds" in p.stderr
+    assert "module load granite-env: no such module" in p.stderr
+    assert not list(out.glob("alpha_deg=*/summary.json"))
+    assert not _gone(slurm)
+
+
 def test_walltime_and_scancel_resume_to_the_same_bits(slurm: dict[str, str],
                                                       tmp_path: Path) -> None:
     """Jobs of a 1-minute walltime, both on one core (taskset in the job's prologue, from
@@ -165,9 +223,7 @@ def test_walltime_and_scancel_resume_to_the_same_bits(slurm: dict[str, str],
                             "2"],
                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                            text=True)
-    config = tmp_path / "jobqueue.yaml"
-    config.write_text("jobqueue:\n  slurm:\n    job-script-prologue:\n"
-                      "      - 'taskset -pc 0 $$ > /dev/null'\n")
+    config = _prologue(tmp_path / "jobqueue.yaml", "taskset -pc 0 $$ > /dev/null")
     out = tmp_path / "slurm"
     cancelled: list[str] = []
 
@@ -243,3 +299,84 @@ def test_bad_slurm_input_is_named(slurm: dict[str, str], tmp_path: Path,
         cli.main(["sweep", sweep, "-o", str(tmp_path / "f"), "--cluster", "slurm",
                   "--workers", "2"])
     assert "leave out --scheduler and --workers" in capsys.readouterr().err
+
+
+class _FakeJob:
+    def __init__(self, job_id: str) -> None:
+        self.job_id = job_id
+
+
+class _FakeCluster:
+    """What JobWatch reads of a SLURMCluster: its jobs, its plan, the connected workers."""
+
+    def __init__(self) -> None:
+        self.workers: dict[str, _FakeJob] = {}
+        self.worker_spec: dict[str, dict[str, str]] = {}
+        self.scheduler_info: dict[str, dict[str, dict[str, str]]] = {"workers": {}}
+        self.n = 0
+
+    def submit(self) -> str:
+        name, self.n = f"SLURMCluster-{self.n}", self.n + 1
+        self.workers[name] = _FakeJob(str(100 + self.n))
+        self.worker_spec[name] = {}
+        return name
+
+    def connect(self, name: str) -> None:
+        self.scheduler_info["workers"][f"tcp://{name}"] = {"name": name}
+
+    def sync(self, fn):  # noqa: ANN001, ANN201 - the coroutine function, on a new loop
+        import asyncio
+
+        return asyncio.run(fn())
+
+    async def _correct_state(self) -> None:  # the adaptive loop's part: drop the handles
+        for name in set(self.workers) - set(self.worker_spec):
+            del self.workers[name]
+
+
+def test_job_watch_rounds(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """JobWatch's rule without a SLURM: a job is lost after 2 looks without it in squeue
+    (not one), a job whose worker was seen is left to dask-jobqueue, the jobs of one wave
+    that SLURM clears at different looks are one round, a worker connected resets the
+    count, and the third round in a row raises with the jobs and the last log's lines."""
+    from fdem_analysis import slurm as sl
+
+    queue: list[str] = []
+    monkeypatch.setattr(sl, "squeue_jobs", lambda name=sl.JOB_NAME: list(queue))
+    c = _FakeCluster()
+    w = sl.JobWatch(c, str(tmp_path))
+    a, b = c.submit(), c.submit()
+    queue[:] = [c.workers[a].job_id, c.workers[b].job_id]
+    assert w.check() is None
+    queue.remove(c.workers[a].job_id)  # a ended before its worker came
+    assert w.check() is None  # one look: not yet
+    (tmp_path / f"fdem-sweep-{c.workers[a].job_id}.err").write_text("boom: no module\n")
+    line = w.check()
+    assert line is not None and "101 ended before their workers connected" in line, line
+    assert "boom: no module" in line
+    assert a not in c.worker_spec and a not in c.workers and w.rounds == 1
+    queue.clear()  # b, of the same wave, cleared later: not a second round
+    w.check()
+    assert w.check() is not None and w.rounds == 1 and not c.workers
+    # a new wave: one connects, then ends (dask-jobqueue replaces it), the other never
+    d, e = c.submit(), c.submit()
+    queue[:] = [c.workers[d].job_id, c.workers[e].job_id]
+    c.connect(d)
+    assert w.check() is None and w.rounds == 0  # a worker connected: the count restarts
+    del c.scheduler_info["workers"][f"tcp://{d}"]
+    queue.clear()
+    w.check()
+    w.check()
+    assert d in c.worker_spec  # its worker was seen: not ours to replace
+    assert e not in c.worker_spec and w.rounds == 1
+    for expected in (2, 3):
+        c.worker_spec.pop(d, None)
+        c.workers.pop(d, None)
+        c.submit()
+        w.check()
+        if expected == 3:
+            with pytest.raises(sl.SlurmError, match="in 3 rounds, no worker between them"):
+                w.check()
+        else:
+            w.check()
+            assert w.rounds == expected
