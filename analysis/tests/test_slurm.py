@@ -212,41 +212,54 @@ def test_walltime_and_scancel_resume_to_the_same_bits(slurm: dict[str, str],
                                                       tmp_path: Path) -> None:
     """Jobs of a 1-minute walltime, both on one core (taskset in the job's prologue, from
     a dask-jobqueue config file), each run a minute of CPU: every run is cut by its job's
-    time limit, and the first job is also cancelled 25 s into its run; each resumes in a
-    new job and ends equal to the LocalCluster's run (made beside it on the other core)."""
+    time limit, and a job is also cancelled 25 s into its run; each resumes in a new job
+    and ends equal to the LocalCluster's run (made beside it on the other core, started
+    once the jobs' runs have started)."""
     sweep = CASES / "sweep_long_runs.toml"
     local = tmp_path / "local"
-    # the reference beside it, on the other core
-    pin = ["taskset", "-c", "1"] if shutil.which("taskset") and os.cpu_count() > 1 else []
-    ref = subprocess.Popen([*pin, PY, "-m", "fdem_analysis", "sweep", str(sweep), "-o",
-                            str(local), "--no-report", "--fdem", fdem_binary(), "--workers",
-                            "2"],
-                           cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                           text=True)
     config = _prologue(tmp_path / "jobqueue.yaml", "taskset -pc 0 $$ > /dev/null")
     out = tmp_path / "slurm"
+    cmd = [PY, "-m", "fdem_analysis", "sweep", str(sweep), "-o", str(out), "--no-report",
+           "--fdem", fdem_binary(), "--cluster", "slurm", "--slurm-walltime", "1",
+           "--checkpoint-every", "20s", "--slurm-config", str(config),
+           "--slurm-log-directory", str(tmp_path / "logs")]
+    sw = subprocess.Popen(cmd, cwd=REPO, env=slurm, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True)
+    # the sweep's output is read on a thread, so that its pipe never fills
+    sw_out: list[str] = []
+    reader = threading.Thread(target=lambda: sw_out.append(sw.stdout.read()), daemon=True)
+    reader.start()
+    ref = None
     cancelled: list[str] = []
-
-    def cancel_first() -> None:
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline and not cancelled:
-            running = [d for d in out.glob("alpha_deg=*") if (d / "fdem.log").is_file()]
-            if running:
-                time.sleep(25)
-                jobs = [line.split()[0] for line in _squeue(slurm)
-                        if "fdem-sweep" in line and "RUNNING" in line]
-                if jobs:
-                    subprocess.run(["scancel", jobs[0]], env=slurm, check=True, timeout=30)
-                    cancelled.append(jobs[0])
-                return
-            time.sleep(0.5)
-
-    t = threading.Thread(target=cancel_first, daemon=True)
-    t.start()
-    p = _sweep(sweep, out, slurm, "--cluster", "slurm", "--slurm-walltime", "1",
-               "--checkpoint-every", "20s", "--slurm-config", str(config),
-               "--slurm-log-directory", str(tmp_path / "logs"), timeout=1200)
-    t.join(timeout=5)
+    first_run = None
+    deadline = time.monotonic() + 900
+    while sw.poll() is None and time.monotonic() < deadline:
+        if first_run is None and any((d / "fdem.log").is_file()
+                                     for d in out.glob("alpha_deg=*")):
+            first_run = time.monotonic()
+            # the reference, on the other core
+            pin = (["taskset", "-c", "1"]
+                   if shutil.which("taskset") and (os.cpu_count() or 1) > 1 else [])
+            ref = subprocess.Popen([*pin, PY, "-m", "fdem_analysis", "sweep", str(sweep),
+                                    "-o", str(local), "--no-report", "--fdem",
+                                    fdem_binary(), "--workers", "2"],
+                                   cwd=REPO, stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True)
+        if first_run is not None and not cancelled and time.monotonic() > first_run + 25:
+            q = subprocess.run(["squeue", "-h", "-o", "%i %j %T"], capture_output=True,
+                               text=True, env=slurm, timeout=30)
+            jobs = [line.split()[0] for line in q.stdout.splitlines()
+                    if "fdem-sweep" in line and "RUNNING" in line]
+            if q.returncode == 0 and jobs and subprocess.run(
+                    ["scancel", jobs[0]], env=slurm, timeout=30).returncode == 0:
+                cancelled.append(jobs[0])
+        time.sleep(0.5)
+    if sw.poll() is None:
+        sw.kill()
+    sw.wait(timeout=60)
+    reader.join(timeout=30)
+    p = subprocess.CompletedProcess(cmd, sw.returncode, "".join(sw_out), "")
+    assert ref is not None, p.stdout
     ref_out, _ = ref.communicate(timeout=900)
     assert ref.returncode == 0, ref_out
     assert p.returncode == 0, p.stdout + p.stderr
