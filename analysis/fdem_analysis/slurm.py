@@ -290,7 +290,7 @@ class JobWatch:
         #: the cluster's job ids when the last round was counted: jobs of that wave that
         #: are found ended later (SLURM clears them one by one) are not another round
         self.wave: set[str] = set()
-        self.lost: list[str] = []  # the job ids replaced, in order
+        self.lost: list[str] = []  # the job ids replaced since a worker was last seen
 
     def _state(self) -> tuple[dict[str, str], set[str]]:
         """(worker name -> job id of the cluster's jobs, the connected workers' names), read
@@ -321,8 +321,9 @@ class JobWatch:
         if live is None:  # squeue did not answer: look again next time
             return None
         jobs, names = self._state()
-        if names:
+        if names:  # a worker is here: the jobs can work, the count starts again
             self.rounds = 0
+            self.lost.clear()
         self.connected.update(jid for name, jid in jobs.items() if name in names)
         ended = []
         for name, jid in jobs.items():
@@ -359,5 +360,5 @@ class JobWatch:
                 + (f" (log {path}: {tail.splitlines()[-1]})" if tail else ""))
 
 
-__all__ = ["JobWatch", "SlurmError", "SlurmOptions", "make_cluster", "parse_duration", "parse_walltime",
-           "partitions", "resolve", "squeue_jobs"]
+__all__ = ["JobWatch", "SlurmError", "SlurmOptions", "make_cluster", "parse_duration",
+           "parse_walltime", "partitions", "resolve", "squeue_jobs"]

@@ -888,13 +888,13 @@ def run_sweeps(
                 resumes.append(str(msg["label"]))
 
     client.subscribe_topic(START_TOPIC, on_start)
-    watch = None
+    watch = None  # --cluster slurm: the jobs that end before their workers connect
     if opts.slurm is not None and cluster is not None:
-        from .slurm import WATCH_INTERVAL_S, JobWatch
+        from .slurm import WATCH_INTERVAL_S, JobWatch, SlurmError
 
         watch = JobWatch(cluster, getattr(getattr(cluster, "_dummy_job", None),
                                           "log_directory", None))
-    next_watch = time.monotonic() + (WATCH_INTERVAL_S if watch is not None else 0.0)
+        next_watch = time.monotonic() + WATCH_INTERVAL_S
     try:
         futures = {}
         if priority is not None:
@@ -934,8 +934,6 @@ def run_sweeps(
             batch = ac.next_batch(block=False)
             if not batch:
                 if watch is not None and time.monotonic() >= next_watch:
-                    from .slurm import SlurmError
-
                     next_watch = time.monotonic() + WATCH_INTERVAL_S
                     try:
                         line = watch.check()

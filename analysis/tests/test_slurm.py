@@ -388,8 +388,11 @@ def test_job_watch_rounds(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> No
         c.submit()
         w.check()
         if expected == 3:
-            with pytest.raises(sl.SlurmError, match="in 3 rounds, no worker between them"):
+            with pytest.raises(sl.SlurmError,
+                               match="in 3 rounds, no worker between them") as err:
                 w.check()
+            # the jobs since the worker was seen, not those before it
+            assert "(3 jobs, 104, 105, 106, in 3 rounds" in str(err.value), err.value
         else:
             w.check()
             assert w.rounds == expected
