@@ -142,3 +142,12 @@ def killed_result(tmp_path_factory: pytest.TempPathFactory) -> Path:
     if proc.returncode != -signal.SIGKILL:
         pytest.fail(f"the run was to be killed but ended with {proc.returncode}")
     return _result(out)
+
+
+#: The test files that take longest (minutes of real SLURM jobs), handed out first: with
+#: ``-n 2 --dist loadfile`` a long file given out last would run alone at the end.
+LONG_FILES = ("test_slurm.py",)
+
+
+def pytest_collection_modifyitems(session, config, items):  # noqa: ANN001, ARG001
+    items.sort(key=lambda item: item.path.name not in LONG_FILES)  # stable: else as is
