@@ -86,9 +86,13 @@ def slurm(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
             assert not (d / f"{name}.pid").exists()
 
 
-def _squeue(env: dict[str, str]) -> list[str]:
+def _squeue(env: dict[str, str], check: bool = True) -> list[str] | None:
+    """squeue's ``id name state`` lines; a failed squeue fails the test, or with ``check``
+    False gives None."""
     p = subprocess.run(["squeue", "-h", "-o", "%i %j %T"], capture_output=True, text=True,
                        env=env, timeout=30)
+    if p.returncode != 0 and not check:
+        return None
     assert p.returncode == 0, p.stderr
     return [line for line in p.stdout.splitlines() if line.strip()]
 
@@ -104,12 +108,15 @@ def _gone(env: dict[str, str], timeout: float = 60.0) -> list[str]:
         time.sleep(0.5)
 
 
+def _sweep_cmd(sweep: Path, out: Path, *extra: str) -> list[str]:
+    return [PY, "-m", "fdem_analysis", "sweep", str(sweep), "-o", str(out), "--no-report",
+            "--fdem", fdem_binary(), *extra]
+
+
 def _sweep(sweep: Path, out: Path, env: dict[str, str] | None, *extra: str,
            timeout: float = 900) -> subprocess.CompletedProcess[str]:
-    cmd = [PY, "-m", "fdem_analysis", "sweep", str(sweep), "-o", str(out), "--no-report",
-           "--fdem", fdem_binary(), *extra]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=REPO,
-                          env=env)
+    return subprocess.run(_sweep_cmd(sweep, out, *extra), capture_output=True, text=True,
+                          timeout=timeout, cwd=REPO, env=env)
 
 
 def _assert_same(a_dir: Path, b_dir: Path) -> None:
@@ -219,16 +226,13 @@ def test_walltime_and_scancel_resume_to_the_same_bits(slurm: dict[str, str],
     local = tmp_path / "local"
     config = _prologue(tmp_path / "jobqueue.yaml", "taskset -pc 0 $$ > /dev/null")
     out = tmp_path / "slurm"
-    cmd = [PY, "-m", "fdem_analysis", "sweep", str(sweep), "-o", str(out), "--no-report",
-           "--fdem", fdem_binary(), "--cluster", "slurm", "--slurm-walltime", "1",
-           "--checkpoint-every", "20s", "--slurm-config", str(config),
-           "--slurm-log-directory", str(tmp_path / "logs")]
-    sw = subprocess.Popen(cmd, cwd=REPO, env=slurm, stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True)
-    # the sweep's output is read on a thread, so that its pipe never fills
-    sw_out: list[str] = []
-    reader = threading.Thread(target=lambda: sw_out.append(sw.stdout.read()), daemon=True)
-    reader.start()
+    log = tmp_path / "sweep.log"
+    with log.open("w") as sink:
+        sw = subprocess.Popen(
+            _sweep_cmd(sweep, out, "--cluster", "slurm", "--slurm-walltime", "1",
+                       "--checkpoint-every", "20s", "--slurm-config", str(config),
+                       "--slurm-log-directory", str(tmp_path / "logs")),
+            cwd=REPO, env=slurm, stdout=sink, stderr=subprocess.STDOUT, text=True)
     ref = None
     cancelled: list[str] = []
     first_run = None
@@ -240,25 +244,20 @@ def test_walltime_and_scancel_resume_to_the_same_bits(slurm: dict[str, str],
             # the reference, on the other core
             pin = (["taskset", "-c", "1"]
                    if shutil.which("taskset") and (os.cpu_count() or 1) > 1 else [])
-            ref = subprocess.Popen([*pin, PY, "-m", "fdem_analysis", "sweep", str(sweep),
-                                    "-o", str(local), "--no-report", "--fdem",
-                                    fdem_binary(), "--workers", "2"],
+            ref = subprocess.Popen([*pin, *_sweep_cmd(sweep, local, "--workers", "2")],
                                    cwd=REPO, stdout=subprocess.PIPE,
                                    stderr=subprocess.STDOUT, text=True)
         if first_run is not None and not cancelled and time.monotonic() > first_run + 25:
-            q = subprocess.run(["squeue", "-h", "-o", "%i %j %T"], capture_output=True,
-                               text=True, env=slurm, timeout=30)
-            jobs = [line.split()[0] for line in q.stdout.splitlines()
+            jobs = [line.split()[0] for line in _squeue(slurm, check=False) or []
                     if "fdem-sweep" in line and "RUNNING" in line]
-            if q.returncode == 0 and jobs and subprocess.run(
-                    ["scancel", jobs[0]], env=slurm, timeout=30).returncode == 0:
+            if jobs and subprocess.run(["scancel", jobs[0]], env=slurm,
+                                       timeout=30).returncode == 0:
                 cancelled.append(jobs[0])
         time.sleep(0.5)
     if sw.poll() is None:
         sw.kill()
     sw.wait(timeout=60)
-    reader.join(timeout=30)
-    p = subprocess.CompletedProcess(cmd, sw.returncode, "".join(sw_out), "")
+    p = subprocess.CompletedProcess(sw.args, sw.returncode, log.read_text(), "")
     assert ref is not None, p.stdout
     ref_out, _ = ref.communicate(timeout=900)
     assert ref.returncode == 0, ref_out
