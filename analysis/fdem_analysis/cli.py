@@ -125,6 +125,10 @@ def make_parser() -> argparse.ArgumentParser:
                          "mesh.seed = 1..N of the same element size, and report means, "
                          "95 %% intervals and statistical verdicts (N >= 2; 5 or more for "
                          "verdicts worth committing)")
+    pp.add_argument("--groups", default=None, metavar="G[,G...]",
+                    help="with --realisations, run and report only these groups of the study "
+                         "(ucs, single_flaw, double_flaw, brazilian), e.g. ucs,brazilian for "
+                         "the calibration on N meshes [default: all]")
     cv = sub.add_parser("convergence", help="mesh convergence of the Brazilian, UCS and "
                                             "45-degree flaw tests (docs/convergence.md)")
     _cluster_options(cv)

@@ -817,10 +817,12 @@ def write_ensemble_report(
     threads_per_run: int = 1,
     started: float | None = None,
     workers: int | None = None,
+    groups_run: Sequence[str] | None = None,
 ) -> Path:
     """Draw the figures and write ``out/REPORT.md`` and ``out/study.json`` of a study on
     several meshes per configuration; with ``publish``, copy them there with the sweeps'
-    ``sweep.nc`` and tables."""
+    ``sweep.nc`` and tables. ``groups_run`` names the groups when only some of the study's
+    were run (``paper --groups``): the report says so and is titled after them."""
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
     ens: dict[str, Ensemble] = {}
@@ -922,7 +924,9 @@ def write_ensemble_report(
         timing = timing()
     prov = provenance()
     hmm = f"{h * 1e3:g} mm" if h else "the cases' own element size"
-    L: list[str] = [f"# The seed paper's study with fdem on {n_meshes} meshes per "
+    what_run = ("study" if groups_run is None else
+                "calibration (Figs. 4-5)" if not study else "study, in part,")
+    L: list[str] = [f"# The seed paper's {what_run} with fdem on {n_meshes} meshes per "
                     f"configuration, h = {hmm}", ""]
     L += ["Euser et al., *Simulation of fracture coalescence in granite via the combined "
           "finite-discrete element method* (LANL's HOSS), reproduced with fdem on "
@@ -936,10 +940,11 @@ def write_ensemble_report(
           ""]
     tr, runs_total, runs_count = _timing_rows(ens)
     wall = _study_time(timing)
+    only = f" --groups {','.join(groups_run)}" if groups_run is not None else ""
     L += ["## How this report was made", "",
-          f"- Command: `scripts/paper.sh {h if h else ''} --realisations {n_meshes}` "
+          f"- Command: `scripts/paper.sh {h if h else ''} --realisations {n_meshes}{only}` "
           f"(`python -m fdem_analysis paper --element-size {h if h else ''} "
-          f"--realisations {n_meshes}`).",
+          f"--realisations {n_meshes}{only}`).",
           provenance_line(prov),
           f"- {runs_count} runs on a dask.distributed LocalCluster"
           f"{f' of {workers} workers' if workers else ''}, one `fdem run` per worker, "
@@ -947,6 +952,9 @@ def write_ensemble_report(
           "ones resume from their checkpoints).",
           f"- Wall time of the study: **{_dur(wall)}**{_invocations_note(timing)}; the "
           f"runs' own wall times add up to {_dur(runs_total)} (the last section).",
+          *([f"- **Only these groups of the study were run:** {', '.join(groups_run)}. "
+             "The others' sections and verdicts are left out, not passed."]
+            if groups_run is not None else []),
           f"- Element size {hmm} (the seed: 1.0 mm)."
           + ("" if h and math.isclose(h, 1e-3, rel_tol=1e-6) else
              " The material was calibrated at 1 mm (`cases/README.md`); at another element "
@@ -1098,11 +1106,12 @@ def write_ensemble_report(
               for v in ("agrees", "differs", "not resolved")}
     L += [f"{counts['agrees']} agree, {counts['differs']} differ and {counts['not resolved']} "
           f"are not resolved at {n_meshes} meshes.", ""]
-    L += ["## 6. What the study resolves at this N", ""]
-    L += _resolution_table(study) + [""]
-    L += ["The steps between neighbouring angles (not statements of the seed's: how finely "
-          "the ensemble resolves the curves of Figs. 14 and 22):", ""]
-    L += steps_table(study) + [""]
+    if study:
+        L += ["## 6. What the study resolves at this N", ""]
+        L += _resolution_table(study) + [""]
+        L += ["The steps between neighbouring angles (not statements of the seed's: how "
+              "finely the ensemble resolves the curves of Figs. 14 and 22):", ""]
+        L += steps_table(study) + [""]
     unres = [r for r in all_rows if r.verdict == "not resolved"]
     if unres:
         L += ["Not resolved, with the meshes per configuration that would resolve each at "
@@ -1134,6 +1143,7 @@ def write_ensemble_report(
         stats_files.append(path)
     study_json = {
         "provenance": prov, "timing": timing, "element_size_m": h, "realisations": n_meshes,
+        "groups": list(groups_run) if groups_run is not None else list(groups),
         "margins": {"rise": MARGIN_RISE, "below": MARGIN_BELOW,
                     "share_rise": MARGIN_SHARE_RISE, "value": TOL_VALUE,
                     "strain": TOL_STRAIN, "calibration": TOL_CALIBRATION,

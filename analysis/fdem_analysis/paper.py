@@ -20,7 +20,10 @@ same element size (:func:`ensemble`): the flaw sweeps get a second axis, ``reali
 and each calibration case becomes a one-axis sweep of its own (``DIR/calibration/ucs/``,
 ``DIR/calibration/brazilian/``, each with its ``sweep.nc``). The report is then
 :mod:`fdem_analysis.ensemble_report`'s: every number a mean with its 95 % interval, every
-seed statement a verdict with its test.
+seed statement a verdict with its test. ``--groups ucs,brazilian`` (with
+``--realisations``) runs only the groups it names, in the same folders, so that a part of
+the study (the calibration on N meshes, say) can be reported before the rest is run; the
+whole study run later in the same DIR reuses those runs.
 
 Resumable like a sweep: finished runs are not run again.
 """
@@ -51,6 +54,23 @@ GROUPS = (
     ("double_flaw", "sweeps/double_flaw.toml", "double_flaw"),
     ("brazilian", "brazilian.toml", "calibration"),
 )
+
+
+#: The group names, in the order of :data:`GROUPS`.
+GROUP_KEYS: tuple[str, ...] = tuple(k for k, _, _ in GROUPS)
+
+
+def select_groups(text: str | None) -> tuple[str, ...]:
+    """The groups ``--groups`` names (comma-separated, any order; all when None), in the
+    order of :data:`GROUPS`; an unknown or empty name is a :class:`SweepError`."""
+    if text is None:
+        return GROUP_KEYS
+    names = [t.strip() for t in text.split(",")]
+    bad = [n for n in names if n not in GROUP_KEYS]
+    if bad or not names:
+        raise SweepError(f"--groups: {', '.join(repr(b) for b in bad) or 'none given'} is not "
+                         f"a group of the study; the groups are {', '.join(GROUP_KEYS)}")
+    return tuple(k for k in GROUP_KEYS if k in names)
 
 
 def repo_cases() -> Path:
@@ -112,7 +132,13 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
     out: Path = args.out
     groups = []
     n_real = getattr(args, "realisations", None)
+    wanted = select_groups(getattr(args, "groups", None))
+    if n_real is None and wanted != GROUP_KEYS:
+        raise SweepError("--groups needs --realisations: the single-mesh report is of the "
+                         "whole study")
     for key, rel, folder in GROUPS:
+        if key not in wanted:
+            continue
         sweep = load_sweep(cases / rel)
         where = out / folder
         if n_real is not None:
@@ -145,6 +171,7 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
 
             write_ensemble_report(
                 out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
+                groups_run=None if wanted == GROUP_KEYS else wanted,
                 timing=lambda: _timing(out, time.time() - t0, runs_here, t0), dpi=args.dpi,
                 notes=args.notes, publish=args.publish, element_size=args.element_size,
                 threads_per_run=opts.threads_per_run, started=t0,

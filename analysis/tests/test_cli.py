@@ -108,6 +108,11 @@ def test_paper_realisations_refused_by_name(tmp_path: Path) -> None:
     assert p.returncode == 2 and "--realisations must be >= 2" in p.stderr
     p = cli("paper", "-o", tmp_path / "p", "--realisations", "3", "--coalescence-only")
     assert p.returncode == 2 and "do not go together" in p.stderr
+    p = cli("paper", "-o", tmp_path / "p", "--realisations", "3", "--groups", "ucs,brazillian")
+    assert p.returncode == 2 and "'brazillian' is not a group of the study" in p.stderr
+    assert "ucs, single_flaw, double_flaw, brazilian" in p.stderr
+    p = cli("paper", "-o", tmp_path / "p", "--groups", "ucs")
+    assert p.returncode == 2 and "--groups needs --realisations" in p.stderr
     assert not (tmp_path / "p").exists()
     from fdem_analysis.paper import ensemble
     from fdem_analysis.sweep import SweepError, load_sweep

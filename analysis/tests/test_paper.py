@@ -327,3 +327,42 @@ def test_paper_ensemble_on_small_cases(tmp_path: Path) -> None:
     with xr.open_dataset(pub / "double_flaw_ensemble.nc") as st:
         np.testing.assert_allclose(float(st["peak_axial_stress_mean"].sel(alpha_deg=90)),
                                    d90.mean(), rtol=1e-12)
+
+
+def test_paper_calibration_ensemble_alone(tmp_path: Path) -> None:
+    """``paper --realisations 2 --groups brazilian,ucs``: only the calibration is run, in the
+    whole study's folders, and reported on its own: its means and intervals equal a scipy
+    computation on the runs' summaries; no flaw run is made and no flaw section written."""
+    if not fdem_binary().is_file():
+        pytest.skip(f"no fdem binary at {fdem_binary()}")
+    from scipy import stats
+
+    cases = small_cases(tmp_path / "cases", single=[0], double=[90])
+    out = tmp_path / "paper"
+    cmd = [sys.executable, "-m", "fdem_analysis", "--dpi", "50", "paper", "-o", str(out),
+           "--cases", str(cases), "--workers", "2", "--fdem", str(fdem_binary()),
+           "--realisations", "2", "--groups", "brazilian,ucs"]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert not (out / "single_flaw").exists() and not (out / "double_flaw").exists()
+    report = (out / "REPORT.md").read_text()
+    assert report.startswith("# The seed paper's calibration (Figs. 4-5) with fdem on 2 "
+                             "meshes per configuration")
+    assert "--realisations 2 --groups ucs,brazilian`" in report
+    assert "**Only these groups of the study were run:** ucs, brazilian." in report
+    for absent in ("## 2. Single flaw", "## 3. Double flaw", "## 4. Coalescence",
+                   "## 6. What the study resolves"):
+        assert absent not in report, absent
+    ucs = [json.loads((out / "calibration" / "ucs" / f"realisation={r}" / "summary.json")
+                      .read_text())["peak_axial_stress_pa"] / 1e6 for r in (1, 2)]
+    a = np.asarray(ucs)
+    hw = stats.t.ppf(0.975, 1) * a.std(ddof=1) / np.sqrt(2)
+    assert f"| UCS [MPa] | 212.1 | 209 | {a.mean():.1f} [{a.mean() - hw:.1f}, " \
+           f"{a.mean() + hw:.1f}] |" in report
+    assert "| Brazilian k 2P_c/(pi D) [MPa] |" in report
+    study = json.loads((out / "study.json").read_text())
+    assert study["groups"] == ["ucs", "brazilian"]
+    statements = [v["statement"] for v in study["verdicts"]]
+    assert statements and not [t for t in statements if "flaw" in t], statements
+    assert any(t.startswith("UCS") for t in statements)
+    assert any(t.startswith("Brazilian") for t in statements)
