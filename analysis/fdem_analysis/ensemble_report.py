@@ -988,17 +988,19 @@ def write_ensemble_report(
           f"report's rule; it holds on the ensemble when the one-sided 95 % Clopper-Pearson "
           f"lower bound of the share of meshes where it holds is above {SHARE_MAJORITY:.0%} "
           f"(at N = 5: 5 of 5), and differs when the upper bound is below it (0 of 5).", ""]
-    L += ["## What is assumed", "",
-          "The seed's Fig. 3 gives the flaw dimensions only in the figure, which we do not "
-          "have. **The flaw geometry below is our assumption**, not the seed's "
-          "(`cases/README.md`). Nothing was tuned to the seed's flawed-specimen numbers: "
-          "they are the test, not the input.", ""]
+    L += ["## What is assumed", ""]
+    if study:
+        L += ["The seed's Fig. 3 gives the flaw dimensions only in the figure, which we do "
+              "not have. **The flaw geometry below is our assumption**, not the seed's "
+              "(`cases/README.md`). Nothing was tuned to the seed's flawed-specimen numbers: "
+              "they are the test, not the input.", ""]
     for key, e in study.items():
         L += [f"**{key.replace('_', ' ')}** ({e.sweep.base.name}):", ""]
         L += _flaw_table(e.sweep) + [""]
     L += [_material_text(groups), ""]
     # 1. calibration
-    L += [f"## 1. Calibration (seed Figs. 4 and 5) over {n_meshes} meshes", "",
+    number = iter(range(1, 100))  # the sections in order: a part of the study skips some
+    L += [f"## {next(number)}. Calibration (seed Figs. 4 and 5) over {n_meshes} meshes", "",
           "| quantity | seed (HOSS) | experiment (Lee & Jeon) | ours: mean [95 % interval] | "
           "sd between meshes | ours vs HOSS | ours vs experiment |",
           "|---|---|---|---|---|---|---|"]
@@ -1058,10 +1060,9 @@ def write_ensemble_report(
         e = study.get(key)
         if e is None:
             continue
-        n = 2 if key == "single_flaw" else 3
         what = ("Single flaw" if key == "single_flaw"
                 else "Double flaw (alpha = the secondary flaw's angle)")
-        L += [f"## {n}. {what} (seed {fig_ids[0]}) over {e.n_meshes} meshes", ""]
+        L += [f"## {next(number)}. {what} (seed {fig_ids[0]}) over {e.n_meshes} meshes", ""]
         L += _peak_table(e, seeds.get(key, {})) + [""]
         L += ["'First breaks' = the first 20 break events of a run; tensile = damage type "
               ">= 0.75. The seed quotes values only at the angles in its column.", ""]
@@ -1079,7 +1080,7 @@ def write_ensemble_report(
     if co:
         from .coalescence_study import sweep_title
 
-        L += ["## 4. Coalescence over the meshes (seed Figs. 6-20, their text)", "",
+        L += [f"## {next(number)}. Coalescence over the meshes (seed Figs. 6-20, their text)", "",
               "Measured on each run's `result.nc` (`fdem_analysis.coalescence`; the "
               "definitions are the single-mesh report's: a feature's initiation is the "
               "first break within r0 = 2.5 h of it; a link, the first break after which a "
@@ -1100,14 +1101,14 @@ def write_ensemble_report(
             L += ["![Initiation and coalescence stresses over the meshes]"
                   "(figures/coalescence_stresses_ensemble.png)", ""]
     all_rows = rows_cal + rows_flaw + rows_co
-    L += ["## 5. The seed's statements, tested on the ensemble", ""]
+    L += [f"## {next(number)}. The seed's statements, tested on the ensemble", ""]
     L += _verdict_table(all_rows) + [""]
     counts = {v: sum(1 for r in all_rows if r.verdict == v)
               for v in ("agrees", "differs", "not resolved")}
     L += [f"{counts['agrees']} agree, {counts['differs']} differ and {counts['not resolved']} "
           f"are not resolved at {n_meshes} meshes.", ""]
     if study:
-        L += ["## 6. What the study resolves at this N", ""]
+        L += [f"## {next(number)}. What the study resolves at this N", ""]
         L += _resolution_table(study) + [""]
         L += ["The steps between neighbouring angles (not statements of the seed's: how "
               "finely the ensemble resolves the curves of Figs. 14 and 22):", ""]
@@ -1127,7 +1128,7 @@ def write_ensemble_report(
         L.append("")
     if notes is not None and notes.is_file():
         L += [notes.read_text(encoding="utf-8").strip(), ""]
-    L += ["## 7. Wall times", "",
+    L += [f"## {next(number)}. Wall times", "",
           f"Study: {_dur(wall)} of wall time; each run `fdem run` on one worker, its own "
           "`summary.json`.", ""]
     L += tr + [""]

@@ -350,9 +350,12 @@ def test_paper_calibration_ensemble_alone(tmp_path: Path) -> None:
                              "meshes per configuration")
     assert "--realisations 2 --groups ucs,brazilian`" in report
     assert "**Only these groups of the study were run:** ucs, brazilian." in report
-    for absent in ("## 2. Single flaw", "## 3. Double flaw", "## 4. Coalescence",
-                   "## 6. What the study resolves"):
-        assert absent not in report, absent
+    # the sections it has, numbered in order; no flaw geometry is spoken of
+    heads = [ln.split(" (")[0].split(" over ")[0] for ln in report.splitlines()
+             if ln.startswith("## ") and ln[3].isdigit()]
+    assert heads == ["## 1. Calibration", "## 2. The seed's statements, tested on the ensemble",
+                     "## 3. Wall times"], heads
+    assert "flaw geometry" not in report
     ucs = [json.loads((out / "calibration" / "ucs" / f"realisation={r}" / "summary.json")
                       .read_text())["peak_axial_stress_pa"] / 1e6 for r in (1, 2)]
     a = np.asarray(ucs)
