@@ -62,14 +62,14 @@ GROUP_KEYS: tuple[str, ...] = tuple(k for k, _, _ in GROUPS)
 
 def select_groups(text: str | None) -> tuple[str, ...]:
     """The groups ``--groups`` names (comma-separated, any order; all when None), in the
-    order of :data:`GROUPS`; an unknown or empty name is a :class:`SweepError`."""
+    order of :data:`GROUPS`; an unknown name (an empty one too) is a :class:`SweepError`."""
     if text is None:
         return GROUP_KEYS
     names = [t.strip() for t in text.split(",")]
     bad = [n for n in names if n not in GROUP_KEYS]
-    if bad or not names:
-        raise SweepError(f"--groups: {', '.join(repr(b) for b in bad) or 'none given'} is not "
-                         f"a group of the study; the groups are {', '.join(GROUP_KEYS)}")
+    if bad:
+        raise SweepError(f"--groups: {', '.join(repr(b) for b in bad)} is not a group of the "
+                         f"study; the groups are {', '.join(GROUP_KEYS)}")
     return tuple(k for k in GROUP_KEYS if k in names)
 
 
