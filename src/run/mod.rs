@@ -7,6 +7,7 @@
 
 pub mod checkpoint;
 pub mod driver;
+pub mod lifecycle;
 pub mod output;
 
 pub use driver::*;

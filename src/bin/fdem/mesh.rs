@@ -1,0 +1,62 @@
+//! `fdem mesh CASE`: mesh a case and print the mesh statistics as JSON.
+
+use crate::{build_solver, ModelArgs};
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub(crate) struct MeshArgs {
+    /// case file (TOML)
+    case: PathBuf,
+    #[command(flatten)]
+    model: ModelArgs,
+}
+
+/// The 5, 25, 50, 75 and 95 % quantiles of `x` (nearest rank), as `{"5": .., ...}`.
+fn quantiles(mut x: Vec<f64>) -> serde_json::Map<String, serde_json::Value> {
+    x.sort_by(f64::total_cmp);
+    [5, 25, 50, 75, 95]
+        .iter()
+        .filter(|_| !x.is_empty())
+        .map(|&q| {
+            let i = ((q as f64 / 100.0) * (x.len() - 1) as f64).round() as usize;
+            (q.to_string(), serde_json::json!(x[i]))
+        })
+        .collect()
+}
+
+pub(crate) fn cmd_mesh(a: MeshArgs) -> Result<()> {
+    let case = a.model.case(&a.case)?;
+    let pool = a.model.pool()?;
+    pool.install(|| -> Result<()> {
+        let solver = build_solver(&case, &a.case)?;
+        let mut v = serde_json::to_value(solver.mesh_stats()).context("mesh stats to JSON")?;
+        if let Some(obj) = v.as_object_mut() {
+            let model = solver.model();
+            let h = case.mesh.element_size;
+            let lengths: Vec<f64> = model.ranges.iter().map(|r| r.length / h).collect();
+            let areas: Vec<f64> = model.area0.iter().map(|a| a / (h * h)).collect();
+            obj.insert("joints".into(), serde_json::json!(solver.n_joints()));
+            obj.insert("element_size_m".into(), serde_json::json!(h));
+            obj.insert("mesh_seed".into(), serde_json::json!(case.mesh.seed));
+            obj.insert(
+                "joint_compliance_c".into(),
+                serde_json::json!(model.joint_compliance),
+            );
+            obj.insert(
+                "joint_length_quantiles_h".into(),
+                serde_json::json!(quantiles(lengths)),
+            );
+            obj.insert(
+                "triangle_area_quantiles_h2".into(),
+                serde_json::json!(quantiles(areas)),
+            );
+        }
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).context("mesh stats to JSON")?
+        );
+        Ok(())
+    })
+}
