@@ -438,16 +438,10 @@ mod tests {
         remove(dir.path()).expect("removing nothing is fine");
     }
 
-    #[test]
-    fn truncated_damaged_and_foreign_are_refused_by_name_and_the_previous_used() {
-        let dir = tempfile::tempdir().expect("tempdir");
-        let d = dir.path();
-        write_atomic(d, &checkpoint(1)).expect("first");
-        write_atomic(d, &checkpoint(2)).expect("second");
+    /// A truncated checkpoint, at every length short of the whole, is refused (never a
+    /// panic); `load_latest` falls back to the one before, naming the refusal.
+    fn truncated_is_refused(d: &Path, good: &[u8]) {
         let cur = d.join(CURRENT);
-        let good = std::fs::read(&cur).expect("read");
-
-        // truncated: at every length short of the whole, refused (never a panic)
         for len in [0, 3, 8, 15, HEAD, HEAD + 10, good.len() - 1] {
             let e = Checkpoint::from_bytes(&good[..len], &cur).expect_err("short");
             let text = e.to_string();
@@ -465,10 +459,14 @@ mod tests {
             "{:?}",
             l.refused
         );
+    }
 
-        // damaged: any one byte flipped, in the header, the body or the checksum
+    /// Any one byte flipped, in the header, the body or the checksum, is refused; another
+    /// format version is named.
+    fn damaged_is_refused(d: &Path, good: &[u8]) {
+        let cur = d.join(CURRENT);
         for at in [9, 13, HEAD + 5, good.len() / 2, good.len() - 3] {
-            let mut bad = good.clone();
+            let mut bad = good.to_vec();
             bad[at] ^= 0x40;
             let e = Checkpoint::from_bytes(&bad, &cur).expect_err("flipped");
             let text = e.to_string();
@@ -479,21 +477,21 @@ mod tests {
                 "byte {at}: {text}"
             );
         }
-        let mut bad = good.clone();
+        let mut bad = good.to_vec();
         bad[good.len() / 2] ^= 1;
         std::fs::write(&cur, &bad).expect("damage");
         let l = load_latest(d, &identity()).expect("falls back");
         assert_eq!(l.checkpoint, checkpoint(1));
         assert!(l.refused[0].to_string().contains("damaged"));
 
-        // another version of the format
-        let mut other = good.clone();
+        let mut other = good.to_vec();
         other[8..12].copy_from_slice(&7u32.to_le_bytes());
         let e = Checkpoint::from_bytes(&other, &cur).expect_err("version");
         assert!(e.to_string().contains("format version 7"), "{e}");
+    }
 
-        // foreign: another case, element size, solver version or mesh, each named
-        std::fs::write(&cur, &good).expect("restore");
+    /// Another case, element size, solver version or mesh: each named, with both files.
+    fn foreign_is_refused(d: &Path) {
         let cases: [(Identity, &str); 4] = [
             (
                 Identity {
@@ -534,6 +532,20 @@ mod tests {
             // both files are named
             assert!(text.contains(CURRENT) && text.contains(PREVIOUS), "{text}");
         }
+    }
+
+    #[test]
+    fn truncated_damaged_and_foreign_are_refused_by_name_and_the_previous_used() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let d = dir.path();
+        write_atomic(d, &checkpoint(1)).expect("first");
+        write_atomic(d, &checkpoint(2)).expect("second");
+        let cur = d.join(CURRENT);
+        let good = std::fs::read(&cur).expect("read");
+        truncated_is_refused(d, &good);
+        damaged_is_refused(d, &good);
+        std::fs::write(&cur, &good).expect("restore");
+        foreign_is_refused(d);
 
         // nothing there
         let empty = tempfile::tempdir().expect("tempdir");

@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests.
 
 use fdem::setup::case::Case;
+use std::path::Path;
 
 /// Granite of the seed's Table 1 with our first fracture energies and penalties, and a
 /// rectangle of `w x h` [m] at element size `el` [m].
@@ -35,4 +36,84 @@ end_axial_strain = 0.01
 "#
     );
     toml::from_str(&text).expect("test case parses")
+}
+
+/// Summary keys that are the wall clock's, not the run's.
+pub const WALL: [&str; 3] = ["wall_time_s", "triangle_steps_per_second", "threads"];
+
+/// `summary.json` of the run folder `dir` less its wall-clock keys ([`WALL`]).
+pub fn summary(dir: &Path) -> serde_json::Map<String, serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    let mut s: serde_json::Map<String, serde_json::Value> =
+        serde_json::from_str(&text).expect("json");
+    for k in WALL {
+        assert!(s.remove(k).is_some(), "summary.json has {k}");
+    }
+    s
+}
+
+/// Every value of a variable, as the bits of f64 (f32, the integers and f64 convert
+/// exactly).
+pub fn bits(v: &netcdf::Variable<'_>) -> Vec<u64> {
+    v.get_values::<f64, _>(..)
+        .unwrap_or_else(|e| panic!("{}: {e}", v.name()))
+        .iter()
+        .map(|x| x.to_bits())
+        .collect()
+}
+
+/// The files of the run folder `b` are those of `a`, and the finished run `b` has no
+/// checkpoint left: `series.csv` byte for byte, `summary.json` key for key less its
+/// wall-clock keys ([`WALL`]), and in `result.nc` every dimension, every value of every
+/// variable (bit for bit) and every global attribute but `history` (it says when the file
+/// was written and resumed) and `summary_json` (compared as `summary.json`).
+pub fn assert_same_run(a: &Path, b: &Path, what: &str) {
+    let csv = |d: &Path| std::fs::read(d.join("series.csv")).expect("series.csv");
+    assert!(csv(a) == csv(b), "{what}: series.csv differs");
+    assert_eq!(summary(a), summary(b), "{what}: summary.json");
+    let fa = netcdf::open(a.join("result.nc")).expect("result.nc");
+    let fb = netcdf::open(b.join("result.nc")).expect("result.nc");
+    for d in fa.dimensions() {
+        assert_eq!(
+            Some(d.len()),
+            fb.dimension(&d.name()).map(|x| x.len()),
+            "{what}: dimension {}",
+            d.name()
+        );
+    }
+    let names = |f: &netcdf::File| f.variables().map(|v| v.name()).collect::<Vec<_>>();
+    assert_eq!(names(&fa), names(&fb), "{what}: variables");
+    for v in fa.variables() {
+        let w = fb.variable(&v.name()).expect("variable");
+        assert!(
+            bits(&v) == bits(&w),
+            "{what}: result.nc {} differs",
+            v.name()
+        );
+    }
+    let attrs = |f: &netcdf::File| -> Vec<(String, String)> {
+        f.attributes()
+            .filter(|x| !["history", "summary_json"].contains(&x.name()))
+            .map(|x| (x.name().to_string(), format!("{:?}", x.value())))
+            .collect()
+    };
+    assert_eq!(attrs(&fa), attrs(&fb), "{what}: global attributes");
+    let summary_json = |f: &netcdf::File| {
+        let Some(Ok(netcdf::AttributeValue::Str(s))) =
+            f.attribute("summary_json").map(|x| x.value())
+        else {
+            panic!("{what}: no summary_json")
+        };
+        let mut v: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_str(&s).expect("json");
+        for k in WALL {
+            v.remove(k);
+        }
+        v
+    };
+    assert_eq!(summary_json(&fa), summary_json(&fb), "{what}: summary_json");
+    assert!(
+        !b.join("checkpoint").exists() && !b.join("checkpoint.json").exists(),
+        "{what}: the finished run's checkpoints are removed"
+    );
 }

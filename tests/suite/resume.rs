@@ -3,12 +3,9 @@
 //! (with another thread count too) ends with the same files as the run done in one go;
 //! damaged and foreign checkpoints are refused by name and the one before is used.
 //!
-//! "The same": `series.csv` byte for byte, `summary.json` key for key less its
-//! wall-clock keys (`wall_time_s`, `triangle_steps_per_second`, `threads`), and in
-//! `result.nc` every dimension, every value of every variable (bit for bit) and every
-//! global attribute but `history` (it says when the file was written and resumed) and
-//! `summary_json` (compared as `summary.json`).
+//! "The same": as [`assert_same_run`] holds them.
 
+use crate::common::assert_same_run;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -19,11 +16,11 @@ const FDEM: &str = env!("CARGO_BIN_EXE_fdem");
 /// sample 3,260, its peak near 8,200 and its post-peak stop near 8,990; 5 s on one core.
 const CASE: [&str; 3] = ["cases/brazilian.toml", "--element-size", "2.5e-3"];
 
-/// Summary keys that are the wall clock's, not the run's.
-const WALL: [&str; 3] = ["wall_time_s", "triangle_steps_per_second", "threads"];
-
 /// `fdem run`'s exit code for "stopped with a checkpoint, resumable".
 const RESUMABLE: i32 = 75;
+
+/// `fdem run --resume`'s exit code for "nothing to resume from: start again".
+const NOT_RESUMABLE: i32 = 66;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -160,78 +157,6 @@ fn uniform(seed: &mut u64) -> f64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     (z ^ (z >> 31)) as f64 / 2f64.powi(64)
-}
-
-fn summary(dir: &Path) -> serde_json::Map<String, serde_json::Value> {
-    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
-    let mut s: serde_json::Map<String, serde_json::Value> =
-        serde_json::from_str(&text).expect("json");
-    for k in WALL {
-        assert!(s.remove(k).is_some(), "summary.json has {k}");
-    }
-    s
-}
-
-/// Every value of a variable, as the bits of f64 (f32, the integers and f64 convert
-/// exactly).
-fn bits(v: &netcdf::Variable<'_>) -> Vec<u64> {
-    v.get_values::<f64, _>(..)
-        .unwrap_or_else(|e| panic!("{}: {e}", v.name()))
-        .iter()
-        .map(|x| x.to_bits())
-        .collect()
-}
-
-/// The files of run `b` are those of run `a` (see the module docs).
-fn assert_same_run(a: &Path, b: &Path, what: &str) {
-    let csv = |d: &Path| std::fs::read(d.join("series.csv")).expect("series.csv");
-    assert!(csv(a) == csv(b), "{what}: series.csv differs");
-    assert_eq!(summary(a), summary(b), "{what}: summary.json");
-    let fa = netcdf::open(a.join("result.nc")).expect("result.nc");
-    let fb = netcdf::open(b.join("result.nc")).expect("result.nc");
-    for d in fa.dimensions() {
-        assert_eq!(
-            Some(d.len()),
-            fb.dimension(&d.name()).map(|x| x.len()),
-            "{what}: dimension {}",
-            d.name()
-        );
-    }
-    let names = |f: &netcdf::File| f.variables().map(|v| v.name()).collect::<Vec<_>>();
-    assert_eq!(names(&fa), names(&fb), "{what}: variables");
-    for v in fa.variables() {
-        let w = fb.variable(&v.name()).expect("variable");
-        assert!(
-            bits(&v) == bits(&w),
-            "{what}: result.nc {} differs",
-            v.name()
-        );
-    }
-    let attrs = |f: &netcdf::File| -> Vec<(String, String)> {
-        f.attributes()
-            .filter(|x| !["history", "summary_json"].contains(&x.name()))
-            .map(|x| (x.name().to_string(), format!("{:?}", x.value())))
-            .collect()
-    };
-    assert_eq!(attrs(&fa), attrs(&fb), "{what}: global attributes");
-    let summary_json = |f: &netcdf::File| {
-        let Some(Ok(netcdf::AttributeValue::Str(s))) =
-            f.attribute("summary_json").map(|x| x.value())
-        else {
-            panic!("{what}: no summary_json")
-        };
-        let mut v: serde_json::Map<String, serde_json::Value> =
-            serde_json::from_str(&s).expect("json");
-        for k in WALL {
-            v.remove(k);
-        }
-        v
-    };
-    assert_eq!(summary_json(&fa), summary_json(&fb), "{what}: summary_json");
-    assert!(
-        !b.join("checkpoint").exists() && !b.join("checkpoint.json").exists(),
-        "{what}: the finished run's checkpoints are removed"
-    );
 }
 
 /// Killed with SIGKILL at random moments before the first break, around the peak and in
@@ -393,6 +318,103 @@ fn copy_run(from: &Path, to: &Path) {
     }
 }
 
+/// A run of [`CASE`] into `out`, stopped by SIGTERM near row `row` once it has a
+/// checkpoint and one before it (written every 0.1 s).
+fn stopped_with_two_checkpoints(out: &Path, one_go: &Path, row: usize) {
+    let mut child = start(out, 2, "0.1s");
+    wait_for(&mut child, out, one_go, row);
+    while !out.join("checkpoint.prev").exists() {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    signal(&child, libc::SIGTERM);
+    let o = child.wait_with_output().expect("reaped");
+    assert_eq!(o.status.code(), Some(RESUMABLE));
+}
+
+/// Another run's checkpoint: a finished run of the tiny case into `out`, its checkpoints
+/// kept.
+fn tiny_run_with_its_checkpoint(out: &Path) {
+    let o = fdem()
+        .args([
+            "run",
+            "tests/cases/tiny.toml",
+            "--quiet",
+            "--keep-checkpoint",
+        ])
+        .args(["--checkpoint-every", "0.01s", "--out"])
+        .arg(out)
+        .output()
+        .expect("fdem runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("checkpoint").exists(), "kept");
+}
+
+/// The three damages of the checkpoint `bytes` of a run folder: truncated, one byte
+/// flipped, replaced by the checkpoint of the run folder `foreign`.
+fn damages<'a>(bytes: &'a [u8], foreign: &'a Path) -> [Damage<'a>; 3] {
+    let ck = |d: &Path| d.join("checkpoint");
+    [
+        (
+            "truncated",
+            "truncated",
+            Box::new(move |d: &Path| {
+                std::fs::write(ck(d), &bytes[..bytes.len() * 2 / 3]).expect("write")
+            }),
+        ),
+        (
+            "corrupted",
+            "checksum",
+            Box::new(move |d: &Path| {
+                let mut b = bytes.to_vec();
+                let i = b.len() / 2;
+                b[i] ^= 0x10;
+                std::fs::write(ck(d), b).expect("write")
+            }),
+        ),
+        (
+            "foreign",
+            "another case",
+            Box::new(move |d: &Path| std::fs::copy(ck(foreign), ck(d)).map(drop).expect("copy")),
+        ),
+    ]
+}
+
+/// The copy of the stopped run folder `stopped` in `dir` with `damage` done to its
+/// checkpoint: resumed past it from the one before, the refusal naming `reason`, to the
+/// bits of the run in one go `one`; and without the one before, refused, saying why.
+fn resumes_past_the_damage(dir: &Path, stopped: &Path, one: &Path, damage: Damage<'_>) {
+    let (what, reason, damage) = damage;
+    let d = dir.join(what);
+    copy_run(stopped, &d);
+    damage(&d);
+    let o = resume(&d, 1, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{what}: {err}");
+    assert!(
+        err.contains("checkpoint refused") && err.to_lowercase().contains(reason),
+        "{what}: the refusal names '{reason}': {err}"
+    );
+    assert!(err.contains("checkpoint.prev"), "{what}: {err}");
+    assert_same_run(one, &d, &format!("resumed past a {what} checkpoint"));
+
+    // without the one before, nothing to resume from: the error says why
+    let d: PathBuf = dir.join(format!("{what}_alone"));
+    copy_run(stopped, &d);
+    damage(&d);
+    std::fs::remove_file(d.join("checkpoint.prev")).expect("rm");
+    let o = resume(&d, 1, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(NOT_RESUMABLE),
+        "{what} alone must fail"
+    );
+    assert!(
+        err.contains("no usable checkpoint") && err.to_lowercase().contains(reason),
+        "{what} alone: {err}"
+    );
+}
+
 /// A truncated, a corrupted and a foreign checkpoint: each refused with its reason, and
 /// the checkpoint before it used (the run still ends with its bits); without one before,
 /// the resume fails and says why. Flags that would change the run, and a case that is
@@ -405,91 +427,20 @@ fn damaged_and_foreign_checkpoints_are_refused() {
     let (_, peak, _) = landmarks(&one);
     // a stopped run with a checkpoint and one before it
     let stopped = dir.path().join("stopped");
-    let mut child = start(&stopped, 2, "0.1s");
-    wait_for(&mut child, &stopped, &one, peak - 300);
-    while !stopped.join("checkpoint.prev").exists() {
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    signal(&child, libc::SIGTERM);
-    let o = child.wait_with_output().expect("reaped");
-    assert_eq!(o.status.code(), Some(RESUMABLE));
-    // another run's checkpoint: the tiny case's
+    stopped_with_two_checkpoints(&stopped, &one, peak - 300);
     let foreign = dir.path().join("tiny_run");
-    let o = fdem()
-        .args([
-            "run",
-            "tests/cases/tiny.toml",
-            "--quiet",
-            "--keep-checkpoint",
-        ])
-        .args(["--checkpoint-every", "0.01s", "--out"])
-        .arg(&foreign)
-        .output()
-        .expect("fdem runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(foreign.join("checkpoint").exists(), "kept");
+    tiny_run_with_its_checkpoint(&foreign);
 
-    let ck = |d: &Path| d.join("checkpoint");
-    let bytes = std::fs::read(ck(&stopped)).expect("checkpoint");
-    let damages: [Damage; 3] = [
-        (
-            "truncated",
-            "truncated",
-            Box::new(|d: &Path| {
-                std::fs::write(ck(d), &bytes[..bytes.len() * 2 / 3]).expect("write")
-            }),
-        ),
-        (
-            "corrupted",
-            "checksum",
-            Box::new(|d: &Path| {
-                let mut b = bytes.clone();
-                let i = b.len() / 2;
-                b[i] ^= 0x10;
-                std::fs::write(ck(d), b).expect("write")
-            }),
-        ),
-        (
-            "foreign",
-            "another case",
-            Box::new(|d: &Path| std::fs::copy(ck(&foreign), ck(d)).map(drop).expect("copy")),
-        ),
-    ];
-    for (what, reason, damage) in damages {
-        let d = dir.path().join(what);
-        copy_run(&stopped, &d);
-        damage(&d);
-        let o = resume(&d, 1, &[]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(o.status.success(), "{what}: {err}");
-        assert!(
-            err.contains("checkpoint refused") && err.to_lowercase().contains(reason),
-            "{what}: the refusal names '{reason}': {err}"
-        );
-        assert!(err.contains("checkpoint.prev"), "{what}: {err}");
-        assert_same_run(&one, &d, &format!("resumed past a {what} checkpoint"));
-
-        // without the one before, nothing to resume from: the error says why
-        let d: PathBuf = dir.path().join(format!("{what}_alone"));
-        copy_run(&stopped, &d);
-        damage(&d);
-        std::fs::remove_file(d.join("checkpoint.prev")).expect("rm");
-        let o = resume(&d, 1, &[]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{what} alone must fail");
-        assert!(
-            err.contains("no usable checkpoint") && err.to_lowercase().contains(reason),
-            "{what} alone: {err}"
-        );
+    let bytes = std::fs::read(stopped.join("checkpoint")).expect("checkpoint");
+    for damage in damages(&bytes, &foreign) {
+        resumes_past_the_damage(dir.path(), &stopped, &one, damage);
     }
 
     // the run's own flags are kept: a flag that changes it, or another case, is refused
     let o = resume(&stopped, 1, &["--element-size", "3e-3"]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success() && err.contains("--element-size"),
-        "{err}"
-    );
+    assert!(err.contains("--element-size"), "{err}");
+    assert_eq!(o.status.code(), Some(NOT_RESUMABLE), "{err}");
     let o = fdem()
         .args([
             "run",
@@ -502,12 +453,11 @@ fn damaged_and_foreign_checkpoints_are_refused() {
         .output()
         .expect("fdem runs");
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("another case"), "{err}");
+    assert!(err.contains("another case"), "{err}");
+    assert_eq!(o.status.code(), Some(NOT_RESUMABLE), "{err}");
     // a finished run has nothing to resume
     let o = resume(&one, 1, &[]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success() && err.contains("no usable checkpoint"),
-        "{err}"
-    );
+    assert!(err.contains("no usable checkpoint"), "{err}");
+    assert_eq!(o.status.code(), Some(NOT_RESUMABLE), "{err}");
 }

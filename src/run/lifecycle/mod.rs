@@ -212,3 +212,6 @@ pub struct Partial {
     pub summary: Summary,
     pub result_nc: Option<(PathBuf, WriterStats)>,
 }
+
+#[cfg(test)]
+mod tests;
