@@ -6,9 +6,10 @@
 //! - [`kernels`]: the pure laws of one triangle, joint and contact pair;
 //! - [`setup`]: the case file, the mesher, the immutable model and its stable step;
 //! - [`solver`]: the evolving state, one step, the energy account, and [`Solver`];
-//! - [`run`]: the run driver (`series.csv`, `summary.json`) and `result.nc`.
+//! - [`run`]: the run driver (`series.csv`, `summary.json`), `result.nc`, and a run's
+//!   lifecycle in its folder (record, checkpoints, resume).
 //!
-//! The CLI (`src/bin/fdem.rs`) and the FMU (crate `fdem-fmu`) are on top.
+//! The CLI (`src/bin/fdem/`) and the FMU (crate `fdem-fmu`) are on top.
 
 pub mod kernels;
 pub mod run;
