@@ -11,8 +11,8 @@ use super::record::{SECTION_DRIVER, SECTION_RESULT, SECTION_RUN, SECTION_SOLVER}
 use super::{LifecycleError, Partial, RunRecord};
 use crate::run::checkpoint::{self, Identity, Loaded};
 use crate::run::driver::{
-    estimated_stop_time, sample_interval, write_summary_json, DriverState, RunError, RunOptions,
-    RunOutcome, SeriesRow, SeriesWriter, StopReason, Summary,
+    self, estimated_stop_time, sample_interval, write_summary_json, DriverState, RunError,
+    RunOptions, RunOutcome, SeriesRow, SeriesWriter, StopReason, Summary,
 };
 use crate::run::output::{self, CaseSource, ResultOptions, ResultWriter, WriterStats};
 use crate::setup::case::Case;
@@ -335,21 +335,12 @@ impl Session {
         };
         let (case, opts) = (&self.record.case, &self.opts);
         let result = match resumed {
-            Some(Resumed { state: st, .. }) => crate::run::driver::resume(
-                solver,
-                case,
-                opts,
-                st,
-                &mut on_sample,
-                &mut on_checkpoint,
-            ),
-            None => crate::run::driver::run_with_checkpoints(
-                solver,
-                case,
-                opts,
-                &mut on_sample,
-                &mut on_checkpoint,
-            ),
+            Some(Resumed { state: st, .. }) => {
+                driver::resume(solver, case, opts, st, &mut on_sample, &mut on_checkpoint)
+            }
+            None => {
+                driver::run_with_checkpoints(solver, case, opts, &mut on_sample, &mut on_checkpoint)
+            }
         };
         RunEnd {
             result,
