@@ -1,0 +1,399 @@
+//! The case's types: the serde structs of a case file with their defaults, and the small
+//! questions they answer themselves (the outline, the specimen's size, a flaw's points,
+//! the platen inputs at a time). What makes a value wrong is in `validate`.
+
+use serde::{Deserialize, Serialize};
+
+/// A whole case file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Free text shown in outputs.
+    #[serde(default)]
+    pub title: String,
+    pub material: Material,
+    pub geometry: Geometry,
+    pub mesh: MeshSpec,
+    pub loading: Loading,
+    #[serde(default)]
+    pub solver: SolverSpec,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// Rock and interface properties.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    /// Young's modulus E [Pa]
+    pub youngs_modulus: f64,
+    /// Poisson's ratio nu [1]
+    pub poissons_ratio: f64,
+    /// density rho [kg m-3]
+    pub density: f64,
+    /// tensile strength f_t [Pa]
+    pub tensile_strength: f64,
+    /// cohesion c [Pa]
+    pub cohesion: f64,
+    /// internal friction angle phi [degrees]
+    pub friction_angle_deg: f64,
+    /// mode I fracture energy G_I [J m-2]
+    pub fracture_energy_i: f64,
+    /// mode II fracture energy G_II [J m-2]
+    pub fracture_energy_ii: f64,
+    /// joint (cohesive) penalty p [Pa]
+    pub joint_penalty: f64,
+    /// contact penalty p_c [Pa]
+    pub contact_penalty: f64,
+    /// element viscosity as a fraction xi of critical damping of the highest mode, 0..=1 [1]
+    pub damping_ratio: f64,
+    /// optional mass-proportional damping alpha [s-1] (force -alpha m v)
+    #[serde(default)]
+    pub mass_damping: f64,
+    /// rock-rock Coulomb friction coefficient [1]
+    pub rock_friction: f64,
+}
+
+/// The specimen outline and its flaws.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Geometry {
+    pub shape: Shape,
+    /// width W of a rectangle [m]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub width: Option<f64>,
+    /// height H of a rectangle [m]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub height: Option<f64>,
+    /// radius R of a disc [m]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    /// loading angle 2 alpha of a flattened disc [deg]: two parallel flats at the top and
+    /// bottom, each the chord of 2 alpha of the circle, on which the platens bear (Wang
+    /// et al. 2004; 20 deg or more starts the split at the centre). Absent or 0: a full
+    /// disc
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flat_angle_deg: Option<f64>,
+    /// pre-existing flaws (any number)
+    #[serde(default)]
+    pub flaws: Vec<Flaw>,
+}
+
+/// The outline kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shape {
+    Rectangle,
+    Disc,
+}
+
+/// The resolved outline with its dimensions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Outline {
+    /// width and height [m]
+    Rectangle { width: f64, height: f64 },
+    /// radius [m]
+    Disc { radius: f64 },
+}
+
+impl Geometry {
+    /// The outline with its dimensions. Call after [`Case::validate`], which guarantees the
+    /// right dimensions are present; a missing one reads as 0.
+    pub fn outline(&self) -> Outline {
+        match self.shape {
+            Shape::Rectangle => Outline::Rectangle {
+                width: self.width.unwrap_or(0.0),
+                height: self.height.unwrap_or(0.0),
+            },
+            Shape::Disc => Outline::Disc {
+                radius: self.radius.unwrap_or(0.0),
+            },
+        }
+    }
+
+    /// Half the loading angle of a flattened disc, alpha [rad] (0 for a full disc and for
+    /// a rectangle).
+    pub fn flat_half_angle(&self) -> f64 {
+        match self.shape {
+            Shape::Disc => 0.5 * self.flat_angle_deg.unwrap_or(0.0).to_radians(),
+            Shape::Rectangle => 0.0,
+        }
+    }
+
+    /// Specimen height between the platens [m] (H, or 2R cos(alpha) for a disc).
+    pub fn specimen_height(&self) -> f64 {
+        match self.outline() {
+            Outline::Rectangle { height, .. } => height,
+            Outline::Disc { radius } => 2.0 * radius * self.flat_half_angle().cos(),
+        }
+    }
+
+    /// Width that turns axial force per unit thickness into axial stress [m] (W, or 2R).
+    pub fn specimen_width(&self) -> f64 {
+        match self.outline() {
+            Outline::Rectangle { width, .. } => width,
+            Outline::Disc { radius } => 2.0 * radius,
+        }
+    }
+}
+
+/// A straight pre-existing flaw.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Flaw {
+    /// centre (x, y) [m]
+    pub centre: [f64; 2],
+    /// length [m]
+    pub length: f64,
+    /// angle from horizontal, counter-clockwise [degrees]
+    pub angle_deg: f64,
+    /// aperture [m]: 0 = closed frictional crack (no joints across it), > 0 = cut-out slot
+    #[serde(default)]
+    pub aperture: f64,
+}
+
+impl Flaw {
+    /// End points of the flaw's centre line [m].
+    pub fn endpoints(&self) -> ([f64; 2], [f64; 2]) {
+        let a = self.angle_deg.to_radians();
+        let (dx, dy) = (0.5 * self.length * a.cos(), 0.5 * self.length * a.sin());
+        (
+            [self.centre[0] - dx, self.centre[1] - dy],
+            [self.centre[0] + dx, self.centre[1] + dy],
+        )
+    }
+
+    /// The points that must lie inside the specimen (m): the two end points, and for a
+    /// slot (aperture > 0) also the four corners of the slot rectangle.
+    pub fn outline_points(&self) -> Vec<[f64; 2]> {
+        let (a, b) = self.endpoints();
+        let mut points = vec![a, b];
+        if self.aperture > 0.0 {
+            let t = self.angle_deg.to_radians();
+            let (nx, ny) = (
+                -0.5 * self.aperture * t.sin(),
+                0.5 * self.aperture * t.cos(),
+            );
+            for p in [a, b] {
+                points.push([p[0] + nx, p[1] + ny]);
+                points.push([p[0] - nx, p[1] - ny]);
+            }
+        }
+        points
+    }
+}
+
+/// Mesh resolution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSpec {
+    /// target element size h [m]
+    pub element_size: f64,
+    /// mesh realisation: 0 (the default) the mesh as always, another integer a different
+    /// mesh of the same element size and quality
+    /// ([`mesh_realisation`](crate::setup::mesh::mesh_realisation)); left out of the
+    /// case's serialised form when 0, so that the cases before it keep their fingerprints
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub seed: u64,
+}
+
+fn is_zero(x: &u64) -> bool {
+    *x == 0
+}
+
+/// Platen loading and when to stop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Loading {
+    /// top platen velocity from the start, positive closes the platens [m s-1]
+    pub platen_velocity: f64,
+    /// platen-specimen Coulomb friction coefficient from the start [1]
+    pub platen_friction: f64,
+    /// piecewise-constant changes of the inputs (`[[loading.schedule]]`), in strictly
+    /// increasing time; empty = the inputs above throughout
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub schedule: Vec<ScheduleEntry>,
+    pub stop: StopRule,
+}
+
+/// One change of the platen inputs: from `time` on, the values given here (a value left
+/// out keeps the one in effect before).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScheduleEntry {
+    /// simulated time from which the entry holds, > 0 [s]
+    pub time: f64,
+    /// top platen velocity from `time` on, positive closes the platens [m s-1];
+    /// omitted = keep the previous value
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub platen_velocity: Option<f64>,
+    /// platen-specimen Coulomb friction coefficient from `time` on [1]; omitted = keep the
+    /// previous value
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub platen_friction: Option<f64>,
+}
+
+/// Python's `math.isclose(a, b)` with its defaults (`rel_tol = 1e-9`, `abs_tol = 0`): equal,
+/// or both finite and `|a - b| <= 1e-9 max(|a|, |b|)`. The co-simulation master (fmpy)
+/// compares communication points and input-event times with it, and the run driver
+/// mirrors that.
+pub fn isclose(a: f64, b: f64) -> bool {
+    if a == b {
+        return true;
+    }
+    if a.is_infinite() || b.is_infinite() {
+        return false;
+    }
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+}
+
+impl Loading {
+    /// The inputs in effect at time `t` [s]: (platen velocity [m s-1], platen friction [1]),
+    /// from the base values and every schedule entry whose time is before `t` or
+    /// [`isclose`] to it (a change at `T` holds from `T` on, as fmpy's after-event input).
+    pub fn inputs_at(&self, t: f64) -> (f64, f64) {
+        let mut v = self.platen_velocity;
+        let mut mu = self.platen_friction;
+        for e in &self.schedule {
+            if !(e.time < t || isclose(e.time, t)) {
+                break;
+            }
+            if let Some(x) = e.platen_velocity {
+                v = x;
+            }
+            if let Some(x) = e.platen_friction {
+                mu = x;
+            }
+        }
+        (v, mu)
+    }
+
+    /// The first schedule time strictly after `t` and not [`isclose`] to it [s] (fmpy's
+    /// `Input.nextEvent`), if any.
+    pub fn next_change_after(&self, t: f64) -> Option<f64> {
+        self.schedule
+            .iter()
+            .map(|e| e.time)
+            .find(|&time| time > t && !isclose(time, t))
+    }
+}
+
+/// When a run ends: whichever of the given rules is met first (at least one is required).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StopRule {
+    /// simulated end time [s]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end_time: Option<f64>,
+    /// axial strain (platen approach / specimen height) at which to stop [1]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end_axial_strain: Option<f64>,
+    /// stop once the axial stress has dropped below this fraction of its peak [1]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub post_peak_fraction: Option<f64>,
+}
+
+/// Numerical settings (all optional).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSpec {
+    /// fraction of the stable time step used [1]
+    pub dt_safety: f64,
+    /// platen penalty [Pa]; 0 = the contact penalty
+    pub platen_penalty: f64,
+    /// contact tangential penalty as a fraction of the normal one [1]
+    pub tangential_penalty_ratio: f64,
+    /// joints with damage at or above this count as damaged [1]
+    pub damaged_threshold: f64,
+    /// stiffen the triangles so that triangles and joints in series have the material's
+    /// E and nu (the joints' penalty adds a compliance of about 2 E / p); see `model`
+    pub compensate_joint_compliance: bool,
+    /// how the stable time step is found: "eigenvalue" (Lanczos on the assembled
+    /// operator, the default) or "gershgorin" (the node rows' bound, shorter)
+    pub stable_step: StableStepMethod,
+}
+
+/// How the stable time step is found (see `stability`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StableStepMethod {
+    /// the highest eigenvalue of the assembled operator, by Lanczos iterations
+    #[default]
+    Eigenvalue,
+    /// Gershgorin's bound of each node's rows (an upper bound of the eigenvalue)
+    Gershgorin,
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        SolverSpec {
+            dt_safety: 0.8,
+            platen_penalty: 0.0,
+            tangential_penalty_ratio: 0.1,
+            damaged_threshold: 0.1,
+            compensate_joint_compliance: true,
+            stable_step: StableStepMethod::Eigenvalue,
+        }
+    }
+}
+
+/// What the CLI records (all optional).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// interval of the scalar series [s]; 0 = automatic (about 10,000 samples to the estimated stop time)
+    pub series_interval: f64,
+    /// write `result.nc` (NetCDF-4, UGRID) beside `summary.json`
+    pub netcdf: bool,
+    /// interval of the field frames in `result.nc` [s]; 0 = automatic (about 100 frames to
+    /// the estimated stop time); frames are taken at series samples
+    pub frame_interval: f64,
+    /// which fields the frames hold (see [`FIELD_NAMES`])
+    pub fields: Vec<String>,
+    /// floating-point width of the fields: "f32" or "f64" (time and series are always f64)
+    pub precision: String,
+    /// deflate level of the NetCDF variables, 0 (off) to 9
+    pub deflate_level: u32,
+}
+
+/// The field names `output.fields` accepts.
+pub const FIELD_NAMES: [&str; 9] = [
+    "displacement",
+    "velocity",
+    "stress",
+    "principal_stress",
+    "fragment",
+    "damage",
+    "damage_type",
+    "broken",
+    "break_time",
+];
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            series_interval: 0.0,
+            netcdf: true,
+            frame_interval: 0.0,
+            fields: FIELD_NAMES.iter().map(|s| s.to_string()).collect(),
+            precision: "f32".into(),
+            deflate_level: 1,
+        }
+    }
+}
+
+impl OutputSpec {
+    /// Whether the frames hold field `name`.
+    pub fn has_field(&self, name: &str) -> bool {
+        self.fields.iter().any(|f| f == name)
+    }
+}
+
+impl Case {
+    /// A copy of this case meshed at element size `h` (m; not validated).
+    pub fn with_element_size(&self, h: f64) -> Case {
+        let mut case = self.clone();
+        case.mesh.element_size = h;
+        case
+    }
+}
