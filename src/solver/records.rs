@@ -26,8 +26,9 @@ impl From<ModelError> for SolverError {
     }
 }
 
-/// Broken joints by damage type (type = dn / (dn + ds) at breakage: >= 0.75 tensile,
-/// <= 0.25 shear, mixed between).
+/// Broken joints by damage type (type = dn / (dn + ds) at breakage, classed by
+/// [`damage_class`](crate::kernels::joint::damage_class): >= 0.75 tensile, <= 0.25 shear,
+/// mixed between).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct BrokenCounts {
     pub tensile: usize,

@@ -23,7 +23,8 @@ use crate::kernels::contact::{
     boxes_overlap, contact_side, triangle_box, Barycentric, ContactLaw, Grid,
 };
 use crate::kernels::joint::{
-    damage_type, joint_energy, joint_forces, joint_forces_elastic_x4, LANES,
+    damage_class, damage_type, joint_energy, joint_forces, joint_forces_elastic_x4, DamageClass,
+    LANES,
 };
 use crate::kernels::triangle::{triangle_forces, TriangleLaw};
 use crate::setup::model::{Model, NONE};
@@ -47,10 +48,6 @@ pub const STAGES: [&str; NSTAGES] = [
 
 /// Number of stages.
 pub const NSTAGES: usize = 6;
-
-/// Damage type thresholds: >= TENSILE_TYPE is tensile, <= SHEAR_TYPE is shear.
-pub const TENSILE_TYPE: f64 = 0.75;
-pub const SHEAR_TYPE: f64 = 0.25;
 
 /// Scratch buffers, rebuilt from the state when needed; never saved.
 pub struct Workspace {
@@ -948,15 +945,19 @@ fn fracture(model: &Model, st: &mut State) {
         }
         let ty = st.joint_type[j];
         let len = model.ranges[j].length;
-        if ty >= TENSILE_TYPE {
-            st.broken.tensile += 1;
-            st.crack_length.tensile += len;
-        } else if ty <= SHEAR_TYPE {
-            st.broken.shear += 1;
-            st.crack_length.shear += len;
-        } else {
-            st.broken.mixed += 1;
-            st.crack_length.mixed += len;
+        match damage_class(ty) {
+            DamageClass::Tensile => {
+                st.broken.tensile += 1;
+                st.crack_length.tensile += len;
+            }
+            DamageClass::Shear => {
+                st.broken.shear += 1;
+                st.crack_length.shear += len;
+            }
+            DamageClass::Mixed => {
+                st.broken.mixed += 1;
+                st.crack_length.mixed += len;
+            }
         }
         st.events.push(BreakEvent {
             time: st.time,
