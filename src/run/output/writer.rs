@@ -540,6 +540,86 @@ fn copy_from(file: &mut netcdf::FileMut, before: &Path, n: Records) -> Result<()
     Ok(())
 }
 
+/// Create the file at `path`, define it from `header`, and for a resumed run copy the
+/// stopped run's records into it (then remove the old file).
+fn open_result(
+    path: &Path,
+    header: &Header,
+    from: Option<&(PathBuf, Records)>,
+) -> Result<netcdf::FileMut, String> {
+    let mut file =
+        netcdf::create(path).map_err(|e| format!("cannot create the result file: {e}"))?;
+    define(&mut file, header)
+        .map_err(|e| format!("cannot create the result file: cannot write the mesh: {e}"))?;
+    if let Some((before, records)) = from {
+        copy_from(&mut file, before, *records)
+            .map_err(|m| format!("cannot resume the fields from {}: {m}", before.display()))?;
+        file.sync()
+            .map_err(|e| format!("cannot write the resumed file: {e}"))?;
+        let _ = std::fs::remove_file(before);
+    }
+    Ok(file)
+}
+
+/// What the writer thread does after a message.
+enum Next {
+    Wait,
+    Close,
+}
+
+/// Write one message into `file` (and sync it), counting what was written in `stats`.
+fn handle(
+    file: &mut netcdf::FileMut,
+    path: &Path,
+    double: bool,
+    msg: Msg,
+    stats: &mut WriterStats,
+) -> Result<Next, String> {
+    match msg {
+        Msg::Batch {
+            first,
+            rows,
+            first_event,
+            events,
+        } => {
+            let bytes = batch_bytes(rows.len(), events.len());
+            check_room(path, bytes, "the series")?;
+            write_batch(file, first, &rows, first_event, &events)
+                .and_then(|()| file.sync())
+                .map_err(|e| format!("cannot write the series: {e}"))?;
+            stats.series_rows += rows.len();
+            stats.events += events.len();
+        }
+        Msg::Frame { index, frame } => {
+            check_room(
+                path,
+                frame_bytes(&frame, double),
+                &format!("frame {index} (t = {:e} s)", frame.time),
+            )?;
+            write_frame(file, double, index, &frame)
+                .and_then(|()| file.sync())
+                .map_err(|e| format!("cannot write frame {index} (t = {:e} s): {e}", frame.time))?;
+            stats.frames += 1;
+        }
+        Msg::Kind { index, kind } => {
+            write_frame_kind(file, index, kind)
+                .and_then(|()| file.sync())
+                .map_err(|e| format!("cannot write frame_kind {index}: {e}"))?;
+        }
+        Msg::Sync(done) => {
+            let _ = done.send(());
+        }
+        Msg::Finish { attrs } => {
+            for (k, v) in attrs {
+                file.add_attribute(&k, v)
+                    .map_err(|e| format!("cannot write attribute {k}: {e}"))?;
+            }
+            return Ok(Next::Close);
+        }
+    }
+    Ok(Next::Wait)
+}
+
 fn writer_thread(
     path: &Path,
     header: Header,
@@ -548,31 +628,13 @@ fn writer_thread(
     ready: std::sync::mpsc::Sender<Result<(), String>>,
 ) -> Result<WriterStats, String> {
     let t0 = Instant::now();
-    let fail = |msg: String| {
-        let _ = ready.send(Err(msg.clone()));
-        Err(msg)
-    };
-    let mut file = match netcdf::create(path) {
+    let mut file = match open_result(path, &header, from.as_ref()) {
         Ok(f) => f,
-        Err(e) => return fail(format!("cannot create the result file: {e}")),
+        Err(msg) => {
+            let _ = ready.send(Err(msg.clone()));
+            return Err(msg);
+        }
     };
-    if let Err(e) = define(&mut file, &header) {
-        return fail(format!(
-            "cannot create the result file: cannot write the mesh: {e}"
-        ));
-    }
-    if let Some((before, records)) = &from {
-        if let Err(m) = copy_from(&mut file, before, *records) {
-            return fail(format!(
-                "cannot resume the fields from {}: {m}",
-                before.display()
-            ));
-        }
-        if let Err(e) = file.sync() {
-            return fail(format!("cannot write the resumed file: {e}"));
-        }
-        let _ = std::fs::remove_file(before);
-    }
     let _ = ready.send(Ok(()));
     let double = header.opts.double;
     drop(header);
@@ -587,52 +649,11 @@ fn writer_thread(
     let result = (|| -> Result<(), String> {
         while let Ok(msg) = rx.recv() {
             let t = Instant::now();
-            match msg {
-                Msg::Batch {
-                    first,
-                    rows,
-                    first_event,
-                    events,
-                } => {
-                    let bytes = batch_bytes(rows.len(), events.len());
-                    check_room(path, bytes, "the series")?;
-                    write_batch(&mut file, first, &rows, first_event, &events)
-                        .and_then(|()| file.sync())
-                        .map_err(|e| format!("cannot write the series: {e}"))?;
-                    stats.series_rows += rows.len();
-                    stats.events += events.len();
-                }
-                Msg::Frame { index, frame } => {
-                    check_room(
-                        path,
-                        frame_bytes(&frame, double),
-                        &format!("frame {index} (t = {:e} s)", frame.time),
-                    )?;
-                    write_frame(&mut file, double, index, &frame)
-                        .and_then(|()| file.sync())
-                        .map_err(|e| {
-                            format!("cannot write frame {index} (t = {:e} s): {e}", frame.time)
-                        })?;
-                    stats.frames += 1;
-                }
-                Msg::Kind { index, kind } => {
-                    write_frame_kind(&mut file, index, kind)
-                        .and_then(|()| file.sync())
-                        .map_err(|e| format!("cannot write frame_kind {index}: {e}"))?;
-                }
-                Msg::Sync(done) => {
-                    let _ = done.send(());
-                }
-                Msg::Finish { attrs } => {
-                    for (k, v) in attrs {
-                        file.add_attribute(&k, v)
-                            .map_err(|e| format!("cannot write attribute {k}: {e}"))?;
-                    }
-                    busy += t.elapsed();
-                    return Ok(());
-                }
-            }
+            let next = handle(&mut file, path, double, msg, &mut stats)?;
             busy += t.elapsed();
+            if let Next::Close = next {
+                return Ok(());
+            }
         }
         Ok(())
     })();
