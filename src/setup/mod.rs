@@ -2,11 +2,9 @@
 //! mesher, the model (split mesh, laws, derived parameters) and its stable time step.
 //! Built once per run; uses the kernels only.
 //!
-//! Inside, from the bottom: `case`, `mesh` (and `meshutil`, small meshes for tests),
-//! `stability`, then `model` on top of them.
+//! Inside, from the bottom: `case`, `mesh`, `stability`, then `model` on top of them.
 
 pub mod case;
 pub mod mesh;
-pub mod meshutil;
 pub mod model;
 pub mod stability;

@@ -10,6 +10,7 @@ mod common;
 mod flawed_meshes;
 mod integration;
 mod layers;
+mod meshutil;
 mod netcdf;
 mod realisations;
 mod resume;

@@ -5,10 +5,10 @@
 //! Formulas: /work/shared/design/fdem.md sections 2, 3, 4, 6.
 
 use crate::common::granite_case;
+use crate::meshutil::{mesh_from_triangles, structured_rectangle};
 use fdem::kernels::joint::{joint_forces, softening};
 use fdem::setup::case::Case;
 use fdem::setup::mesh::Mesh;
-use fdem::setup::meshutil::{mesh_from_triangles, structured_rectangle};
 use fdem::solver::state::BROKEN;
 use fdem::{NodeConstraint, Solver};
 

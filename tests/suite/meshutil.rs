@@ -1,7 +1,7 @@
-//! Small mesh builders for tests and benchmarks: a mesh from raw triangles with its edge
-//! adjacency, and a structured (optionally perturbed) rectangle.
+//! Small mesh builders for the tests (the verification problems): a mesh from raw
+//! triangles with its edge adjacency, and a structured (optionally perturbed) rectangle.
 
-use crate::setup::mesh::{EdgeKind, Mesh, MeshError, MeshStats};
+use fdem::setup::mesh::{EdgeKind, Mesh, MeshError, MeshStats};
 use std::collections::BTreeMap;
 
 /// Build a [`Mesh`] from vertices and counter-clockwise triangles: shared edges become
