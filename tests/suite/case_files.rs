@@ -70,17 +70,12 @@ platen_friction = 0.3
     )
 }
 
-/// Replace the `n`-th (0-based) occurrence of `from` in `text` by `to`.
-fn replace_nth(text: &str, from: &str, to: &str, n: usize) -> String {
-    let (start, _) = text
-        .match_indices(from)
-        .nth(n)
-        .unwrap_or_else(|| panic!("`{from}` occurs fewer than {} times", n + 1));
-    format!("{}{}{}", &text[..start], to, &text[start + from.len()..])
-}
-
+/// Replace the first occurrence of `from` in `text` by `to`.
 fn replace(text: &str, from: &str, to: &str) -> String {
-    replace_nth(text, from, to, 0)
+    let start = text
+        .find(from)
+        .unwrap_or_else(|| panic!("`{from}` does not occur"));
+    format!("{}{}{}", &text[..start], to, &text[start + from.len()..])
 }
 
 /// 1-based line of the `n`-th (0-based) line of `text` that starts with `marker`.
@@ -146,470 +141,228 @@ fn base_case_is_valid() {
     assert_eq!(case.geometry.flaws.len(), 2);
 }
 
-/// A bad input: its name, the text, the key the message must name and the line it must
-/// point at.
+/// The text a bad input is an edit of.
+#[derive(Clone, Copy)]
+enum Start {
+    /// [`BASE`]
+    Base,
+    /// [`scheduled`]: [`BASE`] with a schedule of two entries
+    Scheduled,
+}
+
+/// A bad input: its name, the edit of a valid case that makes it (each `(from, to)` of
+/// `edits` replaces the first `from`, in order, then `append` is added), the key the
+/// message must name, the line it must point at (the `n`-th, 0-based, line of the edited
+/// text that starts with the marker of `at = (marker, n)`) and a piece of the message.
 struct Bad {
     name: &'static str,
-    text: String,
+    start: Start,
+    edits: &'static [(&'static str, &'static str)],
+    append: &'static str,
     key: &'static str,
-    line: usize,
+    at: (&'static str, usize),
     also: &'static str,
 }
 
-fn bad_inputs() -> Vec<Bad> {
-    let mut v = Vec::new();
-    let mut add = |name, text: String, key, line, also| {
-        v.push(Bad {
-            name,
-            text,
-            key,
-            line,
-            also,
-        })
-    };
+impl Bad {
+    /// The edited text.
+    fn text(&self) -> String {
+        let mut t = match self.start {
+            Start::Base => BASE.to_string(),
+            Start::Scheduled => scheduled(),
+        };
+        for (from, to) in self.edits {
+            t = replace(&t, from, to);
+        }
+        t.push_str(self.append);
+        t
+    }
 
-    let t = replace(
-        BASE,
-        "rock_friction = 0.6\n",
-        "rock_friction = 0.6\nfoo = 1\n",
-    );
-    add(
-        "unknown key",
-        t.clone(),
-        "material.foo",
-        line_starting(&t, "foo", 0),
-        "unknown field",
-    );
-
-    let t = replace(BASE, "density = 2650.0\n", "");
-    add(
-        "missing key",
-        t.clone(),
-        "material.density",
-        line_starting(&t, "[material]", 0),
-        "missing field",
-    );
-
-    let t = replace(BASE, "[mesh]\nelement_size = 1e-3\n", "");
-    add("missing table", t, "mesh", 1, "missing field");
-
-    let t = replace(BASE, "density = 2650.0", "density = \"heavy\"");
-    add(
-        "wrong type",
-        t.clone(),
-        "material.density",
-        line_starting(&t, "density", 0),
-        "invalid type",
-    );
-
-    let t = replace(BASE, "shape = \"rectangle\"", "shape = \"square\"");
-    add(
-        "unknown shape",
-        t.clone(),
-        "geometry.shape",
-        line_starting(&t, "shape", 0),
-        "unknown variant",
-    );
-
-    let t = replace(BASE, "angle_deg = 45.0\n", "angle_deg = 45.0\ndepth = 1\n");
-    add(
-        "unknown key in the second flaw",
-        t.clone(),
-        "geometry.flaws[1].depth",
-        line_starting(&t, "depth", 0),
-        "unknown field",
-    );
-
-    let t = replace(BASE, "width = 0.06", "width = -0.06");
-    add(
-        "negative width",
-        t.clone(),
-        "geometry.width",
-        line_starting(&t, "width", 0),
-        "must be positive and finite, got -0.06",
-    );
-
-    let t = replace(BASE, "youngs_modulus = 55e9", "youngs_modulus = nan");
-    add(
-        "NaN",
-        t.clone(),
-        "material.youngs_modulus",
-        line_starting(&t, "youngs_modulus", 0),
-        "got NaN",
-    );
-
-    let t = replace(BASE, "tensile_strength = 9.2e6", "tensile_strength = inf");
-    add(
-        "inf",
-        t.clone(),
-        "material.tensile_strength",
-        line_starting(&t, "tensile_strength", 0),
-        "got inf",
-    );
-
-    let t = replace(BASE, "rock_friction = 0.6", "rock_friction = -inf");
-    add(
-        "-inf",
-        t.clone(),
-        "material.rock_friction",
-        line_starting(&t, "rock_friction", 0),
-        "got -inf",
-    );
-
-    let t = replace(BASE, "centre = [0.0, 0.0]", "centre = [0.025, 0.0]");
-    add(
-        "first flaw outside",
-        t.clone(),
-        "geometry.flaws[0]",
-        line_starting(&t, "[[geometry.flaws]]", 0),
-        "inside the specimen",
-    );
-
-    // The slot's centre line fits, but a corner of its 4 mm wide slot does not.
-    let t = replace(BASE, "centre = [0.0, 0.03]", "centre = [0.0, 0.0575]");
-    let t = replace(&t, "angle_deg = 45.0", "angle_deg = 0.0");
-    let t = replace(&t, "aperture = 1e-3", "aperture = 4e-3");
-    add(
-        "second flaw's slot corner outside",
-        t.clone(),
-        "geometry.flaws[1]",
-        line_starting(&t, "[[geometry.flaws]]", 1),
-        "inside the specimen",
-    );
-
-    let t = replace_nth(BASE, "length = 0.02", "length = -0.02", 1);
-    add(
-        "negative flaw length",
-        t.clone(),
-        "geometry.flaws[1].length",
-        line_starting(&t, "length", 1),
-        "must be positive",
-    );
-
-    let t = replace(BASE, "aperture = 1e-3", "aperture = -1e-3");
-    add(
-        "negative aperture",
-        t.clone(),
-        "geometry.flaws[1].aperture",
-        line_starting(&t, "aperture", 0),
-        ">= 0",
-    );
-
-    let t = replace(
-        BASE,
-        "shape = \"rectangle\"",
-        "shape = \"disc\"\nradius = 0.0254",
-    );
-    add(
-        "disc with width",
-        t.clone(),
-        "geometry.width",
-        line_starting(&t, "width", 0),
-        "not used by shape = \"disc\"",
-    );
-
-    let t = replace(BASE, "width = 0.06\n", "");
-    add(
-        "rectangle without width",
-        t.clone(),
-        "geometry.width",
-        line_starting(&t, "[geometry]", 0),
-        "required",
-    );
-
-    let t = replace(
-        BASE,
-        "post_peak_fraction = 0.5\nend_axial_strain = 0.01\n",
-        "",
-    );
-    add(
-        "stop rule empty",
-        t.clone(),
-        "loading.stop",
-        line_starting(&t, "[loading.stop]", 0),
-        "at least one of",
-    );
-
-    let t = replace(BASE, "post_peak_fraction = 0.5", "post_peak_fraction = 1.0");
-    add(
-        "post_peak_fraction 1",
-        t.clone(),
-        "loading.stop.post_peak_fraction",
-        line_starting(&t, "post_peak_fraction", 0),
-        "(0, 1)",
-    );
-
-    let t = replace(BASE, "poissons_ratio = 0.15", "poissons_ratio = 0.5");
-    add(
-        "poissons_ratio 0.5",
-        t.clone(),
-        "material.poissons_ratio",
-        line_starting(&t, "poissons_ratio", 0),
-        "[0, 0.5)",
-    );
-
-    let t = replace(BASE, "friction_angle_deg = 35.0", "friction_angle_deg = 90");
-    add(
-        "friction angle 90",
-        t.clone(),
-        "material.friction_angle_deg",
-        line_starting(&t, "friction_angle_deg", 0),
-        "[0, 90)",
-    );
-
-    let t = replace(BASE, "platen_velocity = 0.1", "platen_velocity = -0.1");
-    add(
-        "negative platen velocity",
-        t.clone(),
-        "loading.platen_velocity",
-        line_starting(&t, "platen_velocity", 0),
-        "positive closes the platens",
-    );
-
-    let t = replace(BASE, "fracture_energy_i = 30.0", "fracture_energy_i = 0.1");
-    add(
-        "G_I too small for the mesh",
-        t.clone(),
-        "material.fracture_energy_i",
-        line_starting(&t, "fracture_energy_i", 0),
-        "too small for the cohesive law",
-    );
-
-    let t = replace(
-        BASE,
-        "fracture_energy_ii = 300.0",
-        "fracture_energy_ii = 5.0",
-    );
-    add(
-        "G_II too small for the mesh",
-        t.clone(),
-        "material.fracture_energy_ii",
-        line_starting(&t, "fracture_energy_ii", 0),
-        "too small for the cohesive law",
-    );
-
-    let t = format!("{BASE}\n[solver]\ndt_safety = 0.0\n");
-    add(
-        "dt_safety 0",
-        t.clone(),
-        "solver.dt_safety",
-        line_starting(&t, "dt_safety", 0),
-        "(0, 1]",
-    );
-
-    let t = format!("{BASE}\n[output]\nseries_interval = -1.0\n");
-    add(
-        "negative series interval",
-        t.clone(),
-        "output.series_interval",
-        line_starting(&t, "series_interval", 0),
-        ">= 0",
-    );
-
-    let t = format!("{BASE}\n[output]\nframe_interval = -1e-6\n");
-    add(
-        "negative frame interval",
-        t.clone(),
-        "output.frame_interval",
-        line_starting(&t, "frame_interval", 0),
-        ">= 0",
-    );
-
-    let t = format!("{BASE}\n[output]\nfields = [\"stress\", \"strain\"]\n");
-    add(
-        "unknown field",
-        t.clone(),
-        "output.fields",
-        line_starting(&t, "fields", 0),
-        "unknown field \"strain\"",
-    );
-
-    let t = format!("{BASE}\n[output]\nprecision = \"f16\"\n");
-    add(
-        "bad precision",
-        t.clone(),
-        "output.precision",
-        line_starting(&t, "precision", 0),
-        "\"f32\" or \"f64\"",
-    );
-
-    let t = format!("{BASE}\n[output]\ndeflate_level = 12\n");
-    add(
-        "deflate level too high",
-        t.clone(),
-        "output.deflate_level",
-        line_starting(&t, "deflate_level", 0),
-        "0 to 9",
-    );
-
-    // Flaws written as an inline array of inline tables, on separate lines.
-    let t = replace(
-        BASE,
-        "height = 0.12\n",
-        "height = 0.12\nflaws = [\n  { centre = [0.0, 0.0], length = 0.02, angle_deg = 0.0 },\n  \
-         { centre = [0.0, 0.0], length = 0.2, angle_deg = 0.0 },\n]\n",
-    );
-    let t = t.replace(
-        "[[geometry.flaws]]\ncentre = [0.0, 0.0]\nlength = 0.02\nangle_deg = 0.0\n\n",
-        "",
-    );
-    let t = t.replace(
-        "[[geometry.flaws]]\ncentre = [0.0, 0.03]\nlength = 0.02\nangle_deg = 45.0\naperture = 1e-3\n\n",
-        "",
-    );
-    add(
-        "inline flaw outside",
-        t.clone(),
-        "geometry.flaws[1]",
-        line_starting(&t, "{ centre = [0.0, 0.0], length = 0.2", 0),
-        "inside the specimen",
-    );
-
-    // Dotted keys inside [loading] instead of a [loading.stop] table.
-    let t = replace(
-        BASE,
-        "\n[loading.stop]\npost_peak_fraction = 0.5\nend_axial_strain = 0.01\n",
-        "stop.post_peak_fraction = 1.5\nstop.end_axial_strain = 0.01\n",
-    );
-    add(
-        "dotted key",
-        t.clone(),
-        "loading.stop.post_peak_fraction",
-        line_starting(&t, "stop.post_peak_fraction", 0),
-        "(0, 1), got 1.5",
-    );
-
-    let sched = scheduled();
-    let t = replace(&sched, "time = 3e-4", "time = 2e-4");
-    add(
-        "schedule times not increasing",
-        t.clone(),
-        "loading.schedule[1].time",
-        line_starting(&t, "time", 1),
-        "must be later than loading.schedule[0].time = 0.0002",
-    );
-
-    let t = replace(&sched, "time = 3e-4", "time = 1e-4");
-    add(
-        "schedule times decreasing",
-        t.clone(),
-        "loading.schedule[1].time",
-        line_starting(&t, "time", 1),
-        "strictly increasing",
-    );
-
-    // 1e-12 relative apart: distinct floats, but the same instant to fmpy's isclose
-    let t = replace(&sched, "time = 3e-4", "time = 2.0000000000002e-4");
-    add(
-        "schedule times isclose",
-        t.clone(),
-        "loading.schedule[1].time",
-        line_starting(&t, "time", 1),
-        "not within 1e-9 relative",
-    );
-
-    let t = replace(&sched, "time = 2e-4", "time = 0.0");
-    add(
-        "schedule time 0",
-        t.clone(),
-        "loading.schedule[0].time",
-        line_starting(&t, "time", 0),
-        "must be positive and finite, got 0",
-    );
-
-    let t = replace(&sched, "time = 2e-4", "time = -1e-4");
-    add(
-        "schedule time negative",
-        t.clone(),
-        "loading.schedule[0].time",
-        line_starting(&t, "time", 0),
-        "must be positive and finite, got -0.0001",
-    );
-
-    let t = replace(&sched, "platen_friction = 0.3", "platen_friction = nan");
-    add(
-        "schedule friction NaN",
-        t.clone(),
-        "loading.schedule[1].platen_friction",
-        line_starting(&t, "platen_friction", 1),
-        "must be finite and >= 0, got NaN",
-    );
-
-    let t = replace(&sched, "platen_friction = 0.3", "platen_friction = -0.1");
-    add(
-        "schedule friction negative",
-        t.clone(),
-        "loading.schedule[1].platen_friction",
-        line_starting(&t, "platen_friction", 1),
-        "must be finite and >= 0, got -0.1",
-    );
-
-    let t = replace(&sched, "platen_velocity = 0.2", "platen_velocity = -0.2");
-    add(
-        "schedule velocity negative",
-        t.clone(),
-        "loading.schedule[0].platen_velocity",
-        line_starting(&t, "platen_velocity", 1),
-        "positive closes the platens), got -0.2",
-    );
-
-    let t = replace(&sched, "platen_velocity = 0.2", "platen_velocity = inf");
-    add(
-        "schedule velocity inf",
-        t.clone(),
-        "loading.schedule[0].platen_velocity",
-        line_starting(&t, "platen_velocity", 1),
-        "got inf",
-    );
-
-    let t = replace(&sched, "platen_velocity = 0.2\n", "");
-    add(
-        "schedule entry empty",
-        t.clone(),
-        "loading.schedule[0]",
-        line_starting(&t, "[[loading.schedule]]", 0),
-        "needs at least one of platen_velocity, platen_friction",
-    );
-
-    let t = replace(
-        &sched,
-        "platen_friction = 0.3\n",
-        "platen_friction = 0.3\nramp = true\n",
-    );
-    add(
-        "schedule unknown key",
-        t.clone(),
-        "loading.schedule[1].ramp",
-        line_starting(&t, "ramp", 0),
-        "unknown field",
-    );
-
-    let t = replace(&sched, "time = 3e-4", "time = \"later\"");
-    add(
-        "schedule time not a number",
-        t.clone(),
-        "loading.schedule[1].time",
-        line_starting(&t, "time", 1),
-        "invalid type",
-    );
-
-    add(
-        "syntax error",
-        replace(BASE, "cohesion = 55.4e6", "cohesion = 55.4e6 6"),
-        "",
-        line_starting(BASE, "cohesion", 0),
-        "TOML syntax error",
-    );
-
-    v
+    /// The 1-based line the message must point at.
+    fn line(&self, text: &str) -> usize {
+        line_starting(text, self.at.0, self.at.1)
+    }
 }
+
+/// A bad edit of [`BASE`].
+const fn base(
+    name: &'static str,
+    edits: &'static [(&'static str, &'static str)],
+    key: &'static str,
+    at: (&'static str, usize),
+    also: &'static str,
+) -> Bad {
+    Bad {
+        name,
+        start: Start::Base,
+        edits,
+        append: "",
+        key,
+        at,
+        also,
+    }
+}
+
+/// A bad edit of [`scheduled`].
+const fn sched(
+    name: &'static str,
+    edits: &'static [(&'static str, &'static str)],
+    key: &'static str,
+    at: (&'static str, usize),
+    also: &'static str,
+) -> Bad {
+    Bad {
+        start: Start::Scheduled,
+        ..base(name, edits, key, at, also)
+    }
+}
+
+/// [`BASE`] with `append` added at its end.
+const fn appended(
+    name: &'static str,
+    append: &'static str,
+    key: &'static str,
+    at: (&'static str, usize),
+    also: &'static str,
+) -> Bad {
+    Bad {
+        append,
+        ..base(name, &[], key, at, also)
+    }
+}
+
+/// The bad inputs: the schema's refusals, the values out of range, the flaws outside, the
+/// output options, the schedule, and a syntax error.
+#[rustfmt::skip]
+const BAD: &[Bad] = &[
+    // the schema: unknown, missing, wrong type, unknown variant
+    base("unknown key", &[("rock_friction = 0.6\n", "rock_friction = 0.6\nfoo = 1\n")],
+        "material.foo", ("foo", 0), "unknown field"),
+    base("missing key", &[("density = 2650.0\n", "")],
+        "material.density", ("[material]", 0), "missing field"),
+    // reported at the top level: line 1
+    base("missing table", &[("[mesh]\nelement_size = 1e-3\n", "")],
+        "mesh", ("title", 0), "missing field"),
+    base("wrong type", &[("density = 2650.0", "density = \"heavy\"")],
+        "material.density", ("density", 0), "invalid type"),
+    base("unknown shape", &[("shape = \"rectangle\"", "shape = \"square\"")],
+        "geometry.shape", ("shape", 0), "unknown variant"),
+    base("unknown key in the second flaw", &[("angle_deg = 45.0\n", "angle_deg = 45.0\ndepth = 1\n")],
+        "geometry.flaws[1].depth", ("depth", 0), "unknown field"),
+    // values: signs, NaN and infinities, ranges
+    base("negative width", &[("width = 0.06", "width = -0.06")],
+        "geometry.width", ("width", 0), "must be positive and finite, got -0.06"),
+    base("NaN", &[("youngs_modulus = 55e9", "youngs_modulus = nan")],
+        "material.youngs_modulus", ("youngs_modulus", 0), "got NaN"),
+    base("inf", &[("tensile_strength = 9.2e6", "tensile_strength = inf")],
+        "material.tensile_strength", ("tensile_strength", 0), "got inf"),
+    base("-inf", &[("rock_friction = 0.6", "rock_friction = -inf")],
+        "material.rock_friction", ("rock_friction", 0), "got -inf"),
+    // flaws
+    base("first flaw outside", &[("centre = [0.0, 0.0]", "centre = [0.025, 0.0]")],
+        "geometry.flaws[0]", ("[[geometry.flaws]]", 0), "inside the specimen"),
+    // The slot's centre line fits, but a corner of its 4 mm wide slot does not.
+    base("second flaw's slot corner outside",
+        &[
+            ("centre = [0.0, 0.03]", "centre = [0.0, 0.0575]"),
+            ("angle_deg = 45.0", "angle_deg = 0.0"),
+            ("aperture = 1e-3", "aperture = 4e-3"),
+        ],
+        "geometry.flaws[1]", ("[[geometry.flaws]]", 1), "inside the specimen"),
+    // the second flaw's length (the first one is followed by angle_deg = 0.0)
+    base("negative flaw length", &[("length = 0.02\nangle_deg = 45.0", "length = -0.02\nangle_deg = 45.0")],
+        "geometry.flaws[1].length", ("length", 1), "must be positive"),
+    base("negative aperture", &[("aperture = 1e-3", "aperture = -1e-3")],
+        "geometry.flaws[1].aperture", ("aperture", 0), ">= 0"),
+    // the shape's dimensions
+    base("disc with width", &[("shape = \"rectangle\"", "shape = \"disc\"\nradius = 0.0254")],
+        "geometry.width", ("width", 0), "not used by shape = \"disc\""),
+    base("rectangle without width", &[("width = 0.06\n", "")],
+        "geometry.width", ("[geometry]", 0), "required"),
+    // the stop rule and the ranges of the material
+    base("stop rule empty", &[("post_peak_fraction = 0.5\nend_axial_strain = 0.01\n", "")],
+        "loading.stop", ("[loading.stop]", 0), "at least one of"),
+    base("post_peak_fraction 1", &[("post_peak_fraction = 0.5", "post_peak_fraction = 1.0")],
+        "loading.stop.post_peak_fraction", ("post_peak_fraction", 0), "(0, 1)"),
+    base("poissons_ratio 0.5", &[("poissons_ratio = 0.15", "poissons_ratio = 0.5")],
+        "material.poissons_ratio", ("poissons_ratio", 0), "[0, 0.5)"),
+    base("friction angle 90", &[("friction_angle_deg = 35.0", "friction_angle_deg = 90")],
+        "material.friction_angle_deg", ("friction_angle_deg", 0), "[0, 90)"),
+    base("negative platen velocity", &[("platen_velocity = 0.1", "platen_velocity = -0.1")],
+        "loading.platen_velocity", ("platen_velocity", 0), "positive closes the platens"),
+    // fracture energies too small for the cohesive law at the element size
+    base("G_I too small for the mesh", &[("fracture_energy_i = 30.0", "fracture_energy_i = 0.1")],
+        "material.fracture_energy_i", ("fracture_energy_i", 0), "too small for the cohesive law"),
+    base("G_II too small for the mesh", &[("fracture_energy_ii = 300.0", "fracture_energy_ii = 5.0")],
+        "material.fracture_energy_ii", ("fracture_energy_ii", 0), "too small for the cohesive law"),
+    // [solver] and [output]
+    appended("dt_safety 0", "\n[solver]\ndt_safety = 0.0\n",
+        "solver.dt_safety", ("dt_safety", 0), "(0, 1]"),
+    appended("negative series interval", "\n[output]\nseries_interval = -1.0\n",
+        "output.series_interval", ("series_interval", 0), ">= 0"),
+    appended("negative frame interval", "\n[output]\nframe_interval = -1e-6\n",
+        "output.frame_interval", ("frame_interval", 0), ">= 0"),
+    appended("unknown field", "\n[output]\nfields = [\"stress\", \"strain\"]\n",
+        "output.fields", ("fields", 0), "unknown field \"strain\""),
+    appended("bad precision", "\n[output]\nprecision = \"f16\"\n",
+        "output.precision", ("precision", 0), "\"f32\" or \"f64\""),
+    appended("deflate level too high", "\n[output]\ndeflate_level = 12\n",
+        "output.deflate_level", ("deflate_level", 0), "0 to 9"),
+    // Flaws written as an inline array of inline tables, on separate lines.
+    base("inline flaw outside",
+        &[
+            ("height = 0.12\n", "height = 0.12\nflaws = [\n  { centre = [0.0, 0.0], length = 0.02, angle_deg = 0.0 },\n  \
+              { centre = [0.0, 0.0], length = 0.2, angle_deg = 0.0 },\n]\n"),
+            ("[[geometry.flaws]]\ncentre = [0.0, 0.0]\nlength = 0.02\nangle_deg = 0.0\n\n", ""),
+            ("[[geometry.flaws]]\ncentre = [0.0, 0.03]\nlength = 0.02\nangle_deg = 45.0\naperture = 1e-3\n\n", ""),
+        ],
+        "geometry.flaws[1]", ("{ centre = [0.0, 0.0], length = 0.2", 0), "inside the specimen"),
+    // Dotted keys inside [loading] instead of a [loading.stop] table.
+    base("dotted key",
+        &[(
+            "\n[loading.stop]\npost_peak_fraction = 0.5\nend_axial_strain = 0.01\n",
+            "stop.post_peak_fraction = 1.5\nstop.end_axial_strain = 0.01\n",
+        )],
+        "loading.stop.post_peak_fraction", ("stop.post_peak_fraction", 0), "(0, 1), got 1.5"),
+    // the schedule: its times, its values, its entries
+    sched("schedule times not increasing", &[("time = 3e-4", "time = 2e-4")],
+        "loading.schedule[1].time", ("time", 1), "must be later than loading.schedule[0].time = 0.0002"),
+    sched("schedule times decreasing", &[("time = 3e-4", "time = 1e-4")],
+        "loading.schedule[1].time", ("time", 1), "strictly increasing"),
+    // 1e-12 relative apart: distinct floats, but the same instant to fmpy's isclose
+    sched("schedule times isclose", &[("time = 3e-4", "time = 2.0000000000002e-4")],
+        "loading.schedule[1].time", ("time", 1), "not within 1e-9 relative"),
+    sched("schedule time 0", &[("time = 2e-4", "time = 0.0")],
+        "loading.schedule[0].time", ("time", 0), "must be positive and finite, got 0"),
+    sched("schedule time negative", &[("time = 2e-4", "time = -1e-4")],
+        "loading.schedule[0].time", ("time", 0), "must be positive and finite, got -0.0001"),
+    sched("schedule friction NaN", &[("platen_friction = 0.3", "platen_friction = nan")],
+        "loading.schedule[1].platen_friction", ("platen_friction", 1), "must be finite and >= 0, got NaN"),
+    sched("schedule friction negative", &[("platen_friction = 0.3", "platen_friction = -0.1")],
+        "loading.schedule[1].platen_friction", ("platen_friction", 1), "must be finite and >= 0, got -0.1"),
+    sched("schedule velocity negative", &[("platen_velocity = 0.2", "platen_velocity = -0.2")],
+        "loading.schedule[0].platen_velocity", ("platen_velocity", 1), "positive closes the platens), got -0.2"),
+    sched("schedule velocity inf", &[("platen_velocity = 0.2", "platen_velocity = inf")],
+        "loading.schedule[0].platen_velocity", ("platen_velocity", 1), "got inf"),
+    sched("schedule entry empty", &[("platen_velocity = 0.2\n", "")],
+        "loading.schedule[0]", ("[[loading.schedule]]", 0), "needs at least one of platen_velocity, platen_friction"),
+    sched("schedule unknown key", &[("platen_friction = 0.3\n", "platen_friction = 0.3\nramp = true\n")],
+        "loading.schedule[1].ramp", ("ramp", 0), "unknown field"),
+    sched("schedule time not a number", &[("time = 3e-4", "time = \"later\"")],
+        "loading.schedule[1].time", ("time", 1), "invalid type"),
+    // TOML itself: no key
+    base("syntax error", &[("cohesion = 55.4e6", "cohesion = 55.4e6 6")],
+        "", ("cohesion", 0), "TOML syntax error"),
+];
 
 #[test]
 fn bad_inputs_are_refused_with_key_and_line() {
     let mut failures = Vec::new();
-    for bad in bad_inputs() {
+    for bad in BAD {
         let origin = "cases/bad.toml";
-        let err = match Case::from_toml_str(&bad.text, origin) {
+        let text = bad.text();
+        let line = bad.line(&text);
+        let err = match Case::from_toml_str(&text, origin) {
             Ok(_) => {
                 failures.push(format!("{}: accepted", bad.name));
                 continue;
@@ -617,11 +370,11 @@ fn bad_inputs_are_refused_with_key_and_line() {
             Err(e) => e,
         };
         let msg = err.to_string();
-        let at = format!("{origin}:{}: ", bad.line);
+        let at = format!("{origin}:{line}: ");
         let ok = msg.starts_with(&at)
             && msg.contains(bad.key)
             && msg.contains(bad.also)
-            && err.line() == Some(bad.line)
+            && err.line() == Some(line)
             && (bad.key.is_empty() || err.key() == Some(bad.key));
         if !ok {
             failures.push(format!(

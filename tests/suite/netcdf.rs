@@ -100,46 +100,55 @@ fn result_file_reads_back_exactly() {
     let dir = tempfile::tempdir().expect("tempdir");
     let (solver, out, path) = run_with_writer(&case, dir.path());
     let f = netcdf::open(&path).expect("opens");
-    let m = solver.model();
-    let st = solver.state();
+    mesh_and_joints_read_back(&f, &solver);
+    series_reads_back(&f, &out);
+    events_read_back(&f, &solver);
+    let nf = frames_are_on_samples_and_events(&f, &solver, &out);
+    last_frame_is_the_end_state(&f, &solver, nf - 1);
+    attributes_read_back(&f, &solver, &out);
+}
 
-    // mesh and joints
+/// The reference mesh, the joints and the topologies' attributes.
+fn mesh_and_joints_read_back(f: &netcdf::File, solver: &Solver) {
+    let m = solver.model();
     assert_eq!(f.dimension_len("n_node"), Some(m.n_nodes()));
     assert_eq!(f.dimension_len("n_face"), Some(m.n_triangles()));
     assert_eq!(f.dimension_len("n_joint"), Some(m.n_joints()));
-    let (nx, ny) = (f64s(&f, "node_x"), f64s(&f, "node_y"));
+    let (nx, ny) = (f64s(f, "node_x"), f64s(f, "node_y"));
     for (i, p) in m.x0.iter().enumerate() {
         assert_eq!((nx[i], ny[i]), (p[0], p[1]), "node {i}");
     }
-    let faces = i32s(&f, "face_nodes");
+    let faces = i32s(f, "face_nodes");
     assert!(faces.iter().enumerate().all(|(i, &n)| n == i as i32));
     let (ja, jb, jf) = (
-        i32s(&f, "joint_nodes"),
-        i32s(&f, "joint_nodes_b"),
-        i32s(&f, "joint_faces"),
+        i32s(f, "joint_nodes"),
+        i32s(f, "joint_nodes_b"),
+        i32s(f, "joint_faces"),
     );
     for (j, t) in m.joints.iter().enumerate() {
         let n = t.nodes.map(|x| x as i32);
         assert_eq!([ja[2 * j], ja[2 * j + 1], jb[2 * j], jb[2 * j + 1]], n);
         assert_eq!([jf[2 * j], jf[2 * j + 1]], t.tris.map(|x| x as i32));
     }
-    assert_eq!(var_text_attr(&f, "mesh", "cf_role"), "mesh_topology");
+    assert_eq!(var_text_attr(f, "mesh", "cf_role"), "mesh_topology");
     assert_eq!(
-        var_text_attr(&f, "joints", "edge_node_connectivity"),
+        var_text_attr(f, "joints", "edge_node_connectivity"),
         "joint_nodes"
     );
-    assert_eq!(var_text_attr(&f, "axial_stress", "units"), "Pa");
+    assert_eq!(var_text_attr(f, "axial_stress", "units"), "Pa");
+}
 
-    // the series: every row of the run
+/// The series: every row of the run.
+fn series_reads_back(f: &netcdf::File, out: &RunOutcome) {
     let n = out.series.len();
     assert_eq!(f.dimension_len("series_time"), Some(n));
     let (t, s, e) = (
-        f64s(&f, "series_time"),
-        f64s(&f, "axial_stress"),
-        f64s(&f, "axial_strain"),
+        f64s(f, "series_time"),
+        f64s(f, "axial_stress"),
+        f64s(f, "axial_strain"),
     );
-    let (bt, frag) = (i32s(&f, "broken_tensile"), i32s(&f, "fragments"));
-    let fe = f64s(&f, "fracture_energy");
+    let (bt, frag) = (i32s(f, "broken_tensile"), i32s(f, "fragments"));
+    let fe = f64s(f, "fracture_energy");
     for (i, r) in out.series.iter().enumerate() {
         assert_eq!(t[i], r.time);
         assert_eq!(s[i], r.axial_stress);
@@ -148,16 +157,18 @@ fn result_file_reads_back_exactly() {
         assert_eq!(frag[i], r.fragments as i32);
         assert_eq!(fe[i], r.fracture);
     }
+}
 
-    // the break events
+/// The break events.
+fn events_read_back(f: &netcdf::File, solver: &Solver) {
     let ev = solver.break_events();
     assert!(ev.len() > 10, "the disc splits: {} events", ev.len());
     assert_eq!(f.dimension_len("event"), Some(ev.len()));
     let (et, ex, ed, ej) = (
-        f64s(&f, "event_time"),
-        f64s(&f, "event_x"),
-        f64s(&f, "event_damage_type"),
-        i32s(&f, "event_joint"),
+        f64s(f, "event_time"),
+        f64s(f, "event_x"),
+        f64s(f, "event_damage_type"),
+        i32s(f, "event_joint"),
     );
     for (i, b) in ev.iter().enumerate() {
         assert_eq!(
@@ -165,11 +176,14 @@ fn result_file_reads_back_exactly() {
             (b.time, b.x, b.damage_type, b.joint as i32)
         );
     }
+}
 
-    // frames: increasing times on series samples, the event frames
-    let ft = f64s(&f, "time");
-    let kind = i32s(&f, "frame_kind");
-    let fsi = i32s(&f, "frame_series_index");
+/// The frames: increasing times on series samples, the event frames. Returns how many.
+fn frames_are_on_samples_and_events(f: &netcdf::File, solver: &Solver, out: &RunOutcome) -> usize {
+    let (t, s) = (f64s(f, "series_time"), f64s(f, "axial_stress"));
+    let ft = f64s(f, "time");
+    let kind = i32s(f, "frame_kind");
+    let fsi = i32s(f, "frame_series_index");
     let nf = ft.len();
     assert!(nf >= 10, "{nf} frames");
     assert!(
@@ -182,7 +196,7 @@ fn result_file_reads_back_exactly() {
     let with =
         |bit: u32| -> Vec<usize> { (0..nf).filter(|&k| kind[k] as u32 & bit != 0).collect() };
     assert_eq!(with(FRAME_END), vec![nf - 1]);
-    assert_eq!(ft[nf - 1], st.time);
+    assert_eq!(ft[nf - 1], solver.state().time);
     let peak = with(FRAME_PEAK);
     assert_eq!(peak.len(), 1, "one peak frame: {kind:?}");
     assert_eq!(ft[peak[0]], out.summary.peak_time_s);
@@ -196,19 +210,22 @@ fn result_file_reads_back_exactly() {
     let sp = out.summary.peak_axial_stress_pa;
     assert!(s[i90] < 0.9 * sp && s[i90 - 1] >= 0.9 * sp);
     assert!(!with(FRAME_POST_PEAK_70).is_empty());
+    nf
+}
 
-    // the last frame is the solver's end state
-    let k = nf - 1;
-    let ux: Vec<f64> = frame(&f, "node_ux", k);
-    let vy: Vec<f64> = frame(&f, "node_vy", k);
+/// Frame `k`, the last, is the solver's end state.
+fn last_frame_is_the_end_state(f: &netcdf::File, solver: &Solver, k: usize) {
+    let (m, st) = (solver.model(), solver.state());
+    let ux: Vec<f64> = frame(f, "node_ux", k);
+    let vy: Vec<f64> = frame(f, "node_vy", k);
     for i in 0..m.n_nodes() {
         assert_eq!(ux[i], st.x[i][0] - m.x0[i][0]);
         assert_eq!(vy[i], st.v[i][1]);
     }
     let stress = solver.triangle_stresses();
-    let sxy: Vec<f64> = frame(&f, "stress_xy", k);
-    let s1: Vec<f64> = frame(&f, "stress_max_principal", k);
-    let s3: Vec<f64> = frame(&f, "stress_min_principal", k);
+    let sxy: Vec<f64> = frame(f, "stress_xy", k);
+    let s1: Vec<f64> = frame(f, "stress_max_principal", k);
+    let s3: Vec<f64> = frame(f, "stress_min_principal", k);
     for (i, sg) in stress.iter().enumerate() {
         assert_eq!(sxy[i], sg[2]);
         // principal stresses: invariants of the tensor
@@ -220,13 +237,14 @@ fn result_file_reads_back_exactly() {
         assert!((s1[i] * s3[i] - det).abs() <= 1e-9 * scale * scale);
     }
     let (ids, count) = solver.fragments();
-    let fid: Vec<i32> = frame(&f, "fragment_id", k);
+    let fid: Vec<i32> = frame(f, "fragment_id", k);
     assert!(fid.iter().zip(&ids).all(|(a, b)| *a == *b as i32));
+    let frag = i32s(f, "fragments");
     assert_eq!(*frag.last().expect("rows"), count as i32);
-    let dmg: Vec<f64> = frame(&f, "joint_damage", k);
-    let brk: Vec<i8> = frame(&f, "joint_broken", k);
-    let btime: Vec<f64> = frame(&f, "joint_break_time", k);
-    let dtype: Vec<f64> = frame(&f, "joint_damage_type", k);
+    let dmg: Vec<f64> = frame(f, "joint_damage", k);
+    let brk: Vec<i8> = frame(f, "joint_broken", k);
+    let btime: Vec<f64> = frame(f, "joint_break_time", k);
+    let dtype: Vec<f64> = frame(f, "joint_damage_type", k);
     for j in 0..m.n_joints() {
         let broken = st.joint_status[j] == BROKEN;
         assert_eq!(brk[j], i8::from(broken));
@@ -240,19 +258,24 @@ fn result_file_reads_back_exactly() {
             assert!(btime[j].is_nan());
         }
     }
+}
 
-    // attributes
-    assert_eq!(text_attr(&f, "Conventions"), "CF-1.11 UGRID-1.0");
-    let back: Case = toml::from_str(&text_attr(&f, "case_toml")).expect("case_toml parses");
+/// The global attributes: conventions, the case, the time step, the summary.
+fn attributes_read_back(f: &netcdf::File, solver: &Solver, out: &RunOutcome) {
+    assert_eq!(text_attr(f, "Conventions"), "CF-1.11 UGRID-1.0");
+    let back: Case = toml::from_str(&text_attr(f, "case_toml")).expect("case_toml parses");
     assert_eq!(&back, solver.case());
-    assert_eq!(text_attr(&f, "case_source"), "# the case text");
-    assert_eq!(f64_attr(&f, "dt_s"), solver.dt());
-    assert_eq!(f64_attr(&f, "case.material.youngs_modulus"), 55e9);
-    assert_eq!(text_attr(&f, "shape"), "disc");
-    assert_eq!(text_attr(&f, "stop_reason"), "post_peak");
+    assert_eq!(text_attr(f, "case_source"), "# the case text");
+    assert_eq!(f64_attr(f, "dt_s"), solver.dt());
+    assert_eq!(f64_attr(f, "case.material.youngs_modulus"), 55e9);
+    assert_eq!(text_attr(f, "shape"), "disc");
+    assert_eq!(text_attr(f, "stop_reason"), "post_peak");
     let sj: serde_json::Value =
-        serde_json::from_str(&text_attr(&f, "summary_json")).expect("summary json");
-    assert_eq!(sj["peak_axial_stress_pa"].as_f64(), Some(sp));
+        serde_json::from_str(&text_attr(f, "summary_json")).expect("summary json");
+    assert_eq!(
+        sj["peak_axial_stress_pa"].as_f64(),
+        Some(out.summary.peak_axial_stress_pa)
+    );
 }
 
 /// f32 fields, a subset of the fields, and a flaw angle in the attributes.
