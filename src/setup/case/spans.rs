@@ -210,3 +210,50 @@ pub(super) fn span_of_key(root: &toml_edit::Table, key: &str) -> Option<Range<us
     }
     span
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dotted_keys_parse_and_print_back() {
+        for key in [
+            "mesh",
+            "material.density",
+            "loading.schedule[0]",
+            "geometry.flaws[1].length",
+        ] {
+            assert_eq!(dotted(&parse_dotted(key)), key);
+        }
+        assert_eq!(one_line(" a\n  b\n\n c "), "a; b; c");
+        assert_eq!(
+            backquoted_after("missing field `density`", "missing field `"),
+            Some("density")
+        );
+        assert_eq!(
+            backquoted_after("unknown field `x`", "missing field `"),
+            None
+        );
+    }
+
+    #[test]
+    fn a_key_is_found_at_its_line_and_back() {
+        let text = "title = \"t\"\n\n[material]\ndensity = 1.0\n\n[[geometry.flaws]]\n\
+                    length = 1\n\n[[geometry.flaws]]\nlength = 2\n";
+        let doc = toml_edit::ImDocument::parse(text).expect("parses");
+        let root = doc.as_table();
+        let line = |key| span_of_key(root, key).map(|r| line_of(text, r.start));
+        assert_eq!(line("material.density"), Some(4));
+        // a missing key: its table's header
+        assert_eq!(line("material.cohesion"), Some(3));
+        assert_eq!(line("geometry.flaws[1].length"), Some(10));
+        assert_eq!(line("solver.dt_safety"), None);
+        let at = |s: &str| text.find(s).expect("in the text");
+        assert_eq!(
+            path_at(root, at("length = 2"), false),
+            "geometry.flaws[1].length"
+        );
+        assert_eq!(path_at(root, at("density"), false), "material.density");
+        assert_eq!(line_of(text, text.len() + 5), 11);
+    }
+}

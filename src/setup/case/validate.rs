@@ -280,6 +280,12 @@ impl Case {
             }
             in_range("geometry.flat_angle_deg", a, 0.0, true, 60.0, true)?;
         }
+        self.validate_flaws()
+    }
+
+    /// Each flaw's numbers, and every point of it inside the specimen with a margin.
+    fn validate_flaws(&self) -> Check {
+        let g = &self.geometry;
         let outline = g.outline();
         let margin = FLAW_MARGIN_FRACTION
             * match outline {
