@@ -4,8 +4,9 @@
 //! FMUs differ only in their `modelDescription.xml` and the folder of the library.
 //!
 //! - [`vars`]: the value-reference table (names, units, causality, start values);
-//! - [`instance`]: one instance (state machine, parameters, inputs, the solver, outputs,
-//!   FMU state, NetCDF output), version independent;
+//! - [`instance`]: one instance, version independent: the FMI state machine
+//!   ([`instance::lifecycle`]) apart from the model's values ([`instance::values`]), the
+//!   solver ([`instance::specimen`]), the FMU state, the NetCDF output;
 //! - [`log`]: the master's logger and the declared categories;
 //! - [`status`]: the status of a call (below all of these);
 //! - [`ffi`]: the panic guard and C helpers shared by both exports;
