@@ -160,8 +160,38 @@ fn ensure_packed() -> Result<Packed, String> {
         .parent()
         .ok_or("fmu/ has no parent (the workspace root)")?
         .to_path_buf();
+    let lib = newest_library(profile_dir)?;
+    let script = root.join("scripts").join("pack_fmu.py");
+    let newest = newest_input(&root, &[lib.clone(), describe.clone(), script.clone()])?;
 
-    let lib = [
+    let fmus = Packed {
+        fmi2: out_dir.join("FdemSpecimen.fmu"),
+        fmi3: out_dir.join("FdemSpecimen-fmi3.fmu"),
+    };
+    let fresh = || {
+        [&fmus.fmi2, &fmus.fmi3]
+            .iter()
+            .all(|p| mtime(p).is_some_and(|m| m >= newest))
+    };
+    if fresh() {
+        return Ok(fmus);
+    }
+    std::fs::create_dir_all(&out_dir)
+        .map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
+    let _lock = pack_lock(&out_dir.join(".pack.lock"))?;
+    if fresh() {
+        return Ok(fmus);
+    }
+    let tell = run_pack_script(&root, &script, &lib, &describe, &out_dir)?;
+    if !fresh() {
+        return Err(format!("packing wrote no up-to-date FMUs: {tell}"));
+    }
+    Ok(fmus)
+}
+
+/// The newer of the cdylib `cargo build` copies up and the one the test build writes.
+fn newest_library(profile_dir: &Path) -> Result<PathBuf, String> {
+    [
         profile_dir.join("libfdem_fmu.so"),
         profile_dir.join("deps").join("libfdem_fmu.so"),
     ]
@@ -175,10 +205,13 @@ fn ensure_packed() -> Result<Packed, String> {
                  run `cargo build --release -p fdem-fmu` (or scripts/pack-fmu.sh)",
             profile_dir.display()
         )
-    })?;
+    })
+}
 
-    let script = root.join("scripts").join("pack_fmu.py");
-    let mut inputs = vec![lib.clone(), describe.clone(), script.clone()];
+/// The newest modification time of what the FMUs are packed from: `tools` (the library,
+/// the describe tool, the script), the committed model descriptions and `cases/*`.
+fn newest_input(root: &Path, tools: &[PathBuf]) -> Result<SystemTime, String> {
+    let mut inputs = tools.to_vec();
     for v in ["fmi2", "fmi3"] {
         inputs.push(
             root.join("modelDescription")
@@ -199,53 +232,41 @@ fn ensure_packed() -> Result<Packed, String> {
         let m = mtime(p).ok_or_else(|| format!("cannot read the time of {}", p.display()))?;
         newest = newest.max(m);
     }
+    Ok(newest)
+}
 
-    let fmus = Packed {
-        fmi2: out_dir.join("FdemSpecimen.fmu"),
-        fmi3: out_dir.join("FdemSpecimen-fmi3.fmu"),
-    };
-    let fresh = || {
-        [&fmus.fmi2, &fmus.fmi3]
-            .iter()
-            .all(|p| mtime(p).is_some_and(|m| m >= newest))
-    };
-    if fresh() {
-        return Ok(fmus);
-    }
-    std::fs::create_dir_all(&out_dir)
-        .map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
-    let _lock = pack_lock(&out_dir.join(".pack.lock"))?;
-    if fresh() {
-        return Ok(fmus);
-    }
+/// Run `scripts/pack_fmu.py`; gives the command and its output (for a later error), or
+/// the error when it failed.
+fn run_pack_script(
+    root: &Path,
+    script: &Path,
+    lib: &Path,
+    describe: &Path,
+    out_dir: &Path,
+) -> Result<String, String> {
     let python = std::env::var("FDEM_PYTHON").unwrap_or_else(|_| "python3".to_string());
     let out = std::process::Command::new(&python)
-        .arg(&script)
-        .arg(&lib)
-        .arg(&describe)
-        .arg(&out_dir)
-        .current_dir(&root)
+        .arg(script)
+        .arg(lib)
+        .arg(describe)
+        .arg(out_dir)
+        .current_dir(root)
         .output()
         .map_err(|e| format!("cannot run {python} {}: {e}", script.display()))?;
-    let tell = || {
-        format!(
-            "`{python} {} {} {} {}` ({}):\n--- stdout\n{}--- stderr\n{}",
-            script.display(),
-            lib.display(),
-            describe.display(),
-            out_dir.display(),
-            out.status,
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        )
-    };
+    let tell = format!(
+        "`{python} {} {} {} {}` ({}):\n--- stdout\n{}--- stderr\n{}",
+        script.display(),
+        lib.display(),
+        describe.display(),
+        out_dir.display(),
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     if !out.status.success() {
-        return Err(format!("packing failed: {}", tell()));
+        return Err(format!("packing failed: {tell}"));
     }
-    if !fresh() {
-        return Err(format!("packing wrote no up-to-date FMUs: {}", tell()));
-    }
-    Ok(fmus)
+    Ok(tell)
 }
 
 // ------------------------------------------------------------------- the importer's log
@@ -597,6 +618,77 @@ fn rel(a: f64, b: f64) -> f64 {
 
 // ------------------------------------------------------------------- the tests
 
+/// The parameters and inputs an instance was set up with, read back through
+/// fmi2GetReal, fmi2GetInteger and fmi2GetString.
+fn assert_set_up_values_read_back(i: &mut Fmi2Cs) {
+    assert_eq!(
+        i.get_reals(&[vr::PLATEN_VELOCITY, vr::PLATEN_FRICTION]),
+        Ok(vec![VELOCITY, FRICTION])
+    );
+    assert_eq!(i.get_reals(&[vr::ELEMENT_SIZE]), Ok(vec![ELEMENT_SIZE]));
+    let mut threads = [-1];
+    i.get_integer(&[vr::THREADS], &mut threads)
+        .expect("fmi2GetInteger threads");
+    assert_eq!(threads, [THREADS]);
+    let mut case_name = [CString::default()];
+    i.get_string(&[vr::CASE], &mut case_name)
+        .expect("fmi2GetString case");
+    assert_eq!(case_name[0].to_str(), Ok(vars::START_CASE));
+}
+
+/// The outputs at 50 x 10 us: loaded, elastic, not failed, in one piece, finite
+/// non-negative kinetic energy and crack lengths, `fracture_energy` near 0 while no joint
+/// is damaged (the test's comment says why); `e` is Young's modulus.
+fn assert_loaded_and_elastic(o: &Outputs, at: &str, e: f64) {
+    let pd = o.real(vr::PLATEN_DISPLACEMENT);
+    let (force, stress) = (o.real(vr::AXIAL_FORCE), o.real(vr::AXIAL_STRESS));
+    let strain = o.real(vr::AXIAL_STRAIN);
+    assert!(
+        stress > 0.0,
+        "{at}: the specimen is in compression, axial_stress = {stress:e}"
+    );
+    assert!(o.real(vr::PEAK_AXIAL_STRESS) >= stress);
+    let ratio = stress / (e * strain);
+    assert!(
+        (0.6..=1.05).contains(&ratio),
+        "{at}: axial_stress / (E strain) = {ratio}: not elastic loading"
+    );
+    assert!(!o.failed, "{at}: failed");
+    assert!(o.integer(vr::FRAGMENTS) >= 1, "{at}: fragments");
+    for r in [
+        vr::BROKEN_JOINTS_TENSILE,
+        vr::BROKEN_JOINTS_SHEAR,
+        vr::BROKEN_JOINTS_MIXED,
+        vr::DAMAGED_JOINTS,
+    ] {
+        assert!(o.integer(r) >= 0, "{at}: {}", name(r));
+    }
+    for r in [
+        vr::KINETIC_ENERGY,
+        vr::CRACK_LENGTH_TENSILE,
+        vr::CRACK_LENGTH_SHEAR,
+    ] {
+        let x = o.real(r);
+        assert!(x.is_finite() && x >= 0.0, "{at}: {} = {x:e}", name(r));
+    }
+    // fracture_energy is the joints' integrated work less their elastic energy: with
+    // no joint damaged it is only the quadrature error of that integral, which can
+    // be of either sign (-1.2e-3 J/m here, 2e-5 of the platen work F d)
+    let (gf, work) = (o.real(vr::FRACTURE_ENERGY), force * pd);
+    if o.integer(vr::DAMAGED_JOINTS) == 0 {
+        assert!(
+            gf.abs() <= 1e-4 * work,
+            "{at}: fracture_energy {gf:e} J/m with no joint damaged (F d = {work:e} J/m)"
+        );
+    } else {
+        assert!(
+            gf >= -1e-4 * work,
+            "{at}: fracture_energy {gf:e} J/m (F d = {work:e} J/m)"
+        );
+    }
+    assert!(o.real(vr::KINETIC_ENERGY) > 0.0, "{at}: the specimen moves");
+}
+
 /// FMI 2, one run checked against what the outputs must be by construction:
 /// - `platen_displacement` = v t: the top platen moves at the held input velocity, the
 ///   solver adds v dt over n equal substeps that land on the point; tolerance 1e-12
@@ -627,19 +719,7 @@ fn fmi2_outputs_match_hand_expectations() {
 
     let import = import2();
     let mut i = fmi2_ready(&import, "hand", VELOCITY);
-    assert_eq!(
-        i.get_reals(&[vr::PLATEN_VELOCITY, vr::PLATEN_FRICTION]),
-        Ok(vec![VELOCITY, FRICTION])
-    );
-    assert_eq!(i.get_reals(&[vr::ELEMENT_SIZE]), Ok(vec![ELEMENT_SIZE]));
-    let mut threads = [-1];
-    i.get_integer(&[vr::THREADS], &mut threads)
-        .expect("fmi2GetInteger threads");
-    assert_eq!(threads, [THREADS]);
-    let mut case_name = [CString::default()];
-    i.get_string(&[vr::CASE], &mut case_name)
-        .expect("fmi2GetString case");
-    assert_eq!(case_name[0].to_str(), Ok(vars::START_CASE));
+    assert_set_up_values_read_back(&mut i);
 
     let o0 = i.outputs();
     assert_eq!(o0.real(vr::PLATEN_DISPLACEMENT), 0.0);
@@ -671,51 +751,7 @@ fn fmi2_outputs_match_hand_expectations() {
             "{at}: peak_axial_stress"
         );
         if k == STEPS {
-            let strain = o.real(vr::AXIAL_STRAIN);
-            assert!(
-                stress > 0.0,
-                "{at}: the specimen is in compression, axial_stress = {stress:e}"
-            );
-            assert!(o.real(vr::PEAK_AXIAL_STRESS) >= stress);
-            let ratio = stress / (e * strain);
-            assert!(
-                (0.6..=1.05).contains(&ratio),
-                "{at}: axial_stress / (E strain) = {ratio}: not elastic loading"
-            );
-            assert!(!o.failed, "{at}: failed");
-            assert!(o.integer(vr::FRAGMENTS) >= 1, "{at}: fragments");
-            for r in [
-                vr::BROKEN_JOINTS_TENSILE,
-                vr::BROKEN_JOINTS_SHEAR,
-                vr::BROKEN_JOINTS_MIXED,
-                vr::DAMAGED_JOINTS,
-            ] {
-                assert!(o.integer(r) >= 0, "{at}: {}", name(r));
-            }
-            for r in [
-                vr::KINETIC_ENERGY,
-                vr::CRACK_LENGTH_TENSILE,
-                vr::CRACK_LENGTH_SHEAR,
-            ] {
-                let x = o.real(r);
-                assert!(x.is_finite() && x >= 0.0, "{at}: {} = {x:e}", name(r));
-            }
-            // fracture_energy is the joints' integrated work less their elastic energy: with
-            // no joint damaged it is only the quadrature error of that integral, which can
-            // be of either sign (-1.2e-3 J/m here, 2e-5 of the platen work F d)
-            let (gf, work) = (o.real(vr::FRACTURE_ENERGY), force * pd);
-            if o.integer(vr::DAMAGED_JOINTS) == 0 {
-                assert!(
-                    gf.abs() <= 1e-4 * work,
-                    "{at}: fracture_energy {gf:e} J/m with no joint damaged (F d = {work:e} J/m)"
-                );
-            } else {
-                assert!(
-                    gf >= -1e-4 * work,
-                    "{at}: fracture_energy {gf:e} J/m (F d = {work:e} J/m)"
-                );
-            }
-            assert!(o.real(vr::KINETIC_ENERGY) > 0.0, "{at}: the specimen moves");
+            assert_loaded_and_elastic(&o, &at, e);
         }
     }
     i.terminate().expect("fmi2Terminate");
@@ -977,24 +1013,7 @@ fn wrong_call_order_is_refused_and_recoverable() {
 
     let mut i = fmi2_instantiate(&import, "order");
     take_log();
-    assert_eq!(
-        i.step(0.0, H),
-        Err(Refused::Error),
-        "DoStep before initialization"
-    );
-    assert_logged_error(&["fmi2DoStep", "illegal call sequence"]);
-    assert_eq!(
-        i.try_outputs().map(drop),
-        Err(Refused::Error),
-        "GetReal before initialization"
-    );
-    assert_logged_error(&["illegal call sequence"]);
-    assert_eq!(
-        i.terminate().map(drop).map_err(refused2),
-        Err(Refused::Error),
-        "Terminate before initialization"
-    );
-    assert_logged_error(&["fmi2Terminate", "illegal call sequence"]);
+    assert_refused_before_initialization(&mut i);
 
     fmi2_setup(&mut i, ELEMENT_SIZE, VELOCITY, t(n));
     i.enter_initialization_mode()
@@ -1008,27 +1027,7 @@ fn wrong_call_order_is_refused_and_recoverable() {
     i.exit_initialization_mode()
         .expect("fmi2ExitInitializationMode");
 
-    for (tc, h, why, word) in [
-        (
-            t(5),
-            H,
-            "from the wrong communication point",
-            "currentCommunicationPoint",
-        ),
-        (0.0, 0.0, "h = 0", "communicationStepSize"),
-        (0.0, -H, "h < 0", "communicationStepSize"),
-        (0.0, f64::NAN, "h = NaN", "communicationStepSize"),
-        (0.0, 2.0 * t(n), "past the stop time", "stop time"),
-    ] {
-        assert_eq!(i.step(tc, h), Err(Refused::Error), "DoStep {why}");
-        assert_logged_error(&[word]);
-    }
-    assert_eq!(
-        i.get_reals(&[vr::TIME]),
-        Err(Refused::Error),
-        "FMI 2 GetReal of time"
-    );
-    assert_logged_error(&["FMI 3 only"]);
+    assert_bad_steps_refused(&mut i, n);
     assert_bitwise(&i.outputs(), &want[0], "after the refused calls");
     assert_runs_bitwise(
         &i.run(0, n),
@@ -1057,6 +1056,60 @@ fn wrong_call_order_is_refused_and_recoverable() {
     assert_bitwise(&i.outputs(), &want[0], "after Reset");
     assert_runs_bitwise(&i.run(0, n), &want[1..=n], "the run after Reset");
 
+    fmi3_step_before_initialization_is_refused(&want, n);
+}
+
+/// FMI 2 DoStep, GetReal and Terminate before initialization: Error, logged.
+fn assert_refused_before_initialization(i: &mut Fmi2Cs) {
+    assert_eq!(
+        i.step(0.0, H),
+        Err(Refused::Error),
+        "DoStep before initialization"
+    );
+    assert_logged_error(&["fmi2DoStep", "illegal call sequence"]);
+    assert_eq!(
+        i.try_outputs().map(drop),
+        Err(Refused::Error),
+        "GetReal before initialization"
+    );
+    assert_logged_error(&["illegal call sequence"]);
+    assert_eq!(
+        i.terminate().map(drop).map_err(refused2),
+        Err(Refused::Error),
+        "Terminate before initialization"
+    );
+    assert_logged_error(&["fmi2Terminate", "illegal call sequence"]);
+}
+
+/// FMI 2 DoStep from the wrong point, with h = 0, h < 0, h = NaN and past the stop time
+/// `t(n)`, and GetReal of time (FMI 3 only): Error, logged with the reason.
+fn assert_bad_steps_refused(i: &mut Fmi2Cs, n: usize) {
+    for (tc, h, why, word) in [
+        (
+            t(5),
+            H,
+            "from the wrong communication point",
+            "currentCommunicationPoint",
+        ),
+        (0.0, 0.0, "h = 0", "communicationStepSize"),
+        (0.0, -H, "h < 0", "communicationStepSize"),
+        (0.0, f64::NAN, "h = NaN", "communicationStepSize"),
+        (0.0, 2.0 * t(n), "past the stop time", "stop time"),
+    ] {
+        assert_eq!(i.step(tc, h), Err(Refused::Error), "DoStep {why}");
+        assert_logged_error(&[word]);
+    }
+    assert_eq!(
+        i.get_reals(&[vr::TIME]),
+        Err(Refused::Error),
+        "FMI 2 GetReal of time"
+    );
+    assert_logged_error(&["FMI 3 only"]);
+}
+
+/// FMI 3 DoStep before initialization: Error, logged; then a normal run of `n` steps
+/// gives the reference `want`.
+fn fmi3_step_before_initialization_is_refused(want: &[Outputs], n: usize) {
     let import3 = import3();
     let mut j = import3
         .instantiate_cs("order3", false, true, false, false, &[])

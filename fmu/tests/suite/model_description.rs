@@ -438,6 +438,90 @@ fn fmi3_unit<'a>(
     )
 }
 
+/// The type element of one FMI 3 variable (`<Float64>`, `<Int32>`, `<Boolean>`,
+/// `<String>`) against the table: variability, initial, start, min, max, unit.
+fn fmi3_typed_variable_matches(
+    md: &s3::Fmi3ModelDescription,
+    mv: &s3::Variable,
+    v: &Var,
+    at: &str,
+) {
+    match (mv, v.ty) {
+        (s3::Variable::Float64(f), Type::Real) => {
+            assert_eq!(
+                f.variability,
+                Some(fmi3_variability(v.variability)),
+                "{at}: variability"
+            );
+            assert_eq!(f.initial, fmi3_initial(v.initial), "{at}: initial");
+            assert_eq!(
+                f.start
+                    .as_ref()
+                    .map(|s| s.0.iter().map(|x| x.to_bits()).collect::<Vec<_>>()),
+                start_real(v).map(|x| vec![x.to_bits()]),
+                "{at}: start"
+            );
+            assert_eq!(f.min, v.min, "{at}: min");
+            assert_eq!(f.max, None, "{at}: max");
+            assert_eq!(
+                fmi3_unit(md, f.declared_type(), at),
+                v.unit.map(|u| u.name),
+                "{at}: unit (through declaredType)"
+            );
+            assert_eq!(
+                f.declared_type(),
+                v.unit.map(|u| u.quantity),
+                "{at}: declaredType"
+            );
+        }
+        (s3::Variable::Int32(n), Type::Integer) => {
+            assert_eq!(
+                n.variability,
+                Some(fmi3_variability(v.variability)),
+                "{at}: variability"
+            );
+            assert_eq!(n.initial, fmi3_initial(v.initial), "{at}: initial");
+            assert_eq!(
+                n.start.as_ref().map(|s| s.0.clone()),
+                start_integer(v).map(|x| vec![x]),
+                "{at}: start"
+            );
+            assert_eq!(n.min.map(f64::from), v.min, "{at}: min");
+            assert_eq!(n.declared_type(), None, "{at}: declaredType");
+            assert!(v.unit.is_none(), "{at}: the table gives an Int32 a unit");
+        }
+        (s3::Variable::Boolean(b), Type::Boolean) => {
+            assert_eq!(
+                b.variability,
+                Some(fmi3_variability(v.variability)),
+                "{at}: variability"
+            );
+            assert_eq!(b.initial, fmi3_initial(v.initial), "{at}: initial");
+            assert_eq!(
+                b.start.as_deref().and_then(|s| s.first().copied()),
+                start_bool(v),
+                "{at}: start"
+            );
+            assert!(v.min.is_none() && v.unit.is_none(), "{at}");
+        }
+        (s3::Variable::String(s), Type::String) => {
+            assert_eq!(
+                s.variability,
+                Some(fmi3_variability(v.variability)),
+                "{at}: variability"
+            );
+            assert_eq!(s.initial, fmi3_initial(v.initial), "{at}: initial");
+            let starts: Vec<&str> = s.start.iter().map(|s| s.value.as_str()).collect();
+            assert_eq!(
+                starts,
+                start_str(v).into_iter().collect::<Vec<_>>(),
+                "{at}: start"
+            );
+        }
+        (e, t) => panic!("{at}: fmi-schema reads {e:?}, the table says {t:?}"),
+    }
+}
+
 #[test]
 fn fmi3_variables_match_the_table() {
     let md = fmi3();
@@ -471,80 +555,7 @@ fn fmi3_variables_match_the_table() {
             "{at}: causality"
         );
         assert_eq!(a.description(), Some(v.description), "{at}: description");
-        match (mv, v.ty) {
-            (s3::Variable::Float64(f), Type::Real) => {
-                assert_eq!(
-                    f.variability,
-                    Some(fmi3_variability(v.variability)),
-                    "{at}: variability"
-                );
-                assert_eq!(f.initial, fmi3_initial(v.initial), "{at}: initial");
-                assert_eq!(
-                    f.start
-                        .as_ref()
-                        .map(|s| s.0.iter().map(|x| x.to_bits()).collect::<Vec<_>>()),
-                    start_real(v).map(|x| vec![x.to_bits()]),
-                    "{at}: start"
-                );
-                assert_eq!(f.min, v.min, "{at}: min");
-                assert_eq!(f.max, None, "{at}: max");
-                assert_eq!(
-                    fmi3_unit(&md, f.declared_type(), &at),
-                    v.unit.map(|u| u.name),
-                    "{at}: unit (through declaredType)"
-                );
-                assert_eq!(
-                    f.declared_type(),
-                    v.unit.map(|u| u.quantity),
-                    "{at}: declaredType"
-                );
-            }
-            (s3::Variable::Int32(n), Type::Integer) => {
-                assert_eq!(
-                    n.variability,
-                    Some(fmi3_variability(v.variability)),
-                    "{at}: variability"
-                );
-                assert_eq!(n.initial, fmi3_initial(v.initial), "{at}: initial");
-                assert_eq!(
-                    n.start.as_ref().map(|s| s.0.clone()),
-                    start_integer(v).map(|x| vec![x]),
-                    "{at}: start"
-                );
-                assert_eq!(n.min.map(f64::from), v.min, "{at}: min");
-                assert_eq!(n.declared_type(), None, "{at}: declaredType");
-                assert!(v.unit.is_none(), "{at}: the table gives an Int32 a unit");
-            }
-            (s3::Variable::Boolean(b), Type::Boolean) => {
-                assert_eq!(
-                    b.variability,
-                    Some(fmi3_variability(v.variability)),
-                    "{at}: variability"
-                );
-                assert_eq!(b.initial, fmi3_initial(v.initial), "{at}: initial");
-                assert_eq!(
-                    b.start.as_deref().and_then(|s| s.first().copied()),
-                    start_bool(v),
-                    "{at}: start"
-                );
-                assert!(v.min.is_none() && v.unit.is_none(), "{at}");
-            }
-            (s3::Variable::String(s), Type::String) => {
-                assert_eq!(
-                    s.variability,
-                    Some(fmi3_variability(v.variability)),
-                    "{at}: variability"
-                );
-                assert_eq!(s.initial, fmi3_initial(v.initial), "{at}: initial");
-                let starts: Vec<&str> = s.start.iter().map(|s| s.value.as_str()).collect();
-                assert_eq!(
-                    starts,
-                    start_str(v).into_iter().collect::<Vec<_>>(),
-                    "{at}: start"
-                );
-            }
-            (e, t) => panic!("{at}: fmi-schema reads {e:?}, the table says {t:?}"),
-        }
+        fmi3_typed_variable_matches(&md, mv, v, &at);
     }
     let independent: Vec<&str> = md
         .model_variables
@@ -605,6 +616,13 @@ fn fmi3_units_capabilities_and_structure() {
         .collect();
     assert_eq!(cats, fdem_fmu::log::CATEGORIES.map(|c| c.0));
 
+    fmi3_units_and_type_definitions(&md);
+    fmi3_model_structure(&md);
+}
+
+/// One `<Unit>` per table unit with its base-unit exponents, and one `<Float64Type>` per
+/// unit, named after its quantity.
+fn fmi3_units_and_type_definitions(md: &s3::Fmi3ModelDescription) {
     let units = &md
         .unit_definitions
         .as_ref()
@@ -640,7 +658,10 @@ fn fmi3_units_capabilities_and_structure() {
         assert_eq!(f.unit.as_deref(), Some(want.name));
         assert!(units.iter().any(|u| u.name == want.name));
     }
+}
 
+/// `<ModelStructure>`: the outputs, as outputs and as initial unknowns, and nothing else.
+fn fmi3_model_structure(md: &s3::Fmi3ModelDescription) {
     let want: Vec<u32> = outputs().map(|(_, v)| v.vr).collect();
     let pick = |initial: bool| -> Vec<u32> {
         md.model_structure
