@@ -29,6 +29,9 @@ pub mod specimen;
 pub mod state;
 pub mod values;
 
+#[cfg(test)]
+mod tests;
+
 pub use phase::{mask, Phase, Refusal, Res};
 pub use pool::JoinedPool;
 pub use specimen::{resolve_case, Dynamic, Params};
