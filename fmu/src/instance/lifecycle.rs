@@ -1,9 +1,8 @@
 //! The FMI co-simulation state machine of an instance: the check that a call is allowed
-//! in the current [`Phase`], how a refusal or a panic is reported, and every transition
-//! (`Instantiated` -> `Initialization` -> `Step` <-> `StepFailed` -> `Terminated`, `Error`
-//! from anywhere, `Reset` back to `Instantiated`). Every change of the phase is made
-//! here; what a transition does to the specimen, the values, the files and the FMU state
-//! is a call into [`super::specimen`], [`super::output`] and [`super::state`].
+//! in the current [`Phase`], how a refusal or a panic is reported, and every transition.
+//! Every change of the phase is made here; what a transition does to the specimen, the
+//! files and the FMU state is a call into [`super::specimen`], [`super::output`] and
+//! [`super::state`].
 //!
 //! ```text
 //! Instantiated   --EnterInitializationMode-->              Initialization

@@ -2,10 +2,8 @@
 //! `extern "C"` layers over [`Instance`]; everything that can be decided without C
 //! pointers is decided here.
 //!
-//! The generic FMI state machine apart from what this model's values are:
+//! The generic FMI state machine apart from what this model's values are, top to bottom:
 //!
-//! - [`phase`]: the words of the state machine: [`Phase`], the allowed phases of each call
-//!   ([`mask`]), a refused call ([`Refusal`]); below every other module here;
 //! - [`lifecycle`]: the state machine itself: the allowed-phase check, refusals and panics
 //!   reported, every transition (initialization, a step, terminate, reset, free, an FMU
 //!   state restored); the only module that changes the phase;
@@ -15,11 +13,13 @@
 //! - [`output`]: `result.nc` and `summary.json`;
 //! - [`specimen`]: the parameters ([`Params`]), the case they name, the solver built from
 //!   them and what exists beside it ([`Dynamic`]), the solver's part of a step;
-//! - [`pool`]: the solver's rayon pool ([`JoinedPool`]).
+//! - [`pool`]: the solver's rayon pool ([`JoinedPool`]);
+//! - [`phase`]: the words of the state machine: [`Phase`], the allowed phases of each call
+//!   ([`mask`]), a refused call ([`Refusal`]).
 //!
-//! The modules use one another downwards only, in the order above: `lifecycle` uses
-//! `state`, `output` and `specimen`; `values`, `state` and `output` use `specimen`;
-//! `specimen` uses `pool`; all of them `phase`.
+//! A module uses only modules below it in this list (and this file's [`Instance`]):
+//! `lifecycle` uses `state`, `output` and `specimen`; `values`, `state` and `output` use
+//! `specimen`; `specimen` uses `pool`; all but `pool` use `phase`.
 
 pub mod lifecycle;
 pub mod output;
