@@ -11,6 +11,7 @@ mod flawed_meshes;
 mod integration;
 mod layers;
 mod lifecycle;
+mod meshutil;
 mod netcdf;
 mod realisations;
 mod resume;
