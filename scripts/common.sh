@@ -110,7 +110,7 @@ PY
 }
 
 # ensure_offscreen_gl: the Mesa EGL and software OpenGL drivers that the vtk wheel loads at
-# run time to render without a display (fdem_analysis.paraview's pictures and its test).
+# run time to render without a display (fdem_analysis.plot.paraview's pictures and its test).
 ensure_offscreen_gl() {
     ensure_packages libegl1 libegl-mesa0 libgl1-mesa-dri
 }

@@ -2,7 +2,7 @@
 # The seed paper's whole study in one command: the Brazilian and UCS calibration runs and
 # both flaw sweeps (cases/sweeps/single_flaw.toml, double_flaw.toml) at element size H,
 # run on a dask.distributed LocalCluster (one fdem run per core), then the paper's figures
-# and REPORT.md, which sets our numbers beside the seed's (fdem_analysis.paper).
+# and REPORT.md, which sets our numbers beside the seed's (fdem_analysis.studies.paper).
 #
 #   scripts/paper.sh [H] [paper options]
 #

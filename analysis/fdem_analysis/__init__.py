@@ -11,8 +11,8 @@
   files.
 """
 
-from .io import MissingFieldError, ResultFileError, open_result, ugrid_view
-from .summary import rust_summary, summary
+from .core.io import MissingFieldError, ResultFileError, open_result, ugrid_view
+from .core.summary import rust_summary, summary
 
 __all__ = [
     "MissingFieldError",

@@ -5,16 +5,16 @@ report|compare|sweep|report-sweep|paper|coalescence|paraview``.
   ``summary.json`` into DIR, one progress line per file;
 * ``compare A.nc B.nc ... -o DIR`` writes the cross-run figures (peak stress against flaw
   angle, overlaid stress-strain curves) and a summary table (CSV and JSON);
-* ``sweep SWEEP.toml -o DIR`` runs a sweep on dask.distributed (:mod:`fdem_analysis.sweep`),
+* ``sweep SWEEP.toml -o DIR`` runs a sweep on dask.distributed (:mod:`fdem_analysis.sweeps.sweep`),
   combines it into ``DIR/sweep.nc`` and draws its figures (``report-sweep``);
 * ``report-sweep DIR`` draws the figures of a sweep folder;
 * ``paper -o DIR`` runs the seed paper's whole study and writes ``DIR/REPORT.md``
-  (:mod:`fdem_analysis.paper`);
+  (:mod:`fdem_analysis.studies.paper`);
 * ``coalescence RESULT.nc [-o DIR]`` prints the initiation, coalescence and network
   tables of a run and writes them with a figure and the trace export
-  (:mod:`fdem_analysis.coalescence`);
+  (:mod:`fdem_analysis.fracture.coalescence`);
 * ``paraview RESULT.nc -o PNG`` renders a frame as ParaView shows it (VTK's UGRID reader,
-  Calculator, Warp By Vector; :mod:`fdem_analysis.paraview`, docs/paraview.md).
+  Calculator, Warp By Vector; :mod:`fdem_analysis.plot.paraview`, docs/paraview.md).
 
 A figure that needs a field the run did not write is skipped with a message. Exit codes:
 0 done (some figures possibly skipped), 1 a sweep with failed runs (named on stderr), 2 bad
@@ -36,10 +36,10 @@ from pathlib import Path
 import xarray as xr
 from matplotlib.figure import Figure
 
-from . import plots
-from .io import MissingFieldError, ResultFileError, open_result
-from .summary import summary, to_json
-from .sweep import ClusterOptions, SweepError, load_sweep
+from .core.io import MissingFieldError, ResultFileError, open_result
+from .core.summary import summary, to_json
+from .plot import plots
+from .sweeps.sweep import ClusterOptions, SweepError, load_sweep
 
 EXIT_USAGE = 2
 
@@ -305,7 +305,7 @@ def _positive(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None
 def _cluster(args: argparse.Namespace) -> ClusterOptions:
     slurm = None
     if getattr(args, "cluster", "local") == "slurm":
-        from .slurm import SlurmOptions
+        from .sweeps.slurm import SlurmOptions
 
         slurm = SlurmOptions(
             partition=args.slurm_partition, account=args.slurm_account,
@@ -320,8 +320,8 @@ def _cluster(args: argparse.Namespace) -> ClusterOptions:
 
 
 def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    from . import paper
-    from .study import report_sweep, run_sweep_command
+    from .studies import paper
+    from .studies.study import report_sweep, run_sweep_command
 
     try:
         if args.command == "report-sweep":
@@ -340,7 +340,7 @@ def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -
                                      args.element_size, report=not args.no_report,
                                      dpi=args.dpi)
         if args.command == "convergence":
-            from . import convergence
+            from .studies import convergence
 
             return convergence.main(args, _cluster(args))
         return paper.main(args, _cluster(args))
@@ -354,7 +354,7 @@ def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -
 
 
 def _calibrate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    from . import calibrate
+    from .studies import calibrate
 
     for name in ("brazilian_target", "ucs_target", "brazilian_tolerance", "ucs_tolerance",
                  "element_size", "start_tensile_strength"):
@@ -427,7 +427,7 @@ def compare(datasets: Sequence[xr.Dataset], paths: Sequence[Path], labels: Seque
 
 
 def _paraview(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    from . import paraview
+    from .plot import paraview
 
     try:
         w, h = (int(v) for v in args.size.lower().split("x"))
@@ -448,8 +448,8 @@ def _paraview(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
 
 def _coalescence(args: argparse.Namespace) -> int:
-    from . import coalescence
-    from .crackgraph import CrackGraphError
+    from .fracture import coalescence
+    from .fracture.crackgraph import CrackGraphError
 
     try:
         return coalescence.main(args)
@@ -462,8 +462,8 @@ def _coalescence(args: argparse.Namespace) -> int:
 
 
 def _mesh_realisations(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    from . import meshstats
-    from .sweep import default_binary
+    from .studies import meshstats
+    from .sweeps.sweep import default_binary
 
     try:
         seeds = meshstats.parse_seeds(args.seeds)

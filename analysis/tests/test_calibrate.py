@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 
 from fdem_analysis import cli
-from fdem_analysis.calibrate import MAX_STEP_FACTOR, next_value, round_sig
-from fdem_analysis.convergence import describe, observed, parse_limits, realization_stats
-from fdem_analysis.study import run_cost
-from fdem_analysis.sweep import RunSpec, SweepError
+from fdem_analysis.studies.calibrate import MAX_STEP_FACTOR, next_value, round_sig
+from fdem_analysis.studies.convergence import describe, observed, parse_limits, realization_stats
+from fdem_analysis.studies.study import run_cost
+from fdem_analysis.sweeps.sweep import RunSpec, SweepError
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -84,7 +84,7 @@ def test_realization_table_sets_the_scatter_beside_the_change() -> None:
     """The 45-degree flaw's realisations: 100, 102, 99 MPa at 1 mm (mean 100.33, sample
     std 1.53 = 1.5 %, range 3 MPa = 3.0 %) against the 2.0 % change from 98 MPa at 1.5 mm;
     the realisations' own group is not a row of the nominal table."""
-    from fdem_analysis.convergence import _table
+    from fdem_analysis.studies.convergence import _table
 
     def run(h: float, v: float) -> dict:
         return {"h_m": h, "value": v * 1e6, "triangles": 1, "wall_time_s": 1.0}

@@ -114,8 +114,8 @@ def test_paper_realisations_refused_by_name(tmp_path: Path) -> None:
     p = cli("paper", "-o", tmp_path / "p", "--groups", "ucs")
     assert p.returncode == 2 and "--groups needs --realisations" in p.stderr
     assert not (tmp_path / "p").exists()
-    from fdem_analysis.paper import ensemble
-    from fdem_analysis.sweep import SweepError, load_sweep
+    from fdem_analysis.studies.paper import ensemble
+    from fdem_analysis.sweeps.sweep import SweepError, load_sweep
 
     import pytest
 

@@ -12,9 +12,9 @@ import pytest
 
 from crackmesh import Grid
 from fdem_analysis import cli
-from fdem_analysis import coalescence as co
-from fdem_analysis.crackgraph import NoBreaksError, crack_graph, first_links, initiations
-from fdem_analysis.network import network
+from fdem_analysis.fracture import coalescence as co
+from fdem_analysis.fracture.crackgraph import NoBreaksError, crack_graph, first_links, initiations
+from fdem_analysis.fracture.network import network
 
 D = 1e-3  # cell size [m]
 UPPER = (4, 18, 16, 19)  # flaw 0: 12 mm x 1 mm, centre (10, 18.5) in cells
@@ -348,7 +348,7 @@ def double_flaw_result(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_the_tables_of_a_real_run_agree_with_the_event_catalogue(double_flaw_result) -> None:
-    from fdem_analysis.io import open_result
+    from fdem_analysis.core.io import open_result
 
     with open_result(double_flaw_result) as ds:
         c = co.analyse(ds)
@@ -394,7 +394,7 @@ def test_the_tables_of_a_real_run_agree_with_the_event_catalogue(double_flaw_res
 
 
 def test_a_closed_flaw_has_both_faces_and_its_tips(run_dirs) -> None:
-    from fdem_analysis.io import open_result
+    from fdem_analysis.core.io import open_result
 
     with open_result(run_dirs["flaw45"] / "result.nc") as ds:
         c = co.analyse(ds)
@@ -417,8 +417,8 @@ def test_fractopo_reads_the_export_and_agrees(double_flaw_result, tmp_path, monk
     fractopo = pytest.importorskip("fractopo")
     import geopandas as gpd
 
-    from fdem_analysis import traces
-    from fdem_analysis.io import open_result
+    from fdem_analysis.fracture import traces
+    from fdem_analysis.core.io import open_result
 
     with open_result(double_flaw_result) as ds:
         c = co.analyse(ds)
@@ -452,7 +452,7 @@ def test_fractopo_reads_the_export_and_agrees(double_flaw_result, tmp_path, monk
 
 
 def test_a_disc_without_flaws_has_only_its_sides(run_dirs) -> None:
-    from fdem_analysis.io import open_result
+    from fdem_analysis.core.io import open_result
 
     with open_result(run_dirs["brazilian"] / "result.nc") as ds:
         c = co.analyse(ds)
@@ -473,7 +473,7 @@ def test_a_disc_without_flaws_has_only_its_sides(run_dirs) -> None:
 def test_a_killed_run_is_measured_up_to_its_last_frame(killed_result) -> None:
     """A run killed before its peak: with breaks, the tables end at the file's last
     sample; without, the named error."""
-    from fdem_analysis.io import open_result
+    from fdem_analysis.core.io import open_result
 
     with open_result(killed_result) as ds:
         assert "stop_reason" not in ds.attrs
@@ -500,7 +500,7 @@ def test_an_output_folder_that_cannot_be_written_is_named(tmp_path: Path, capsys
 
 
 def test_a_path_through_both_flaws_is_drawn_as_three_polylines() -> None:
-    from fdem_analysis.coalescence_plots import path_runs
+    from fdem_analysis.fracture.coalescence_plots import path_runs
 
     m = grid()
     up, down, mid = m.chain(vertical(10, 19, 30)), m.chain(vertical(10, 10, 0)), bridge(m)

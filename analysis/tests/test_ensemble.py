@@ -11,7 +11,7 @@ import pytest
 import xarray as xr
 from scipy import stats
 
-from fdem_analysis.ensemble import (
+from fdem_analysis.core.ensemble import (
     difference,
     ensemble_stats,
     interval,
@@ -115,9 +115,9 @@ def test_ensemble_stats_by_hand() -> None:
         ensemble_stats(ds, dim="seed")
 
 
-# --- the ensemble report's own rules (fdem_analysis.ensemble_report) -----------------------
+# --- the ensemble report's own rules (fdem_analysis.studies.ensemble_report) -----------------------
 
-from fdem_analysis.ensemble_report import (  # noqa: E402
+from fdem_analysis.studies.ensemble_report import (  # noqa: E402
     clopper_pearson,
     lack_of_fit,
     overall_difference,

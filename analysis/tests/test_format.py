@@ -10,7 +10,7 @@ import netCDF4
 import numpy as np
 
 from fdem_analysis import open_result
-from fdem_analysis.io import damage_class, event_frames, selected_joints
+from fdem_analysis.core.io import damage_class, event_frames, selected_joints
 
 SERIES = (
     "platen_displacement", "platen_velocity", "platen_friction", "axial_force",

@@ -10,7 +10,7 @@ import pytest
 import xarray as xr
 
 from fdem_analysis import ResultFileError, open_result, ugrid_view
-from fdem_analysis.io import (
+from fdem_analysis.core.io import (
     EVENT_FLAGS,
     damage_class,
     event_frames,

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from fdem_analysis import cli
-from fdem_analysis.meshstats import parse_seeds, seed_zero_within
+from fdem_analysis.studies.meshstats import parse_seeds, seed_zero_within
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -16,9 +16,9 @@ import tomlkit
 
 import numpy as np
 
-from fdem_analysis.report import (_calibrated, _material_text, _mesh_note, _unrecorded_note,
+from fdem_analysis.studies.report import (_calibrated, _material_text, _mesh_note, _unrecorded_note,
                                 linear_fit, spearman)
-from fdem_analysis.sweep import set_key
+from fdem_analysis.sweeps.sweep import set_key
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -184,8 +184,8 @@ def test_paper_on_small_cases(tmp_path: Path) -> None:
     assert (pub / "REPORT.md").read_text() == report
     assert (pub / "single_flaw_sweep_table.csv").is_file()
     # the coalescence tables hold each run's own measurements
-    from fdem_analysis.coalescence import analyse
-    from fdem_analysis.io import open_result
+    from fdem_analysis.fracture.coalescence import analyse
+    from fdem_analysis.core.io import open_result
 
     for sweep, alphas in (("single_flaw", (0, 90)), ("double_flaw", (90,))):
         for what in ("initiation", "links", "network"):
@@ -313,9 +313,9 @@ def test_paper_ensemble_on_small_cases(tmp_path: Path) -> None:
         assert needle in report, needle
     # the coalescence stresses over the meshes: each run's own first initiation, its mean
     # and t interval over the two meshes
-    from fdem_analysis.coalescence import analyse
-    from fdem_analysis.coalescence_plots import first_initiation
-    from fdem_analysis.io import open_result
+    from fdem_analysis.fracture.coalescence import analyse
+    from fdem_analysis.fracture.coalescence_plots import first_initiation
+    from fdem_analysis.core.io import open_result
 
     firsts = []
     for r in (1, 2):

@@ -3,7 +3,7 @@ reader is) on the real result files, against what ``fdem_analysis`` reads with x
 
 Each check is one a ParaView user relies on: the time slider has every frame; the crack
 state is on the face mesh and equals the solver's joint fields reduced to faces (computed
-here independently, :func:`fdem_analysis.io.face_cracks_from_joints`); the Calculator +
+here independently, :func:`fdem_analysis.core.io.face_cracks_from_joints`); the Calculator +
 Warp By Vector pipeline of docs/paraview.md puts the nodes at ``node_x + s node_ux``; the
 off-screen picture shows the cracks in colour.
 """
@@ -17,8 +17,9 @@ import pytest
 
 pytest.importorskip("vtkmodules", reason="the vtk wheel (pip install vtk) is not installed")
 
-from fdem_analysis import open_result, paraview  # noqa: E402
-from fdem_analysis.io import face_cracks_from_joints  # noqa: E402
+from fdem_analysis import open_result  # noqa: E402
+from fdem_analysis.plot import paraview  # noqa: E402
+from fdem_analysis.core.io import face_cracks_from_joints  # noqa: E402
 
 FACE_CRACKS = ("face_crack_damage", "face_crack_type", "face_broken_joints")
 

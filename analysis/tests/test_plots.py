@@ -9,7 +9,8 @@ import pytest
 from matplotlib.figure import Figure
 from matplotlib.image import imread
 
-from fdem_analysis import open_result, plots
+from fdem_analysis import open_result
+from fdem_analysis.plot import plots
 
 SINGLE: dict[str, Callable[..., Figure]] = {
     "stress_strain": plots.stress_strain,

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fdem_analysis.sweepdata import open_sweep
+from fdem_analysis.sweeps.sweepdata import open_sweep
 
 REPO = Path(__file__).resolve().parents[2]
 CASES = Path(__file__).resolve().parent / "cases"
@@ -351,7 +351,7 @@ def test_job_watch_rounds(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> No
     (not one), a job whose worker was seen is left to dask-jobqueue, the jobs of one wave
     that SLURM clears at different looks are one round, a worker connected resets the
     count, and the third round in a row raises with the jobs and the last log's lines."""
-    from fdem_analysis import slurm as sl
+    from fdem_analysis.sweeps import slurm as sl
 
     queue: list[str] = []
     monkeypatch.setattr(sl, "squeue_jobs", lambda name=sl.JOB_NAME: list(queue))

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from fdem_analysis import open_result, rust_summary, summary
-from fdem_analysis.summary import flattened_disc_factor
+from fdem_analysis.core.summary import flattened_disc_factor
 
 FLOATS = ("peak_axial_stress_pa", "axial_strain_at_peak", "peak_time_s", "youngs_modulus_pa",
           "tensile_strength_pa", "initiation_axial_stress_pa", "initiation_time_s",
@@ -110,7 +110,7 @@ def test_few_fields_summary(few_fields_result: Path) -> None:
 
 
 def test_flattened_disc_factor_matches_the_hand_value() -> None:
-    from fdem_analysis.summary import flattened_disc_factor
+    from fdem_analysis.core.summary import flattened_disc_factor
 
     assert flattened_disc_factor(0.0) == 1.0
     # 2 alpha = 20 deg, by hand as in the Rust unit test run::flattened_disc_factor_by_hand

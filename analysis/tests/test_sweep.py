@@ -28,14 +28,14 @@ import tomllib
 import xarray as xr
 
 from fdem_analysis import cli
-from fdem_analysis.sweep import (
+from fdem_analysis.sweeps.sweep import (
     SweepError,
     format_value,
     load_sweep,
     parse_key,
     same_case,
 )
-from fdem_analysis.sweepdata import open_sweep
+from fdem_analysis.sweeps.sweepdata import open_sweep
 
 REPO = Path(__file__).resolve().parents[2]
 CASES = Path(__file__).resolve().parent / "cases"
@@ -417,7 +417,7 @@ def test_a_folder_takes_its_sweep_extended_but_not_another(tmp_path: Path,
     """A sweep folder holds one sweep: the same file with more values on an axis extends
     it (the copy in the folder is replaced, the command says what was added); a changed
     [set], a dropped value or a renamed axis is another sweep and is refused."""
-    from fdem_analysis.study import extension, prepare_folder
+    from fdem_analysis.studies.study import extension, prepare_folder
 
     base = REPO / "cases" / "single_flaw.toml"
     head = f'base = "{base}"\n[set]\n"loading.platen_friction" = 0.25\n[axes]\n'
@@ -460,7 +460,7 @@ def test_a_case_file_is_a_one_run_sweep() -> None:
 def test_sweep_nc_of_a_grid_with_failures(tmp_path: Path) -> None:
     """A 2 x 3 grid whose runs all failed: sweep.nc keeps the grid's shape, NaN numbers,
     the statuses and errors, and reads back through xarray."""
-    from fdem_analysis.sweepdata import combine, write_sweep_nc
+    from fdem_analysis.sweeps.sweepdata import combine, write_sweep_nc
 
     f = tmp_path / "grid.toml"
     f.write_text(f'''

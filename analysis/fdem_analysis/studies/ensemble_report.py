@@ -3,11 +3,11 @@
 
 Every configuration (the two calibration tests, every angle of both flaw sweeps) is run on
 the meshes ``mesh.seed`` = 1 .. N of one element size. Each number is then the mean over
-the meshes with its 95 % confidence interval (:mod:`fdem_analysis.ensemble`), and each of
+the meshes with its 95 % confidence interval (:mod:`fdem_analysis.core.ensemble`), and each of
 the seed's statements is a verdict of a stated test against a stated margin: **agrees**,
 **differs**, or **not resolved at N meshes** with the number of meshes that would resolve
 it at the measured scatter. The coalescence statements are tested on every mesh by the
-rules of :mod:`fdem_analysis.coalescence_study`; their verdict rests on the share of the
+rules of :mod:`fdem_analysis.studies.coalescence_study`; their verdict rests on the share of the
 meshes where the statement holds (a Clopper-Pearson bound against one half).
 
 The seed's numbers are those its text quotes (``../shared/design/study.md``).
@@ -27,18 +27,18 @@ import pandas as pd
 import xarray as xr
 from scipy import stats
 
-from . import plots, sweepplots
-from .ensemble import (LEVEL, Interval, Verdict, difference, interval, trend,
+from ..core.ensemble import (LEVEL, Interval, Verdict, difference, interval, trend,
                        verdict_positive, verdict_within)
-from .io import DAMAGE_CLASSES, open_result
+from ..core.io import DAMAGE_CLASSES, open_result
+from ..plot import plots, sweepplots
+from ..sweeps.sweep import Sweep
+from ..sweeps.sweepdata import open_sweep, run_folder
 from .report import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL_STRAIN,
                      SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
                      TOL_VALUE, _calibration, _dur, _flaw_table, _invocations_note,
                      _material_text, _study_time, brazilian_strength, provenance,
                      provenance_line, publish_study)
 from .study import sweep_runs
-from .sweep import Sweep
-from .sweepdata import open_sweep, run_folder
 
 R = sweepplots.REALISATION
 
@@ -457,8 +457,8 @@ def overall_difference(a: Sequence[np.ndarray], b: Sequence[np.ndarray], margin:
 def analyse_runs(ens: Ensemble) -> dict[int, list[tuple[float, Any]]]:
     """Each mesh's coalescence results, (alpha, Coalescence) in the sweep's order (a run
     without a result or without breaks is left out)."""
-    from .coalescence import analyse
-    from .crackgraph import CrackGraphError
+    from ..fracture.coalescence import analyse
+    from ..fracture.crackgraph import CrackGraphError
 
     out: dict[int, list[tuple[float, Any]]] = {}
     for r in ens.ds[R].values:
@@ -509,7 +509,7 @@ def coalescence_rows(co: dict[str, dict[int, list[tuple[float, Any]]]]) -> list[
 
 
 def _first(c: Any, kind: str) -> Any:
-    from .coalescence_plots import first_initiation, first_link
+    from ..fracture.coalescence_plots import first_initiation, first_link
 
     if kind == "initiation":
         return first_initiation(c)
@@ -903,7 +903,7 @@ def write_ensemble_report(
     for key, e in study.items():
         co[key] = analyse_runs(e)
     if co:
-        from .coalescence_plots import coalescence_grid
+        from ..fracture.coalescence_plots import coalescence_grid
         from .coalescence_study import feature_name, sweep_title
 
         for key, e in study.items():
@@ -1136,7 +1136,7 @@ def write_ensemble_report(
     (out / "REPORT.md").write_text(text, encoding="utf-8")
     stats_files = []
     for key, e in ens.items():
-        from .ensemble import ensemble_stats
+        from ..core.ensemble import ensemble_stats
 
         st = ensemble_stats(e.ds.where(e.ds["status"] == "done"), dim=R)
         path = out / f"{key}_ensemble.nc"

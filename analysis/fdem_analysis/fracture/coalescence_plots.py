@@ -1,4 +1,4 @@
-"""Figures of coalescence (:mod:`fdem_analysis.coalescence`): the fracture pattern with the
+"""Figures of coalescence (:mod:`fdem_analysis.fracture.coalescence`): the fracture pattern with the
 flaw features marked and the linking paths drawn over the cracks, for one run and as the
 grid of a sweep (the seed's Figs. 7-12 and 16-20), the time line of initiations and links,
 and the initiation and coalescence stresses against the flaw angle (as Lee & Jeon report
@@ -19,11 +19,11 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
+from ..core.io import node_positions
+from ..plot.plots import _damage_type_colorbar, draw_fracture_pattern
+from ..plot.sweepplots import panel_grid
 from .coalescence import Coalescence, Link, analyse
 from .crackgraph import Initiation
-from .io import node_positions
-from .plots import _damage_type_colorbar, draw_fracture_pattern
-from .sweepplots import panel_grid
 
 #: Colours of the linking paths (none of them the cracks' blue or orange).
 PATH_COLOURS = ("#2ca02c", "#d62728", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#bcbd22",

@@ -1,4 +1,4 @@
-"""Coalescence over the seed's flaw-angle sweeps (:mod:`fdem_analysis.coalescence` on
+"""Coalescence over the seed's flaw-angle sweeps (:mod:`fdem_analysis.fracture.coalescence` on
 every run): the tables of initiation and links for every angle, the pattern grids with
 the linking paths, the initiation and coalescence stresses against alpha, and the seed's
 coalescence statements tested one by one, by stated rules (``paper`` and
@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from . import plots
-from .coalescence import Coalescence, Link, initiation_rows, link_rows
-from .coalescence_plots import coalescence_grid, stresses_vs_alpha
-from .crackgraph import R0_FACTOR, R1_FACTOR
+from ..fracture.coalescence import Coalescence, Link, initiation_rows, link_rows
+from ..fracture.coalescence_plots import coalescence_grid, stresses_vs_alpha
+from ..fracture.crackgraph import R0_FACTOR, R1_FACTOR
+from ..plot import plots
 from .report import Check, _verdict
 
 #: The flaw features' names in the report: the double flaw's primary is horizontal.
@@ -164,7 +164,7 @@ def network_table(sc: SweepCoalescence) -> list[str]:
 def write_csvs(sc: SweepCoalescence, out: Path) -> list[Path]:
     """``<key>_coalescence_initiation.csv``, ``..._links.csv`` and ``..._network.csv``
     with an ``alpha_deg`` column."""
-    from .coalescence import network_rows
+    from ..fracture.coalescence import network_rows
 
     written = []
     for what, fn in (("initiation", initiation_rows), ("links", link_rows),

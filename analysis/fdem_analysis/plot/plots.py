@@ -29,7 +29,7 @@ from matplotlib.colors import (
 )
 from matplotlib.figure import Figure
 
-from .io import (
+from ..core.io import (
     Frame,
     MissingFieldError,
     PathLike,
@@ -50,7 +50,7 @@ from .io import (
     require,
     selected_joints,
 )
-from .summary import find_peak, first_crossing, summary
+from ..core.summary import find_peak, first_crossing, summary
 
 #: Damage type 0 (shear) .. 1 (tensile): blue to orange, as in the seed's figures.
 DAMAGE_TYPE_CMAP: Colormap = LinearSegmentedColormap.from_list(
@@ -245,7 +245,7 @@ def fracture_pattern(
     (tensile); triangles pale, one colour per fragment; flaws black.
 
     ``threshold = 1`` shows the broken joints (the seed's Figs. 7-12), ``0.1`` those with
-    damage >= 0.1 (its Fig. 6); see :func:`fdem_analysis.io.selected_joints`. ``side``:
+    damage >= 0.1 (its Fig. 6); see :func:`fdem_analysis.core.io.selected_joints`. ``side``:
     ``"mean"`` draws a joint between the means of its A and B nodes, ``"a"`` between its
     A nodes.
     """

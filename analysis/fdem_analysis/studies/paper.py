@@ -3,7 +3,7 @@
 Runs, on one dask cluster, the calibration runs (``cases/ucs.toml``,
 ``cases/brazilian.toml``) and both flaw sweeps (``cases/sweeps/single_flaw.toml``,
 ``cases/sweeps/double_flaw.toml``), combines each sweep into its ``sweep.nc``, draws the
-seed's figures and writes ``DIR/REPORT.md`` (:mod:`fdem_analysis.report`), which sets our
+seed's figures and writes ``DIR/REPORT.md`` (:mod:`fdem_analysis.studies.report`), which sets our
 numbers beside the seed's. Layout::
 
     DIR/calibration/ucs/, DIR/calibration/brazilian/     the calibration runs
@@ -19,7 +19,7 @@ With ``--realisations N`` every group is run on the meshes ``mesh.seed`` = 1 .. 
 same element size (:func:`ensemble`): the flaw sweeps get a second axis, ``realisation``,
 and each calibration case becomes a one-axis sweep of its own (``DIR/calibration/ucs/``,
 ``DIR/calibration/brazilian/``, each with its ``sweep.nc``). The report is then
-:mod:`fdem_analysis.ensemble_report`'s: every number a mean with its 95 % interval, every
+:mod:`fdem_analysis.studies.ensemble_report`'s: every number a mean with its 95 % interval, every
 seed statement a verdict with its test. ``--groups ucs,brazilian`` (with
 ``--realisations``) runs only the groups it names, in the same folders, so that a part of
 the study (the calibration on N meshes, say) can be reported before the rest is run; the
@@ -39,10 +39,11 @@ from typing import Any
 
 import tomlkit
 
-from .study import failed_runs, prepare_folder, print_failures, run_cost, write_sweep_outputs
-from .sweep import (Axis, ClusterOptions, Sweep, SweepError, SweepLock, default_binary,
+from ..core import repo
+from ..plot.sweepplots import REALISATION
+from ..sweeps.sweep import (Axis, ClusterOptions, Sweep, SweepError, SweepLock, default_binary,
                     load_sweep, run_sweeps)
-from .sweepplots import REALISATION
+from .study import failed_runs, prepare_folder, print_failures, run_cost, write_sweep_outputs
 
 #: The case key a realisation sets (its values are the mesh seeds 1 .. N).
 SEED_KEY = "mesh.seed"
@@ -74,7 +75,7 @@ def select_groups(text: str | None) -> tuple[str, ...]:
 
 
 def repo_cases() -> Path:
-    return Path(__file__).resolve().parents[2] / "cases"
+    return repo.CASES
 
 
 def _timing(out: Path, wall: float, runs_here: int, started: float) -> dict[str, Any]:

@@ -8,7 +8,7 @@
 * :func:`damage_shares`: the tensile / shear / mixed share of the broken joints against the
   first axis at the first breaks, the peak and the end.
 
-The time progression (Figs. 6, 15) is :func:`fdem_analysis.plots.damage_progression` of
+The time progression (Figs. 6, 15) is :func:`fdem_analysis.plot.plots.damage_progression` of
 one run.
 """
 
@@ -28,10 +28,10 @@ from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
-from .io import DAMAGE_CLASSES, event_frames, frame_flags, n_frames, open_result
+from ..core.io import DAMAGE_CLASSES, event_frames, frame_flags, n_frames, open_result
+from ..core.summary import find_peak
 from .plots import (CLASS_COLOURS, _damage_type_colorbar, draw_fracture_pattern,
                     stress_strain_axes)
-from .summary import find_peak
 
 #: Axis labels of known sweep dimensions.
 AXIS_LABELS = {"alpha_deg": "flaw inclination angle \u03b1 [\u00b0]"}
@@ -201,7 +201,7 @@ def peak_ensemble(ds: xr.Dataset, dim: str = REALISATION, variable: str = "peak_
     """``variable`` [MPa] against the sweep's first other axis: every mesh's value faint,
     the mean with its 95 % interval (Student t over the realisations), one line per
     combination of the remaining axes, with ``references``."""
-    from .ensemble import ensemble_stats
+    from ..core.ensemble import ensemble_stats
 
     fig = Figure(figsize=(7.5, 5.6), layout="constrained")
     ax = fig.add_subplot()
@@ -260,7 +260,7 @@ def stress_strain_band(ds: xr.Dataset, dim: str = REALISATION,
     realisations with its 95 % t interval as a band up to the first of the meshes'
     peaks (beyond it a mean mixes broken and unbroken meshes), every mesh's own curve
     faint and its peak starred."""
-    from .ensemble import ensemble_stats
+    from ..core.ensemble import ensemble_stats
 
     fig = Figure(figsize=(7.5, 5), layout="constrained")
     ax = fig.add_subplot()
@@ -417,7 +417,7 @@ def damage_shares_ensemble(ds: xr.Dataset, dim: str = REALISATION,
     """:func:`damage_shares` over an ensemble: each run's tensile, shear and mixed share
     of its broken joints, then per value of the first other axis the mean share with its
     95 % t interval over the realisations, one panel per stage."""
-    from .ensemble import ensemble_stats
+    from ..core.ensemble import ensemble_stats
 
     stages = [str(s) for s in ds["stage"].values]
     fig = Figure(figsize=(4.0 * len(stages) + 0.5, 4.2), layout="constrained")

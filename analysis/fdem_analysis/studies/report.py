@@ -1,4 +1,4 @@
-"""``REPORT.md`` of the seed paper's study (:mod:`fdem_analysis.paper`): our numbers beside
+"""``REPORT.md`` of the seed paper's study (:mod:`fdem_analysis.studies.paper`): our numbers beside
 the seed's, figure by figure, the seed's statements tested on our numbers with stated
 tolerances, the assumptions, and the wall time of every run.
 
@@ -25,12 +25,13 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from . import plots, sweepplots
-from .io import DAMAGE_CLASSES, open_result
+from ..core import repo
+from ..core.io import DAMAGE_CLASSES, open_result
+from ..core.summary import summary
+from ..plot import plots, sweepplots
+from ..sweeps.sweep import Sweep
+from ..sweeps.sweepdata import open_sweep, run_folder
 from .study import sweep_runs
-from .summary import summary
-from .sweep import Sweep
-from .sweepdata import open_sweep, run_folder
 
 # --- the seed's numbers (quoted in its text) --------------------------------------------
 
@@ -185,7 +186,7 @@ def _calibration(folder: Path) -> dict[str, Any] | None:
 def _git(*args: str) -> str | None:
     try:
         p = subprocess.run(["git", *args], capture_output=True, text=True, timeout=10,
-                           cwd=Path(__file__).resolve().parents[2])
+                           cwd=repo.ROOT)
     except (OSError, subprocess.SubprocessError):
         return None
     return p.stdout.strip() if p.returncode == 0 else None
@@ -299,7 +300,7 @@ def _figures(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None
 
 def _coalescence(study: dict[str, SweepData], figs: Path, dpi: int
                  ) -> tuple[dict[str, Any], dict[str, str], list[Check]]:
-    """The coalescence of both sweeps (:mod:`fdem_analysis.coalescence_study`): the
+    """The coalescence of both sweeps (:mod:`fdem_analysis.studies.coalescence_study`): the
     results, the figures drawn and the seed's coalescence statements tested."""
     from .coalescence_study import study_coalescence
 

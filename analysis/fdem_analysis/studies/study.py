@@ -6,7 +6,7 @@ Layout of a sweep folder ``DIR``::
     DIR/sweep.toml            the sweep file as given (a copy)
     DIR/<run name>/           one fdem run: case.toml, result.nc, summary.json, series.csv,
                               fdem.log, sweep_run.json
-    DIR/sweep.nc              the combined results (fdem_analysis.sweepdata)
+    DIR/sweep.nc              the combined results (fdem_analysis.sweeps.sweepdata)
     DIR/sweep_table.json      one row per run: status, error, wall time, peak
     DIR/sweep_table.csv       the same, with the summary numbers, as CSV
     DIR/figures/*.png         report-sweep's figures
@@ -27,11 +27,11 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from . import plots, sweepplots
-from .io import open_result
-from .sweep import (ClusterOptions, RunSpec, Sweep, SweepError, SweepLock, _axis, run_sweeps,
+from ..core.io import open_result
+from ..plot import plots, sweepplots
+from ..sweeps.sweep import (ClusterOptions, RunSpec, Sweep, SweepError, SweepLock, _axis, run_sweeps,
                     write_table)
-from .sweepdata import SCALARS, combine, open_sweep, run_folder, write_sweep_nc
+from ..sweeps.sweepdata import SCALARS, combine, open_sweep, run_folder, write_sweep_nc
 
 #: Figures of ``report-sweep``.
 SWEEP_FIGURES = ("stress_strain.png", "peak_stress.png", "fracture_patterns.png",
@@ -212,7 +212,7 @@ def report_sweep(folder: Path, out: Path | None = None, dpi: int = 120,
     if sweepplots.REALISATION in ds.dims and len(ds.dims) > 1:
         # an ensemble of meshes: the statistics per configuration and the peaks with
         # their intervals
-        from .ensemble import ensemble_stats
+        from ..core.ensemble import ensemble_stats
 
         st = ensemble_stats(ds, dim=sweepplots.REALISATION)
         st.to_netcdf(out / "ensemble.nc")
@@ -244,8 +244,9 @@ def _coalescence(ds: xr.Dataset, folder: Path, out: Path, runs: list[tuple[str, 
     ``<name>_coalescence.png`` and ``coalescence_stresses.png`` (and the seed's statements
     for the sweeps named ``single_flaw`` and ``double_flaw``); otherwise the grid of the
     linking paths, ``coalescence.png``."""
-    from . import coalescence_plots, coalescence_study
-    from .crackgraph import CrackGraphError
+    from ..fracture import coalescence_plots
+    from . import coalescence_study
+    from ..fracture.crackgraph import CrackGraphError
 
     done = [(label, path) for label, path in runs if path.is_file()]
     if not done:

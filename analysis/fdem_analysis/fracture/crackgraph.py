@@ -34,10 +34,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from .io import DAMAGE_CLASSES, MissingFieldError, attr_float, damage_class, damage_thresholds
-from .io import flaws as case_flaws
-from .io import has
-from .summary import find_peak
+from ..core.io import DAMAGE_CLASSES, MissingFieldError, attr_float, damage_class, damage_thresholds
+from ..core.io import flaws as case_flaws
+from ..core.io import has
+from ..core.summary import find_peak
 
 #: r0 = R0_FACTOR x h: the radius of a flaw tip, and how close to a feature a break must be
 #: to count for its initiation (the issue's "2-3 h").
@@ -245,7 +245,7 @@ def crack_graph(ds: xr.Dataset) -> CrackGraph:
     """The crack graph of the run in ``ds`` (an fdem result file).
 
     Raises :class:`NoBreaksError` if no joint broke,
-    :class:`~fdem_analysis.io.MissingFieldError` if the file lacks the joints or the
+    :class:`~fdem_analysis.core.io.MissingFieldError` if the file lacks the joints or the
     breaks, and :class:`CrackGraphError` for a mesh it cannot read.
     """
     for name in ("joint_nodes", "joint_length", "face_nodes"):

@@ -41,7 +41,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .sweep import (RunSpec, Sweep, SweepError, SweepLock, _task_spec, default_binary,
+from ..core import repo
+from ..sweeps.sweep import (RunSpec, Sweep, SweepError, SweepLock, _task_spec, default_binary,
                     get_key, load_sweep, run_one)
 
 
@@ -244,7 +245,7 @@ def main(args: argparse.Namespace) -> int:
     import tomllib
 
     t0 = time.time()
-    cases: Path = args.cases or Path(__file__).resolve().parents[2] / "cases"
+    cases: Path = args.cases or repo.CASES
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     binary = args.fdem or default_binary()

@@ -1,5 +1,5 @@
 """The crack network's topology, as fracture geologists measure it (Sanderson & Nixon
-2015; as in FracPaQ and fractopo), from the crack graph (:mod:`fdem_analysis.crackgraph`)
+2015; as in FracPaQ and fractopo), from the crack graph (:mod:`fdem_analysis.fracture.crackgraph`)
 at a time.
 
 * **Nodes** are the vertices where the broken joints meet: **I** (one broken joint: a crack
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.io import DAMAGE_CLASSES
 from .crackgraph import CrackGraph, class_shares, mode_of
-from .io import DAMAGE_CLASSES
 
 NODE_TYPES = ("I", "Y", "X", "E")
 BRANCH_CLASSES = ("I - I", "C - I", "C - C", "I - E", "C - E", "E - E", "loop")

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .io import Frame, frame_index, frame_label, open_result
+from ..core.io import Frame, frame_index, frame_label, open_result
 
 #: The array that the calculator builds and the warp uses.
 DISPLACEMENT = "displacement"

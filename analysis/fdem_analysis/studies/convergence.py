@@ -19,9 +19,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from ..core import repo
+from ..sweeps.sweep import ClusterOptions, SweepError, SweepLock, default_binary, load_sweep, run_sweeps
 from .study import (failed_runs, prepare_folder, print_failures, run_cost,
                     write_sweep_outputs)
-from .sweep import ClusterOptions, SweepError, SweepLock, default_binary, load_sweep, run_sweeps
 
 #: (key, sweep file under cases/sweeps/, summary key of the measure, its label)
 GROUPS = (
@@ -99,7 +100,7 @@ def first_breaks(folder: Path, summary: dict[str, Any], n: int = 10) -> dict[str
     """Where a disc starts to break: the largest ``|y| / R`` of its first ``n`` break
     events (``R`` the radius; the disc's centre is the origin) and their mean damage
     type (1 tensile), from the run's ``result.nc``; ``None`` without events."""
-    from .io import open_result
+    from ..core.io import open_result
 
     try:
         with open_result(folder / "result.nc") as ds:
@@ -296,7 +297,7 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
         raise SweepError("convergence sweeps the element size itself: --element-size does "
                          "not apply (--min-element-size leaves out the finest meshes)")
     t0 = time.time()
-    cases: Path = args.cases or Path(__file__).resolve().parents[2] / "cases"
+    cases: Path = args.cases or repo.CASES
     out: Path = args.out
     limits = parse_limits(getattr(args, "min_element_size", None))
     sweeps = []

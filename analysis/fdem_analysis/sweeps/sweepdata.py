@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from .io import DAMAGE_CLASSES, has, open_result
-from .summary import find_peak, summary
+from ..core.io import DAMAGE_CLASSES, has, open_result
+from ..core.summary import find_peak, summary
 from .sweep import Sweep, format_value
 
 #: The stages of :func:`stage_counts`.

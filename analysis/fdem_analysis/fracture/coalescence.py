@@ -27,7 +27,7 @@ The pairs of the coalescence table:
 The mode of a link is that of the shortest linking path (reference length) at the link's
 time: the length shares of its tensile, shear and mixed joints, ``tensile`` or ``shear``
 when one class has at least two thirds of the length, ``mixed`` otherwise
-(:data:`fdem_analysis.crackgraph.MODE_MAJORITY`). The axial stress at a time is the series'
+(:data:`fdem_analysis.fracture.crackgraph.MODE_MAJORITY`). The axial stress at a time is the series'
 ``axial_stress`` interpolated between samples.
 """
 
@@ -45,9 +45,9 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from ..core.io import event_frames, n_frames, open_result
 from . import crackgraph as cg
 from .crackgraph import CrackGraph, Initiation, crack_graph, first_links, initiations
-from .io import event_frames, n_frames, open_result
 from .network import Network, network
 
 #: The stages of the network table, in the order a run meets them.
@@ -237,7 +237,7 @@ def links(g: CrackGraph) -> list[Link]:
 
 
 def _after_peak_time(ds: xr.Dataset, g: CrackGraph) -> tuple[float, int]:
-    from .sweepplots import after_peak_frame
+    from ..plot.sweepplots import after_peak_frame
 
     if n_frames(ds):
         i = after_peak_frame(ds)
@@ -269,10 +269,10 @@ def stage_times(ds: xr.Dataset, g: CrackGraph) -> tuple[dict[str, float], dict[s
 def analyse(ds: xr.Dataset) -> Coalescence:
     """Initiation, coalescence and the network at every stage of the run in ``ds``.
 
-    Raises :class:`fdem_analysis.crackgraph.NoBreaksError` for a run with no break, and
-    :class:`fdem_analysis.io.MissingFieldError` for a file without joints or breaks.
+    Raises :class:`fdem_analysis.fracture.crackgraph.NoBreaksError` for a run with no break, and
+    :class:`fdem_analysis.core.io.MissingFieldError` for a file without joints or breaks.
     """
-    from .io import case_title
+    from ..core.io import case_title
 
     g = crack_graph(ds)
     times, frames = stage_times(ds, g)
@@ -464,7 +464,8 @@ def write_outputs(c: Coalescence, ds: xr.Dataset, out: Path, dpi: int = 150,
     (out / "coalescence.json").write_text(json.dumps(to_json(c), indent=2) + "\n",
                                           encoding="utf-8")
     written["coalescence.json"] = out / "coalescence.json"
-    from . import coalescence_plots, plots
+    from . import coalescence_plots
+    from ..plot import plots
 
     if n_frames(ds):
         fig = coalescence_plots.coalescence_figure(ds, c)

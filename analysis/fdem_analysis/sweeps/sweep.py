@@ -53,6 +53,8 @@ from typing import Any
 
 import tomlkit
 
+from ..core import repo
+
 #: ``stop_reason`` values of a run that reached one of its stop rules.
 FINISHED_REASONS = frozenset({"post_peak", "end_time", "end_axial_strain", "step_limit"})
 
@@ -615,8 +617,7 @@ def default_binary() -> str:
     env = os.environ.get("FDEM_BIN")
     if env:
         return str(Path(env).resolve())
-    repo = Path(__file__).resolve().parents[2]
-    local = repo / "target" / "release" / "fdem"
+    local = repo.ROOT / "target" / "release" / "fdem"
     if local.is_file():
         return str(local)
     found = shutil.which("fdem")
@@ -740,7 +741,7 @@ class ClusterOptions:
     retries: int = 2
     #: ``fdem run --checkpoint-every`` of each run (``None``: fdem's default, 5m)
     checkpoint_every: str | None = None
-    #: the jobs of a SLURM cluster (:class:`fdem_analysis.slurm.SlurmOptions`): the runs go
+    #: the jobs of a SLURM cluster (:class:`fdem_analysis.sweeps.slurm.SlurmOptions`): the runs go
     #: to SLURM jobs through dask-jobqueue instead of a LocalCluster
     slurm: Any = None
     #: the most times a run stopped with a checkpoint (exit 75: a job's time limit, a
