@@ -38,8 +38,13 @@ from matplotlib.figure import Figure
 
 from .core.io import MissingFieldError, ResultFileError, open_result
 from .core.summary import summary, to_json
-from .plot import plots
-from .sweeps.sweep import ClusterOptions, SweepError, load_sweep
+from .fracture import command as coalescence_command
+from .fracture.crackgraph import CrackGraphError
+from .plot import paraview, plots
+from .studies import calibrate, convergence, meshstats, paper
+from .studies.study import report_sweep, run_sweep_command
+from .sweeps.slurm import SlurmOptions
+from .sweeps.sweep import ClusterOptions, SweepError, default_binary, load_sweep
 
 EXIT_USAGE = 2
 
@@ -305,8 +310,6 @@ def _positive(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None
 def _cluster(args: argparse.Namespace) -> ClusterOptions:
     slurm = None
     if getattr(args, "cluster", "local") == "slurm":
-        from .sweeps.slurm import SlurmOptions
-
         slurm = SlurmOptions(
             partition=args.slurm_partition, account=args.slurm_account,
             walltime=args.slurm_walltime, memory=args.slurm_memory,
@@ -320,9 +323,6 @@ def _cluster(args: argparse.Namespace) -> ClusterOptions:
 
 
 def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    from .studies import paper
-    from .studies.study import report_sweep, run_sweep_command
-
     try:
         if args.command == "report-sweep":
             if not (args.folder / "sweep.nc").is_file():
@@ -340,8 +340,6 @@ def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -
                                      args.element_size, report=not args.no_report,
                                      dpi=args.dpi)
         if args.command == "convergence":
-            from .studies import convergence
-
             return convergence.main(args, _cluster(args))
         return paper.main(args, _cluster(args))
     except SweepError as e:
@@ -354,8 +352,6 @@ def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -
 
 
 def _calibrate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    from .studies import calibrate
-
     for name in ("brazilian_target", "ucs_target", "brazilian_tolerance", "ucs_tolerance",
                  "element_size", "start_tensile_strength"):
         v = getattr(args, name)
@@ -427,8 +423,6 @@ def compare(datasets: Sequence[xr.Dataset], paths: Sequence[Path], labels: Seque
 
 
 def _paraview(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    from .plot import paraview
-
     try:
         w, h = (int(v) for v in args.size.lower().split("x"))
         if w < 16 or h < 16:
@@ -448,11 +442,8 @@ def _paraview(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
 
 def _coalescence(args: argparse.Namespace) -> int:
-    from .fracture import coalescence
-    from .fracture.crackgraph import CrackGraphError
-
     try:
-        return coalescence.main(args)
+        return coalescence_command.main(args)
     except (FileNotFoundError, ResultFileError, MissingFieldError, CrackGraphError) as e:
         print(f"fdem_analysis: error: {str(e).splitlines()[0]}", file=sys.stderr)
         return EXIT_USAGE
@@ -462,9 +453,6 @@ def _coalescence(args: argparse.Namespace) -> int:
 
 
 def _mesh_realisations(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    from .studies import meshstats
-    from .sweeps.sweep import default_binary
-
     try:
         seeds = meshstats.parse_seeds(args.seeds)
     except ValueError as e:

@@ -16,8 +16,9 @@ import tomlkit
 
 import numpy as np
 
-from fdem_analysis.studies.report import (_calibrated, _material_text, _mesh_note, _unrecorded_note,
-                                linear_fit, spearman)
+from fdem_analysis.studies.report import (_calibrated, _mesh_note, _unrecorded_note, linear_fit,
+                                        spearman)
+from fdem_analysis.studies.skeleton import material_text
 from fdem_analysis.sweeps.sweep import set_key
 
 REPO = Path(__file__).resolve().parents[2]
@@ -75,7 +76,7 @@ def test_material_text_tells_table1_from_calibrated_values() -> None:
     for name in ("single_flaw.toml", "double_flaw.toml"):
         sweep = SimpleNamespace(axes={"alpha_deg": [0]},
                                 base_text=(REPO / "cases" / name).read_text())
-        text = _material_text({"x": (sweep, REPO, [])})
+        text = material_text({"x": (sweep, REPO, [])})
         assert "The seed's Table 1: E 55 GPa, nu 0.15, phi 35 deg." in text, text
         assert "f_t 6.217 MPa (Table 1: 9.2), c 53.6 MPa (Table 1: 55.4), G_I = 10.96" in text
         assert "Calibrated to the experiment" in text
@@ -84,18 +85,18 @@ def test_material_text_tells_table1_from_calibrated_values() -> None:
     doc = tomlkit.parse(base)
     doc["material"]["tensile_strength"] = 9.2e6
     doc["material"]["cohesion"] = 55.4e6
-    text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
+    text = material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
                                  REPO, [])})
     assert "f_t 9.2 MPa, c 55.4 MPa, phi 35 deg." in text and "Calibrated" not in text
     assert "its compliance compensated" in text
     doc["solver"]["compensate_joint_compliance"] = False
-    text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
+    text = material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
                                  REPO, [])})
     assert "its compliance NOT compensated" in text
     # a value off Table 1 that the calibration does not fit is not called calibrated
     doc["material"]["youngs_modulus"] = 50e9
     doc["material"]["tensile_strength"] = 6.217e6
-    text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
+    text = material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
                                  REPO, [])})
     assert "The seed's Table 1: nu 0.15, c 55.4 MPa, phi 35 deg." in text, text
     assert "Calibrated to the experiment" in text and "f_t 6.217 MPa (Table 1: 9.2), G_I" in text

@@ -2,5 +2,5 @@
 series (:mod:`.summary`), the statistics and verdict rules of an ensemble of meshes
 (:mod:`.ensemble`), and where this checkout is (:mod:`.repo`).
 
-Imports nothing of the package above it (the lowest layer); numpy, xarray and scipy only.
+May import nothing of the package (the lowest layer): numpy, xarray and scipy only.
 """

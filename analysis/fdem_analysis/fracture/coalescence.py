@@ -33,19 +33,15 @@ when one class has at least two thirds of the length, ``mixed`` otherwise
 
 from __future__ import annotations
 
-import argparse
-import csv
-import json
 import math
-import sys
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
-from ..core.io import event_frames, n_frames, open_result
+from ..core.io import case_title, event_frames, n_frames
+from ..plot.sweepplots import after_peak_frame
 from . import crackgraph as cg
 from .crackgraph import CrackGraph, Initiation, crack_graph, first_links, initiations
 from .network import Network, network
@@ -237,8 +233,6 @@ def links(g: CrackGraph) -> list[Link]:
 
 
 def _after_peak_time(ds: xr.Dataset, g: CrackGraph) -> tuple[float, int]:
-    from ..plot.sweepplots import after_peak_frame
-
     if n_frames(ds):
         i = after_peak_frame(ds)
         return float(ds["time"].values[i]), i
@@ -272,8 +266,6 @@ def analyse(ds: xr.Dataset) -> Coalescence:
     Raises :class:`fdem_analysis.fracture.crackgraph.NoBreaksError` for a run with no break, and
     :class:`fdem_analysis.core.io.MissingFieldError` for a file without joints or breaks.
     """
-    from ..core.io import case_title
-
     g = crack_graph(ds)
     times, frames = stage_times(ds, g)
     nets = {st: network(g, t) for st, t in times.items()}
@@ -352,16 +344,6 @@ def network_rows(c: Coalescence) -> list[dict[str, Any]]:
         if st in c.networks:
             rows.append({"stage": st, **c.networks[st].parameters()})
     return rows
-
-
-def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    if not rows:
-        path.write_text("", encoding="utf-8")
-        return
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
 
 
 def to_json(c: Coalescence) -> dict[str, Any]:
@@ -448,50 +430,5 @@ def text_report(c: Coalescence) -> str:
     return "\n".join(L) + "\n"
 
 
-def write_outputs(c: Coalescence, ds: xr.Dataset, out: Path, dpi: int = 150,
-                  export: bool = True, stream: Any = None) -> dict[str, Path]:
-    """Write ``initiation.csv``, ``coalescence.csv``, ``network.csv``,
-    ``coalescence.json``, the figure ``coalescence.png`` and (with geopandas installed)
-    the trace export ``traces.gpkg`` into ``out``; returns name -> path."""
-    stream = stream or sys.stdout
-    out.mkdir(parents=True, exist_ok=True)
-    written: dict[str, Path] = {}
-    for name, rows in (("initiation.csv", initiation_rows(c)),
-                       ("coalescence.csv", link_rows(c)),
-                       ("network.csv", network_rows(c))):
-        _write_csv(out / name, rows)
-        written[name] = out / name
-    (out / "coalescence.json").write_text(json.dumps(to_json(c), indent=2) + "\n",
-                                          encoding="utf-8")
-    written["coalescence.json"] = out / "coalescence.json"
-    from . import coalescence_plots
-    from ..plot import plots
-
-    if n_frames(ds):
-        fig = coalescence_plots.coalescence_figure(ds, c)
-        written["coalescence.png"] = plots.save(fig, out / "coalescence.png", dpi=dpi)
-    if export:
-        from . import traces
-
-        try:
-            written["traces.gpkg"] = traces.export(c, out / "traces.gpkg")
-        except traces.ExportUnavailable as e:
-            print(f"[coalescence] no trace export: {e}", file=stream, flush=True)
-    return written
-
-
-def main(args: argparse.Namespace) -> int:
-    """``python -m fdem_analysis coalescence RESULT.nc [-o DIR]``."""
-    with open_result(args.result, engine=args.engine) as ds:
-        c = analyse(ds)
-        print(text_report(c), end="", flush=True)
-        if args.out is not None:
-            written = write_outputs(c, ds, args.out, dpi=args.dpi,
-                                    export=not args.no_export)
-            for p in written.values():
-                print(f"[coalescence] {p}", flush=True)
-    return 0
-
-
 __all__ = ["Coalescence", "Link", "STAGES", "analyse", "initiation_rows", "link_rows",
-           "links", "network_rows", "stage_times", "text_report", "to_json", "write_outputs"]
+           "links", "network_rows", "stage_times", "text_report", "to_json"]

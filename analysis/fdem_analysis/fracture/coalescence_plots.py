@@ -20,7 +20,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from ..core.io import node_positions
-from ..plot.plots import _damage_type_colorbar, draw_fracture_pattern
+from ..plot.plots import damage_type_colorbar, draw_fracture_pattern
 from ..plot.sweepplots import panel_grid
 from .coalescence import Coalescence, Link, analyse
 from .crackgraph import Initiation
@@ -170,7 +170,7 @@ def coalescence_figure(ds: xr.Dataset, c: Coalescence) -> Figure:
     lc = draw_fracture_pattern(ax, ds, frame, threshold=1.0, title="", by_fragment=False)
     draw_features(ax, c)
     draw_links(ax, ds, c, frame, t)
-    _damage_type_colorbar(fig, lc, ax, ds)
+    damage_type_colorbar(fig, lc, ax, ds)
     ax.set_title(textwrap.fill(f"{c.title}: broken joints shortly after the peak, the "
                                "linking paths formed by then and the initiations", 60),
                  fontsize=9)

@@ -221,8 +221,10 @@ def _draw_joints(
     return lc
 
 
-def _damage_type_colorbar(fig: Figure, mappable: LineCollection, ax: Axes | np.ndarray,
-                          ds: xr.Dataset) -> None:
+def damage_type_colorbar(fig: Figure, mappable: LineCollection, ax: Axes | np.ndarray,
+                         ds: xr.Dataset) -> None:
+    """The colour bar of the damage type (0 shear to 1 tensile) with the classes'
+    thresholds marked, beside ``ax``."""
     t_min, s_max = damage_thresholds(ds)
     cb = fig.colorbar(mappable, ax=ax, shrink=0.8, pad=0.02)
     cb.set_ticks([0.0, s_max, t_min, 1.0])
@@ -284,7 +286,7 @@ def draw_fracture_pattern(
     segs = joint_segments(ds, x, y, side=side)[sel]
     lc = _draw_joints(ax, segs, dtype[sel], DAMAGE_TYPE_CMAP, Normalize(0.0, 1.0), lw=1.6)
     if colorbar and ax.figure is not None:
-        _damage_type_colorbar(ax.figure, lc, ax, ds)  # type: ignore[arg-type]
+        damage_type_colorbar(ax.figure, lc, ax, ds)  # type: ignore[arg-type]
     _specimen_axes(ax, ds)
     cls = damage_class(dtype[sel], *damage_thresholds(ds))
     counts = ", ".join(f"{int((cls == k).sum())} {n}" for k, n in enumerate(CLASS_COLOURS))
@@ -370,7 +372,7 @@ def damage_progression(
                 axes[row, col].set_xlabel("")
     assert lc_d is not None and lc_t is not None and tp is not None
     fig.colorbar(lc_d, ax=axes[0, :], shrink=0.85, pad=0.01, label=f"damage (\u2265 {threshold:g})")
-    _damage_type_colorbar(fig, lc_t, axes[1, :], ds)
+    damage_type_colorbar(fig, lc_t, axes[1, :], ds)
     fig.colorbar(tp, ax=axes[2, :], shrink=0.85, pad=0.01,
                  label="max principal stress [MPa]\n(tension positive)")
     for row, text in enumerate(("(a) damage", "(b) damage type", "(c) max principal stress")):

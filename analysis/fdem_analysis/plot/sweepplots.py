@@ -28,9 +28,10 @@ from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
+from ..core.ensemble import ensemble_stats
 from ..core.io import DAMAGE_CLASSES, event_frames, frame_flags, n_frames, open_result
 from ..core.summary import find_peak
-from .plots import (CLASS_COLOURS, _damage_type_colorbar, draw_fracture_pattern,
+from .plots import (CLASS_COLOURS, damage_type_colorbar, draw_fracture_pattern,
                     stress_strain_axes)
 
 #: Axis labels of known sweep dimensions.
@@ -201,8 +202,6 @@ def peak_ensemble(ds: xr.Dataset, dim: str = REALISATION, variable: str = "peak_
     """``variable`` [MPa] against the sweep's first other axis: every mesh's value faint,
     the mean with its 95 % interval (Student t over the realisations), one line per
     combination of the remaining axes, with ``references``."""
-    from ..core.ensemble import ensemble_stats
-
     fig = Figure(figsize=(7.5, 5.6), layout="constrained")
     ax = fig.add_subplot()
     others = [d for d in ds[variable].dims if d != dim]
@@ -260,8 +259,6 @@ def stress_strain_band(ds: xr.Dataset, dim: str = REALISATION,
     realisations with its 95 % t interval as a band up to the first of the meshes'
     peaks (beyond it a mean mixes broken and unbroken meshes), every mesh's own curve
     faint and its peak starred."""
-    from ..core.ensemble import ensemble_stats
-
     fig = Figure(figsize=(7.5, 5), layout="constrained")
     ax = fig.add_subplot()
     curves = ds["axial_stress"]
@@ -340,7 +337,7 @@ def panel_grid(
     for ax in axes[n:]:
         ax.set_axis_off()
     if lc is not None and last_attrs is not None:
-        _damage_type_colorbar(fig, lc, axes[:n], xr.Dataset(attrs=last_attrs))
+        damage_type_colorbar(fig, lc, axes[:n], xr.Dataset(attrs=last_attrs))
     fig.suptitle(textwrap.fill(title, max(30, int(fig.get_figwidth() * 11))), fontsize=10)
     return fig
 
@@ -417,8 +414,6 @@ def damage_shares_ensemble(ds: xr.Dataset, dim: str = REALISATION,
     """:func:`damage_shares` over an ensemble: each run's tensile, shear and mixed share
     of its broken joints, then per value of the first other axis the mean share with its
     95 % t interval over the realisations, one panel per stage."""
-    from ..core.ensemble import ensemble_stats
-
     stages = [str(s) for s in ds["stage"].values]
     fig = Figure(figsize=(4.0 * len(stages) + 0.5, 4.2), layout="constrained")
     axes = fig.subplots(1, len(stages), sharey=True, squeeze=False)[0]

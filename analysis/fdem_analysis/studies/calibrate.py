@@ -37,12 +37,13 @@ import math
 import os
 import sys
 import time
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..core import repo
-from ..sweeps.sweep import (RunSpec, Sweep, SweepError, SweepLock, _task_spec, default_binary,
+from ..sweeps.sweep import (RunSpec, Sweep, SweepError, SweepLock, task_spec, default_binary,
                     get_key, load_sweep, run_one)
 
 
@@ -155,8 +156,6 @@ def run_stage(stage: Stage, cases: Path, out: Path, fixed: dict[str, Any], start
     points: list[tuple[float, float]] = []
     value = round_sig(start)
     best: dict[str, Any] | None = None
-    import tomllib
-
     base = tomllib.loads((cases / stage.case).read_text(encoding="utf-8"))
     for _ in range(max_runs):
         items = stage_items(stage, base, value)
@@ -166,7 +165,7 @@ def run_stage(stage: Stage, cases: Path, out: Path, fixed: dict[str, Any], start
         text = sweep.case_text({}, element_size)
         spec = RunSpec(stage.name, name, dict(items), text, out / stage.name / name)
         print(f"[calibrate] {stage.name}: {stage.key} = {value:.4g} ...", file=log, flush=True)
-        record = run_one(_task_spec(spec, binary, threads))
+        record = run_one(task_spec(spec, binary, threads))
         if record.get("status") != "done":
             raise SweepError(f"calibration run {spec.out} failed: {record.get('error')}")
         summary = record["summary"]
@@ -242,8 +241,6 @@ def table(result: dict[str, Any]) -> str:
 
 def main(args: argparse.Namespace) -> int:
     """The ``calibrate`` command; the exit code (1 when a stage misses its tolerance)."""
-    import tomllib
-
     t0 = time.time()
     cases: Path = args.cases or repo.CASES
     out: Path = args.out

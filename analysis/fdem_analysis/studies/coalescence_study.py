@@ -20,11 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from ..fracture.coalescence import Coalescence, Link, initiation_rows, link_rows
+from ..fracture.coalescence import (Coalescence, Link, initiation_rows, link_rows,
+                                    network_rows)
 from ..fracture.coalescence_plots import coalescence_grid, stresses_vs_alpha
 from ..fracture.crackgraph import R0_FACTOR, R1_FACTOR
 from ..plot import plots
-from .report import Check, _verdict
+from .seed import Check, verdict
 
 #: The flaw features' names in the report: the double flaw's primary is horizontal.
 NAMES = {"single_flaw": {"flaw0": ""},
@@ -108,7 +109,7 @@ def initiation_table(sc: SweepCoalescence) -> list[str]:
     return rows
 
 
-def _shown(c: Coalescence) -> list[Link]:
+def shown_links(c: Coalescence) -> list[Link]:
     """The rows of the report's coalescence table: the linked pairs of tips and centres
     of two flaws and of the flaws as wholes, each flaw with the boundary, and the sides'
     links; in time order."""
@@ -124,7 +125,7 @@ def coalescence_table(sc: SweepCoalescence) -> list[str]:
             "| route | mode (tensile / shear / mixed share of the path) | path [mm] |",
             "|---|---|---|---|---|---|---|---|"]
     for a, c in sc.runs:
-        shown = _shown(c)
+        shown = shown_links(c)
         tg = c.through_going()
         for lk in shown:
             pair = (f"{feature_name(lk.a, sc.key)} - {feature_name(lk.b, sc.key)}"
@@ -164,8 +165,6 @@ def network_table(sc: SweepCoalescence) -> list[str]:
 def write_csvs(sc: SweepCoalescence, out: Path) -> list[Path]:
     """``<key>_coalescence_initiation.csv``, ``..._links.csv`` and ``..._network.csv``
     with an ``alpha_deg`` column."""
-    from ..fracture.coalescence import network_rows
-
     written = []
     for what, fn in (("initiation", initiation_rows), ("links", link_rows),
                      ("network", network_rows)):
@@ -234,7 +233,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
             "Figs. 16-20, text", "; ".join(cells),
             f"at every alpha a break within {R0_FACTOR:g} h of the centre region, tensile, "
             f"with a tensile crack over its first {R1_FACTOR:g} h ({tensile})",
-            _verdict(all(ok), partly=any(ok))))
+            verdict(all(ok), partly=any(ok))))
         # 2. alpha = 30: tensile cracks connect the two flaws
         c = double.at(30)
         if c is not None:
@@ -251,7 +250,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
                 "Fig. 17, text", text,
                 f"a direct link between a tip or centre of each flaw, the first one tensile "
                 f"({tensile})",
-                _verdict(first is not None and first.mode == "tensile",
+                verdict(first is not None and first.mode == "tensile",
                          partly=first is not None), GEOMETRY_NOTE))
         # 3. alpha = 45: links from the horizontal's right tip to both tips of the inclined
         c = double.at(45)
@@ -263,7 +262,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
                 f"to the left tip: {_link_text(la, 'double_flaw')}; to the right tip: "
                 f"{_link_text(lb, 'double_flaw')}",
                 "both pairs linked directly (a path of cracks in the region between the flaws)",
-                _verdict(_direct(la) and _direct(lb), partly=_direct(la) or _direct(lb)),
+                verdict(_direct(la) and _direct(lb), partly=_direct(la) or _direct(lb)),
                 GEOMETRY_NOTE))
         # 4. alpha = 60: tensile centre - left tip, mixed right tip - right tip
         c = double.at(60)
@@ -280,7 +279,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
                 "the first pair linked directly and tensile, the second directly and not "
                 "tensile (mixed: neither tensile nor shear has two thirds of the length; "
                 "shear counted too)",
-                _verdict(ok_a and ok_b, partly=ok_a or ok_b), GEOMETRY_NOTE))
+                verdict(ok_a and ok_b, partly=ok_a or ok_b), GEOMETRY_NOTE))
         # 5. alpha = 75, 90: tensile centre - nearer tip
         cells, ok = [], []
         for a in (75, 90):
@@ -299,7 +298,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
                 "; ".join(cells),
                 f"linked directly and tensile at both angles ({tensile}; the nearer tip: "
                 "the one nearer the horizontal flaw's centre)",
-                _verdict(all(ok), partly=any(ok)), GEOMETRY_NOTE))
+                verdict(all(ok), partly=any(ok)), GEOMETRY_NOTE))
         # 9. shear nucleation moves from the inclined's right tip to the horizontal's
         sites = []  # (alpha, site, stress at the inclined's tip, at the horizontal's)
         for a, c in double.runs:
@@ -323,7 +322,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
             f"the tip with the earlier first shear break (within {R0_FACTOR:g} h; the inclined "
             "flaw's upper tip at 90) is the inclined flaw's at the smallest alpha and the "
             "horizontal flaw's at the largest, switching once",
-            _verdict(ends_ok and switches == 1, partly=ends_ok), GEOMETRY_NOTE))
+            verdict(ends_ok and switches == 1, partly=ends_ok), GEOMETRY_NOTE))
     if single is not None and len(single.runs):
         # 6. alpha = 0: tensile cracks from the flaw's centre
         c = single.at(0)
@@ -341,7 +340,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
                 f"{_mpa(c.graph.stress_at(t_tip)) if math.isfinite(t_tip) else 'none'} MPa",
                 f"the centre region initiates first among the features, with a tensile crack "
                 f"({tensile}) within 30 deg of the load axis",
-                _verdict(ok and i.angle_to_load_deg <= 30, partly=i.joint >= 0 and (
+                verdict(ok and i.angle_to_load_deg <= 30, partly=i.joint >= 0 and (
                     i.crack_mode == "tensile"))))
         # 7. alpha = 15-90: tensile cracks first from the tips
         cells, ok, part = [], [], []
@@ -364,7 +363,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
                 "single flaw, alpha = 15-90: tensile cracks first, from the tips",
                 "Figs. 8-12, text", "first initiation: " + "; ".join(cells),
                 f"at every alpha of 15-90 the first initiation is at a tip, with a tensile "
-                f"crack ({tensile})", _verdict(all(ok), partly=any(part))))
+                f"crack ({tensile})", verdict(all(ok), partly=any(part))))
         # 8. alpha = 75: failure in shear
         c = single.at(75)
         if c is not None:
@@ -385,7 +384,7 @@ def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> 
                                               "none by the stop"),
                 "the joints broken after the peak more shear than tensile by length; partly "
                 "when only the flaw's link to the boundary is shear or mixed",
-                _verdict(bool(sh > te), partly=fb.linked and fb.mode in ("shear", "mixed"))))
+                verdict(bool(sh > te), partly=fb.linked and fb.mode in ("shear", "mixed"))))
     return out
 
 

@@ -19,8 +19,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from matplotlib.figure import Figure
+
 from ..core import repo
-from ..sweeps.sweep import ClusterOptions, SweepError, SweepLock, default_binary, load_sweep, run_sweeps
+from ..core.io import open_result
+from ..sweeps.sweep import (ClusterOptions, SweepError, SweepLock, default_binary,
+                            load_sweep, run_sweeps)
 from .study import (failed_runs, prepare_folder, print_failures, run_cost,
                     write_sweep_outputs)
 
@@ -100,8 +104,6 @@ def first_breaks(folder: Path, summary: dict[str, Any], n: int = 10) -> dict[str
     """Where a disc starts to break: the largest ``|y| / R`` of its first ``n`` break
     events (``R`` the radius; the disc's centre is the origin) and their mean damage
     type (1 tensile), from the run's ``result.nc``; ``None`` without events."""
-    from ..core.io import open_result
-
     try:
         with open_result(folder / "result.nc") as ds:
             if "event_y" not in ds or ds.sizes.get("event", 0) == 0:
@@ -229,8 +231,6 @@ def describe(o: dict[str, Any]) -> str:
 
 
 def _figure(groups: list[dict[str, Any]], path: Path, dpi: int) -> None:
-    from matplotlib.figure import Figure
-
     by_key = {g["key"]: g for g in groups}
     groups = [g for g in groups if g["key"] not in REALIZATIONS.values()]
     fig = Figure(figsize=(4.2 * len(groups), 3.8), layout="constrained")

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -25,19 +26,25 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import xarray as xr
+from matplotlib.figure import Figure
 from scipy import stats
 
-from ..core.ensemble import (LEVEL, Interval, Verdict, difference, interval, trend,
-                       verdict_positive, verdict_within)
+from ..core.ensemble import (LEVEL, Interval, Verdict, difference, ensemble_stats, interval,
+                             trend, verdict_positive, verdict_within)
 from ..core.io import DAMAGE_CLASSES, open_result
+from ..fracture.coalescence import analyse
+from ..fracture.coalescence_plots import coalescence_grid, first_initiation, first_link
+from ..fracture.crackgraph import CrackGraphError
 from ..plot import plots, sweepplots
 from ..sweeps.sweep import Sweep
 from ..sweeps.sweepdata import open_sweep, run_folder
-from .report import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL_STRAIN,
-                     SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
-                     TOL_VALUE, _calibration, _dur, _flaw_table, _invocations_note,
-                     _material_text, _study_time, brazilian_strength, provenance,
-                     provenance_line, publish_study)
+from .coalescence_study import (SweepCoalescence, checks, feature_name, shown_links,
+                                sweep_title)
+from .seed import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL_STRAIN,
+                   SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
+                   TOL_VALUE, brazilian_strength)
+from .skeleton import (calibration_run, dur, flaw_table, invocations_note, material_text,
+                       provenance, provenance_line, publish_study, study_time)
 from .study import sweep_runs
 
 R = sweepplots.REALISATION
@@ -457,9 +464,6 @@ def overall_difference(a: Sequence[np.ndarray], b: Sequence[np.ndarray], margin:
 def analyse_runs(ens: Ensemble) -> dict[int, list[tuple[float, Any]]]:
     """Each mesh's coalescence results, (alpha, Coalescence) in the sweep's order (a run
     without a result or without breaks is left out)."""
-    from ..fracture.coalescence import analyse
-    from ..fracture.crackgraph import CrackGraphError
-
     out: dict[int, list[tuple[float, Any]]] = {}
     for r in ens.ds[R].values:
         runs = []
@@ -479,8 +483,6 @@ def analyse_runs(ens: Ensemble) -> dict[int, list[tuple[float, Any]]]:
 def coalescence_rows(co: dict[str, dict[int, list[tuple[float, Any]]]]) -> list[Row]:
     """The seed's coalescence statements (:func:`coalescence_study.checks`) on every mesh,
     with the share of meshes where each holds."""
-    from .coalescence_study import SweepCoalescence, checks
-
     meshes = sorted({r for per in co.values() for r in per})
     by_statement: dict[str, list[tuple[int, Any]]] = {}
     for r in meshes:
@@ -509,8 +511,6 @@ def coalescence_rows(co: dict[str, dict[int, list[tuple[float, Any]]]]) -> list[
 
 
 def _first(c: Any, kind: str) -> Any:
-    from ..fracture.coalescence_plots import first_initiation, first_link
-
     if kind == "initiation":
         return first_initiation(c)
     if kind == "through":
@@ -565,13 +565,11 @@ def link_counts(key: str, runs: dict[int, list[tuple[float, Any]]], alphas: np.n
                 ) -> list[str]:
     """How many of the meshes show each link (the pairs of the coalescence table) at each
     angle, with its mode on those meshes."""
-    from .coalescence_study import _shown, feature_name
-
     n = len(runs)
     counts: dict[tuple[float, str], list[str]] = {}
     for r, per in runs.items():
         for a, c in per:
-            for lk in _shown(c):
+            for lk in shown_links(c):
                 if lk.kind == "through-going":
                     continue
                 pair = f"{feature_name(lk.a, key)} - {feature_name(lk.b, key)}"
@@ -595,8 +593,6 @@ def link_counts(key: str, runs: dict[int, list[tuple[float, Any]]], alphas: np.n
 def stresses_ensemble_figure(sweeps: Sequence[tuple[str, Ensemble, dict[int, Any]]]) -> Any:
     """The initiation, coalescence and through-going stresses and the peak against alpha
     over the meshes: the mean with its 95 % interval, each mesh faint."""
-    from matplotlib.figure import Figure
-
     fig = Figure(figsize=(5.4 * len(sweeps) + 0.5, 4.9), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, len(sweeps), squeeze=False)[0])
     styles = {"initiation": ("o", "#2ca02c"), "flaw-flaw": ("s", "#d62728"),
@@ -673,7 +669,7 @@ def calibration_fit(material: dict[str, Any], ucs: Interval | None, bd: Interval
 def _calib_runs(ens: Ensemble | None) -> list[dict[str, Any] | None]:
     if ens is None:
         return []
-    return [_calibration(ens.run_dir(None, int(r))) for r in ens.ds[R].values]
+    return [calibration_run(ens.run_dir(None, int(r))) for r in ens.ds[R].values]
 
 
 def _peak_table(ens: Ensemble, seed: dict[float, float]) -> list[str]:
@@ -767,10 +763,10 @@ def _timing_rows(groups: dict[str, Ensemble]) -> tuple[list[str], float, int]:
             count += int(ok.sum())
             name = key if a is None else f"{key}/alpha_deg={a:g}"
             rows.append(f"| {name} | {int(ok.sum())} | {np.nanmin(tri):.0f}-{np.nanmax(tri):.0f}"
-                        f" | {np.nanmean(steps):.0f} | {_dur(float(w[ok].sum()))} "
-                        f"({_dur(float(w[ok].min()))}-{_dur(float(w[ok].max()))}) | "
+                        f" | {np.nanmean(steps):.0f} | {dur(float(w[ok].sum()))} "
+                        f"({dur(float(w[ok].min()))}-{dur(float(w[ok].max()))}) | "
                         f"{np.nanmean(rate) / 1e6:.2f} |")
-    rows.append(f"| **all runs** | **{count}** | | | **{_dur(total)}** | |")
+    rows.append(f"| **all runs** | **{count}** | | | **{dur(total)}** | |")
     return rows, total, count
 
 
@@ -903,9 +899,6 @@ def write_ensemble_report(
     for key, e in study.items():
         co[key] = analyse_runs(e)
     if co:
-        from ..fracture.coalescence_plots import coalescence_grid
-        from .coalescence_study import feature_name, sweep_title
-
         for key, e in study.items():
             first = e.ds.isel({R: 0})
             runs = [(lab, p) for lab, p in sweep_runs(first, e.folder) if p.is_file()]
@@ -939,7 +932,7 @@ def write_ensemble_report(
           f"{n_meshes}` from the run folders; the seed's numbers are those its text quotes.",
           ""]
     tr, runs_total, runs_count = _timing_rows(ens)
-    wall = _study_time(timing)
+    wall = study_time(timing)
     only = f" --groups {','.join(groups_run)}" if groups_run is not None else ""
     L += ["## How this report was made", "",
           f"- Command: `scripts/paper.sh {h if h else ''} --realisations {n_meshes}{only}` "
@@ -950,8 +943,8 @@ def write_ensemble_report(
           f"{f' of {workers} workers' if workers else ''}, one `fdem run` per worker, "
           f"{threads_per_run} thread(s) each; resumable (finished runs are kept, half-done "
           "ones resume from their checkpoints).",
-          f"- Wall time of the study: **{_dur(wall)}**{_invocations_note(timing)}; the "
-          f"runs' own wall times add up to {_dur(runs_total)} (the last section).",
+          f"- Wall time of the study: **{dur(wall)}**{invocations_note(timing)}; the "
+          f"runs' own wall times add up to {dur(runs_total)} (the last section).",
           *([f"- **Only these groups of the study were run:** {', '.join(groups_run)}. "
              "The others' sections and verdicts are left out, not passed."]
             if groups_run is not None else []),
@@ -996,8 +989,8 @@ def write_ensemble_report(
               "they are the test, not the input.", ""]
     for key, e in study.items():
         L += [f"**{key.replace('_', ' ')}** ({e.sweep.base.name}):", ""]
-        L += _flaw_table(e.sweep) + [""]
-    L += [_material_text(groups), ""]
+        L += flaw_table(e.sweep) + [""]
+    L += [material_text(groups), ""]
     # 1. calibration
     number = iter(range(1, 100))  # the sections in order: a part of the study skips some
     L += [f"## {next(number)}. Calibration (seed Figs. 4 and 5) over {n_meshes} meshes", "",
@@ -1023,8 +1016,6 @@ def write_ensemble_report(
                  f"{_sd_text(iv_bd, 1e-6, 2)} | {_rel(iv_bd.mean, SEED_BD_SIM)} | "
                  f"{_rel(iv_bd.mean, SEED_BD_EXP)} |")
     L.append("")
-    import tomllib
-
     material = tomllib.loads(next(iter(groups.values()))[0].base_text)["material"]
     fit = calibration_fit(material, iv_ucs, iv_bd)
     if fit:
@@ -1078,8 +1069,6 @@ def write_ensemble_report(
             if name in figures:
                 L += [f"![{cap}](figures/{name})", ""]
     if co:
-        from .coalescence_study import sweep_title
-
         L += [f"## {next(number)}. Coalescence over the meshes (seed Figs. 6-20, their text)", "",
               "Measured on each run's `result.nc` (`fdem_analysis.coalescence`; the "
               "definitions are the single-mesh report's: a feature's initiation is the "
@@ -1129,15 +1118,13 @@ def write_ensemble_report(
     if notes is not None and notes.is_file():
         L += [notes.read_text(encoding="utf-8").strip(), ""]
     L += [f"## {next(number)}. Wall times", "",
-          f"Study: {_dur(wall)} of wall time; each run `fdem run` on one worker, its own "
+          f"Study: {dur(wall)} of wall time; each run `fdem run` on one worker, its own "
           "`summary.json`.", ""]
     L += tr + [""]
     text = "\n".join(L).rstrip() + "\n"
     (out / "REPORT.md").write_text(text, encoding="utf-8")
     stats_files = []
     for key, e in ens.items():
-        from ..core.ensemble import ensemble_stats
-
         st = ensemble_stats(e.ds.where(e.ds["status"] == "done"), dim=R)
         path = out / f"{key}_ensemble.nc"
         st.to_netcdf(path)

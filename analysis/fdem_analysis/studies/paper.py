@@ -41,9 +41,12 @@ import tomlkit
 
 from ..core import repo
 from ..plot.sweepplots import REALISATION
-from ..sweeps.sweep import (Axis, ClusterOptions, Sweep, SweepError, SweepLock, default_binary,
-                    load_sweep, run_sweeps)
-from .study import failed_runs, prepare_folder, print_failures, run_cost, write_sweep_outputs
+from ..sweeps.sweep import (Axis, ClusterOptions, Sweep, SweepError, SweepLock,
+                            default_binary, load_sweep, run_sweeps)
+from .ensemble_report import write_ensemble_report
+from .report import write_coalescence_report, write_report
+from .study import (failed_runs, prepare_folder, print_failures, run_cost,
+                    write_sweep_outputs)
 
 #: The case key a realisation sets (its values are the mesh seeds 1 .. N).
 SEED_KEY = "mesh.seed"
@@ -165,11 +168,8 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
             if sweep.axes:
                 write_sweep_outputs(sweep, by_group[key], folder)
         runs_here = sum(1 for r in records if r.get("status") == "done" and not r.get("reused"))
-        from .report import write_coalescence_report, write_report
 
         if n_real is not None:
-            from .ensemble_report import write_ensemble_report
-
             write_ensemble_report(
                 out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
                 groups_run=None if wanted == GROUP_KEYS else wanted,

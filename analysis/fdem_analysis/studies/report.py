@@ -11,13 +11,8 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import platform
-import shutil
-import subprocess
 import sys
-import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,35 +20,19 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..core import repo
 from ..core.io import DAMAGE_CLASSES, open_result
-from ..core.summary import summary
 from ..plot import plots, sweepplots
 from ..sweeps.sweep import Sweep
 from ..sweeps.sweepdata import open_sweep, run_folder
+from .coalescence_study import section, study_coalescence, write_csvs, write_standalone
+from .seed import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL_STRAIN,
+                   SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
+                   TOL_VALUE, Check, brazilian_strength, verdict)
+from .skeleton import (calibration_run, dur, flaw_table, invocations_note, material_text,
+                       provenance, provenance_line, publish_study, study_time)
 from .study import sweep_runs
 
-# --- the seed's numbers (quoted in its text) --------------------------------------------
-
-SEED_UCS_SIM = 212.1e6  #: Fig. 4, text: UCS simulated [Pa]
-SEED_UCS_EXP = 209e6  #: Fig. 4, text: UCS measured by Lee & Jeon [Pa]
-SEED_BD_SIM = 9.9e6  #: Fig. 5, text: Brazilian tensile strength simulated [Pa]
-SEED_BD_EXP = 9.2e6  #: Fig. 5, text: measured [Pa]
-SEED_E = 55e9  #: Table 1: Young's modulus [Pa]
-#: Table 1's material (Hwangdeung granite), as case keys of ``[material]``: the report says
-#: which of the cases' values are Table 1's and which are ours (calibrated or chosen).
-SEED_TABLE1 = {"youngs_modulus": 55e9, "poissons_ratio": 0.15, "tensile_strength": 9.2e6,
-               "cohesion": 55.4e6, "friction_angle_deg": 35.0}
-SEED_DOUBLE_HIGH = 90e6  #: Fig. 22, text: double-flaw peak at alpha = 60-90 [Pa]
-SEED_SINGLE_0 = 90e6  #: text: the single flaw at alpha = 0 has the same peak [Pa]
-SEED_FAIL_STRAIN = 0.002  #: Fig. 21, text: catastrophic failure near 0.2 % strain
-
-#: Tolerances of the verdicts (stated in the report).
-TOL_VALUE = 0.15  #: a quoted value is matched within 15 %
-#: calibration within 5 % of the seed's simulated value or of the experiment it was
-#: calibrated to (HOSS is itself +1.5 % / +7.6 % off the measured UCS / Brazilian)
-TOL_CALIBRATION = 0.05
-TOL_STRAIN = 0.25  #: "near 0.2 %" = within 25 % of 0.2 %
+#: The rule of a rising trend on one mesh (the seed's numbers and tolerances: :mod:`.seed`).
 RHO_TREND = 0.8  #: a rising trend: Spearman rank correlation >= 0.8
 
 
@@ -69,26 +48,10 @@ def _share(v: float) -> str:
     return "n/a" if v is None or not math.isfinite(v) else f"{v * 100:.0f} %"
 
 
-def brazilian_strength(summary: dict[str, Any] | None) -> float | None:
-    """The Brazilian strength of a run's summary: the tensile strength at crack
-    initiation where the summary has one (the flattened disc's, Wang et al. 2004), else
-    the peak's 2P/(pi D)."""
-    if summary is None:
-        return None
-    t = summary.get("initiation_tensile_strength_pa")
-    return t if t is not None else summary.get("tensile_strength_pa")
-
-
 def _rel(ours: float, ref: float) -> str:
     if ours is None or not (math.isfinite(ours) and ref):
         return "n/a"
     return f"{(ours - ref) / ref * 100:+.1f} %"
-
-
-def _dur(s: float | None) -> str:
-    if s is None or not math.isfinite(s):
-        return "n/a"
-    return f"{s / 60:.1f} min" if s >= 120 else f"{s:.0f} s"
 
 
 def spearman(x: Sequence[float], y: Sequence[float]) -> float:
@@ -128,24 +91,6 @@ def linear_fit(x: Sequence[float], y: Sequence[float]) -> tuple[float, float, fl
     return float(slope), float(icpt), float(r2)
 
 
-@dataclass
-class Check:
-    """One statement of the seed, tested on our numbers."""
-
-    statement: str
-    source: str
-    measured: str
-    rule: str
-    verdict: str  # "agrees", "partly", "differs", "n/a"
-    why: str = ""
-
-
-def _verdict(ok: bool | None, partly: bool = False) -> str:
-    if ok is None:
-        return "n/a"
-    return "agrees" if ok else ("partly" if partly else "differs")
-
-
 # --- reading the study folder -----------------------------------------------------------
 
 
@@ -167,71 +112,6 @@ class SweepData:
         total = c.sum("damage_class")
         return {cls: np.asarray((c.sel(damage_class=cls) / total.where(total > 0)).values,
                                 dtype=float) for cls in DAMAGE_CLASSES}
-
-
-def _calibration(folder: Path) -> dict[str, Any] | None:
-    path = folder / "result.nc"
-    if not path.is_file():
-        return None
-    with open_result(path) as ds:
-        s = summary(ds)
-    try:
-        rust = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        rust = {}
-    return {**s, "wall_time_s": rust.get("wall_time_s"), "steps": rust.get("steps", s["steps"]),
-            "triangle_steps_per_second": rust.get("triangle_steps_per_second"), "path": path}
-
-
-def _git(*args: str) -> str | None:
-    try:
-        p = subprocess.run(["git", *args], capture_output=True, text=True, timeout=10,
-                           cwd=repo.ROOT)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return p.stdout.strip() if p.returncode == 0 else None
-
-
-def provenance() -> dict[str, Any]:
-    """The commit (and whether the tree had changes), machine and time."""
-    commit = _git("rev-parse", "HEAD")
-    # the report's own copies (docs/paper) do not make the code dirty
-    dirty = _git("status", "--porcelain", "--untracked-files=no", "--", ".",
-                 ":(exclude)docs/paper")
-    solver = _git("log", "-1", "--format=%H", "--", "src", "Cargo.toml", "Cargo.lock")
-    solver_dirty = _git("status", "--porcelain", "--untracked-files=no", "--", "src",
-                        "Cargo.toml", "Cargo.lock")
-    return {
-        "commit": commit,
-        "dirty": bool(dirty),
-        "solver_commit": solver,
-        "solver_dirty": bool(solver_dirty),
-        "host": platform.node(),
-        "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
-        "cpu": _cpu_name(),
-        "date": time.strftime("%Y-%m-%d %H:%M %Z"),
-        "python": sys.version.split()[0],
-    }
-
-
-def provenance_line(prov: dict[str, Any]) -> str:
-    """The report's bullet of :func:`provenance`: the commits, the time and the machine."""
-    dirty = " (with uncommitted changes)" if prov["dirty"] else ""
-    solver_dirty = " (with uncommitted changes)" if prov["solver_dirty"] else ""
-    return (f"- Commit `{prov['commit'] or 'unknown'}`{dirty}; the solver (`src/`, "
-            f"`Cargo.lock`) as of commit `{prov['solver_commit'] or 'unknown'}`{solver_dirty}; "
-            f"written {prov['date']} on `{prov['host']}` ({prov['cores']} cores, "
-            f"{prov['cpu']}).")
-
-
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 # --- the figures ------------------------------------------------------------------------
@@ -302,8 +182,6 @@ def _coalescence(study: dict[str, SweepData], figs: Path, dpi: int
                  ) -> tuple[dict[str, Any], dict[str, str], list[Check]]:
     """The coalescence of both sweeps (:mod:`fdem_analysis.studies.coalescence_study`): the
     results, the figures drawn and the seed's coalescence statements tested."""
-    from .coalescence_study import study_coalescence
-
     groups = {key: (list(sd.alpha()), sweep_runs(sd.ds, sd.folder))
               for key, sd in study.items()}
     return study_coalescence(groups, figs, dpi)
@@ -319,8 +197,6 @@ def write_coalescence_report(
 ) -> Path:
     """Only the coalescence section of the study in ``out``: ``out/COALESCENCE.md`` with
     its figures and tables (published to ``publish`` with them)."""
-    from .coalescence_study import write_standalone
-
     study = {key: SweepData(key, sweep, folder, open_sweep(folder / "sweep.nc"))
              for key, (sweep, folder, _) in groups.items()
              if sweep.axes and (folder / "sweep.nc").is_file()}
@@ -352,14 +228,14 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
             "UCS 212.1 MPa (HOSS), 209 MPa measured", "Fig. 4, text",
             f"{_mpa(p)} MPa ({_rel(p, SEED_UCS_SIM)} of HOSS, {_rel(p, SEED_UCS_EXP)} of the "
             "experiment)", f"within {TOL_CALIBRATION:.0%} of HOSS or of the experiment",
-            _verdict(_calibrated(p, SEED_UCS_SIM, SEED_UCS_EXP))))
+            verdict(_calibrated(p, SEED_UCS_SIM, SEED_UCS_EXP))))
         e = ucs["youngs_modulus_pa"]
         if e is not None:
             out.append(Check(
                 "the specimen's modulus is the material's, E = 55 GPa", "Table 1",
                 f"secant modulus (20-50 % of the peak) {e / 1e9:.1f} GPa ({_rel(e, SEED_E)})",
                 f"within {TOL_CALIBRATION:.0%}",
-                _verdict(abs(e - SEED_E) <= TOL_CALIBRATION * SEED_E),
+                verdict(abs(e - SEED_E) <= TOL_CALIBRATION * SEED_E),
                 "The joints' penalty compliance is compensated in the triangles' constants "
                 "(cases/README.md)"))
     t = brazilian_strength(br)
@@ -368,7 +244,7 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
             "Brazilian 2P/(pi D) 9.9 MPa (HOSS), 9.2 MPa measured", "Fig. 5, text",
             f"{_mpa(t)} MPa ({_rel(t, SEED_BD_SIM)} of HOSS, {_rel(t, SEED_BD_EXP)} of the "
             "experiment)", f"within {TOL_CALIBRATION:.0%} of HOSS or of the experiment",
-            _verdict(_calibrated(t, SEED_BD_SIM, SEED_BD_EXP)),
+            verdict(_calibrated(t, SEED_BD_SIM, SEED_BD_EXP)),
             "Ours is the flattened disc's k 2P_c/(pi D) at crack initiation (Wang et al. "
             "2004; the seed's full disc crushes under flat platens first here), calibrated "
             "to the measured 9.2 MPa at h = 1 mm (cases/README.md); it depends on the "
@@ -392,12 +268,12 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
             f"Spearman rho = {rho:.2f}; {ups} of {len(steps)} steps up; "
             f"{_mpa(np.nanmin(p))}-{_mpa(np.nanmax(p))} MPa",
             f"rho >= {RHO_TREND} (every step up with fewer than 3 angles)",
-            _verdict(ok, partly=partly)))
+            verdict(ok, partly=partly)))
         if name == "single":
             out.append(Check(
                 "single flaw: about linearly", "abstract",
                 f"linear fit {slope:.2f} MPa/deg, R^2 = {r2:.2f}", "R^2 >= 0.9",
-                _verdict(r2 >= 0.9, partly=r2 >= 0.7)))
+                verdict(r2 >= 0.9, partly=r2 >= 0.7)))
     if single is not None:
         a, p = single.alpha(), single.var("peak_axial_stress")
         if np.any(a == 0):
@@ -405,19 +281,19 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
             out.append(Check(
                 "single flaw at alpha = 0: about 90 MPa", "text (with Fig. 22)",
                 f"{_mpa(p0)} MPa ({_rel(p0, SEED_SINGLE_0)})", f"within {TOL_VALUE:.0%}",
-                _verdict(abs(p0 - SEED_SINGLE_0) <= TOL_VALUE * SEED_SINGLE_0)))
+                verdict(abs(p0 - SEED_SINGLE_0) <= TOL_VALUE * SEED_SINGLE_0)))
             e0 = float(single.var("axial_strain_at_peak")[a == 0][0])
             out.append(Check(
                 "single flaw at alpha = 0 fails near 0.2 % axial strain", "text (Fig. 21)",
                 f"peak at {_pct(e0, 3)} %", f"within {TOL_STRAIN:.0%} of 0.2 %",
-                _verdict(abs(e0 - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN)))
+                verdict(abs(e0 - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN)))
         sh_end = single.shares("end")["shear"]
         rho = spearman(a, sh_end)
         out.append(Check(
             "single flaw: more shear fracturing as alpha grows", "text (Figs. 7-12), discussion",
             "shear share of the broken joints at the end: " + ", ".join(
                 f"{int(x)}: {s * 100:.0f} %" for x, s in zip(a, sh_end)) + f" (rho = {rho:.2f})",
-            f"rho >= {RHO_TREND}", _verdict(rho >= RHO_TREND, partly=rho >= 0.5)))
+            f"rho >= {RHO_TREND}", verdict(rho >= RHO_TREND, partly=rho >= 0.5)))
         first = single.shares("first_breaks")
         low = a < 60
         ok = bool(np.all(first["tensile"][low] > first["shear"][low])) if low.any() else None
@@ -426,7 +302,7 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
             "first breaks, tensile / shear share: " + ", ".join(
                 f"{int(x)}: {t * 100:.0f} / {s * 100:.0f} %"
                 for x, t, s in zip(a[low], first["tensile"][low], first["shear"][low])),
-            "tensile > shear at every alpha < 60", _verdict(ok)))
+            "tensile > shear at every alpha < 60", verdict(ok)))
     if double is not None:
         a, p = double.alpha(), double.var("peak_axial_stress")
         hi = (a >= 60) & (a <= 90)
@@ -437,14 +313,14 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
             out.append(Check(
                 "double flaw: about 90 MPa at alpha = 60-90", "Fig. 22, text",
                 ", ".join(f"{int(x)}: {_mpa(v)}" for x, v in zip(a[hi], vals)) + " MPa",
-                f"each within {TOL_VALUE:.0%} of 90 MPa", _verdict(ok, partly=part)))
+                f"each within {TOL_VALUE:.0%} of 90 MPa", verdict(ok, partly=part)))
         e = double.var("axial_strain_at_peak")
         ok = bool(np.all(np.abs(e - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN))
         part = bool(np.any(np.abs(e - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN))
         out.append(Check(
             "double flaw: catastrophic failure near 0.2 % axial strain at every alpha",
             "Fig. 21, text", f"peak at {_pct(np.nanmin(e), 3)}-{_pct(np.nanmax(e), 3)} %",
-            f"each within {TOL_STRAIN:.0%} of 0.2 %", _verdict(ok, partly=part)))
+            f"each within {TOL_STRAIN:.0%} of 0.2 %", verdict(ok, partly=part)))
         if single is not None:
             sa, sp = single.alpha(), single.var("peak_axial_stress")
             pairs = [(x, v, float(sp[sa == x][0])) for x, v in zip(a, p) if np.any(sa == x)]
@@ -453,7 +329,7 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
                 "double flaw below single flaw at each alpha", "Fig. 22, text",
                 "double - single: " + ", ".join(f"{int(x)}: {(d - s) / 1e6:+.0f}"
                                                 for x, d, s in pairs) + " MPa",
-                "double < single at every alpha", _verdict(
+                "double < single at every alpha", verdict(
                     len(below) == len(pairs), partly=len(below) > 0)))
     for sd, name in ((single, "single"), (double, "double")):
         if sd is None:
@@ -477,111 +353,21 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
                 zip(a[sel], f["tensile"][sel], e["tensile"][sel], f["shear"][sel],
                     e["shear"][sel])),
             f"tensile > shear among the first breaks and the shear share grows, at {where}",
-            _verdict(early_t and later_s, partly=early_t or later_s)))
+            verdict(early_t and later_s, partly=early_t or later_s)))
     return out
 
 
 # --- the report -------------------------------------------------------------------------
 
 
-def _flaw_table(sweep: Sweep) -> list[str]:
-    import tomllib
-
-    data = tomllib.loads(sweep.base_text)
-    rows = ["| flaw | centre (x, y) [mm] | length [mm] | aperture [mm] | angle |",
-            "|---|---|---|---|---|"]
-    swept = {a.key: a for a in sweep.axes}
-    for i, f in enumerate(data.get("geometry", {}).get("flaws", [])):
-        key = f"geometry.flaws[{i}].angle_deg"
-        ang = (f"alpha = {', '.join(str(v) for v in swept[key].values)} deg (swept)"
-               if key in swept else f"{f['angle_deg']:g} deg")
-        rows.append(f"| {i} | ({f['centre'][0] * 1e3:g}, {f['centre'][1] * 1e3:g}) | "
-                    f"{f['length'] * 1e3:g} | {f.get('aperture', 0.0) * 1e3:g} | {ang} |")
-    return rows
-
-
-def _material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) -> str:
-    """The specimen, material and loading of the flawed cases, read from the base case."""
-    import tomllib
-
-    sweep = next((s for s, _, _ in groups.values() if s.axes), None)
-    if sweep is None:
-        return ""
-    c = tomllib.loads(sweep.base_text)
-    m, g, ld = c["material"], c["geometry"], c["loading"]
-    stop = c["loading"].get("stop", {})
-    rule = (f"Runs stop when the stress falls below {stop['post_peak_fraction']:.0%} of its "
-            "peak." if "post_peak_fraction" in stop else "")
-    # the solver's default compensates the joints' penalty compliance (src/setup/case.rs)
-    comp = ("its compliance compensated" if c.get("solver", {}).get(
-        "compensate_joint_compliance", True) else "its compliance NOT compensated")
-    comp += ": `[solver] compensate_joint_compliance`"
-    # the calibration (`fdem_analysis calibrate`) fits f_t and c (with G_I, which Table 1
-    # lacks); any other value off Table 1 is the case author's, not a calibrated one
-    seed, calibrated, other = [], [], []
-    for key, label, scale, unit in (("youngs_modulus", "E", 1e9, "GPa"),
-                                    ("poissons_ratio", "nu", 1.0, ""),
-                                    ("tensile_strength", "f_t", 1e6, "MPa"),
-                                    ("cohesion", "c", 1e6, "MPa"),
-                                    ("friction_angle_deg", "phi", 1.0, "deg")):
-        v, t1 = float(m[key]), SEED_TABLE1[key]
-        text = f"{label} {v / scale:.4g}{' ' + unit if unit else ''}"
-        if math.isclose(v, t1, rel_tol=1e-9):
-            seed.append(text)
-        elif key in ("tensile_strength", "cohesion"):
-            calibrated.append(f"{text} (Table 1: {t1 / scale:.4g})")
-        else:
-            other.append(f"{text} (Table 1: {t1 / scale:.4g})")
-    g_i = f"G_I = {m['fracture_energy_i']:g} J/m2"
-    return (f"Specimen {g.get('width', 0) * 1e3:g} x {g.get('height', 0) * 1e3:g} mm, plane "
-            f"stress. The seed's Table 1: {', '.join(seed) or 'none of its values'}. "
-            + (f"Calibrated to the experiment (`cases/README.md`, \"Calibration to the "
-               f"experiment\": the Brazilian test for f_t and G_I, then the UCS for c, at "
-               f"h = 1 mm): {', '.join(calibrated)}, {g_i}. "
-               if calibrated else f"{g_i} (ours). ")
-            + (f"Not Table 1's and not part of the calibration (the case's own): "
-               f"{', '.join(other)}. " if other else "")
-            + f"Top platen at {ld['platen_velocity']:g} m/s, platen friction "
-            f"{ld['platen_friction']:g} (the seed's). Chosen, not fitted: G_II = "
-            f"{m['fracture_energy_ii']:g} J/m2, joint penalty "
-            f"{m['joint_penalty'] / m['youngs_modulus']:g} E ({comp}), contact penalty "
-            f"{m['contact_penalty'] / m['youngs_modulus']:g} E and the rest "
-            f"(`cases/README.md`). {rule}")
-
-
-def _study_time(timing: dict[str, Any]) -> float | None:
-    """The wall time of the invocations that made runs (a study resumed after a kill adds
-    up); those that found every run finished only redrew the report."""
-    inv = timing.get("invocations", [])
-    runs = [i["wall_time_s"] for i in inv if i.get("runs_run", 0) > 0]
-    if runs:
-        return float(sum(runs))
-    return timing.get("total_wall_time_s")
-
-
-def _invocations_note(timing: dict[str, Any]) -> str:
-    inv = timing.get("invocations", [])
-    with_runs = [i for i in inv if i.get("runs_run", 0) > 0]
-    rest = [i for i in inv if i.get("runs_run", 0) == 0]
-    parts = []
-    if len(with_runs) > 1:
-        parts.append(f"over {len(with_runs)} invocations that made runs (a resumed study "
-                     "adds up)")
-    if with_runs and rest:
-        parts.append(f"{len(rest)} later invocation(s) found every run finished and only "
-                     f"redrew the report, in {_dur(sum(i['wall_time_s'] for i in rest))} "
-                     "in all")
-    return f" ({'; '.join(parts)})" if parts else ""
-
-
 def _at_1mm(h: float | None, timing: dict[str, Any]) -> str:
     """The estimated wall time of the study at the seed's 1 mm: the runs cost about
     h^-3 (triangles h^-2, time step h)."""
-    total = _study_time(timing)
+    total = study_time(timing)
     if not h or h <= 1.0e-3 * (1 + 1e-9) or not total:
         return ""
     est = total * (h / 1.0e-3) ** 3
-    return (f" At 1 mm the study would take about {_dur(est)} on this machine (this one's "
+    return (f" At 1 mm the study would take about {dur(est)} on this machine (this one's "
             "time scaled by h^-3: triangles h^-2, time step h); `scripts/paper.sh 1e-3` "
             "runs it.")
 
@@ -615,7 +401,7 @@ def _sweep_table(sd: SweepData) -> list[str]:
             f"{int(sd.var('broken_shear')[i]) if math.isfinite(sd.var('broken_shear')[i]) else 'n/a'} / "
             f"{int(sd.var('broken_mixed')[i]) if math.isfinite(sd.var('broken_mixed')[i]) else 'n/a'} | "
             f"{' / '.join(_share(sh[st][i]) for st in ('first_breaks', 'peak', 'end'))} | "
-            f"{sd.ds['status'].values[i]} | {_dur(sd.var('wall_time')[i])} |")
+            f"{sd.ds['status'].values[i]} | {dur(sd.var('wall_time')[i])} |")
     return rows
 
 
@@ -643,11 +429,11 @@ def _unrecorded_note(timing: dict[str, Any], study: dict[str, SweepData],
     n, total = _runs_wall(study, calib)
     if made >= n:
         return ""
-    per = f"; on {workers} workers that is at least {_dur(total / workers)}" if workers else ""
+    per = f"; on {workers} workers that is at least {dur(total / workers)}" if workers else ""
     return (f" That time covers the {made} run(s) made by invocations that recorded their "
             f"time; the other {n - made} were made by earlier invocations stopped before "
             f"their end, or reused from another study's identical case. The {n} runs' own "
-            f"wall times add up to {_dur(total)} (one worker each){per}.")
+            f"wall times add up to {dur(total)} (one worker each){per}.")
 
 
 def _timing_rows(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]) -> list[str]:
@@ -659,7 +445,7 @@ def _timing_rows(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | 
         w = c.get("wall_time_s") or math.nan
         rows.append(f"| calibration/{key} | {c['triangles']} | {c['dt_s'] * 1e9:.2f} | "
                     f"{c['steps']} | {c['end_time_s'] * 1e3:.3f} | {c['stop_reason']} | "
-                    f"{_dur(w)} | {(c.get('triangle_steps_per_second') or math.nan) / 1e6:.2f} |")
+                    f"{dur(w)} | {(c.get('triangle_steps_per_second') or math.nan) / 1e6:.2f} |")
     for key, sd in study.items():
         for i, x in enumerate(sd.alpha()):
             w = sd.var("wall_time")[i]
@@ -669,8 +455,8 @@ def _timing_rows(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | 
                 f"{sd.var('dt')[i] * 1e9:.2f} | "
                 f"{int(sd.var('steps')[i]) if math.isfinite(sd.var('steps')[i]) else 'n/a'} | "
                 f"{sd.var('end_time')[i] * 1e3:.3f} | {sd.ds['stop_reason'].values[i]} | "
-                f"{_dur(w)} | {sd.var('triangle_steps_per_second')[i] / 1e6:.2f} |")
-    rows.append(f"| **sum of the runs** | | | | | | **{_dur(_runs_wall(study, calib)[1])}** | |")
+                f"{dur(w)} | {sd.var('triangle_steps_per_second')[i] / 1e6:.2f} |")
+    rows.append(f"| **sum of the runs** | | | | | | **{dur(_runs_wall(study, calib)[1])}** | |")
     return rows
 
 
@@ -698,7 +484,7 @@ def write_report(
             if (folder / "sweep.nc").is_file():
                 study[key] = SweepData(key, sweep, folder, open_sweep(folder / "sweep.nc"))
         else:
-            calib[key] = _calibration(folder / sweep.run_name({}))
+            calib[key] = calibration_run(folder / sweep.run_name({}))
     for c in calib.values():
         if c is not None and h is None:
             h = c["element_size_m"]
@@ -727,8 +513,8 @@ def write_report(
           provenance_line(prov),
           f"- Runs on a dask.distributed LocalCluster, one `fdem run` per worker, "
           f"{threads_per_run} thread(s) each.",
-          f"- Wall time of the whole command: **{_dur(_study_time(timing))}**"
-          + _invocations_note(timing) + "; every run's wall time is in the last section."
+          f"- Wall time of the whole command: **{dur(study_time(timing))}**"
+          + invocations_note(timing) + "; every run's wall time is in the last section."
           + _unrecorded_note(timing, study, calib, workers),
           f"- Element size {hmm} (the seed: 1.0 mm)." + _at_1mm(h, timing)
           + _mesh_note(h), ""]
@@ -743,8 +529,8 @@ def write_report(
     for key, (sweep, _, _) in groups.items():
         if sweep.axes:
             L += [f"**{key.replace('_', ' ')}** ({sweep.base.name}):", ""]
-            L += _flaw_table(sweep) + [""]
-    L += [_material_text(groups), ""]
+            L += flaw_table(sweep) + [""]
+    L += [material_text(groups), ""]
     # 1. calibration
     L += ["## 1. Calibration (seed Figs. 4 and 5)", "",
           "| quantity | seed (HOSS) | experiment (Lee & Jeon) | ours | ours vs HOSS | ours vs "
@@ -804,8 +590,6 @@ def write_report(
                 L.append(f"![{cap}](figures/{name})")
                 L.append("")
     if co_study:
-        from .coalescence_study import section
-
         L += section(co_study, co_figures, [], heading="## 4. Coalescence and the crack "
                      "network (seed Figs. 6-20, their text)", h=h)
     L += ["## 5. The seed's statements, tested on our numbers", "",
@@ -829,13 +613,12 @@ def write_report(
         L += ["Every tested statement agrees within its tolerance.", ""]
     if notes is not None and notes.is_file():
         L += [notes.read_text(encoding="utf-8").strip(), ""]
-    L += ["## 7. Wall times", "", f"Whole command: {_dur(_study_time(timing))}."
+    L += ["## 7. Wall times", "", f"Whole command: {dur(study_time(timing))}."
           + _unrecorded_note(timing, study, calib, workers)
           + " Each run: `fdem run` on one worker, its own `summary.json`.", ""]
     L += _timing_rows(study, calib) + [""]
     text = "\n".join(L).rstrip() + "\n"
     (out / "REPORT.md").write_text(text, encoding="utf-8")
-    from .coalescence_study import write_csvs
 
     for sc in co_study.values():
         write_csvs(sc, out)
@@ -855,30 +638,4 @@ def write_report(
     return out / "REPORT.md"
 
 
-def publish_study(out: Path, publish: Path, figures: Iterable[str], files: Iterable[Path],
-                  sweeps: dict[str, Path]) -> None:
-    """Copy a study's ``REPORT.md`` and ``study.json`` from ``out`` into ``publish``, with
-    ``files``, the ``figures`` (of ``out/figures``, replacing ``publish/figures``) and each
-    sweep folder's ``sweep_table.csv`` and ``sweep.nc`` as ``<key>_sweep_table.csv`` and
-    ``<key>_sweep.nc``."""
-    publish.mkdir(parents=True, exist_ok=True)
-    for name in ("REPORT.md", "study.json"):
-        shutil.copy2(out / name, publish / name)
-    for src in files:
-        shutil.copy2(src, publish / src.name)
-    pf = publish / "figures"
-    if pf.exists():
-        shutil.rmtree(pf)
-    pf.mkdir()
-    for name in figures:
-        shutil.copy2(out / "figures" / name, pf / name)
-    for key, folder in sweeps.items():
-        for t in ("sweep_table.csv", "sweep.nc"):
-            src = folder / t
-            if src.is_file():
-                shutil.copy2(src, publish / f"{key}_{t}")
-    print(f"[paper] published to {publish}", flush=True)
-
-
-__all__ = ["Check", "linear_fit", "publish_study", "spearman", "write_coalescence_report",
-           "write_report"]
+__all__ = ["linear_fit", "spearman", "write_coalescence_report", "write_report"]

@@ -27,11 +27,15 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from ..core.ensemble import ensemble_stats
 from ..core.io import open_result
+from ..fracture import coalescence_plots
+from ..fracture.crackgraph import CrackGraphError
 from ..plot import plots, sweepplots
-from ..sweeps.sweep import (ClusterOptions, RunSpec, Sweep, SweepError, SweepLock, _axis, run_sweeps,
-                    write_table)
+from ..sweeps.sweep import (ClusterOptions, RunSpec, Sweep, SweepError, SweepLock,
+                            parse_axis, run_sweeps, write_table)
 from ..sweeps.sweepdata import SCALARS, combine, open_sweep, run_folder, write_sweep_nc
+from . import coalescence_study
 
 #: Figures of ``report-sweep``.
 SWEEP_FIGURES = ("stress_strain.png", "peak_stress.png", "fracture_patterns.png",
@@ -101,7 +105,8 @@ def extension(old: str, new: str) -> list[str] | None:
     added = []
     for key in axes_a:
         try:  # the sweep file's own axis parser: the default names, the checks
-            pa, pb = _axis(Path("old"), key, axes_a[key]), _axis(Path("new"), key, axes_b[key])
+            pa = parse_axis(Path("old"), key, axes_a[key])
+            pb = parse_axis(Path("new"), key, axes_b[key])
         except SweepError:
             return None
         if pa.name != pb.name or any(v not in pb.values for v in pa.values):
@@ -212,7 +217,6 @@ def report_sweep(folder: Path, out: Path | None = None, dpi: int = 120,
     if sweepplots.REALISATION in ds.dims and len(ds.dims) > 1:
         # an ensemble of meshes: the statistics per configuration and the peaks with
         # their intervals
-        from ..core.ensemble import ensemble_stats
 
         st = ensemble_stats(ds, dim=sweepplots.REALISATION)
         st.to_netcdf(out / "ensemble.nc")
@@ -244,10 +248,6 @@ def _coalescence(ds: xr.Dataset, folder: Path, out: Path, runs: list[tuple[str, 
     ``<name>_coalescence.png`` and ``coalescence_stresses.png`` (and the seed's statements
     for the sweeps named ``single_flaw`` and ``double_flaw``); otherwise the grid of the
     linking paths, ``coalescence.png``."""
-    from ..fracture import coalescence_plots
-    from . import coalescence_study
-    from ..fracture.crackgraph import CrackGraphError
-
     done = [(label, path) for label, path in runs if path.is_file()]
     if not done:
         return

@@ -24,6 +24,7 @@ here, which suit one ``fdem run`` per worker.
 
 from __future__ import annotations
 
+import getpass
 import re
 import shutil
 import subprocess
@@ -224,8 +225,6 @@ def make_cluster(opts: SlurmOptions, threads: int, checkpoint_every: str | None,
 def squeue_jobs(name: str = JOB_NAME) -> list[str] | None:
     """The ids of this user's jobs named ``name`` that are queued, running or completing;
     ``None`` where ``squeue`` did not answer (not: no jobs)."""
-    import getpass
-
     try:
         p = _run(["squeue", "-h", "-u", getpass.getuser(), "-n", name, "-o", "%i"])
     except (OSError, subprocess.TimeoutExpired):

@@ -34,6 +34,7 @@ import copy
 import ctypes
 import fcntl
 import hashlib
+import importlib.util
 import itertools
 import json
 import math
@@ -54,6 +55,7 @@ from typing import Any
 import tomlkit
 
 from ..core import repo
+from .slurm import WATCH_INTERVAL_S, JobWatch, SlurmError, make_cluster
 
 #: ``stop_reason`` values of a run that reached one of its stop rules.
 FINISHED_REASONS = frozenset({"post_peak", "end_time", "end_axial_strain", "step_limit"})
@@ -249,7 +251,9 @@ class Sweep:
         return specs
 
 
-def _axis(source: Path, key: str, spec: Any) -> Axis:
+def parse_axis(source: Path, key: str, spec: Any) -> Axis:
+    """One entry of a sweep file's ``[axes]`` (``key = [values]`` or ``key = { name,
+    values }``) checked; a :class:`SweepError` naming ``source`` and the key."""
     if isinstance(spec, dict):
         unknown = set(spec) - {"name", "values"}
         if unknown:
@@ -314,7 +318,7 @@ def load_sweep(path: Path | str) -> Sweep:
     fixed = data.get("set", {})
     if not isinstance(axes_t, dict) or not isinstance(fixed, dict):
         raise SweepError(f"{source}: [axes] and [set] must be tables of \"key\" = value")
-    axes = [_axis(source, k, v) for k, v in axes_t.items()]
+    axes = [parse_axis(source, k, v) for k, v in axes_t.items()]
     if len({a.name for a in axes}) != len(axes):
         raise SweepError(f"{source}: two axes share a name: {[a.name for a in axes]}")
     for k in fixed:
@@ -478,7 +482,7 @@ def _lock_run(out: Path) -> int | None:
 
 
 def run_one(spec: dict[str, Any]) -> dict[str, Any]:
-    """Run one sweep entry (``spec`` from :func:`_task_spec`) and return its record.
+    """Run one sweep entry (``spec`` from :func:`task_spec`) and return its record.
 
     Runs on a dask worker: writes ``case.toml``, runs ``fdem run case.toml --out DIR
     --threads T --quiet --overwrite`` (a finished run is never run again: it is reused,
@@ -601,8 +605,10 @@ def _announce_start(spec: dict[str, Any], resumed: bool = False) -> None:
         pass  # not on a dask worker
 
 
-def _task_spec(spec: RunSpec, binary: str, threads: int,
-               checkpoint_every: str | None = None) -> dict[str, Any]:
+def task_spec(spec: RunSpec, binary: str, threads: int,
+              checkpoint_every: str | None = None) -> dict[str, Any]:
+    """The plain dict that :func:`run_one` takes on a worker (``spec`` with the binary,
+    the threads and the checkpoint interval of its ``fdem run``)."""
     return {"sweep": spec.sweep, "name": spec.name, "label": spec.label, "coords": spec.coords,
             "case_text": spec.case_text, "out": str(spec.out.resolve()),
             "binary": binary, "threads": threads, "checkpoint_every": checkpoint_every}
@@ -758,8 +764,6 @@ class ClusterOptions:
 
 def _has_bokeh() -> bool:
     """Whether the dashboard can be served (it needs bokeh, not a dependency here)."""
-    import importlib.util
-
     return importlib.util.find_spec("bokeh") is not None
 
 
@@ -768,8 +772,6 @@ def _connect(opts: ClusterOptions, n_runs: int = 1) -> tuple[Any, Any, int]:
     from distributed import Client, LocalCluster
 
     if opts.slurm is not None:
-        from .slurm import SlurmError, make_cluster
-
         try:
             cluster, jobs = make_cluster(opts.slurm, opts.threads_per_run,
                                          opts.checkpoint_every, n_runs)
@@ -891,8 +893,6 @@ def run_sweeps(
     client.subscribe_topic(START_TOPIC, on_start)
     watch = None  # --cluster slurm: the jobs that end before their workers connect
     if opts.slurm is not None and cluster is not None:
-        from .slurm import WATCH_INTERVAL_S, JobWatch, SlurmError
-
         watch = JobWatch(cluster, getattr(getattr(cluster, "_dummy_job", None),
                                           "log_directory", None))
         next_watch = time.monotonic() + WATCH_INTERVAL_S
@@ -906,8 +906,8 @@ def run_sweeps(
             n = attempts.get(s.label, 0)
             attempts[s.label] = n + 1
             suffix = f"-resume{n}" if n else ""
-            f = client.submit(run_one, _task_spec(s, binary, opts.threads_per_run,
-                                                  opts.checkpoint_every),
+            f = client.submit(run_one, task_spec(s, binary, opts.threads_per_run,
+                                                 opts.checkpoint_every),
                               key=f"fdem-run-{s.label}-{_case_digest(s.case_text)[:12]}{suffix}",
                               pure=False, retries=opts.retries, priority=rank)
             futures[f.key] = (f, s)

@@ -1,0 +1,216 @@
+"""What every ``REPORT.md`` of the seed's study shares, the single-mesh report's
+(:mod:`.report`) and the ensemble's (:mod:`.ensemble_report`): a calibration run's
+numbers, the provenance (commits, machine, time), the flaw geometry and the material as
+the cases give them, the study's wall time over its invocations, and the copy of a
+report with its figures and tables into a published folder.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+import tomllib
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from ..core import repo
+from ..core.io import open_result
+from ..core.summary import summary
+from ..sweeps.sweep import Sweep
+from .seed import SEED_TABLE1
+
+def calibration_run(folder: Path) -> dict[str, Any] | None:
+    """A calibration run's summary recomputed from its ``result.nc``, with the wall time,
+    steps and speed of its own ``summary.json`` and the ``path``; None without a result."""
+    path = folder / "result.nc"
+    if not path.is_file():
+        return None
+    with open_result(path) as ds:
+        s = summary(ds)
+    try:
+        rust = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        rust = {}
+    return {**s, "wall_time_s": rust.get("wall_time_s"), "steps": rust.get("steps", s["steps"]),
+            "triangle_steps_per_second": rust.get("triangle_steps_per_second"), "path": path}
+
+
+def git(*args: str) -> str | None:
+    """``git ARGS`` in the repository: its output, or None where git fails."""
+    try:
+        p = subprocess.run(["git", *args], capture_output=True, text=True, timeout=10,
+                           cwd=repo.ROOT)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return p.stdout.strip() if p.returncode == 0 else None
+
+
+def provenance() -> dict[str, Any]:
+    """The commit (and whether the tree had changes), machine and time."""
+    commit = git("rev-parse", "HEAD")
+    # the report's own copies (docs/paper) do not make the code dirty
+    dirty = git("status", "--porcelain", "--untracked-files=no", "--", ".",
+                 ":(exclude)docs/paper")
+    solver = git("log", "-1", "--format=%H", "--", "src", "Cargo.toml", "Cargo.lock")
+    solver_dirty = git("status", "--porcelain", "--untracked-files=no", "--", "src",
+                        "Cargo.toml", "Cargo.lock")
+    return {
+        "commit": commit,
+        "dirty": bool(dirty),
+        "solver_commit": solver,
+        "solver_dirty": bool(solver_dirty),
+        "host": platform.node(),
+        "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+        "cpu": cpu_name(),
+        "date": time.strftime("%Y-%m-%d %H:%M %Z"),
+        "python": sys.version.split()[0],
+    }
+
+
+def provenance_line(prov: dict[str, Any]) -> str:
+    """The report's bullet of :func:`provenance`: the commits, the time and the machine."""
+    dirty = " (with uncommitted changes)" if prov["dirty"] else ""
+    solver_dirty = " (with uncommitted changes)" if prov["solver_dirty"] else ""
+    return (f"- Commit `{prov['commit'] or 'unknown'}`{dirty}; the solver (`src/`, "
+            f"`Cargo.lock`) as of commit `{prov['solver_commit'] or 'unknown'}`{solver_dirty}; "
+            f"written {prov['date']} on `{prov['host']}` ({prov['cores']} cores, "
+            f"{prov['cpu']}).")
+
+
+def cpu_name() -> str:
+    """The processor's model name (``/proc/cpuinfo``)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def dur(s: float | None) -> str:
+    """A wall time: ``95 s``, or ``3.2 min`` from two minutes on."""
+    if s is None or not math.isfinite(s):
+        return "n/a"
+    return f"{s / 60:.1f} min" if s >= 120 else f"{s:.0f} s"
+
+
+def flaw_table(sweep: Sweep) -> list[str]:
+    """The flaws of a sweep's base case as a Markdown table (the swept angle named)."""
+    data = tomllib.loads(sweep.base_text)
+    rows = ["| flaw | centre (x, y) [mm] | length [mm] | aperture [mm] | angle |",
+            "|---|---|---|---|---|"]
+    swept = {a.key: a for a in sweep.axes}
+    for i, f in enumerate(data.get("geometry", {}).get("flaws", [])):
+        key = f"geometry.flaws[{i}].angle_deg"
+        ang = (f"alpha = {', '.join(str(v) for v in swept[key].values)} deg (swept)"
+               if key in swept else f"{f['angle_deg']:g} deg")
+        rows.append(f"| {i} | ({f['centre'][0] * 1e3:g}, {f['centre'][1] * 1e3:g}) | "
+                    f"{f['length'] * 1e3:g} | {f.get('aperture', 0.0) * 1e3:g} | {ang} |")
+    return rows
+
+
+def material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) -> str:
+    """The specimen, material and loading of the flawed cases, read from the base case."""
+    sweep = next((s for s, _, _ in groups.values() if s.axes), None)
+    if sweep is None:
+        return ""
+    c = tomllib.loads(sweep.base_text)
+    m, g, ld = c["material"], c["geometry"], c["loading"]
+    stop = c["loading"].get("stop", {})
+    rule = (f"Runs stop when the stress falls below {stop['post_peak_fraction']:.0%} of its "
+            "peak." if "post_peak_fraction" in stop else "")
+    # the solver's default compensates the joints' penalty compliance (src/setup/case.rs)
+    comp = ("its compliance compensated" if c.get("solver", {}).get(
+        "compensate_joint_compliance", True) else "its compliance NOT compensated")
+    comp += ": `[solver] compensate_joint_compliance`"
+    # the calibration (`fdem_analysis calibrate`) fits f_t and c (with G_I, which Table 1
+    # lacks); any other value off Table 1 is the case author's, not a calibrated one
+    seed, calibrated, other = [], [], []
+    for key, label, scale, unit in (("youngs_modulus", "E", 1e9, "GPa"),
+                                    ("poissons_ratio", "nu", 1.0, ""),
+                                    ("tensile_strength", "f_t", 1e6, "MPa"),
+                                    ("cohesion", "c", 1e6, "MPa"),
+                                    ("friction_angle_deg", "phi", 1.0, "deg")):
+        v, t1 = float(m[key]), SEED_TABLE1[key]
+        text = f"{label} {v / scale:.4g}{' ' + unit if unit else ''}"
+        if math.isclose(v, t1, rel_tol=1e-9):
+            seed.append(text)
+        elif key in ("tensile_strength", "cohesion"):
+            calibrated.append(f"{text} (Table 1: {t1 / scale:.4g})")
+        else:
+            other.append(f"{text} (Table 1: {t1 / scale:.4g})")
+    g_i = f"G_I = {m['fracture_energy_i']:g} J/m2"
+    return (f"Specimen {g.get('width', 0) * 1e3:g} x {g.get('height', 0) * 1e3:g} mm, plane "
+            f"stress. The seed's Table 1: {', '.join(seed) or 'none of its values'}. "
+            + (f"Calibrated to the experiment (`cases/README.md`, \"Calibration to the "
+               f"experiment\": the Brazilian test for f_t and G_I, then the UCS for c, at "
+               f"h = 1 mm): {', '.join(calibrated)}, {g_i}. "
+               if calibrated else f"{g_i} (ours). ")
+            + (f"Not Table 1's and not part of the calibration (the case's own): "
+               f"{', '.join(other)}. " if other else "")
+            + f"Top platen at {ld['platen_velocity']:g} m/s, platen friction "
+            f"{ld['platen_friction']:g} (the seed's). Chosen, not fitted: G_II = "
+            f"{m['fracture_energy_ii']:g} J/m2, joint penalty "
+            f"{m['joint_penalty'] / m['youngs_modulus']:g} E ({comp}), contact penalty "
+            f"{m['contact_penalty'] / m['youngs_modulus']:g} E and the rest "
+            f"(`cases/README.md`). {rule}")
+
+
+def study_time(timing: dict[str, Any]) -> float | None:
+    """The wall time of the invocations that made runs (a study resumed after a kill adds
+    up); those that found every run finished only redrew the report."""
+    inv = timing.get("invocations", [])
+    runs = [i["wall_time_s"] for i in inv if i.get("runs_run", 0) > 0]
+    if runs:
+        return float(sum(runs))
+    return timing.get("total_wall_time_s")
+
+
+def invocations_note(timing: dict[str, Any]) -> str:
+    """How the wall time adds up over the invocations (resumed, or only redrawn)."""
+    inv = timing.get("invocations", [])
+    with_runs = [i for i in inv if i.get("runs_run", 0) > 0]
+    rest = [i for i in inv if i.get("runs_run", 0) == 0]
+    parts = []
+    if len(with_runs) > 1:
+        parts.append(f"over {len(with_runs)} invocations that made runs (a resumed study "
+                     "adds up)")
+    if with_runs and rest:
+        parts.append(f"{len(rest)} later invocation(s) found every run finished and only "
+                     f"redrew the report, in {dur(sum(i['wall_time_s'] for i in rest))} "
+                     "in all")
+    return f" ({'; '.join(parts)})" if parts else ""
+
+
+def publish_study(out: Path, publish: Path, figures: Iterable[str], files: Iterable[Path],
+                  sweeps: dict[str, Path]) -> None:
+    """Copy a study's ``REPORT.md`` and ``study.json`` from ``out`` into ``publish``, with
+    ``files``, the ``figures`` (of ``out/figures``, replacing ``publish/figures``) and each
+    sweep folder's ``sweep_table.csv`` and ``sweep.nc`` as ``<key>_sweep_table.csv`` and
+    ``<key>_sweep.nc``."""
+    publish.mkdir(parents=True, exist_ok=True)
+    for name in ("REPORT.md", "study.json"):
+        shutil.copy2(out / name, publish / name)
+    for src in files:
+        shutil.copy2(src, publish / src.name)
+    pf = publish / "figures"
+    if pf.exists():
+        shutil.rmtree(pf)
+    pf.mkdir()
+    for name in figures:
+        shutil.copy2(out / "figures" / name, pf / name)
+    for key, folder in sweeps.items():
+        for t in ("sweep_table.csv", "sweep.nc"):
+            src = folder / t
+            if src.is_file():
+                shutil.copy2(src, publish / f"{key}_{t}")
+    print(f"[paper] published to {publish}", flush=True)
+
