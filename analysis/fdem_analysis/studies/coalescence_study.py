@@ -213,179 +213,226 @@ def _direct(lk: Link) -> bool:
     return lk.linked and lk.route == "direct"
 
 
+#: The rule's words for a tensile crack or link.
+TENSILE = "tensile = at least two thirds of the length in tensile joints"
+
+
 def checks(single: SweepCoalescence | None, double: SweepCoalescence | None) -> list[Check]:
-    """The seed's coalescence statements, each with its rule and computed verdict."""
-    out = []
-    tensile = "tensile = at least two thirds of the length in tensile joints"
+    """The seed's coalescence statements, each with its rule and computed verdict: the
+    double flaw's (1-5, 9), then the single flaw's (6-8)."""
+    out: list[Check] = []
     if double is not None and len(double.runs):
-        # 1. mode I opening at the horizontal flaw's centre at every alpha
-        cells, ok = [], []
-        for a, c in double.runs:
-            i = c.initiation("flaw0.centre")
-            good = i.joint >= 0 and i.mode == "tensile" and i.crack_mode == "tensile"
-            ok.append(good)
-            cells.append(f"{a:g}: " + ("none" if i.joint < 0 else
-                                       f"{i.mode} at {_pct(i.share_of_peak)}, crack "
-                                       f"{i.crack_mode}, {_deg(i.angle_to_load_deg)} deg to the "
-                                       "load"))
-        out.append(Check(
-            "double flaw: mode I opening at the horizontal flaw's centre in every case",
-            "Figs. 16-20, text", "; ".join(cells),
-            f"at every alpha a break within {R0_FACTOR:g} h of the centre region, tensile, "
-            f"with a tensile crack over its first {R1_FACTOR:g} h ({tensile})",
-            verdict(all(ok), partly=any(ok))))
-        # 2. alpha = 30: tensile cracks connect the two flaws
-        c = double.at(30)
-        if c is not None:
-            pairs = [lk for lk in c.links if lk.kind == "flaw-flaw" and "." in lk.a
-                     and "." in lk.b and _direct(lk)]
-            first = min(pairs, key=lambda lk: lk.time) if pairs else None
-            text = ("no direct link" if first is None else
-                    f"first direct link {feature_name(first.a, 'double_flaw')} - "
-                    f"{feature_name(first.b, 'double_flaw')}: {_link_text(first, 'double_flaw')}"
-                    f"; {sum(1 for lk in pairs if lk.mode == 'tensile')} of {len(pairs)} "
-                    "direct links tensile")
-            out.append(Check(
-                "double flaw, alpha = 30: tensile cracks connect the two flaws",
-                "Fig. 17, text", text,
-                f"a direct link between a tip or centre of each flaw, the first one tensile "
-                f"({tensile})",
-                verdict(first is not None and first.mode == "tensile",
-                         partly=first is not None), GEOMETRY_NOTE))
-        # 3. alpha = 45: links from the horizontal's right tip to both tips of the inclined
-        c = double.at(45)
-        if c is not None:
-            la, lb = c.link("flaw0.right", "flaw1.left"), c.link("flaw0.right", "flaw1.right")
-            out.append(Check(
-                "double flaw, alpha = 45: links from the horizontal flaw's right tip to both "
-                "tips of the inclined flaw", "Fig. 18, text",
-                f"to the left tip: {_link_text(la, 'double_flaw')}; to the right tip: "
-                f"{_link_text(lb, 'double_flaw')}",
-                "both pairs linked directly (a path of cracks in the region between the flaws)",
-                verdict(_direct(la) and _direct(lb), partly=_direct(la) or _direct(lb)),
-                GEOMETRY_NOTE))
-        # 4. alpha = 60: tensile centre - left tip, mixed right tip - right tip
-        c = double.at(60)
-        if c is not None:
-            la, lb = c.link("flaw0.centre", "flaw1.left"), c.link("flaw0.right", "flaw1.right")
-            ok_a = _direct(la) and la.mode == "tensile"
-            ok_b = _direct(lb) and lb.mode in ("mixed", "shear")
-            out.append(Check(
-                "double flaw, alpha = 60: a tensile link from the horizontal flaw's centre to "
-                "the inclined flaw's left tip, a mixed link between the two right tips",
-                "Fig. 19, text",
-                f"centre - left tip: {_link_text(la, 'double_flaw')}; right tip - right tip: "
-                f"{_link_text(lb, 'double_flaw')}",
-                "the first pair linked directly and tensile, the second directly and not "
-                "tensile (mixed: neither tensile nor shear has two thirds of the length; "
-                "shear counted too)",
-                verdict(ok_a and ok_b, partly=ok_a or ok_b), GEOMETRY_NOTE))
-        # 5. alpha = 75, 90: tensile centre - nearer tip
-        cells, ok = [], []
-        for a in (75, 90):
-            c = double.at(a)
-            if c is None:
-                continue
-            tip = _nearer_tip(c)
-            lk = c.link("flaw0.centre", tip)
-            ok.append(_direct(lk) and lk.mode == "tensile")
-            cells.append(f"{a}: centre - {feature_name(tip, 'double_flaw')}: "
-                         f"{_link_text(lk, 'double_flaw')}")
-        if cells:
-            out.append(Check(
-                "double flaw, alpha = 75 and 90: tensile cracks between the horizontal flaw's "
-                "centre and the nearer tip of the inclined flaw", "Fig. 20, text",
-                "; ".join(cells),
-                f"linked directly and tensile at both angles ({tensile}; the nearer tip: "
-                "the one nearer the horizontal flaw's centre)",
-                verdict(all(ok), partly=any(ok)), GEOMETRY_NOTE))
-        # 9. shear nucleation moves from the inclined's right tip to the horizontal's
-        sites = []  # (alpha, site, stress at the inclined's tip, at the horizontal's)
-        for a, c in double.runs:
-            ta = c.initiation(_tip_b(c, 1)).shear_time
-            tb = c.initiation("flaw0.right").shear_time
-            first_a = ta if math.isfinite(ta) else math.inf
-            first_b = tb if math.isfinite(tb) else math.inf
-            site = "none" if first_a == first_b == math.inf else (
-                "inclined" if first_a < first_b else "horizontal")
-            sites.append((a, site, c.graph.stress_at(ta), c.graph.stress_at(tb)))
-        known = [(a, s) for a, s, _, _ in sites if s != "none"]
-        switches = sum(1 for (_, s0), (_, s1) in zip(known, known[1:]) if s0 != s1)
-        ends_ok = bool(known) and known[0][1] == "inclined" and known[-1][1] == "horizontal"
-        out.append(Check(
-            "double flaw: with larger alpha the shear nucleation moves from the inclined "
-            "flaw's right tip to the horizontal flaw's right tip", "discussion",
-            "first shear break at the inclined / horizontal right tip [MPa]: " + "; ".join(
-                f"{a:g}: {_mpa(sa) if math.isfinite(sa) else 'none'} / "
-                f"{_mpa(sb) if math.isfinite(sb) else 'none'} ({s} first)"
-                for a, s, sa, sb in sites),
-            f"the tip with the earlier first shear break (within {R0_FACTOR:g} h; the inclined "
-            "flaw's upper tip at 90) is the inclined flaw's at the smallest alpha and the "
-            "horizontal flaw's at the largest, switching once",
-            verdict(ends_ok and switches == 1, partly=ends_ok), GEOMETRY_NOTE))
+        for rule in (_centre_opening, _link_at_30, _links_at_45, _links_at_60,
+                     _links_at_75_90, _shear_nucleation):
+            out += rule(double)
     if single is not None and len(single.runs):
-        # 6. alpha = 0: tensile cracks from the flaw's centre
-        c = single.at(0)
-        if c is not None:
-            i = c.initiation("flaw0.centre")
-            tips = [c.initiation(f"flaw0.{n}") for n in c.graph.flaws[0].tip_names()]
-            t_tip = min((t.time for t in tips if t.joint >= 0), default=math.inf)
-            ok = i.joint >= 0 and i.crack_mode == "tensile" and i.time <= t_tip
-            out.append(Check(
-                "single flaw, alpha = 0: tensile cracks start at the flaw's centre, along the "
-                "major principal stress", "Fig. 7, text",
-                "none at the centre" if i.joint < 0 else
-                f"centre at {_mpa(i.stress)} MPa ({_pct(i.share_of_peak)}), {i.crack_mode} "
-                f"crack {_deg(i.angle_to_load_deg)} deg from the load axis; first at a tip at "
-                f"{_mpa(c.graph.stress_at(t_tip)) if math.isfinite(t_tip) else 'none'} MPa",
-                f"the centre region initiates first among the features, with a tensile crack "
-                f"({tensile}) within 30 deg of the load axis",
-                verdict(ok and i.angle_to_load_deg <= 30, partly=i.joint >= 0 and (
-                    i.crack_mode == "tensile"))))
-        # 7. alpha = 15-90: tensile cracks first from the tips
-        cells, ok, part = [], [], []
-        for a, c in single.runs:
-            if not 15 <= a <= 90:
-                continue
-            inits = [i for i in c.initiations if i.joint >= 0]
-            if not inits:
-                cells.append(f"{a:g}: none")
-                ok.append(False)
-                continue
-            first = min(inits, key=lambda i: i.time)
-            at_tip = c.graph.feature(first.feature).kind == "tip"
-            ok.append(at_tip and first.crack_mode == "tensile")
-            part.append(at_tip or first.crack_mode == "tensile")
-            cells.append(f"{a:g}: {feature_name(first.feature, 'single_flaw')} "
-                         f"({first.crack_mode}, {_pct(first.share_of_peak)})")
-        if cells:
-            out.append(Check(
-                "single flaw, alpha = 15-90: tensile cracks first, from the tips",
-                "Figs. 8-12, text", "first initiation: " + "; ".join(cells),
-                f"at every alpha of 15-90 the first initiation is at a tip, with a tensile "
-                f"crack ({tensile})", verdict(all(ok), partly=any(part))))
-        # 8. alpha = 75: failure in shear
-        c = single.at(75)
-        if c is not None:
-            g = c.graph
-            k0 = g.breaks_until(g.peak_time)
-            after = g.break_class[k0:]
-            ln = g.joint_length[g.break_joint[k0:]]
-            total = float(ln.sum())
-            sh = float(ln[after == 1].sum() / total) if total else math.nan
-            te = float(ln[after == 0].sum() / total) if total else math.nan
-            tg = c.through_going()
-            fb = c.link("flaw0", "boundary")
-            out.append(Check(
-                "single flaw, alpha = 75: failure in shear", "Fig. 11, text",
-                f"joints broken after the peak: {sh * 100:.0f} % shear, {te * 100:.0f} % "
-                f"tensile by length; flaw - boundary link: {_link_text(fb, 'single_flaw')}; "
-                f"through-going failure: " + (_link_text(tg, "single_flaw") if tg else
-                                              "none by the stop"),
-                "the joints broken after the peak more shear than tensile by length; partly "
-                "when only the flaw's link to the boundary is shear or mixed",
-                verdict(bool(sh > te), partly=fb.linked and fb.mode in ("shear", "mixed"))))
+        for rule in (_centre_at_0, _tips_first, _shear_at_75):
+            out += rule(single)
     return out
+
+
+def _centre_opening(double: SweepCoalescence) -> list[Check]:
+    """1. Mode I opening at the horizontal flaw's centre at every alpha."""
+    cells, ok = [], []
+    for a, c in double.runs:
+        i = c.initiation("flaw0.centre")
+        good = i.joint >= 0 and i.mode == "tensile" and i.crack_mode == "tensile"
+        ok.append(good)
+        cells.append(f"{a:g}: " + ("none" if i.joint < 0 else
+                                   f"{i.mode} at {_pct(i.share_of_peak)}, crack "
+                                   f"{i.crack_mode}, {_deg(i.angle_to_load_deg)} deg to the "
+                                   "load"))
+    return [Check(
+        "double flaw: mode I opening at the horizontal flaw's centre in every case",
+        "Figs. 16-20, text", "; ".join(cells),
+        f"at every alpha a break within {R0_FACTOR:g} h of the centre region, tensile, "
+        f"with a tensile crack over its first {R1_FACTOR:g} h ({TENSILE})",
+        verdict(all(ok), partly=any(ok)))]
+
+
+def _link_at_30(double: SweepCoalescence) -> list[Check]:
+    """2. At alpha = 30 tensile cracks connect the two flaws."""
+    c = double.at(30)
+    if c is None:
+        return []
+    pairs = [lk for lk in c.links if lk.kind == "flaw-flaw" and "." in lk.a
+             and "." in lk.b and _direct(lk)]
+    first = min(pairs, key=lambda lk: lk.time) if pairs else None
+    text = ("no direct link" if first is None else
+            f"first direct link {feature_name(first.a, 'double_flaw')} - "
+            f"{feature_name(first.b, 'double_flaw')}: {_link_text(first, 'double_flaw')}"
+            f"; {sum(1 for lk in pairs if lk.mode == 'tensile')} of {len(pairs)} "
+            "direct links tensile")
+    return [Check(
+        "double flaw, alpha = 30: tensile cracks connect the two flaws",
+        "Fig. 17, text", text,
+        f"a direct link between a tip or centre of each flaw, the first one tensile "
+        f"({TENSILE})",
+        verdict(first is not None and first.mode == "tensile", partly=first is not None),
+        GEOMETRY_NOTE)]
+
+
+def _links_at_45(double: SweepCoalescence) -> list[Check]:
+    """3. At alpha = 45 links from the horizontal flaw's right tip to both tips of the
+    inclined one."""
+    c = double.at(45)
+    if c is None:
+        return []
+    la, lb = c.link("flaw0.right", "flaw1.left"), c.link("flaw0.right", "flaw1.right")
+    return [Check(
+        "double flaw, alpha = 45: links from the horizontal flaw's right tip to both "
+        "tips of the inclined flaw", "Fig. 18, text",
+        f"to the left tip: {_link_text(la, 'double_flaw')}; to the right tip: "
+        f"{_link_text(lb, 'double_flaw')}",
+        "both pairs linked directly (a path of cracks in the region between the flaws)",
+        verdict(_direct(la) and _direct(lb), partly=_direct(la) or _direct(lb)),
+        GEOMETRY_NOTE)]
+
+
+def _links_at_60(double: SweepCoalescence) -> list[Check]:
+    """4. At alpha = 60 a tensile link from the horizontal flaw's centre to the
+    inclined flaw's left tip, a mixed one between the two right tips."""
+    c = double.at(60)
+    if c is None:
+        return []
+    la, lb = c.link("flaw0.centre", "flaw1.left"), c.link("flaw0.right", "flaw1.right")
+    ok_a = _direct(la) and la.mode == "tensile"
+    ok_b = _direct(lb) and lb.mode in ("mixed", "shear")
+    return [Check(
+        "double flaw, alpha = 60: a tensile link from the horizontal flaw's centre to "
+        "the inclined flaw's left tip, a mixed link between the two right tips",
+        "Fig. 19, text",
+        f"centre - left tip: {_link_text(la, 'double_flaw')}; right tip - right tip: "
+        f"{_link_text(lb, 'double_flaw')}",
+        "the first pair linked directly and tensile, the second directly and not "
+        "tensile (mixed: neither tensile nor shear has two thirds of the length; "
+        "shear counted too)",
+        verdict(ok_a and ok_b, partly=ok_a or ok_b), GEOMETRY_NOTE)]
+
+
+def _links_at_75_90(double: SweepCoalescence) -> list[Check]:
+    """5. At alpha = 75 and 90 tensile cracks between the horizontal flaw's centre and
+    the nearer tip of the inclined flaw."""
+    cells, ok = [], []
+    for a in (75, 90):
+        c = double.at(a)
+        if c is None:
+            continue
+        tip = _nearer_tip(c)
+        lk = c.link("flaw0.centre", tip)
+        ok.append(_direct(lk) and lk.mode == "tensile")
+        cells.append(f"{a}: centre - {feature_name(tip, 'double_flaw')}: "
+                     f"{_link_text(lk, 'double_flaw')}")
+    if not cells:
+        return []
+    return [Check(
+        "double flaw, alpha = 75 and 90: tensile cracks between the horizontal flaw's "
+        "centre and the nearer tip of the inclined flaw", "Fig. 20, text",
+        "; ".join(cells),
+        f"linked directly and tensile at both angles ({TENSILE}; the nearer tip: "
+        "the one nearer the horizontal flaw's centre)",
+        verdict(all(ok), partly=any(ok)), GEOMETRY_NOTE)]
+
+
+def _shear_nucleation(double: SweepCoalescence) -> list[Check]:
+    """9. With larger alpha the shear nucleation moves from the inclined flaw's right tip
+    to the horizontal flaw's."""
+    sites = []  # (alpha, site, stress at the inclined's tip, at the horizontal's)
+    for a, c in double.runs:
+        ta = c.initiation(_tip_b(c, 1)).shear_time
+        tb = c.initiation("flaw0.right").shear_time
+        first_a = ta if math.isfinite(ta) else math.inf
+        first_b = tb if math.isfinite(tb) else math.inf
+        site = "none" if first_a == first_b == math.inf else (
+            "inclined" if first_a < first_b else "horizontal")
+        sites.append((a, site, c.graph.stress_at(ta), c.graph.stress_at(tb)))
+    known = [(a, s) for a, s, _, _ in sites if s != "none"]
+    switches = sum(1 for (_, s0), (_, s1) in zip(known, known[1:]) if s0 != s1)
+    ends_ok = bool(known) and known[0][1] == "inclined" and known[-1][1] == "horizontal"
+    return [Check(
+        "double flaw: with larger alpha the shear nucleation moves from the inclined "
+        "flaw's right tip to the horizontal flaw's right tip", "discussion",
+        "first shear break at the inclined / horizontal right tip [MPa]: " + "; ".join(
+            f"{a:g}: {_mpa(sa) if math.isfinite(sa) else 'none'} / "
+            f"{_mpa(sb) if math.isfinite(sb) else 'none'} ({s} first)"
+            for a, s, sa, sb in sites),
+        f"the tip with the earlier first shear break (within {R0_FACTOR:g} h; the inclined "
+        "flaw's upper tip at 90) is the inclined flaw's at the smallest alpha and the "
+        "horizontal flaw's at the largest, switching once",
+        verdict(ends_ok and switches == 1, partly=ends_ok), GEOMETRY_NOTE)]
+
+
+def _centre_at_0(single: SweepCoalescence) -> list[Check]:
+    """6. At alpha = 0 tensile cracks start at the flaw's centre."""
+    c = single.at(0)
+    if c is None:
+        return []
+    i = c.initiation("flaw0.centre")
+    tips = [c.initiation(f"flaw0.{n}") for n in c.graph.flaws[0].tip_names()]
+    t_tip = min((t.time for t in tips if t.joint >= 0), default=math.inf)
+    ok = i.joint >= 0 and i.crack_mode == "tensile" and i.time <= t_tip
+    return [Check(
+        "single flaw, alpha = 0: tensile cracks start at the flaw's centre, along the "
+        "major principal stress", "Fig. 7, text",
+        "none at the centre" if i.joint < 0 else
+        f"centre at {_mpa(i.stress)} MPa ({_pct(i.share_of_peak)}), {i.crack_mode} "
+        f"crack {_deg(i.angle_to_load_deg)} deg from the load axis; first at a tip at "
+        f"{_mpa(c.graph.stress_at(t_tip)) if math.isfinite(t_tip) else 'none'} MPa",
+        f"the centre region initiates first among the features, with a tensile crack "
+        f"({TENSILE}) within 30 deg of the load axis",
+        verdict(ok and i.angle_to_load_deg <= 30, partly=i.joint >= 0 and (
+            i.crack_mode == "tensile")))]
+
+
+def _tips_first(single: SweepCoalescence) -> list[Check]:
+    """7. At alpha = 15-90 tensile cracks first, from the tips."""
+    cells, ok, part = [], [], []
+    for a, c in single.runs:
+        if not 15 <= a <= 90:
+            continue
+        inits = [i for i in c.initiations if i.joint >= 0]
+        if not inits:
+            cells.append(f"{a:g}: none")
+            ok.append(False)
+            continue
+        first = min(inits, key=lambda i: i.time)
+        at_tip = c.graph.feature(first.feature).kind == "tip"
+        ok.append(at_tip and first.crack_mode == "tensile")
+        part.append(at_tip or first.crack_mode == "tensile")
+        cells.append(f"{a:g}: {feature_name(first.feature, 'single_flaw')} "
+                     f"({first.crack_mode}, {_pct(first.share_of_peak)})")
+    if not cells:
+        return []
+    return [Check(
+        "single flaw, alpha = 15-90: tensile cracks first, from the tips",
+        "Figs. 8-12, text", "first initiation: " + "; ".join(cells),
+        f"at every alpha of 15-90 the first initiation is at a tip, with a tensile "
+        f"crack ({TENSILE})", verdict(all(ok), partly=any(part)))]
+
+
+def _shear_at_75(single: SweepCoalescence) -> list[Check]:
+    """8. At alpha = 75 failure in shear."""
+    c = single.at(75)
+    if c is None:
+        return []
+    g = c.graph
+    k0 = g.breaks_until(g.peak_time)
+    after = g.break_class[k0:]
+    ln = g.joint_length[g.break_joint[k0:]]
+    total = float(ln.sum())
+    sh = float(ln[after == 1].sum() / total) if total else math.nan
+    te = float(ln[after == 0].sum() / total) if total else math.nan
+    tg = c.through_going()
+    fb = c.link("flaw0", "boundary")
+    return [Check(
+        "single flaw, alpha = 75: failure in shear", "Fig. 11, text",
+        f"joints broken after the peak: {sh * 100:.0f} % shear, {te * 100:.0f} % "
+        f"tensile by length; flaw - boundary link: {_link_text(fb, 'single_flaw')}; "
+        f"through-going failure: " + (_link_text(tg, "single_flaw") if tg else
+                                      "none by the stop"),
+        "the joints broken after the peak more shear than tensile by length; partly "
+        "when only the flaw's link to the boundary is shear or mixed",
+        verdict(bool(sh > te), partly=fb.linked and fb.mode in ("shear", "mixed")))]
 
 
 # --- the section -----------------------------------------------------------------------------

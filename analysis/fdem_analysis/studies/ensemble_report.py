@@ -15,10 +15,9 @@ The seed's numbers are those its text quotes (``../shared/design/study.md``).
 
 from __future__ import annotations
 
-import json
 import math
 import tomllib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,8 +42,10 @@ from .coalescence_study import (SweepCoalescence, checks, feature_name, shown_li
 from .seed import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL_STRAIN,
                    SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
                    TOL_VALUE, brazilian_strength)
-from .skeleton import (calibration_run, dur, flaw_table, invocations_note, material_text,
-                       provenance, provenance_line, publish_study, study_time)
+from .skeleton import (FIGURE_IDS, Figures, Groups, assumed, calibration_run, dur,
+                       element_size_of, flaw_what, header, how_made, measured, notes_text,
+                       provenance, provenance_line, section_what, seed_references,
+                       study_record, study_time, wall_time, wall_times, write_report_files)
 from .study import sweep_runs
 
 R = sweepplots.REALISATION
@@ -286,6 +287,15 @@ def calibration_rows(ucs: Ensemble | None, br: Ensemble | None,
 
 
 def flaw_rows(single: Ensemble | None, double: Ensemble | None) -> list[Row]:
+    """The seed's statements on the flaw sweeps, tested on the ensemble: the rise with
+    alpha, the single flaw's own, tensile first, the double flaw's own."""
+    return (_trend_rows(single, double) + _single_rows(single)
+            + _tensile_first_rows(single, double) + _double_rows(double, single))
+
+
+def _trend_rows(single: Ensemble | None, double: Ensemble | None) -> list[Row]:
+    """The peak rises with alpha (both flaws; the slope over every run), about linearly
+    (the single flaw; the lack-of-fit test)."""
     rows: list[Row] = []
     for sd, name in ((single, "single"), (double, "double")):
         if sd is None:
@@ -315,35 +325,48 @@ def flaw_rows(single: Ensemble | None, double: Ensemble | None) -> list[Row]:
                 f"a straight line through every run is not rejected by the lack-of-fit F "
                 f"test at {ALPHA_LINEAR:.0%} (the pure error is the meshes' scatter)",
                 "n/a" if ok is None else ("agrees" if ok else "differs")))
-    if single is not None:
-        a = single.alpha()
-        if np.any(a == 0):
-            i0 = int(np.nonzero(a == 0)[0][0])
-            iv = interval(single.values("peak_axial_stress")[i0])
-            v = verdict_within("", iv, SEED_SINGLE_0, TOL_VALUE * SEED_SINGLE_0)
-            rows.append(Row("single flaw at alpha = 0: about 90 MPa", "text (with Fig. 22)",
-                            f"{iv_text(iv)} MPa ({_rel(iv.mean, SEED_SINGLE_0)})",
-                            f"the interval within {TOL_VALUE:.0%} of 90 MPa", v.verdict,
-                            v.n_to_resolve))
-            iv = interval(single.values("axial_strain_at_peak")[i0])
-            v = verdict_within("", iv, SEED_FAIL_STRAIN, TOL_STRAIN * SEED_FAIL_STRAIN)
-            rows.append(Row("single flaw at alpha = 0 fails near 0.2 % axial strain",
-                            "text (Fig. 21)", f"peak at {iv_text(iv, 100, 3)} %",
-                            f"the interval within {TOL_STRAIN:.0%} of 0.2 %", v.verdict,
-                            v.n_to_resolve))
-        sh = single.shares("end")["shear"]
-        x, y = _flat(a, sh)
-        v = trend(x, y, "", MARGIN_SHARE_RISE / 90.0)
-        rows.append(Row(
-            "single flaw: more shear fracturing as alpha grows",
-            "text (Figs. 7-12), discussion",
-            f"shear share of the broken joints at the end: slope "
-            f"{_f(v.estimate * 90, 100, 1)} [{_f(v.low * 90, 100, 1)}, "
-            f"{_f(v.high * 90, 100, 1)}] points per 90 deg; "
-            + ", ".join(f"{x_:g}: {_f(m, 100, 0)} %" for x_, m in
-                        zip(a, np.nanmean(sh, axis=1))),
-            f"the slope's 95 % interval above 0; differs below {MARGIN_SHARE_RISE * 100:.0f} "
-            "points over 90 deg", v.verdict, v.n_to_resolve))
+    return rows
+
+
+def _single_rows(single: Ensemble | None) -> list[Row]:
+    """The single flaw at alpha = 0 (its peak and strain) and more shear with alpha."""
+    if single is None:
+        return []
+    rows: list[Row] = []
+    a = single.alpha()
+    if np.any(a == 0):
+        i0 = int(np.nonzero(a == 0)[0][0])
+        iv = interval(single.values("peak_axial_stress")[i0])
+        v = verdict_within("", iv, SEED_SINGLE_0, TOL_VALUE * SEED_SINGLE_0)
+        rows.append(Row("single flaw at alpha = 0: about 90 MPa", "text (with Fig. 22)",
+                        f"{iv_text(iv)} MPa ({_rel(iv.mean, SEED_SINGLE_0)})",
+                        f"the interval within {TOL_VALUE:.0%} of 90 MPa", v.verdict,
+                        v.n_to_resolve))
+        iv = interval(single.values("axial_strain_at_peak")[i0])
+        v = verdict_within("", iv, SEED_FAIL_STRAIN, TOL_STRAIN * SEED_FAIL_STRAIN)
+        rows.append(Row("single flaw at alpha = 0 fails near 0.2 % axial strain",
+                        "text (Fig. 21)", f"peak at {iv_text(iv, 100, 3)} %",
+                        f"the interval within {TOL_STRAIN:.0%} of 0.2 %", v.verdict,
+                        v.n_to_resolve))
+    sh = single.shares("end")["shear"]
+    x, y = _flat(a, sh)
+    v = trend(x, y, "", MARGIN_SHARE_RISE / 90.0)
+    rows.append(Row(
+        "single flaw: more shear fracturing as alpha grows",
+        "text (Figs. 7-12), discussion",
+        f"shear share of the broken joints at the end: slope "
+        f"{_f(v.estimate * 90, 100, 1)} [{_f(v.low * 90, 100, 1)}, "
+        f"{_f(v.high * 90, 100, 1)}] points per 90 deg; "
+        + ", ".join(f"{x_:g}: {_f(m, 100, 0)} %" for x_, m in
+                    zip(a, np.nanmean(sh, axis=1))),
+        f"the slope's 95 % interval above 0; differs below {MARGIN_SHARE_RISE * 100:.0f} "
+        "points over 90 deg", v.verdict, v.n_to_resolve))
+    return rows
+
+
+def _tensile_first_rows(single: Ensemble | None, double: Ensemble | None) -> list[Row]:
+    """Tensile cracks first, shear later: each mesh's two differences, paired."""
+    rows: list[Row] = []
     for sd, name in ((single, "single"), (double, "double")):
         if sd is None:
             continue
@@ -366,58 +389,66 @@ def flaw_rows(single: Ensemble | None, double: Ensemble | None) -> list[Row]:
                 f"{_f(w.high, 100, 0)}]" for i, u, w in zip(np.nonzero(sel)[0], early, later)),
             f"each mesh's two differences (paired); both t intervals above 0 at {where}",
             verdict, need))
-    if double is not None:
-        a = double.alpha()
-        p = double.values("peak_axial_stress")
-        hi = (a >= 60) & (a <= 90)
-        if hi.any():
-            parts = [verdict_within("", interval(p[i]), SEED_DOUBLE_HIGH,
-                                    TOL_VALUE * SEED_DOUBLE_HIGH) for i in np.nonzero(hi)[0]]
-            pooled = interval(p[hi])
-            pv = verdict_within("", pooled, SEED_DOUBLE_HIGH, TOL_VALUE * SEED_DOUBLE_HIGH)
-            verdict, need = _combine(parts)
-            rows.append(Row(
-                "double flaw: about 90 MPa at alpha = 60-90", "Fig. 22, text",
-                ", ".join(f"{x:g}: {iv_text(interval(p[i]))}" for x, i in
-                          zip(a[hi], np.nonzero(hi)[0])) + f" MPa; the 60-90 runs pooled: "
-                f"{iv_text(pooled)} ({pv.verdict})",
-                f"each angle's interval within {TOL_VALUE:.0%} of 90 MPa", verdict, need))
-        e = double.values("axial_strain_at_peak")
-        parts = [verdict_within("", interval(e[i]), SEED_FAIL_STRAIN,
-                                TOL_STRAIN * SEED_FAIL_STRAIN) for i in range(len(a))]
+    return rows
+
+
+def _double_rows(double: Ensemble | None, single: Ensemble | None) -> list[Row]:
+    """The double flaw: about 90 MPa at 60-90, failure near 0.2 % strain, below the
+    single flaw at each alpha and over the angles."""
+    if double is None:
+        return []
+    rows: list[Row] = []
+    a = double.alpha()
+    p = double.values("peak_axial_stress")
+    hi = (a >= 60) & (a <= 90)
+    if hi.any():
+        parts = [verdict_within("", interval(p[i]), SEED_DOUBLE_HIGH,
+                                TOL_VALUE * SEED_DOUBLE_HIGH) for i in np.nonzero(hi)[0]]
+        pooled = interval(p[hi])
+        pv = verdict_within("", pooled, SEED_DOUBLE_HIGH, TOL_VALUE * SEED_DOUBLE_HIGH)
         verdict, need = _combine(parts)
         rows.append(Row(
-            "double flaw: catastrophic failure near 0.2 % axial strain at every alpha",
-            "Fig. 21, text", "peak strain [%]: " + ", ".join(
-                f"{x:g}: {iv_text(interval(e[i]), 100, 3)}" for i, x in enumerate(a)),
-            f"each angle's interval within {TOL_STRAIN:.0%} of 0.2 %", verdict, need))
-        if single is not None:
-            sa, sp = single.alpha(), single.values("peak_axial_stress")
-            common = [x for x in a if np.any(sa == x)]
-            parts, cells = [], []
-            for x in common:
-                s_vals = sp[int(np.nonzero(sa == x)[0][0])]
-                d_vals = p[int(np.nonzero(a == x)[0][0])]
-                v = difference(d_vals, s_vals, "", MARGIN_BELOW * float(np.nanmean(s_vals)))
-                parts.append(v)
-                cells.append(f"{x:g}: {_f(v.estimate)} [{_f(v.low)}, {_f(v.high)}]")
-            overall = overall_difference(
-                [p[int(np.nonzero(a == x)[0][0])] for x in common],
-                [sp[int(np.nonzero(sa == x)[0][0])] for x in common],
-                MARGIN_BELOW * float(np.nanmean(sp)))
-            verdict, need = _combine(parts)
-            rows.append(Row(
-                "double flaw below single flaw at each alpha", "Fig. 22, text",
-                "single - double [MPa]: " + "; ".join(cells),
-                f"Welch's 95 % interval of single - double above 0 at every alpha; differs "
-                f"where it lies below {MARGIN_BELOW:.0%} of the single flaw's mean",
-                verdict, need))
-            rows.append(Row(
-                "double flaw below single flaw, over the angles", "Fig. 22, text",
-                f"mean over {len(common)} angles of single - double: {_vtext(overall)}",
-                f"the 95 % interval of the mean difference above 0 (Welch-Satterthwaite "
-                f"degrees of freedom); differs below {MARGIN_BELOW:.0%} of the single "
-                "flaw's mean", overall.verdict, overall.n_to_resolve))
+            "double flaw: about 90 MPa at alpha = 60-90", "Fig. 22, text",
+            ", ".join(f"{x:g}: {iv_text(interval(p[i]))}" for x, i in
+                      zip(a[hi], np.nonzero(hi)[0])) + f" MPa; the 60-90 runs pooled: "
+            f"{iv_text(pooled)} ({pv.verdict})",
+            f"each angle's interval within {TOL_VALUE:.0%} of 90 MPa", verdict, need))
+    e = double.values("axial_strain_at_peak")
+    parts = [verdict_within("", interval(e[i]), SEED_FAIL_STRAIN,
+                            TOL_STRAIN * SEED_FAIL_STRAIN) for i in range(len(a))]
+    verdict, need = _combine(parts)
+    rows.append(Row(
+        "double flaw: catastrophic failure near 0.2 % axial strain at every alpha",
+        "Fig. 21, text", "peak strain [%]: " + ", ".join(
+            f"{x:g}: {iv_text(interval(e[i]), 100, 3)}" for i, x in enumerate(a)),
+        f"each angle's interval within {TOL_STRAIN:.0%} of 0.2 %", verdict, need))
+    if single is not None:
+        sa, sp = single.alpha(), single.values("peak_axial_stress")
+        common = [x for x in a if np.any(sa == x)]
+        parts, cells = [], []
+        for x in common:
+            s_vals = sp[int(np.nonzero(sa == x)[0][0])]
+            d_vals = p[int(np.nonzero(a == x)[0][0])]
+            v = difference(d_vals, s_vals, "", MARGIN_BELOW * float(np.nanmean(s_vals)))
+            parts.append(v)
+            cells.append(f"{x:g}: {_f(v.estimate)} [{_f(v.low)}, {_f(v.high)}]")
+        overall = overall_difference(
+            [p[int(np.nonzero(a == x)[0][0])] for x in common],
+            [sp[int(np.nonzero(sa == x)[0][0])] for x in common],
+            MARGIN_BELOW * float(np.nanmean(sp)))
+        verdict, need = _combine(parts)
+        rows.append(Row(
+            "double flaw below single flaw at each alpha", "Fig. 22, text",
+            "single - double [MPa]: " + "; ".join(cells),
+            f"Welch's 95 % interval of single - double above 0 at every alpha; differs "
+            f"where it lies below {MARGIN_BELOW:.0%} of the single flaw's mean",
+            verdict, need))
+        rows.append(Row(
+            "double flaw below single flaw, over the angles", "Fig. 22, text",
+            f"mean over {len(common)} angles of single - double: {_vtext(overall)}",
+            f"the 95 % interval of the mean difference above 0 (Welch-Satterthwaite "
+            f"degrees of freedom); differs below {MARGIN_BELOW:.0%} of the single "
+            "flaw's mean", overall.verdict, overall.n_to_resolve))
     return rows
 
 
@@ -802,70 +833,41 @@ def _both(single: Ensemble | None, double: Ensemble | None) -> xr.Dataset | None
     return both.transpose("alpha_deg", R, "specimen")
 
 
-def write_ensemble_report(
-    out: Path,
-    groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]],
-    timing: dict[str, Any] | Callable[[], dict[str, Any]],
-    dpi: int = 110,
-    notes: Path | None = None,
-    publish: Path | None = None,
-    element_size: float | None = None,
-    threads_per_run: int = 1,
-    started: float | None = None,
-    workers: int | None = None,
-    groups_run: Sequence[str] | None = None,
-) -> Path:
-    """Draw the figures and write ``out/REPORT.md`` and ``out/study.json`` of a study on
-    several meshes per configuration; with ``publish``, copy them there with the sweeps'
-    ``sweep.nc`` and tables. ``groups_run`` names the groups when only some of the study's
-    were run (``paper --groups``): the report says so and is titled after them."""
-    figs = out / "figures"
-    figs.mkdir(parents=True, exist_ok=True)
-    ens: dict[str, Ensemble] = {}
-    for key, (sweep, folder, _records) in groups.items():
-        if (folder / "sweep.nc").is_file():
-            ens[key] = Ensemble(key, sweep, folder, open_sweep(folder / "sweep.nc"))
-    study = {k: e for k, e in ens.items() if "alpha_deg" in e.ds.dims}
-    ucs, br = ens.get("ucs"), ens.get("brazilian")
-    calib = {"ucs": _calib_runs(ucs), "brazilian": _calib_runs(br)}
-    n_meshes = max((e.n_meshes for e in ens.values()), default=0)
-    h = element_size
-    if h is None:
-        for runs in calib.values():
-            for c in runs:
-                if c is not None:
-                    h = c["element_size_m"]
-                    break
-    figures: dict[str, str] = {}
+def _read(groups: Groups) -> dict[str, Ensemble]:
+    """The groups whose ``sweep.nc`` is there, as ensembles."""
+    return {key: Ensemble(key, sweep, folder, open_sweep(folder / "sweep.nc"))
+            for key, (sweep, folder, _records) in groups.items()
+            if (folder / "sweep.nc").is_file()}
 
-    def save(name: str, fig: Any, dpi_max: int | None = None) -> None:
-        plots.save(fig, figs / name, dpi=min(dpi, dpi_max) if dpi_max else dpi)
-        figures[name] = name
-        print(f"[paper] {figs / name}", flush=True)
 
-    # calibration figures: the band over the meshes and mesh 1's pattern
+def _calibration_figures(ucs: Ensemble | None, br: Ensemble | None, figs: Figures) -> None:
+    """The calibration tests' bands over the meshes and mesh 1's pattern (Figs. 4, 5)."""
     for key, e, fig_id, label in (("ucs", ucs, "fig04", "UCS"),
                                   ("brazilian", br, "fig05", "Brazilian")):
         if e is None:
             continue
-        save(f"{fig_id}_{key}_stress_strain_ensemble.png", sweepplots.stress_strain_band(
+        figs.save(f"{fig_id}_{key}_stress_strain_ensemble.png", sweepplots.stress_strain_band(
             _band_ds(e, label), title=f"{label}: stress-strain over {e.n_meshes} meshes, "
             "mean and 95 % interval to the first peak; faint: each mesh"))
         path = e.run_dir(None, int(e.ds[R].values[0])) / "result.nc"
         if path.is_file():
             with open_result(path) as ds:
-                save(f"{fig_id}_{key}_fracture.png", plots.fracture_pattern(
+                figs.save(f"{fig_id}_{key}_fracture.png", plots.fracture_pattern(
                     ds, sweepplots.after_peak_frame(ds), threshold=1.0))
-    ids = {"single_flaw": ("fig06", "fig07-12", "fig13"),
-           "double_flaw": ("fig15", "fig16-20", "fig21")}
+
+
+def _flaw_figures(study: dict[str, Ensemble], ucs: Ensemble | None, n_meshes: int,
+                  figs: Figures) -> None:
+    """Each flaw sweep's bands, mesh 1's patterns and progression, the damage shares, and
+    the peaks of both against alpha (Figs. 6-22)."""
     for key, e in study.items():
-        prog, grid, curves = ids.get(key, ("prog", "grid", "curves"))
-        what = "single flaw" if key == "single_flaw" else "double flaw (\u03b1 = secondary)"
-        save(f"{curves}_{key}_stress_strain_ensemble.png", sweepplots.stress_strain_band(
+        _, prog, grid, curves = FIGURE_IDS.get(key, ("", "prog", "grid", "curves"))
+        what = flaw_what(key)
+        figs.save(f"{curves}_{key}_stress_strain_ensemble.png", sweepplots.stress_strain_band(
             e.ds, title=f"Axial stress against strain over {e.n_meshes} meshes, {what}\n"
             "mean and 95 % interval to the first peak; faint: each mesh, * its peak"))
         first = e.ds.isel({R: 0})
-        save(f"{grid}_{key}_fracture_patterns.png", sweepplots.fracture_grid(
+        figs.save(f"{grid}_{key}_fracture_patterns.png", sweepplots.fracture_grid(
             sweep_runs(first, e.folder),
             title=f"{what}, mesh {int(e.ds[R].values[0])} of {e.n_meshes}: broken joints "
                   "shortly after the peak (blue shear, orange tensile)"))
@@ -874,129 +876,112 @@ def write_ensemble_report(
         path = e.run_dir(a_prog, int(e.ds[R].values[0])) / "result.nc"
         if path.is_file():
             with open_result(path) as ds:
-                save(f"{prog}_{key}_progression.png", plots.damage_progression(ds),
-                     dpi_max=70)
-        save(f"shares_{key}_ensemble.png", sweepplots.damage_shares_ensemble(
+                figs.save(f"{prog}_{key}_progression.png", plots.damage_progression(ds),
+                          dpi_max=70)
+        figs.save(f"shares_{key}_ensemble.png", sweepplots.damage_shares_ensemble(
             e.ds, title=f"Damage type of the broken joints, {what}, over {e.n_meshes} "
                         "meshes: mean, 95 % interval (band), each mesh (dots)"))
     both = _both(study.get("single_flaw"), study.get("double_flaw"))
     if both is not None:
-        refs = [sweepplots.Reference("seed text: single flaw \u2248 90 MPa at \u03b1 = 0",
-                                     [SEED_SINGLE_0], [0], style="none", colour="#1f77b4"),
-                sweepplots.Reference("seed text: double flaw \u2248 90 MPa at \u03b1 = 60-90",
-                                     [SEED_DOUBLE_HIGH] * 3, [60, 75, 90], style="none",
-                                     colour="#ff7f0e"),
-                sweepplots.Reference("seed: intact UCS, HOSS", [SEED_UCS_SIM], style=":")]
+        refs = seed_references()
         if ucs is not None:
             refs.append(sweepplots.Reference(
                 "ours: intact UCS, mean", [float(np.nanmean(ucs.values("peak_axial_stress")))],
                 style="--"))
-        save("fig14_22_peak_vs_alpha_ensemble.png", sweepplots.peak_ensemble(
+        figs.save("fig14_22_peak_vs_alpha_ensemble.png", sweepplots.peak_ensemble(
             both, references=refs, title=f"Peak axial stress against flaw angle over "
             f"{n_meshes} meshes (seed Figs. 14 and 22)"))
-    # coalescence on every mesh
-    co: dict[str, dict[int, list[tuple[float, Any]]]] = {}
+
+
+def _coalescence_figures(study: dict[str, Ensemble],
+                         co: dict[str, dict[int, list[tuple[float, Any]]]],
+                         figs: Figures) -> None:
+    """Mesh 1's linking paths of each flaw sweep and the events' stresses over the
+    meshes."""
     for key, e in study.items():
-        co[key] = analyse_runs(e)
-    if co:
-        for key, e in study.items():
-            first = e.ds.isel({R: 0})
-            runs = [(lab, p) for lab, p in sweep_runs(first, e.folder) if p.is_file()]
-            if runs:
-                fig, _ = coalescence_grid(
-                    runs, name=lambda k, key=key: feature_name(k, key),
-                    title=f"{sweep_title(key)}, mesh {int(e.ds[R].values[0])}: broken joints "
-                          "shortly after the peak with the linking paths formed by then")
-                save(f"{key}_coalescence.png", fig, dpi_max=110)
-        save("coalescence_stresses_ensemble.png", stresses_ensemble_figure(
-            [(sweep_title(k), study[k], co[k]) for k in co]))
-    rows_cal = calibration_rows(ucs, br, calib)
-    rows_flaw = flaw_rows(study.get("single_flaw"), study.get("double_flaw"))
-    rows_co = coalescence_rows(co) if co else []
-    if callable(timing):
-        timing = timing()
-    prov = provenance()
+        first = e.ds.isel({R: 0})
+        runs = [(lab, p) for lab, p in sweep_runs(first, e.folder) if p.is_file()]
+        if runs:
+            fig, _ = coalescence_grid(
+                runs, name=lambda k, key=key: feature_name(k, key),
+                title=f"{sweep_title(key)}, mesh {int(e.ds[R].values[0])}: broken joints "
+                      "shortly after the peak with the linking paths formed by then")
+            figs.save(f"{key}_coalescence.png", fig, dpi_max=110)
+    figs.save("coalescence_stresses_ensemble.png", stresses_ensemble_figure(
+        [(sweep_title(k), study[k], co[k]) for k in co]))
+
+
+def _how_made(h: float | None, n_meshes: int, prov: dict[str, Any], timing: dict[str, Any],
+              runs_total: float, runs_count: int, groups_run: Sequence[str] | None,
+              threads_per_run: int, workers: int | None) -> list[str]:
+    """The command, the provenance, the cluster, the wall time, the groups run and the
+    element size."""
     hmm = f"{h * 1e3:g} mm" if h else "the cases' own element size"
-    what_run = ("study" if groups_run is None else
-                "calibration (Figs. 4-5)" if not study else "study, in part,")
-    L: list[str] = [f"# The seed paper's {what_run} with fdem on {n_meshes} meshes per "
-                    f"configuration, h = {hmm}", ""]
-    L += ["Euser et al., *Simulation of fracture coalescence in granite via the combined "
-          "finite-discrete element method* (LANL's HOSS), reproduced with fdem on "
-          f"{n_meshes} meshes of the same element size per configuration (`mesh.seed` = "
-          f"1 .. {n_meshes}: the same quality and size distribution, another arrangement; "
-          "`docs/convergence/mesh_realisations.md`). Every number is the mean over the "
-          "meshes with its 95 % confidence interval in brackets, and every statement of "
-          "the seed is tested on the ensemble by a stated test against a stated margin. "
-          "Computed by `python -m fdem_analysis paper --realisations "
-          f"{n_meshes}` from the run folders; the seed's numbers are those its text quotes.",
-          ""]
-    tr, runs_total, runs_count = _timing_rows(ens)
-    wall = study_time(timing)
     only = f" --groups {','.join(groups_run)}" if groups_run is not None else ""
-    L += ["## How this report was made", "",
-          f"- Command: `scripts/paper.sh {h if h else ''} --realisations {n_meshes}{only}` "
-          f"(`python -m fdem_analysis paper --element-size {h if h else ''} "
-          f"--realisations {n_meshes}{only}`).",
-          provenance_line(prov),
-          f"- {runs_count} runs on a dask.distributed LocalCluster"
-          f"{f' of {workers} workers' if workers else ''}, one `fdem run` per worker, "
-          f"{threads_per_run} thread(s) each; resumable (finished runs are kept, half-done "
-          "ones resume from their checkpoints).",
-          f"- Wall time of the study: **{dur(wall)}**{invocations_note(timing)}; the "
-          f"runs' own wall times add up to {dur(runs_total)} (the last section).",
-          *([f"- **Only these groups of the study were run:** {', '.join(groups_run)}. "
-             "The others' sections and verdicts are left out, not passed."]
-            if groups_run is not None else []),
-          f"- Element size {hmm} (the seed: 1.0 mm)."
-          + ("" if h and math.isclose(h, 1e-3, rel_tol=1e-6) else
-             " The material was calibrated at 1 mm (`cases/README.md`); at another element "
-             "size the strengths move (`docs/convergence/`), so this ensemble's calibration "
-             "section measures how far."), ""]
-    L += ["## How the numbers and verdicts are made", "",
-          "- **Interval**: the 95 % confidence interval of the mean over the meshes, "
-          "Student's t with N - 1 degrees of freedom, or a percentile bootstrap (marked "
-          "so) where at least 8 values, the pooled runs of several angles, are skewed "
-          "beyond |1|. A failed run is left out and its configuration's N says so.",
-          "- **Verdicts**: *agrees* when the interval of the quantity a statement is about "
-          "lies on the statement's side (a rise, a difference above 0, a value inside the "
-          "tolerance band); *differs* when it lies wholly beyond the margin that counts (an "
-          "effect smaller than the margin, a value outside the band); *not resolved at N "
-          "meshes* when it overlaps both, with the meshes per configuration that would "
-          "resolve it at the measured scatter (the half width falls as 1/sqrt(N)).",
-          f"- **Margins**: a rise with alpha counts when the fitted line rises by "
-          f"{MARGIN_RISE:.0%} of the sweep's mean peak over 90 degrees; the double flaw "
-          f"below the single when by {MARGIN_BELOW:.0%} of the single's mean; more shear "
-          f"when the shear share rises by {MARGIN_SHARE_RISE * 100:.0f} points over 90 "
-          f"degrees; a quoted value within {TOL_VALUE:.0%}, a strain within "
-          f"{TOL_STRAIN:.0%}, a calibration value within {TOL_CALIBRATION:.0%} of the "
-          "experiment.",
-          "- **Tests**: a trend is the least-squares slope over every run with its t "
-          "interval (n - 2 degrees of freedom), with Spearman's rho and its one-sided "
-          "p-value beside it; \"about linearly\" is the lack-of-fit F test of that line "
-          f"at {ALPHA_LINEAR:.0%} (the meshes' scatter is the pure error); \"A below B\" is "
-          "Welch's interval of the difference of the means; shares of one run are compared "
-          "pairwise (the paired t interval of each mesh's difference).",
-          f"- **Coalescence**: each statement is tested on every mesh by the single-mesh "
-          f"report's rule; it holds on the ensemble when the one-sided 95 % Clopper-Pearson "
-          f"lower bound of the share of meshes where it holds is above {SHARE_MAJORITY:.0%} "
-          f"(at N = 5: 5 of 5), and differs when the upper bound is below it (0 of 5).", ""]
-    L += ["## What is assumed", ""]
-    if study:
-        L += ["The seed's Fig. 3 gives the flaw dimensions only in the figure, which we do "
-              "not have. **The flaw geometry below is our assumption**, not the seed's "
-              "(`cases/README.md`). Nothing was tuned to the seed's flawed-specimen numbers: "
-              "they are the test, not the input.", ""]
-    for key, e in study.items():
-        L += [f"**{key.replace('_', ' ')}** ({e.sweep.base.name}):", ""]
-        L += flaw_table(e.sweep) + [""]
-    L += [material_text(groups), ""]
-    # 1. calibration
-    number = iter(range(1, 100))  # the sections in order: a part of the study skips some
-    L += [f"## {next(number)}. Calibration (seed Figs. 4 and 5) over {n_meshes} meshes", "",
-          "| quantity | seed (HOSS) | experiment (Lee & Jeon) | ours: mean [95 % interval] | "
-          "sd between meshes | ours vs HOSS | ours vs experiment |",
-          "|---|---|---|---|---|---|---|"]
+    return how_made([
+        f"- Command: `scripts/paper.sh {h if h else ''} --realisations {n_meshes}{only}` "
+        f"(`python -m fdem_analysis paper --element-size {h if h else ''} "
+        f"--realisations {n_meshes}{only}`).",
+        provenance_line(prov),
+        f"- {runs_count} runs on a dask.distributed LocalCluster"
+        f"{f' of {workers} workers' if workers else ''}, one `fdem run` per worker, "
+        f"{threads_per_run} thread(s) each; resumable (finished runs are kept, half-done "
+        "ones resume from their checkpoints).",
+        f"- Wall time of the study: {wall_time(timing)}; the "
+        f"runs' own wall times add up to {dur(runs_total)} (the last section).",
+        *([f"- **Only these groups of the study were run:** {', '.join(groups_run)}. "
+           "The others' sections and verdicts are left out, not passed."]
+          if groups_run is not None else []),
+        f"- Element size {hmm} (the seed: 1.0 mm)."
+        + ("" if h and math.isclose(h, 1e-3, rel_tol=1e-6) else
+           " The material was calibrated at 1 mm (`cases/README.md`); at another element "
+           "size the strengths move (`docs/convergence/`), so this ensemble's calibration "
+           "section measures how far.")])
+
+
+def _method() -> list[str]:
+    """How the numbers and the verdicts are made: the intervals, the verdict rules, the
+    margins and the tests."""
+    return ["## How the numbers and verdicts are made", "",
+            "- **Interval**: the 95 % confidence interval of the mean over the meshes, "
+            "Student's t with N - 1 degrees of freedom, or a percentile bootstrap (marked "
+            "so) where at least 8 values, the pooled runs of several angles, are skewed "
+            "beyond |1|. A failed run is left out and its configuration's N says so.",
+            "- **Verdicts**: *agrees* when the interval of the quantity a statement is about "
+            "lies on the statement's side (a rise, a difference above 0, a value inside the "
+            "tolerance band); *differs* when it lies wholly beyond the margin that counts (an "
+            "effect smaller than the margin, a value outside the band); *not resolved at N "
+            "meshes* when it overlaps both, with the meshes per configuration that would "
+            "resolve it at the measured scatter (the half width falls as 1/sqrt(N)).",
+            f"- **Margins**: a rise with alpha counts when the fitted line rises by "
+            f"{MARGIN_RISE:.0%} of the sweep's mean peak over 90 degrees; the double flaw "
+            f"below the single when by {MARGIN_BELOW:.0%} of the single's mean; more shear "
+            f"when the shear share rises by {MARGIN_SHARE_RISE * 100:.0f} points over 90 "
+            f"degrees; a quoted value within {TOL_VALUE:.0%}, a strain within "
+            f"{TOL_STRAIN:.0%}, a calibration value within {TOL_CALIBRATION:.0%} of the "
+            "experiment.",
+            "- **Tests**: a trend is the least-squares slope over every run with its t "
+            "interval (n - 2 degrees of freedom), with Spearman's rho and its one-sided "
+            "p-value beside it; \"about linearly\" is the lack-of-fit F test of that line "
+            f"at {ALPHA_LINEAR:.0%} (the meshes' scatter is the pure error); \"A below B\" is "
+            "Welch's interval of the difference of the means; shares of one run are compared "
+            "pairwise (the paired t interval of each mesh's difference).",
+            f"- **Coalescence**: each statement is tested on every mesh by the single-mesh "
+            f"report's rule; it holds on the ensemble when the one-sided 95 % Clopper-Pearson "
+            f"lower bound of the share of meshes where it holds is above {SHARE_MAJORITY:.0%} "
+            f"(at N = 5: 5 of 5), and differs when the upper bound is below it (0 of 5).", ""]
+
+
+def _calibration_section(number: Iterator[int], n_meshes: int, ucs: Ensemble | None,
+                         br: Ensemble | None, calib: dict[str, list[dict[str, Any] | None]],
+                         groups: Groups, figs: Figures
+                         ) -> tuple[list[str], list[dict[str, Any]]]:
+    """The calibration over the meshes beside the seed's and the experiment's numbers,
+    and the calibration's uncertainty; returns the lines and the fitted values."""
+    L = [f"## {next(number)}. Calibration (seed Figs. 4 and 5) over {n_meshes} meshes", "",
+         "| quantity | seed (HOSS) | experiment (Lee & Jeon) | ours: mean [95 % interval] | "
+         "sd between meshes | ours vs HOSS | ours vs experiment |",
+         "|---|---|---|---|---|---|---|"]
     iv_ucs = iv_bd = None
     if ucs is not None:
         iv_ucs = interval(ucs.values("peak_axial_stress"))
@@ -1018,134 +1003,230 @@ def write_ensemble_report(
     L.append("")
     material = tomllib.loads(next(iter(groups.values()))[0].base_text)["material"]
     fit = calibration_fit(material, iv_ucs, iv_bd)
-    if fit:
-        L += ["**The calibration's uncertainty.** The case's f_t, G_I and c were fitted on "
-              "one mesh (seed 0) at h = 1 mm (`cases/README.md`). Fitted to this ensemble's "
-              "means instead, with the calibration's measured sensitivities (the Brazilian "
-              "strength scales as f_t with G_I following f_t^2; the UCS peak as c, the "
-              "joints' Mohr-Coulomb strength), they would be, with the intervals the means' "
-              "intervals give:", "",
-              "| parameter | the case's | fitted to the ensemble's mean [95 % interval] | "
-              "from | the case's inside the interval |", "|---|---|---|---|---|"]
-        for f_ in fit:
-            s = f_["scale"]
-            inside = (f_["low"] <= f_["case"] <= f_["high"]) if math.isfinite(f_["low"]) \
-                else None
-            L.append(f"| {f_['name']} [{f_['unit']}] | {f_['case'] * s:.4g} | "
-                     f"{f_['fit'] * s:.4g} [{f_['low'] * s:.4g}, {f_['high'] * s:.4g}] | "
-                     f"{f_['from']} | {'n/a' if inside is None else ('yes' if inside else 'no')} |")
-        L.append("")
-    for name, cap in (("fig04_ucs_stress_strain_ensemble.png", "Fig. 4a: UCS over the meshes"),
-                      ("fig04_ucs_fracture.png", "Fig. 4b: UCS broken joints, mesh 1"),
-                      ("fig05_brazilian_stress_strain_ensemble.png",
-                       "Fig. 5a: Brazilian disc over the meshes"),
-                      ("fig05_brazilian_fracture.png", "Fig. 5b: Brazilian broken joints, mesh 1")):
-        if name in figures:
-            L.append(f"![{cap}](figures/{name})")
-    L.append("")
-    seeds = {"single_flaw": {0.0: SEED_SINGLE_0},
-             "double_flaw": {60.0: SEED_DOUBLE_HIGH, 75.0: SEED_DOUBLE_HIGH,
-                             90.0: SEED_DOUBLE_HIGH}}
-    for key, fig_ids in (("single_flaw", ("Figs. 6-14", "fig06", "fig07-12", "fig13")),
-                         ("double_flaw", ("Figs. 15-22", "fig15", "fig16-20", "fig21"))):
+    L += _fit_table(fit)
+    L += figs.links((("fig04_ucs_stress_strain_ensemble.png", "Fig. 4a: UCS over the meshes"),
+                     ("fig04_ucs_fracture.png", "Fig. 4b: UCS broken joints, mesh 1"),
+                     ("fig05_brazilian_stress_strain_ensemble.png",
+                      "Fig. 5a: Brazilian disc over the meshes"),
+                     ("fig05_brazilian_fracture.png",
+                      "Fig. 5b: Brazilian broken joints, mesh 1")))
+    return L + [""], fit
+
+
+def _fit_table(fit: list[dict[str, Any]]) -> list[str]:
+    """The calibration's uncertainty: the values the ensemble's means would fit."""
+    if not fit:
+        return []
+    L = ["**The calibration's uncertainty.** The case's f_t, G_I and c were fitted on "
+         "one mesh (seed 0) at h = 1 mm (`cases/README.md`). Fitted to this ensemble's "
+         "means instead, with the calibration's measured sensitivities (the Brazilian "
+         "strength scales as f_t with G_I following f_t^2; the UCS peak as c, the "
+         "joints' Mohr-Coulomb strength), they would be, with the intervals the means' "
+         "intervals give:", "",
+         "| parameter | the case's | fitted to the ensemble's mean [95 % interval] | "
+         "from | the case's inside the interval |", "|---|---|---|---|---|"]
+    for f_ in fit:
+        s = f_["scale"]
+        inside = (f_["low"] <= f_["case"] <= f_["high"]) if math.isfinite(f_["low"]) \
+            else None
+        L.append(f"| {f_['name']} [{f_['unit']}] | {f_['case'] * s:.4g} | "
+                 f"{f_['fit'] * s:.4g} [{f_['low'] * s:.4g}, {f_['high'] * s:.4g}] | "
+                 f"{f_['from']} | {'n/a' if inside is None else ('yes' if inside else 'no')} |")
+    return L + [""]
+
+
+#: The seed's quoted peaks [Pa] of each flaw sweep, by alpha.
+SEED_PEAKS = {"single_flaw": {0.0: SEED_SINGLE_0},
+              "double_flaw": {60.0: SEED_DOUBLE_HIGH, 75.0: SEED_DOUBLE_HIGH,
+                              90.0: SEED_DOUBLE_HIGH}}
+
+
+def _flaw_sections(number: Iterator[int], study: dict[str, Ensemble], figs: Figures
+                   ) -> list[str]:
+    """Each flaw sweep's peaks over the meshes with its figures."""
+    L: list[str] = []
+    for key in ("single_flaw", "double_flaw"):
         e = study.get(key)
         if e is None:
             continue
-        what = ("Single flaw" if key == "single_flaw"
-                else "Double flaw (alpha = the secondary flaw's angle)")
-        L += [f"## {next(number)}. {what} (seed {fig_ids[0]}) over {e.n_meshes} meshes", ""]
-        L += _peak_table(e, seeds.get(key, {})) + [""]
+        fig_ids = FIGURE_IDS[key]
+        L += [f"## {next(number)}. {section_what(key)} (seed {fig_ids[0]}) over "
+              f"{e.n_meshes} meshes", ""]
+        L += _peak_table(e, SEED_PEAKS.get(key, {})) + [""]
         L += ["'First breaks' = the first 20 break events of a run; tensile = damage type "
               ">= 0.75. The seed quotes values only at the angles in its column.", ""]
-        for name, cap in ((f"{fig_ids[3]}_{key}_stress_strain_ensemble.png",
-                           f"{fig_ids[3]}: stress-strain over the meshes"),
-                          ("fig14_22_peak_vs_alpha_ensemble.png",
-                           "Figs. 14/22: peak against alpha over the meshes"),
-                          (f"shares_{key}_ensemble.png", "damage-type shares over the meshes"),
-                          (f"{fig_ids[2]}_{key}_fracture_patterns.png",
-                           f"{fig_ids[2]}: patterns, mesh 1"),
-                          (f"{fig_ids[1]}_{key}_progression.png",
-                           f"{fig_ids[1]}: progression at 45 deg, mesh 1")):
-            if name in figures:
-                L += [f"![{cap}](figures/{name})", ""]
-    if co:
-        L += [f"## {next(number)}. Coalescence over the meshes (seed Figs. 6-20, their text)", "",
-              "Measured on each run's `result.nc` (`fdem_analysis.coalescence`; the "
-              "definitions are the single-mesh report's: a feature's initiation is the "
-              "first break within r0 = 2.5 h of it; a link, the first break after which a "
-              "path of broken joints joins two features; its mode, that of the path's "
-              "length). Stresses are means with their 95 % intervals over the meshes that "
-              "show the event; the count says how many do.", ""]
-        for key, runs in co.items():
-            e = study[key]
-            L += [f"### {sweep_title(key)}", ""]
-            if f"{key}_coalescence.png" in figures:
-                L += [f"![{key}: linking paths, mesh 1](figures/{key}_coalescence.png)", ""]
-            L += ["Stresses of the first events:", ""]
-            L += coalescence_table(key, e, runs) + [""]
-            L += ["How many meshes show each link (tips, centres and the flaws as wholes; "
-                  "direct or indirect route), and its mode on them:", ""]
-            L += link_counts(key, runs, e.alpha()) + [""]
-        if "coalescence_stresses_ensemble.png" in figures:
-            L += ["![Initiation and coalescence stresses over the meshes]"
-                  "(figures/coalescence_stresses_ensemble.png)", ""]
-    all_rows = rows_cal + rows_flaw + rows_co
-    L += [f"## {next(number)}. The seed's statements, tested on the ensemble", ""]
-    L += _verdict_table(all_rows) + [""]
-    counts = {v: sum(1 for r in all_rows if r.verdict == v)
+        L += figs.links(((f"{fig_ids[3]}_{key}_stress_strain_ensemble.png",
+                          f"{fig_ids[3]}: stress-strain over the meshes"),
+                         ("fig14_22_peak_vs_alpha_ensemble.png",
+                          "Figs. 14/22: peak against alpha over the meshes"),
+                         (f"shares_{key}_ensemble.png", "damage-type shares over the meshes"),
+                         (f"{fig_ids[2]}_{key}_fracture_patterns.png",
+                          f"{fig_ids[2]}: patterns, mesh 1"),
+                         (f"{fig_ids[1]}_{key}_progression.png",
+                          f"{fig_ids[1]}: progression at 45 deg, mesh 1")), spaced=True)
+    return L
+
+
+def _coalescence_section(number: Iterator[int], study: dict[str, Ensemble],
+                         co: dict[str, dict[int, list[tuple[float, Any]]]],
+                         figs: Figures) -> list[str]:
+    """The coalescence over the meshes: the events' stresses and the links' counts."""
+    L = [f"## {next(number)}. Coalescence over the meshes (seed Figs. 6-20, their text)", "",
+         "Measured on each run's `result.nc` (`fdem_analysis.coalescence`; the "
+         "definitions are the single-mesh report's: a feature's initiation is the "
+         "first break within r0 = 2.5 h of it; a link, the first break after which a "
+         "path of broken joints joins two features; its mode, that of the path's "
+         "length). Stresses are means with their 95 % intervals over the meshes that "
+         "show the event; the count says how many do.", ""]
+    for key, runs in co.items():
+        e = study[key]
+        L += [f"### {sweep_title(key)}", ""]
+        L += figs.links(((f"{key}_coalescence.png", f"{key}: linking paths, mesh 1"),),
+                        spaced=True)
+        L += ["Stresses of the first events:", ""]
+        L += coalescence_table(key, e, runs) + [""]
+        L += ["How many meshes show each link (tips, centres and the flaws as wholes; "
+              "direct or indirect route), and its mode on them:", ""]
+        L += link_counts(key, runs, e.alpha()) + [""]
+    L += figs.links((("coalescence_stresses_ensemble.png",
+                      "Initiation and coalescence stresses over the meshes"),), spaced=True)
+    return L
+
+
+def _verdicts_section(number: Iterator[int], rows: Sequence[Row], n_meshes: int) -> list[str]:
+    """Every statement tested on the ensemble, and how many agree, differ or are not
+    resolved."""
+    L = [f"## {next(number)}. The seed's statements, tested on the ensemble", ""]
+    L += _verdict_table(rows) + [""]
+    counts = {v: sum(1 for r in rows if r.verdict == v)
               for v in ("agrees", "differs", "not resolved")}
-    L += [f"{counts['agrees']} agree, {counts['differs']} differ and {counts['not resolved']} "
-          f"are not resolved at {n_meshes} meshes.", ""]
+    return L + [f"{counts['agrees']} agree, {counts['differs']} differ and "
+                f"{counts['not resolved']} are not resolved at {n_meshes} meshes.", ""]
+
+
+def _resolution_section(number: Iterator[int], study: dict[str, Ensemble],
+                        rows: Sequence[Row]) -> list[str]:
+    """What the study resolves at this N, the meshes that would resolve the rest, and the
+    statements that differ."""
+    L: list[str] = []
     if study:
         L += [f"## {next(number)}. What the study resolves at this N", ""]
         L += _resolution_table(study) + [""]
         L += ["The steps between neighbouring angles (not statements of the seed's: how "
               "finely the ensemble resolves the curves of Figs. 14 and 22):", ""]
         L += steps_table(study) + [""]
-    unres = [r for r in all_rows if r.verdict == "not resolved"]
+    unres = [r for r in rows if r.verdict == "not resolved"]
     if unres:
         L += ["Not resolved, with the meshes per configuration that would resolve each at "
               "the measured scatter:", ""]
         for r in unres:
             L.append(f"- {r.statement}: {_need_text(r.n_to_resolve)}")
         L.append("")
-    differ = [r for r in all_rows if r.verdict == "differs"]
+    differ = [r for r in rows if r.verdict == "differs"]
     if differ:
         L += ["Differs, beyond the scatter of the meshes:", ""]
         for r in differ:
             L.append(f"- **{r.statement}**: {r.measured}." + (f" {r.why}." if r.why else ""))
         L.append("")
-    if notes is not None and notes.is_file():
-        L += [notes.read_text(encoding="utf-8").strip(), ""]
-    L += [f"## {next(number)}. Wall times", "",
-          f"Study: {dur(wall)} of wall time; each run `fdem run` on one worker, its own "
-          "`summary.json`.", ""]
-    L += tr + [""]
-    text = "\n".join(L).rstrip() + "\n"
-    (out / "REPORT.md").write_text(text, encoding="utf-8")
-    stats_files = []
+    return L
+
+
+def _stats_files(ens: dict[str, Ensemble], out: Path) -> list[Path]:
+    """``<key>_ensemble.nc``: each group's statistics over the meshes (failed runs left
+    out)."""
+    files = []
     for key, e in ens.items():
         st = ensemble_stats(e.ds.where(e.ds["status"] == "done"), dim=R)
         path = out / f"{key}_ensemble.nc"
         st.to_netcdf(path)
-        stats_files.append(path)
-    study_json = {
-        "provenance": prov, "timing": timing, "element_size_m": h, "realisations": n_meshes,
-        "groups": list(groups_run) if groups_run is not None else list(groups),
-        "margins": {"rise": MARGIN_RISE, "below": MARGIN_BELOW,
-                    "share_rise": MARGIN_SHARE_RISE, "value": TOL_VALUE,
-                    "strain": TOL_STRAIN, "calibration": TOL_CALIBRATION,
-                    "linear_alpha": ALPHA_LINEAR, "share_majority": SHARE_MAJORITY},
-        "verdicts": [asdict(r) for r in all_rows],
-        "calibration_fit": fit,
-    }
-    (out / "study.json").write_text(json.dumps(study_json, indent=2, default=str) + "\n",
-                                    encoding="utf-8")
-    print(f"[paper] wrote {out / 'REPORT.md'} ({len(figures)} figures)", flush=True)
-    if publish is not None:
-        publish_study(out, publish, figures, stats_files,
-                      {key: e.folder for key, e in ens.items()})
-    return out / "REPORT.md"
+        files.append(path)
+    return files
+
+
+def write_ensemble_report(
+    out: Path,
+    groups: Groups,
+    timing: dict[str, Any] | Callable[[], dict[str, Any]],
+    dpi: int = 110,
+    notes: Path | None = None,
+    publish: Path | None = None,
+    element_size: float | None = None,
+    threads_per_run: int = 1,
+    started: float | None = None,
+    workers: int | None = None,
+    groups_run: Sequence[str] | None = None,
+) -> Path:
+    """Draw the figures and write ``out/REPORT.md`` and ``out/study.json`` of a study on
+    several meshes per configuration; with ``publish``, copy them there with the sweeps'
+    ``sweep.nc`` and tables. ``groups_run`` names the groups when only some of the study's
+    were run (``paper --groups``): the report says so and is titled after them."""
+    figs = Figures(out / "figures", dpi, announce=True)
+    ens = _read(groups)
+    study = {k: e for k, e in ens.items() if "alpha_deg" in e.ds.dims}
+    ucs, br = ens.get("ucs"), ens.get("brazilian")
+    calib = {"ucs": _calib_runs(ucs), "brazilian": _calib_runs(br)}
+    n_meshes = max((e.n_meshes for e in ens.values()), default=0)
+    # without --element-size, that of the last calibration test's first run (the Brazilian
+    # disc's where it ran, as before the skeleton; the single-mesh report takes the UCS's)
+    h = element_size_of(element_size, [next((c for c in runs if c is not None), None)
+                                       for runs in reversed(list(calib.values()))])
+    _calibration_figures(ucs, br, figs)
+    _flaw_figures(study, ucs, n_meshes, figs)
+    # coalescence on every mesh
+    co = {key: analyse_runs(e) for key, e in study.items()}
+    if co:
+        _coalescence_figures(study, co, figs)
+    rows = (calibration_rows(ucs, br, calib)
+            + flaw_rows(study.get("single_flaw"), study.get("double_flaw"))
+            + (coalescence_rows(co) if co else []))
+    timing = measured(timing)
+    prov = provenance()
+    hmm = f"{h * 1e3:g} mm" if h else "the cases' own element size"
+    what_run = ("study" if groups_run is None else
+                "calibration (Figs. 4-5)" if not study else "study, in part,")
+    L = header(
+        f"The seed paper's {what_run} with fdem on {n_meshes} meshes per configuration, "
+        f"h = {hmm}",
+        "Euser et al., *Simulation of fracture coalescence in granite via the combined "
+        "finite-discrete element method* (LANL's HOSS), reproduced with fdem on "
+        f"{n_meshes} meshes of the same element size per configuration (`mesh.seed` = "
+        f"1 .. {n_meshes}: the same quality and size distribution, another arrangement; "
+        "`docs/convergence/mesh_realisations.md`). Every number is the mean over the "
+        "meshes with its 95 % confidence interval in brackets, and every statement of "
+        "the seed is tested on the ensemble by a stated test against a stated margin. "
+        "Computed by `python -m fdem_analysis paper --realisations "
+        f"{n_meshes}` from the run folders; the seed's numbers are those its text quotes.")
+    timing_rows, runs_total, runs_count = _timing_rows(ens)
+    L += _how_made(h, n_meshes, prov, timing, runs_total, runs_count, groups_run,
+                   threads_per_run, workers)
+    L += _method()
+    L += assumed(["The seed's Fig. 3 gives the flaw dimensions only in the figure, which we "
+                  "do not have. **The flaw geometry below is our assumption**, not the "
+                  "seed's (`cases/README.md`). Nothing was tuned to the seed's "
+                  "flawed-specimen numbers: they are the test, not the input.", ""]
+                 if study else [], [(key, e.sweep) for key, e in study.items()], groups)
+    number = iter(range(1, 100))  # the sections in order: a part of the study skips some
+    lines, fit = _calibration_section(number, n_meshes, ucs, br, calib, groups, figs)
+    L += lines
+    L += _flaw_sections(number, study, figs)
+    if co:
+        L += _coalescence_section(number, study, co, figs)
+    L += _verdicts_section(number, rows, n_meshes)
+    L += _resolution_section(number, study, rows)
+    L += notes_text(notes)
+    L += wall_times(f"## {next(number)}. Wall times",
+                    f"Study: {dur(study_time(timing))} of wall time; each run `fdem run` on "
+                    "one worker, its own `summary.json`.", timing_rows)
+    record = study_record(
+        prov, timing, h, realisations=n_meshes,
+        groups=list(groups_run) if groups_run is not None else list(groups),
+        margins={"rise": MARGIN_RISE, "below": MARGIN_BELOW,
+                 "share_rise": MARGIN_SHARE_RISE, "value": TOL_VALUE,
+                 "strain": TOL_STRAIN, "calibration": TOL_CALIBRATION,
+                 "linear_alpha": ALPHA_LINEAR, "share_majority": SHARE_MAJORITY},
+        verdicts=[asdict(r) for r in rows], calibration_fit=fit)
+    return write_report_files(out, L, record, figs.names, publish, _stats_files(ens, out),
+                              {key: e.folder for key, e in ens.items()})
 
 
 __all__ = ["Ensemble", "Row", "calibration_fit", "clopper_pearson", "lack_of_fit",

@@ -9,7 +9,6 @@ numbers, by the rule printed beside it.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from collections.abc import Callable, Sequence
@@ -28,8 +27,10 @@ from .coalescence_study import section, study_coalescence, write_csvs, write_sta
 from .seed import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL_STRAIN,
                    SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
                    TOL_VALUE, Check, brazilian_strength, verdict)
-from .skeleton import (calibration_run, dur, flaw_table, invocations_note, material_text,
-                       provenance, provenance_line, publish_study, study_time)
+from .skeleton import (FIGURE_IDS, Figures, Groups, assumed, calibration_run, dur,
+                       element_size_of, flaw_what, header, how_made, measured, notes_text,
+                       provenance, provenance_line, section_what, seed_references,
+                       study_record, study_time, wall_time, wall_times, write_report_files)
 from .study import sweep_runs
 
 #: The rule of a rising trend on one mesh (the seed's numbers and tolerances: :mod:`.seed`).
@@ -118,38 +119,17 @@ class SweepData:
 
 
 def _figures(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None],
-             figs: Path, dpi: int) -> dict[str, str]:
-    """Draw the report's figures into ``figs``; returns figure id -> file name."""
-    out: dict[str, str] = {}
-
-    def save(name: str, fig: Any, dpi_max: int | None = None) -> None:
-        plots.save(fig, figs / name, dpi=min(dpi, dpi_max) if dpi_max else dpi)
-        out[name] = name
-
-    ucs = calib.get("ucs")
-    ref_curve = None
-    if ucs is not None:
-        with open_result(ucs["path"]) as ds:
-            ref_curve = ("intact UCS (ours)", np.asarray(ds["axial_strain"].values),
-                         np.asarray(ds["axial_stress"].values))
-            save("fig04_ucs_stress_strain.png", plots.stress_strain(ds))
-            save("fig04_ucs_fracture.png",
-                 plots.fracture_pattern(ds, sweepplots.after_peak_frame(ds), threshold=1.0))
-    br = calib.get("brazilian")
-    if br is not None:
-        with open_result(br["path"]) as ds:
-            save("fig05_brazilian_stress_strain.png", plots.stress_strain(ds))
-            save("fig05_brazilian_fracture.png",
-                 plots.fracture_pattern(ds, sweepplots.after_peak_frame(ds), threshold=1.0))
-    names = {"single_flaw": ("fig06", "fig07-12", "fig13"),
-             "double_flaw": ("fig15", "fig16-20", "fig21")}
+             figs: Figures) -> None:
+    """Draw the report's figures into ``figs``: the calibration runs', each flaw sweep's
+    and the peaks against alpha."""
+    ref_curve = _calibration_figures(calib, figs)
     for key, sd in study.items():
-        prog, grid, curves = names[key]
-        what = "single flaw" if key == "single_flaw" else "double flaw (\u03b1 = secondary)"
-        save(f"{curves}_{key}_stress_strain.png", sweepplots.stress_strain_curves(
+        _, prog, grid, curves = FIGURE_IDS[key]
+        what = flaw_what(key)
+        figs.save(f"{curves}_{key}_stress_strain.png", sweepplots.stress_strain_curves(
             sd.ds, title=f"Axial stress against strain, {what} (* = peak)",
             reference=ref_curve))
-        save(f"{grid}_{key}_fracture_patterns.png", sweepplots.fracture_grid(
+        figs.save(f"{grid}_{key}_fracture_patterns.png", sweepplots.fracture_grid(
             sweep_runs(sd.ds, sd.folder),
             title=f"{what}: broken joints shortly after the peak (blue shear, orange tensile)"))
         sel = {"alpha_deg": int(np.nonzero(sd.alpha() == 45)[0][0])} if np.any(
@@ -158,24 +138,43 @@ def _figures(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None
         if path.is_file():
             with open_result(path) as ds:
                 # a field on every triangle: a PNG of megabytes at the figures' dpi
-                save(f"{prog}_{key}_progression.png", plots.damage_progression(ds),
-                     dpi_max=70)
-        save(f"shares_{key}.png", sweepplots.damage_shares(
+                figs.save(f"{prog}_{key}_progression.png", plots.damage_progression(ds),
+                          dpi_max=70)
+        figs.save(f"shares_{key}.png", sweepplots.damage_shares(
             sd.ds, title=f"Damage type of the broken joints, {what}"))
-    refs = [sweepplots.Reference("seed text: single flaw \u2248 90 MPa at \u03b1 = 0",
-                                 [SEED_SINGLE_0], [0], style="none", colour="#1f77b4"),
-            sweepplots.Reference("seed text: double flaw \u2248 90 MPa at \u03b1 = 60-90",
-                                 [SEED_DOUBLE_HIGH] * 3, [60, 75, 90], style="none",
-                                 colour="#ff7f0e"),
-            sweepplots.Reference("seed: intact UCS, HOSS", [SEED_UCS_SIM], style=":")]
+    refs = seed_references()
+    ucs = calib.get("ucs")
     if ucs is not None:
         refs.append(sweepplots.Reference("ours: intact UCS", [ucs["peak_axial_stress_pa"]],
                                          style="--"))
-    save("fig14_22_peak_vs_alpha.png", sweepplots.peak_vs_axis(
+    figs.save("fig14_22_peak_vs_alpha.png", sweepplots.peak_vs_axis(
         [("single flaw (ours)" if k == "single_flaw" else "double flaw (ours)", sd.ds)
          for k, sd in study.items()], refs,
         title="Peak axial stress against flaw angle (seed Figs. 14 and 22)"))
-    return out
+
+
+def _calibration_figures(calib: dict[str, dict[str, Any] | None], figs: Figures
+                         ) -> tuple[str, np.ndarray, np.ndarray] | None:
+    """The calibration runs' curves and patterns (Figs. 4 and 5); returns the UCS curve,
+    the reference line of the flaw sweeps' curves."""
+    ucs = calib.get("ucs")
+    ref_curve = None
+    if ucs is not None:
+        with open_result(ucs["path"]) as ds:
+            ref_curve = ("intact UCS (ours)", np.asarray(ds["axial_strain"].values),
+                         np.asarray(ds["axial_stress"].values))
+            figs.save("fig04_ucs_stress_strain.png", plots.stress_strain(ds))
+            figs.save("fig04_ucs_fracture.png",
+                      plots.fracture_pattern(ds, sweepplots.after_peak_frame(ds),
+                                             threshold=1.0))
+    br = calib.get("brazilian")
+    if br is not None:
+        with open_result(br["path"]) as ds:
+            figs.save("fig05_brazilian_stress_strain.png", plots.stress_strain(ds))
+            figs.save("fig05_brazilian_fracture.png",
+                      plots.fracture_pattern(ds, sweepplots.after_peak_frame(ds),
+                                             threshold=1.0))
+    return ref_curve
 
 
 def _coalescence(study: dict[str, SweepData], figs: Path, dpi: int
@@ -189,7 +188,7 @@ def _coalescence(study: dict[str, SweepData], figs: Path, dpi: int
 
 def write_coalescence_report(
     out: Path,
-    groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]],
+    groups: Groups,
     dpi: int = 110,
     element_size: float | None = None,
     publish: Path | None = None,
@@ -220,6 +219,16 @@ def _calibrated(v: float, sim: float, exp: float) -> bool:
 
 
 def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]) -> list[Check]:
+    """The seed's statements tested on one mesh, each by the rule printed beside it."""
+    single, double = study.get("single_flaw"), study.get("double_flaw")
+    return (_calibration_checks(calib) + _trend_checks(single, double)
+            + _single_checks(single) + _double_checks(double, single)
+            + _early_tensile_checks(single, double))
+
+
+def _calibration_checks(calib: dict[str, dict[str, Any] | None]) -> list[Check]:
+    """The UCS, the modulus and the Brazilian strength against the seed's and the
+    experiment's."""
     out: list[Check] = []
     ucs, br = calib.get("ucs"), calib.get("brazilian")
     if ucs is not None:
@@ -249,7 +258,12 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
             "2004; the seed's full disc crushes under flat platens first here), calibrated "
             "to the measured 9.2 MPa at h = 1 mm (cases/README.md); it depends on the "
             "element size"))
-    single, double = study.get("single_flaw"), study.get("double_flaw")
+    return out
+
+
+def _trend_checks(single: SweepData | None, double: SweepData | None) -> list[Check]:
+    """The peak rises with alpha (both flaws), about linearly (the single flaw)."""
+    out: list[Check] = []
     for sd, name in ((single, "single"), (double, "double")):
         if sd is None:
             continue
@@ -274,63 +288,86 @@ def _checks(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None]
                 "single flaw: about linearly", "abstract",
                 f"linear fit {slope:.2f} MPa/deg, R^2 = {r2:.2f}", "R^2 >= 0.9",
                 verdict(r2 >= 0.9, partly=r2 >= 0.7)))
+    return out
+
+
+def _single_checks(single: SweepData | None) -> list[Check]:
+    """The single flaw at alpha = 0 (its peak and strain), more shear with alpha, tensile
+    first below 60."""
+    if single is None:
+        return []
+    out: list[Check] = []
+    a, p = single.alpha(), single.var("peak_axial_stress")
+    if np.any(a == 0):
+        p0 = float(p[a == 0][0])
+        out.append(Check(
+            "single flaw at alpha = 0: about 90 MPa", "text (with Fig. 22)",
+            f"{_mpa(p0)} MPa ({_rel(p0, SEED_SINGLE_0)})", f"within {TOL_VALUE:.0%}",
+            verdict(abs(p0 - SEED_SINGLE_0) <= TOL_VALUE * SEED_SINGLE_0)))
+        e0 = float(single.var("axial_strain_at_peak")[a == 0][0])
+        out.append(Check(
+            "single flaw at alpha = 0 fails near 0.2 % axial strain", "text (Fig. 21)",
+            f"peak at {_pct(e0, 3)} %", f"within {TOL_STRAIN:.0%} of 0.2 %",
+            verdict(abs(e0 - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN)))
+    sh_end = single.shares("end")["shear"]
+    rho = spearman(a, sh_end)
+    out.append(Check(
+        "single flaw: more shear fracturing as alpha grows", "text (Figs. 7-12), discussion",
+        "shear share of the broken joints at the end: " + ", ".join(
+            f"{int(x)}: {s * 100:.0f} %" for x, s in zip(a, sh_end)) + f" (rho = {rho:.2f})",
+        f"rho >= {RHO_TREND}", verdict(rho >= RHO_TREND, partly=rho >= 0.5)))
+    first = single.shares("first_breaks")
+    low = a < 60
+    ok = bool(np.all(first["tensile"][low] > first["shear"][low])) if low.any() else None
+    out.append(Check(
+        "single flaw: tensile fracture predominates early for alpha < 60", "discussion",
+        "first breaks, tensile / shear share: " + ", ".join(
+            f"{int(x)}: {t * 100:.0f} / {s * 100:.0f} %"
+            for x, t, s in zip(a[low], first["tensile"][low], first["shear"][low])),
+        "tensile > shear at every alpha < 60", verdict(ok)))
+    return out
+
+
+def _double_checks(double: SweepData | None, single: SweepData | None) -> list[Check]:
+    """The double flaw: about 90 MPa at 60-90, failure near 0.2 % strain, below the single
+    flaw at each alpha."""
+    if double is None:
+        return []
+    out: list[Check] = []
+    a, p = double.alpha(), double.var("peak_axial_stress")
+    hi = (a >= 60) & (a <= 90)
+    if hi.any():
+        vals = p[hi]
+        ok = bool(np.all(np.abs(vals - SEED_DOUBLE_HIGH) <= TOL_VALUE * SEED_DOUBLE_HIGH))
+        part = bool(np.any(np.abs(vals - SEED_DOUBLE_HIGH) <= TOL_VALUE * SEED_DOUBLE_HIGH))
+        out.append(Check(
+            "double flaw: about 90 MPa at alpha = 60-90", "Fig. 22, text",
+            ", ".join(f"{int(x)}: {_mpa(v)}" for x, v in zip(a[hi], vals)) + " MPa",
+            f"each within {TOL_VALUE:.0%} of 90 MPa", verdict(ok, partly=part)))
+    e = double.var("axial_strain_at_peak")
+    ok = bool(np.all(np.abs(e - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN))
+    part = bool(np.any(np.abs(e - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN))
+    out.append(Check(
+        "double flaw: catastrophic failure near 0.2 % axial strain at every alpha",
+        "Fig. 21, text", f"peak at {_pct(np.nanmin(e), 3)}-{_pct(np.nanmax(e), 3)} %",
+        f"each within {TOL_STRAIN:.0%} of 0.2 %", verdict(ok, partly=part)))
     if single is not None:
-        a, p = single.alpha(), single.var("peak_axial_stress")
-        if np.any(a == 0):
-            p0 = float(p[a == 0][0])
-            out.append(Check(
-                "single flaw at alpha = 0: about 90 MPa", "text (with Fig. 22)",
-                f"{_mpa(p0)} MPa ({_rel(p0, SEED_SINGLE_0)})", f"within {TOL_VALUE:.0%}",
-                verdict(abs(p0 - SEED_SINGLE_0) <= TOL_VALUE * SEED_SINGLE_0)))
-            e0 = float(single.var("axial_strain_at_peak")[a == 0][0])
-            out.append(Check(
-                "single flaw at alpha = 0 fails near 0.2 % axial strain", "text (Fig. 21)",
-                f"peak at {_pct(e0, 3)} %", f"within {TOL_STRAIN:.0%} of 0.2 %",
-                verdict(abs(e0 - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN)))
-        sh_end = single.shares("end")["shear"]
-        rho = spearman(a, sh_end)
+        sa, sp = single.alpha(), single.var("peak_axial_stress")
+        pairs = [(x, v, float(sp[sa == x][0])) for x, v in zip(a, p) if np.any(sa == x)]
+        below = [x for x, d, s in pairs if d < s]
         out.append(Check(
-            "single flaw: more shear fracturing as alpha grows", "text (Figs. 7-12), discussion",
-            "shear share of the broken joints at the end: " + ", ".join(
-                f"{int(x)}: {s * 100:.0f} %" for x, s in zip(a, sh_end)) + f" (rho = {rho:.2f})",
-            f"rho >= {RHO_TREND}", verdict(rho >= RHO_TREND, partly=rho >= 0.5)))
-        first = single.shares("first_breaks")
-        low = a < 60
-        ok = bool(np.all(first["tensile"][low] > first["shear"][low])) if low.any() else None
-        out.append(Check(
-            "single flaw: tensile fracture predominates early for alpha < 60", "discussion",
-            "first breaks, tensile / shear share: " + ", ".join(
-                f"{int(x)}: {t * 100:.0f} / {s * 100:.0f} %"
-                for x, t, s in zip(a[low], first["tensile"][low], first["shear"][low])),
-            "tensile > shear at every alpha < 60", verdict(ok)))
-    if double is not None:
-        a, p = double.alpha(), double.var("peak_axial_stress")
-        hi = (a >= 60) & (a <= 90)
-        if hi.any():
-            vals = p[hi]
-            ok = bool(np.all(np.abs(vals - SEED_DOUBLE_HIGH) <= TOL_VALUE * SEED_DOUBLE_HIGH))
-            part = bool(np.any(np.abs(vals - SEED_DOUBLE_HIGH) <= TOL_VALUE * SEED_DOUBLE_HIGH))
-            out.append(Check(
-                "double flaw: about 90 MPa at alpha = 60-90", "Fig. 22, text",
-                ", ".join(f"{int(x)}: {_mpa(v)}" for x, v in zip(a[hi], vals)) + " MPa",
-                f"each within {TOL_VALUE:.0%} of 90 MPa", verdict(ok, partly=part)))
-        e = double.var("axial_strain_at_peak")
-        ok = bool(np.all(np.abs(e - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN))
-        part = bool(np.any(np.abs(e - SEED_FAIL_STRAIN) <= TOL_STRAIN * SEED_FAIL_STRAIN))
-        out.append(Check(
-            "double flaw: catastrophic failure near 0.2 % axial strain at every alpha",
-            "Fig. 21, text", f"peak at {_pct(np.nanmin(e), 3)}-{_pct(np.nanmax(e), 3)} %",
-            f"each within {TOL_STRAIN:.0%} of 0.2 %", verdict(ok, partly=part)))
-        if single is not None:
-            sa, sp = single.alpha(), single.var("peak_axial_stress")
-            pairs = [(x, v, float(sp[sa == x][0])) for x, v in zip(a, p) if np.any(sa == x)]
-            below = [x for x, d, s in pairs if d < s]
-            out.append(Check(
-                "double flaw below single flaw at each alpha", "Fig. 22, text",
-                "double - single: " + ", ".join(f"{int(x)}: {(d - s) / 1e6:+.0f}"
-                                                for x, d, s in pairs) + " MPa",
-                "double < single at every alpha", verdict(
-                    len(below) == len(pairs), partly=len(below) > 0)))
+            "double flaw below single flaw at each alpha", "Fig. 22, text",
+            "double - single: " + ", ".join(f"{int(x)}: {(d - s) / 1e6:+.0f}"
+                                            for x, d, s in pairs) + " MPa",
+            "double < single at every alpha", verdict(
+                len(below) == len(pairs), partly=len(below) > 0)))
+    return out
+
+
+def _early_tensile_checks(single: SweepData | None, double: SweepData | None) -> list[Check]:
+    """Tensile cracks first, shear later (the single flaw below 60, the double at every
+    alpha)."""
+    out: list[Check] = []
     for sd, name in ((single, "single"), (double, "double")):
         if sd is None:
             continue
@@ -460,81 +497,43 @@ def _timing_rows(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | 
     return rows
 
 
-def write_report(
-    out: Path,
-    groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]],
-    timing: dict[str, Any] | Callable[[], dict[str, Any]],
-    dpi: int = 110,
-    notes: Path | None = None,
-    publish: Path | None = None,
-    element_size: float | None = None,
-    threads_per_run: int = 1,
-    started: float | None = None,
-    workers: int | None = None,
-) -> Path:
-    """Draw the figures and write ``out/REPORT.md`` (and ``out/study.json``); with
-    ``publish``, copy the report, its figures and the sweep tables there."""
-    figs = out / "figures"
-    figs.mkdir(parents=True, exist_ok=True)
+def _read(groups: Groups) -> tuple[dict[str, SweepData], dict[str, dict[str, Any] | None]]:
+    """The flaw sweeps (their ``sweep.nc``) and the calibration runs of ``groups``."""
     study: dict[str, SweepData] = {}
     calib: dict[str, dict[str, Any] | None] = {}
-    h = element_size
     for key, (sweep, folder, _records) in groups.items():
         if sweep.axes:
             if (folder / "sweep.nc").is_file():
                 study[key] = SweepData(key, sweep, folder, open_sweep(folder / "sweep.nc"))
         else:
             calib[key] = calibration_run(folder / sweep.run_name({}))
-    for c in calib.values():
-        if c is not None and h is None:
-            h = c["element_size_m"]
-    figures = _figures(study, calib, figs, dpi)
-    checks = _checks(study, calib)
-    co_study, co_figures, co_checks = _coalescence(study, figs, dpi)
-    figures.update(co_figures)
-    checks += co_checks
-    if callable(timing):  # measured now, after the figures: the whole command's time
-        timing = timing()
-    prov = provenance()
-    L: list[str] = []
+    return study, calib
+
+
+def _how_made(out: Path, h: float | None, prov: dict[str, Any], timing: dict[str, Any],
+              study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None],
+              threads_per_run: int, workers: int | None) -> list[str]:
+    """The command, the provenance, the cluster, the wall time and the element size."""
     hmm = f"{h * 1e3:g} mm" if h else "the cases' own"
-    L += [f"# The seed paper's study with fdem, h = {hmm}", ""]
-    L += ["Euser et al., *Simulation of fracture coalescence in granite via the combined "
-          "finite-discrete element method* (LANL's HOSS), reproduced with fdem: the "
-          "calibration runs (Figs. 4-5), the single-flaw sweep (Figs. 6-14) and the "
-          "double-flaw sweep (Figs. 15-22). Every number below is computed by "
-          "`python -m fdem_analysis paper` from the run folders; the seed's numbers are "
-          "those its text quotes (its figures' values are not in the text).", ""]
     argv = " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith(
         ("fdem_analysis", "__main__.py", "fdem-analysis")) else f"paper -o {out}"
-    L += ["## How this report was made", "",
-          f"- Command (this invocation): `python -m fdem_analysis {argv}`; "
-          f"`scripts/paper.sh {h if h else ''}` runs the same study.",
-          provenance_line(prov),
-          f"- Runs on a dask.distributed LocalCluster, one `fdem run` per worker, "
-          f"{threads_per_run} thread(s) each.",
-          f"- Wall time of the whole command: **{dur(study_time(timing))}**"
-          + invocations_note(timing) + "; every run's wall time is in the last section."
-          + _unrecorded_note(timing, study, calib, workers),
-          f"- Element size {hmm} (the seed: 1.0 mm)." + _at_1mm(h, timing)
-          + _mesh_note(h), ""]
-    L += ["## What is assumed", "",
-          "The seed's Fig. 3 gives the flaw dimensions only in the figure, which we do not "
-          "have; Lee & Jeon's abstract says only that the flaws are open and that the "
-          "double-flaw specimen has a horizontal flaw with an inclined flaw underneath it. "
-          "**The flaw geometry below is our assumption**, not the seed's (`cases/README.md`); "
-          "every number is a key of `cases/single_flaw.toml` and `cases/double_flaw.toml`. "
-          "Nothing was tuned to the seed's flawed-specimen numbers: they are the test, not "
-          "the input.", ""]
-    for key, (sweep, _, _) in groups.items():
-        if sweep.axes:
-            L += [f"**{key.replace('_', ' ')}** ({sweep.base.name}):", ""]
-            L += flaw_table(sweep) + [""]
-    L += [material_text(groups), ""]
-    # 1. calibration
-    L += ["## 1. Calibration (seed Figs. 4 and 5)", "",
-          "| quantity | seed (HOSS) | experiment (Lee & Jeon) | ours | ours vs HOSS | ours vs "
-          "experiment |", "|---|---|---|---|---|---|"]
+    return how_made([
+        f"- Command (this invocation): `python -m fdem_analysis {argv}`; "
+        f"`scripts/paper.sh {h if h else ''}` runs the same study.",
+        provenance_line(prov),
+        f"- Runs on a dask.distributed LocalCluster, one `fdem run` per worker, "
+        f"{threads_per_run} thread(s) each.",
+        f"- Wall time of the whole command: {wall_time(timing)}"
+        + "; every run's wall time is in the last section."
+        + _unrecorded_note(timing, study, calib, workers),
+        f"- Element size {hmm} (the seed: 1.0 mm)." + _at_1mm(h, timing) + _mesh_note(h)])
+
+
+def _calibration_section(calib: dict[str, dict[str, Any] | None], figs: Figures) -> list[str]:
+    """Section 1: the calibration runs beside the seed's and the experiment's numbers."""
+    L = ["## 1. Calibration (seed Figs. 4 and 5)", "",
+         "| quantity | seed (HOSS) | experiment (Lee & Jeon) | ours | ours vs HOSS | ours vs "
+         "experiment |", "|---|---|---|---|---|---|"]
     ucs, br = calib.get("ucs"), calib.get("brazilian")
     if ucs is not None:
         p = ucs["peak_axial_stress_pa"]
@@ -551,55 +550,64 @@ def write_report(
         L.append(f"| Brazilian 2P/(pi D) [MPa] | 9.9 | 9.2 | {_mpa(t)} | {_rel(t, SEED_BD_SIM)} | "
                  f"{_rel(t, SEED_BD_EXP)} |")
     L.append("")
-    for name, cap in (("fig04_ucs_stress_strain.png", "Fig. 4a: UCS stress-strain"),
-                      ("fig04_ucs_fracture.png", "Fig. 4b: UCS broken joints after the peak"),
-                      ("fig05_brazilian_stress_strain.png", "Fig. 5a: Brazilian disc"),
-                      ("fig05_brazilian_fracture.png", "Fig. 5b: Brazilian broken joints")):
-        if name in figures:
-            L.append(f"![{cap}](figures/{name})")
-    L.append("")
-    for key, fig_ids in (("single_flaw", ("Figs. 6-14", "fig06", "fig07-12", "fig13")),
-                         ("double_flaw", ("Figs. 15-22", "fig15", "fig16-20", "fig21"))):
+    L += figs.links((("fig04_ucs_stress_strain.png", "Fig. 4a: UCS stress-strain"),
+                     ("fig04_ucs_fracture.png", "Fig. 4b: UCS broken joints after the peak"),
+                     ("fig05_brazilian_stress_strain.png", "Fig. 5a: Brazilian disc"),
+                     ("fig05_brazilian_fracture.png", "Fig. 5b: Brazilian broken joints")))
+    return L + [""]
+
+
+#: What the seed says of each flaw sweep (its section's first paragraph).
+SEED_SAYS = {
+    "single_flaw": "Seed: peak stress rising with alpha, about linearly (abstract), in line with "
+                   "Lee & Jeon's experiments (Fig. 14, values not in the text); about 90 MPa "
+                   "at alpha = 0 (text, with Fig. 22); failure near 0.2 % strain at alpha = 0; "
+                   "tensile wing cracks first at the tips, more shear as alpha grows, failure "
+                   "in shear at alpha = 75 (Fig. 11).",
+    "double_flaw": "Seed: peak stress rising with alpha and below the single flaw's at each "
+                   "alpha; about 90 MPa at alpha = 60-90 (text); catastrophic failure near "
+                   "0.2 % axial strain at every alpha (Fig. 21); tensile cracks first at the "
+                   "horizontal flaw's centre, shear later from the flaws' tips.",
+}
+
+
+def _flaw_sections(study: dict[str, SweepData], figs: Figures) -> list[str]:
+    """Sections 2 and 3: each flaw sweep's table and figures."""
+    L: list[str] = []
+    for n, key in ((2, "single_flaw"), (3, "double_flaw")):
         sd = study.get(key)
         if sd is None:
             continue
-        n = 2 if key == "single_flaw" else 3
-        what = "Single flaw" if key == "single_flaw" else "Double flaw (alpha = the secondary flaw's angle)"
-        L += [f"## {n}. {what} (seed {fig_ids[0]})", ""]
-        if key == "single_flaw":
-            L += ["Seed: peak stress rising with alpha, about linearly (abstract), in line with "
-                  "Lee & Jeon's experiments (Fig. 14, values not in the text); about 90 MPa "
-                  "at alpha = 0 (text, with Fig. 22); failure near 0.2 % strain at alpha = 0; "
-                  "tensile wing cracks first at the tips, more shear as alpha grows, failure "
-                  "in shear at alpha = 75 (Fig. 11).", ""]
-        else:
-            L += ["Seed: peak stress rising with alpha and below the single flaw's at each "
-                  "alpha; about 90 MPa at alpha = 60-90 (text); catastrophic failure near "
-                  "0.2 % axial strain at every alpha (Fig. 21); tensile cracks first at the "
-                  "horizontal flaw's centre, shear later from the flaws' tips.", ""]
+        fig_ids = FIGURE_IDS[key]
+        L += [f"## {n}. {section_what(key)} (seed {fig_ids[0]})", ""]
+        L += [SEED_SAYS[key], ""]
         L += _sweep_table(sd) + [""]
         L += ["'First breaks' = the first 20 break events of the run; the tensile, shear and "
               "mixed classes are damage type >= 0.75, <= 0.25 and between (the seed's "
               "orange / blue).", ""]
-        for name, cap in ((f"{fig_ids[3]}_{key}_stress_strain.png", f"{fig_ids[3]}: stress-strain"),
-                          ("fig14_22_peak_vs_alpha.png", "Figs. 14/22: peak against alpha"),
-                          (f"{fig_ids[2]}_{key}_fracture_patterns.png", f"{fig_ids[2]}: patterns"),
-                          (f"{fig_ids[1]}_{key}_progression.png", f"{fig_ids[1]}: progression at 45 deg"),
-                          (f"shares_{key}.png", "damage-type shares")):
-            if name in figures:
-                L.append(f"![{cap}](figures/{name})")
-                L.append("")
-    if co_study:
-        L += section(co_study, co_figures, [], heading="## 4. Coalescence and the crack "
-                     "network (seed Figs. 6-20, their text)", h=h)
-    L += ["## 5. The seed's statements, tested on our numbers", "",
-          "| statement (seed) | where | ours | rule | verdict |", "|---|---|---|---|---|"]
+        L += figs.links(((f"{fig_ids[3]}_{key}_stress_strain.png", f"{fig_ids[3]}: stress-strain"),
+                         ("fig14_22_peak_vs_alpha.png", "Figs. 14/22: peak against alpha"),
+                         (f"{fig_ids[2]}_{key}_fracture_patterns.png", f"{fig_ids[2]}: patterns"),
+                         (f"{fig_ids[1]}_{key}_progression.png",
+                          f"{fig_ids[1]}: progression at 45 deg"),
+                         (f"shares_{key}.png", "damage-type shares")), spaced=True)
+    return L
+
+
+def _statements(checks: list[Check], co_checks: list[Check]) -> list[str]:
+    """Section 5: every statement tested, with its rule and verdict."""
+    L = ["## 5. The seed's statements, tested on our numbers", "",
+         "| statement (seed) | where | ours | rule | verdict |", "|---|---|---|---|---|"]
     for c in checks:
         note = f" *{c.why}.*" if c in co_checks and c.why else ""
         L.append(f"| {c.statement} | {c.source} | {c.measured} | {c.rule} | **{c.verdict}**"
                  f"{note} |")
-    L.append("")
-    L += ["## 6. Where we differ from the seed, and why", ""]
+    return L + [""]
+
+
+def _differences(checks: list[Check], notes: Path | None) -> list[str]:
+    """Section 6: the statements that do not fully agree, then the notes."""
+    L = ["## 6. Where we differ from the seed, and why", ""]
     differ = [c for c in checks if c.verdict in ("differs", "partly")]
     if differ and notes is not None and notes.is_file():
         L += ["Each statement that does not fully agree, with what we measured; the "
@@ -611,31 +619,69 @@ def write_report(
         L.append("")
     else:
         L += ["Every tested statement agrees within its tolerance.", ""]
-    if notes is not None and notes.is_file():
-        L += [notes.read_text(encoding="utf-8").strip(), ""]
-    L += ["## 7. Wall times", "", f"Whole command: {dur(study_time(timing))}."
-          + _unrecorded_note(timing, study, calib, workers)
-          + " Each run: `fdem run` on one worker, its own `summary.json`.", ""]
-    L += _timing_rows(study, calib) + [""]
-    text = "\n".join(L).rstrip() + "\n"
-    (out / "REPORT.md").write_text(text, encoding="utf-8")
+    return L + notes_text(notes)
 
-    for sc in co_study.values():
-        write_csvs(sc, out)
-    study_json = {
-        "provenance": prov, "timing": timing, "element_size_m": h,
-        "checks": [c.__dict__ for c in checks],
-        "calibration": {k: (None if v is None else {kk: vv for kk, vv in v.items() if kk != "path"})
-                        for k, v in calib.items()},
-    }
-    (out / "study.json").write_text(json.dumps(study_json, indent=2, default=str) + "\n",
-                                    encoding="utf-8")
-    print(f"[paper] wrote {out / 'REPORT.md'} ({len(figures)} figures)", flush=True)
-    if publish is not None:
-        csvs = [src for sc in co_study.values() for src in write_csvs(sc, out)]
-        publish_study(out, publish, figures, csvs,
-                      {key: sd.folder for key, sd in study.items()})
-    return out / "REPORT.md"
+
+def write_report(
+    out: Path,
+    groups: Groups,
+    timing: dict[str, Any] | Callable[[], dict[str, Any]],
+    dpi: int = 110,
+    notes: Path | None = None,
+    publish: Path | None = None,
+    element_size: float | None = None,
+    threads_per_run: int = 1,
+    started: float | None = None,
+    workers: int | None = None,
+) -> Path:
+    """Draw the figures and write ``out/REPORT.md`` (and ``out/study.json``); with
+    ``publish``, copy the report, its figures and the sweep tables there."""
+    figs = Figures(out / "figures", dpi)
+    study, calib = _read(groups)
+    h = element_size_of(element_size, calib.values())
+    _figures(study, calib, figs)
+    checks = _checks(study, calib)
+    co_study, co_figures, co_checks = _coalescence(study, figs.folder, dpi)
+    figs.names.update(co_figures)
+    checks += co_checks
+    timing = measured(timing)
+    prov = provenance()
+    hmm = f"{h * 1e3:g} mm" if h else "the cases' own"
+    L = header(f"The seed paper's study with fdem, h = {hmm}",
+               "Euser et al., *Simulation of fracture coalescence in granite via the combined "
+               "finite-discrete element method* (LANL's HOSS), reproduced with fdem: the "
+               "calibration runs (Figs. 4-5), the single-flaw sweep (Figs. 6-14) and the "
+               "double-flaw sweep (Figs. 15-22). Every number below is computed by "
+               "`python -m fdem_analysis paper` from the run folders; the seed's numbers are "
+               "those its text quotes (its figures' values are not in the text).")
+    L += _how_made(out, h, prov, timing, study, calib, threads_per_run, workers)
+    L += assumed(["The seed's Fig. 3 gives the flaw dimensions only in the figure, which we "
+                  "do not have; Lee & Jeon's abstract says only that the flaws are open and "
+                  "that the double-flaw specimen has a horizontal flaw with an inclined flaw "
+                  "underneath it. **The flaw geometry below is our assumption**, not the "
+                  "seed's (`cases/README.md`); every number is a key of "
+                  "`cases/single_flaw.toml` and `cases/double_flaw.toml`. Nothing was tuned "
+                  "to the seed's flawed-specimen numbers: they are the test, not the input.",
+                  ""], [(key, sweep) for key, (sweep, _, _) in groups.items() if sweep.axes],
+                 groups)
+    L += _calibration_section(calib, figs)
+    L += _flaw_sections(study, figs)
+    if co_study:
+        L += section(co_study, co_figures, [], heading="## 4. Coalescence and the crack "
+                     "network (seed Figs. 6-20, their text)", h=h)
+    L += _statements(checks, co_checks)
+    L += _differences(checks, notes)
+    L += wall_times("## 7. Wall times", f"Whole command: {dur(study_time(timing))}."
+                    + _unrecorded_note(timing, study, calib, workers)
+                    + " Each run: `fdem run` on one worker, its own `summary.json`.",
+                    _timing_rows(study, calib))
+    csvs = [src for sc in co_study.values() for src in write_csvs(sc, out)]
+    record = study_record(
+        prov, timing, h, checks=[c.__dict__ for c in checks],
+        calibration={k: (None if v is None else {kk: vv for kk, vv in v.items() if kk != "path"})
+                     for k, v in calib.items()})
+    return write_report_files(out, L, record, figs.names, publish, csvs,
+                              {key: sd.folder for key, sd in study.items()})
 
 
 __all__ = ["linear_fit", "spearman", "write_coalescence_report", "write_report"]

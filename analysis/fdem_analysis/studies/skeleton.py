@@ -1,8 +1,21 @@
-"""What every ``REPORT.md`` of the seed's study shares, the single-mesh report's
-(:mod:`.report`) and the ensemble's (:mod:`.ensemble_report`): a calibration run's
-numbers, the provenance (commits, machine, time), the flaw geometry and the material as
-the cases give them, the study's wall time over its invocations, and the copy of a
-report with its figures and tables into a published folder.
+"""The skeleton of every ``REPORT.md`` of the seed's study, the single-mesh report's
+(:mod:`.report`) and the ensemble's (:mod:`.ensemble_report`): both are made of these
+parts, in this order, with their own tables and verdicts in between:
+
+1. the figures, drawn into ``figures/`` (:class:`Figures`) with the seed's reference lines
+   (:func:`seed_references`), named by the seed's figure numbers (:data:`FIGURE_IDS`);
+2. the timing, measured once the figures are drawn (:func:`measured`), and the provenance
+   (:func:`provenance`: commits, machine, time);
+3. the text: the title and introduction (:func:`header`), how the report was made
+   (:func:`how_made`, with :func:`provenance_line` and :func:`wall_time`), what is
+   assumed (:func:`assumed`: the flaw geometry, :func:`flaw_table`, and the material,
+   :func:`material_text`), the sections, the notes (:func:`notes_text`) and the wall
+   times (:func:`wall_times`);
+4. ``REPORT.md`` and ``study.json`` written, and with ``--publish`` copied with the
+   figures and tables (:func:`write_report_files`, :func:`publish_study`).
+
+A calibration run's numbers come from :func:`calibration_run`; a study's wall time over
+its invocations from :func:`study_time` and :func:`invocations_note`.
 """
 
 from __future__ import annotations
@@ -16,15 +29,146 @@ import subprocess
 import sys
 import time
 import tomllib
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 from ..core import repo
 from ..core.io import open_result
 from ..core.summary import summary
+from ..plot import plots, sweepplots
 from ..sweeps.sweep import Sweep
-from .seed import SEED_TABLE1
+from .seed import SEED_DOUBLE_HIGH, SEED_SINGLE_0, SEED_TABLE1, SEED_UCS_SIM
+
+#: The seed's figure numbers of a flaw sweep's parts: (its section's figures, the time
+#: progression, the pattern grid, the stress-strain curves).
+FIGURE_IDS = {"single_flaw": ("Figs. 6-14", "fig06", "fig07-12", "fig13"),
+              "double_flaw": ("Figs. 15-22", "fig15", "fig16-20", "fig21")}
+
+#: A report's groups: key -> (sweep, folder, run records).
+Groups = dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]
+
+
+def flaw_what(key: str) -> str:
+    """A flaw sweep in the figures' titles."""
+    return "single flaw" if key == "single_flaw" else "double flaw (\u03b1 = secondary)"
+
+
+def section_what(key: str) -> str:
+    """A flaw sweep in its section's heading."""
+    return ("Single flaw" if key == "single_flaw"
+            else "Double flaw (alpha = the secondary flaw's angle)")
+
+
+class Figures:
+    """A report's figures: each drawn into ``folder`` (created) at ``dpi`` (at most its own
+    ``dpi_max``), its name kept in the order drawn; ``announce`` prints a line for each."""
+
+    def __init__(self, folder: Path, dpi: int, announce: bool = False) -> None:
+        self.folder = folder
+        self.dpi = dpi
+        self.announce = announce
+        self.names: dict[str, str] = {}
+        folder.mkdir(parents=True, exist_ok=True)
+
+    def save(self, name: str, fig: Any, dpi_max: int | None = None) -> None:
+        plots.save(fig, self.folder / name, dpi=min(self.dpi, dpi_max) if dpi_max else self.dpi)
+        self.names[name] = name
+        if self.announce:
+            print(f"[paper] {self.folder / name}", flush=True)
+
+    def links(self, captions: Iterable[tuple[str, str]], spaced: bool = False) -> list[str]:
+        """``![caption](figures/name)`` of those of ``captions`` (name, caption) drawn; with
+        ``spaced``, a blank line after each."""
+        out = []
+        for name, cap in captions:
+            if name in self.names:
+                out += [f"![{cap}](figures/{name})"] + ([""] if spaced else [])
+        return out
+
+
+def seed_references() -> list[sweepplots.Reference]:
+    """The seed's numbers drawn in the peak-against-alpha figure (Figs. 14 and 22)."""
+    return [sweepplots.Reference("seed text: single flaw \u2248 90 MPa at \u03b1 = 0",
+                                 [SEED_SINGLE_0], [0], style="none", colour="#1f77b4"),
+            sweepplots.Reference("seed text: double flaw \u2248 90 MPa at \u03b1 = 60-90",
+                                 [SEED_DOUBLE_HIGH] * 3, [60, 75, 90], style="none",
+                                 colour="#ff7f0e"),
+            sweepplots.Reference("seed: intact UCS, HOSS", [SEED_UCS_SIM], style=":")]
+
+
+def measured(timing: dict[str, Any] | Callable[[], dict[str, Any]]) -> dict[str, Any]:
+    """The study's timing (:func:`study_time`), measured now where it is a callable: after
+    the figures, so that it holds the whole command's time."""
+    return timing() if callable(timing) else timing
+
+
+def element_size_of(h: float | None, runs: Iterable[dict[str, Any] | None]) -> float | None:
+    """``h``, else the element size of the first calibration run of ``runs``."""
+    if h is not None:
+        return h
+    return next((c["element_size_m"] for c in runs if c is not None), None)
+
+
+def header(title: str, intro: str) -> list[str]:
+    """The report's title and its introduction."""
+    return [f"# {title}", "", intro, ""]
+
+
+def how_made(bullets: Sequence[str]) -> list[str]:
+    """The section on how the report was made: the command, the provenance, the cluster,
+    the wall time, the element size (``bullets``, each a Markdown list item)."""
+    return ["## How this report was made", "", *bullets, ""]
+
+
+def wall_time(timing: dict[str, Any]) -> str:
+    """The study's wall time, bold, and how it adds up over the invocations."""
+    return f"**{dur(study_time(timing))}**{invocations_note(timing)}"
+
+
+def assumed(intro: Sequence[str], flawed: Iterable[tuple[str, Sweep]], groups: Groups
+            ) -> list[str]:
+    """What is assumed: ``intro``, each flaw sweep's flaw table and the material."""
+    out = ["## What is assumed", "", *intro]
+    for key, sweep in flawed:
+        out += [f"**{key.replace('_', ' ')}** ({sweep.base.name}):", ""]
+        out += flaw_table(sweep) + [""]
+    return out + [material_text(groups), ""]
+
+
+def notes_text(notes: Path | None) -> list[str]:
+    """The text of the notes file (``--notes``), if there is one."""
+    if notes is None or not notes.is_file():
+        return []
+    return [notes.read_text(encoding="utf-8").strip(), ""]
+
+
+def wall_times(heading: str, sentence: str, rows: Sequence[str]) -> list[str]:
+    """The last section: the study's wall time in a sentence, then every run's (``rows``)."""
+    return [heading, "", sentence, "", *rows, ""]
+
+
+def study_record(prov: dict[str, Any], timing: dict[str, Any], h: float | None,
+                 **more: Any) -> dict[str, Any]:
+    """``study.json``: the provenance, the timing, the element size and ``more``."""
+    return {"provenance": prov, "timing": timing, "element_size_m": h, **more}
+
+
+def write_report_files(out: Path, lines: Sequence[str], record: dict[str, Any],
+                       figures: dict[str, str], publish: Path | None, files: Iterable[Path],
+                       sweeps: dict[str, Path]) -> Path:
+    """Write ``out/REPORT.md`` (``lines``) and ``out/study.json`` (``record``); with
+    ``publish``, copy them there with the ``figures``, the ``files`` and the ``sweeps``'
+    tables (:func:`publish_study`). Returns the report's path."""
+    text = "\n".join(lines).rstrip() + "\n"
+    (out / "REPORT.md").write_text(text, encoding="utf-8")
+    (out / "study.json").write_text(json.dumps(record, indent=2, default=str) + "\n",
+                                    encoding="utf-8")
+    print(f"[paper] wrote {out / 'REPORT.md'} ({len(figures)} figures)", flush=True)
+    if publish is not None:
+        publish_study(out, publish, figures, files, sweeps)
+    return out / "REPORT.md"
+
 
 def calibration_run(folder: Path) -> dict[str, Any] | None:
     """A calibration run's summary recomputed from its ``result.nc``, with the wall time,
@@ -117,7 +261,7 @@ def flaw_table(sweep: Sweep) -> list[str]:
     return rows
 
 
-def material_text(groups: dict[str, tuple[Sweep, Path, list[dict[str, Any]]]]) -> str:
+def material_text(groups: Groups) -> str:
     """The specimen, material and loading of the flawed cases, read from the base case."""
     sweep = next((s for s, _, _ in groups.values() if s.axes), None)
     if sweep is None:
