@@ -12,9 +12,14 @@ import xarray as xr
 from scipy import stats
 
 from fdem_analysis.core.ensemble import (
+    BOOTSTRAP_RESAMPLES,
+    clopper_pearson,
     difference,
     ensemble_stats,
     interval,
+    lack_of_fit,
+    overall_difference,
+    share_verdict,
     trend,
     verdict_within,
 )
@@ -48,6 +53,20 @@ def test_bootstrap_for_a_skewed_sample() -> None:
     assert interval(x, method="t").method == "t"
 
 
+def test_bootstrap_equals_the_hand_written_percentile_bootstrap() -> None:
+    """scipy's percentile bootstrap draws the same resamples from the same seed as the
+    hand-written one it replaced (``rng.choice`` of the values, the means' quantiles), so
+    the committed reports' bootstrap intervals are those it gives."""
+    rng = np.random.default_rng(4)
+    for n in (8, 15, 30):
+        x = rng.lognormal(4.0, 0.8, size=n)
+        iv = interval(x, method="bootstrap", seed=0)
+        means = np.random.default_rng(0).choice(x, size=(BOOTSTRAP_RESAMPLES, n),
+                                                replace=True).mean(axis=1)
+        lo, hi = np.quantile(means, [0.025, 0.975])
+        assert (iv.low, iv.high) == (pytest.approx(lo, rel=1e-12), pytest.approx(hi, rel=1e-12))
+
+
 def test_trend_rules() -> None:
     rng = np.random.default_rng(2)
     alpha = np.repeat([0, 15, 30, 45, 60, 75, 90], 5).astype(float)
@@ -78,6 +97,14 @@ def test_difference_rules() -> None:
     # Welch by hand: the interval of the difference
     se = math.sqrt(np.var(single, ddof=1) / 5 + np.var(lower, ddof=1) / 5)
     assert v.high - v.low == pytest.approx(2 * stats.t.ppf(0.975, 8) * se, rel=1e-9)
+    # unequal variances and sizes: Welch-Satterthwaite's degrees of freedom
+    a, b = np.array([70.0, 75.0, 81.0]), np.array([95.0, 100.0, 105.0, 90.0, 110.0, 99.0])
+    v = difference(a, b, "", margin=2.0)
+    va, vb = a.var(ddof=1) / 3, b.var(ddof=1) / 6
+    dof = (va + vb) ** 2 / (va ** 2 / 2 + vb ** 2 / 5)
+    hw = stats.t.ppf(0.975, dof) * math.sqrt(va + vb)
+    d = b.mean() - a.mean()
+    assert (v.low, v.high) == (pytest.approx(d - hw, rel=1e-12), pytest.approx(d + hw, rel=1e-12))
     same = [100.0, 100.5, 99.5, 100.2, 99.8]
     v = difference(same, [100.1, 99.9, 100.0, 100.3, 99.7], "double below single", margin=2.0)
     assert v.verdict == "differs"
@@ -115,14 +142,7 @@ def test_ensemble_stats_by_hand() -> None:
         ensemble_stats(ds, dim="seed")
 
 
-# --- the ensemble report's own rules (fdem_analysis.studies.ensemble_report) -----------------------
-
-from fdem_analysis.studies.ensemble_report import (  # noqa: E402
-    clopper_pearson,
-    lack_of_fit,
-    overall_difference,
-    share_verdict,
-)
+# --- the ensemble report's rules: the shares of meshes, a line, over the angles ---------------
 
 
 def test_clopper_pearson_by_hand() -> None:

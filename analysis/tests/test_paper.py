@@ -5,6 +5,7 @@ REPORT.md whose tables hold the runs' own numbers beside the seed's."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -65,8 +66,20 @@ def test_spearman_and_fit() -> None:
     assert spearman([0, 15, 30, 45], [4, 3, 2, 1]) == pytest.approx(-1.0)
     # ranks 1 2 3 4 against 1 3 2 4: 1 - 6 * 2 / (4 * 15) = 0.8
     assert spearman([0, 1, 2, 3], [10, 30, 20, 40]) == pytest.approx(0.8)
+    # ties get their mean rank: x ranks 1 2 3 4, y ranks 1.5 1.5 3 4
+    rx, ry = np.array([1, 2, 3, 4.0]), np.array([1.5, 1.5, 3, 4])
+    assert spearman([0, 15, 30, 45], [7, 7, 8, 9]) == pytest.approx(np.corrcoef(rx, ry)[0, 1])
+    # fewer than three pairs (NaN left out), or a constant side: no correlation
+    assert math.isnan(spearman([0, 15, 30], [1, 2, math.nan]))
+    assert math.isnan(spearman([0, 15, 30], [5, 5, 5]))
     slope, icpt, r2 = linear_fit([0, 1, 2], [1, 3, 5])
     assert (slope, icpt, r2) == pytest.approx((2.0, 1.0, 1.0))
+    # R^2 = 1 - residual / total sum of squares, as the hand-written fit had it
+    x, y = np.array([0, 15, 30, 45, 60.0]), np.array([80, 86, 85, 97, 99.0])
+    s, i, r2 = linear_fit(x, y)
+    assert (s, i) == pytest.approx(tuple(np.polyfit(x, y, 1)), rel=1e-12)
+    assert r2 == pytest.approx(1 - ((y - s * x - i) ** 2).sum() / ((y - y.mean()) ** 2).sum())
+    assert math.isnan(linear_fit([0, 15, 30], [4, 4, 4])[2])
 
 
 def test_material_text_tells_table1_from_calibrated_values() -> None:
@@ -370,3 +383,46 @@ def test_paper_calibration_ensemble_alone(tmp_path: Path) -> None:
     assert statements and not [t for t in statements if "flaw" in t], statements
     assert any(t.startswith("UCS") for t in statements)
     assert any(t.startswith("Brazilian") for t in statements)
+
+
+def test_committed_reports_statements_rerender_from_their_sweeps() -> None:
+    """The seed's statements on the flaw sweeps in the committed reports (docs/paper:
+    the single mesh at 1 mm, the ensemble of 5 meshes at 2 mm) are what the code gives
+    from the committed sweep.nc files: the same measured text, rule and verdict (the
+    single mesh's Spearman and line fits, the ensemble's trends, Welch differences,
+    lack-of-fit and bootstrap intervals), and the same tables in REPORT.md."""
+    from fdem_analysis.studies import report as rp
+    from fdem_analysis.studies.ensemble_report import (Ensemble, _resolution_table,
+                                                       flaw_rows, steps_table)
+    from fdem_analysis.sweeps.sweepdata import open_sweep
+
+    docs = REPO / "docs" / "paper"
+    one = {k: rp.SweepData(k, None, docs, open_sweep(docs / f"{k}_sweep.nc"))
+           for k in ("single_flaw", "double_flaw")}
+    s, d = one["single_flaw"], one["double_flaw"]
+    checks = (rp._trend_checks(s, d) + rp._single_checks(s) + rp._double_checks(d, s)
+              + rp._early_tensile_checks(s, d))
+    committed = {c["statement"]: c for c in json.loads((docs / "study.json").read_text())["checks"]}
+    assert len(checks) == 12
+    for c in checks:
+        want = committed[c.statement]
+        assert (c.measured, c.rule, c.verdict) == (want["measured"], want["rule"],
+                                                    want["verdict"]), c.statement
+    text = (docs / "REPORT.md").read_text()
+    for sd in one.values():
+        for line in rp._sweep_table(sd):
+            assert line in text, line
+    ens_dir = docs / "ensemble-2mm"
+    ens = {k: Ensemble(k, None, ens_dir, open_sweep(ens_dir / f"{k}_sweep.nc"))
+           for k in ("single_flaw", "double_flaw")}
+    rows = flaw_rows(ens["single_flaw"], ens["double_flaw"])
+    committed = {v["statement"]: v for v in
+                 json.loads((ens_dir / "study.json").read_text())["verdicts"]}
+    assert len(rows) == 12 and any("(bootstrap)" in r.measured for r in rows)
+    for r in rows:
+        want = committed[r.statement]
+        assert (r.measured, r.rule, r.verdict, r.n_to_resolve) == (
+            want["measured"], want["rule"], want["verdict"], want["n_to_resolve"]), r.statement
+    text = (ens_dir / "REPORT.md").read_text()
+    for line in _resolution_table(ens) + steps_table(ens):
+        assert line in text, line

@@ -18,7 +18,12 @@ Every number of one run carries the scatter of its mesh (about 12 % for a flawed
     the tolerance band, **differs** when it lies wholly outside it, else **not resolved**;
   - :func:`trend` (a rise with alpha over every run): the least-squares slope with its t
     interval, and Spearman's rho with its p-value;
-  - :func:`difference` (A below B): Welch's interval of mean(A) - mean(B).
+  - :func:`difference` (A below B): Welch's interval of mean(A) - mean(B), and
+    :func:`overall_difference` over several configurations;
+  - :func:`lack_of_fit` ("about linearly"): the lack-of-fit F test of a line through
+    replicated points;
+  - :func:`share_verdict` (a statement tested on every mesh): the share of meshes where
+    it holds, against one half by its Clopper-Pearson bounds (:func:`clopper_pearson`).
 
   A **not resolved** verdict gives the number of meshes that would resolve it at the
   measured scatter (:attr:`Verdict.n_to_resolve`): the interval's half width falls as
@@ -43,6 +48,9 @@ BOOTSTRAP_SKEW = 1.0
 BOOTSTRAP_RESAMPLES = 10_000
 
 VERDICTS = ("agrees", "differs", "not resolved")
+#: A statement tested on every mesh (coalescence) holds on the ensemble when the one-sided
+#: 95 % Clopper-Pearson lower bound of the share of meshes where it holds is above this
+SHARE_MAJORITY = 0.5
 
 
 @dataclass(frozen=True)
@@ -90,9 +98,10 @@ def interval(x: Sequence[float] | np.ndarray, level: float = LEVEL, method: str 
         hw = q * sd / math.sqrt(n)
         return Interval(mean, sd, n, mean - hw, mean + hw, "t")
     if method == "bootstrap":
-        rng = np.random.default_rng(seed)
-        means = rng.choice(a, size=(BOOTSTRAP_RESAMPLES, n), replace=True).mean(axis=1)
-        lo, hi = np.quantile(means, [0.5 - 0.5 * level, 0.5 + 0.5 * level])
+        boot = stats.bootstrap((a,), np.mean, n_resamples=BOOTSTRAP_RESAMPLES,
+                               confidence_level=level, method="percentile",
+                               rng=np.random.default_rng(seed))
+        lo, hi = boot.confidence_interval
         return Interval(mean, sd, n, float(lo), float(hi), "bootstrap")
     raise ValueError(f"unknown interval method {method!r}")
 
@@ -229,10 +238,97 @@ def difference(a: Sequence[float], b: Sequence[float], statement: str, margin: f
         return Verdict(statement, "not resolved", math.nan, math.nan, math.nan,
                        min(na, nb), "Welch difference of the means")
     d = float(bb.mean() - aa.mean())
-    va, vb = aa.var(ddof=1) / na, bb.var(ddof=1) / nb
-    se = math.sqrt(va + vb)
-    dof = (va + vb) ** 2 / (va ** 2 / (na - 1) + vb ** 2 / (nb - 1)) if se > 0 else na + nb - 2
-    q = float(stats.t.ppf(0.5 + 0.5 * level, dof))
+    low, high = stats.ttest_ind(bb, aa, equal_var=False).confidence_interval(level)
     p = float(stats.ttest_ind(bb, aa, equal_var=False, alternative="greater").pvalue)
-    return verdict_positive(statement, d, d - q * se, d + q * se, min(na, nb), margin,
+    return verdict_positive(statement, d, float(low), float(high), min(na, nb), margin,
                             "Welch difference of the means", p)
+
+
+def clopper_pearson(k: int, n: int, level: float = LEVEL) -> tuple[float, float]:
+    """One-sided ``level`` Clopper-Pearson bounds (lower, upper) of a share ``k / n``
+    (scipy's exact binomial interval, one side each)."""
+    if n == 0:
+        return math.nan, math.nan
+    lo = stats.binomtest(k, n, alternative="greater").proportion_ci(level, "exact").low
+    hi = stats.binomtest(k, n, alternative="less").proportion_ci(level, "exact").high
+    return float(lo), float(hi)
+
+
+def share_verdict(k: int, n: int, level: float = LEVEL) -> tuple[str, int | None, float,
+                                                                 float]:
+    """A statement that holds on ``k`` of ``n`` meshes: agrees when the one-sided lower
+    bound of the share is above :data:`SHARE_MAJORITY` (it holds on most meshes), differs
+    when the upper bound is below it, else not resolved with the meshes that would
+    resolve it at the same share (the smallest N' whose bound clears one half)."""
+    lo, hi = clopper_pearson(k, n, level)
+    if lo > SHARE_MAJORITY:
+        return "agrees", None, lo, hi
+    if hi < SHARE_MAJORITY:
+        return "differs", None, lo, hi
+    share = k / n if n else math.nan
+    need = None
+    if n and share != SHARE_MAJORITY:
+        for m in range(n + 1, 501):
+            km = round(share * m)
+            lo_m, hi_m = clopper_pearson(km, m, level)
+            if lo_m > SHARE_MAJORITY or hi_m < SHARE_MAJORITY:
+                need = m
+                break
+    return "not resolved", need, lo, hi
+
+
+def lack_of_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """The lack-of-fit F test of a straight line through replicated points: (F, p, R^2 of
+    the configuration means). The pure error is the scatter between the meshes of one
+    angle."""
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    levels = np.unique(x)
+    k, n = len(levels), len(x)
+    if k < 3 or n <= k:
+        return math.nan, math.nan, math.nan
+    fit = stats.linregress(x, y)
+    resid = y - (fit.intercept + fit.slope * x)
+    ss_res = float((resid ** 2).sum())
+    means = np.array([y[x == v].mean() for v in levels])
+    ss_pe = float(sum(((y[x == v] - m) ** 2).sum() for v, m in zip(levels, means)))
+    ss_lof = ss_res - ss_pe
+    df_lof, df_pe = k - 2, n - k
+    if ss_pe <= 0:
+        return math.inf, 0.0, math.nan
+    f = (ss_lof / df_lof) / (ss_pe / df_pe)
+    p = float(stats.f.sf(f, df_lof, df_pe))
+    pred = fit.intercept + fit.slope * levels
+    r2 = 1 - float(((means - pred) ** 2).sum()) / float(((means - means.mean()) ** 2).sum())
+    return float(f), p, r2
+
+
+def overall_difference(a: Sequence[np.ndarray], b: Sequence[np.ndarray], margin: float,
+                       level: float = LEVEL) -> Verdict:
+    """"``a`` below ``b`` over the configurations": the mean over the configurations of
+    mean(b) - mean(a), its standard error from each mean's own variance and the
+    Welch-Satterthwaite degrees of freedom; tested against ``margin``."""
+    diffs, var_terms, dof_terms = [], [], []
+    n_min = None
+    for aa, bb in zip(a, b):
+        aa, bb = aa[np.isfinite(aa)], bb[np.isfinite(bb)]
+        if len(aa) < 2 or len(bb) < 2:
+            continue
+        diffs.append(bb.mean() - aa.mean())
+        for s in (aa, bb):
+            v = s.var(ddof=1) / len(s)
+            var_terms.append(v)
+            dof_terms.append(v ** 2 / (len(s) - 1))
+        n = min(len(aa), len(bb))
+        n_min = n if n_min is None else min(n_min, n)
+    k = len(diffs)
+    if not k:
+        return Verdict("", "not resolved", math.nan, math.nan, math.nan, 0, "")
+    d = float(np.mean(diffs))
+    var = float(sum(var_terms)) / k ** 2
+    se = math.sqrt(var)
+    dof = (sum(var_terms) ** 2 / sum(dof_terms)) if sum(dof_terms) > 0 else 1.0
+    q = float(stats.t.ppf(0.5 + 0.5 * level, dof))
+    p = float(stats.t.sf(d / se, dof)) if se > 0 else math.nan
+    return verdict_positive("", d, d - q * se, d + q * se, n_min or 0, margin,
+                            "mean of the Welch differences", p)

@@ -28,8 +28,9 @@ import xarray as xr
 from matplotlib.figure import Figure
 from scipy import stats
 
-from ..core.ensemble import (LEVEL, Interval, Verdict, difference, ensemble_stats, interval,
-                             trend, verdict_positive, verdict_within)
+from ..core.ensemble import (SHARE_MAJORITY, Interval, Verdict, difference, ensemble_stats,
+                             interval, lack_of_fit, overall_difference, share_verdict, trend,
+                             verdict_positive, verdict_within)
 from ..core.io import DAMAGE_CLASSES, open_result
 from ..fracture.coalescence import analyse
 from ..fracture.coalescence_plots import coalescence_grid, first_initiation, first_link
@@ -61,9 +62,6 @@ MARGIN_BELOW = 0.05
 MARGIN_SHARE_RISE = 0.10
 #: the significance of the lack-of-fit test of "about linearly"
 ALPHA_LINEAR = 0.05
-#: a statement tested on every mesh (coalescence) holds on the ensemble when the one-sided
-#: 95 % Clopper-Pearson lower bound of the share of meshes where it holds is above this
-SHARE_MAJORITY = 0.5
 
 
 # --- formatting ---------------------------------------------------------------------------
@@ -183,65 +181,6 @@ def _vtext(v: Verdict, scale: float = 1e-6, digits: int = 1, unit: str = "MPa") 
           f"{_f(v.high, scale, digits)}] {unit}".rstrip()
     p = f", p = {v.p_value:.2g}" if v.p_value is not None and math.isfinite(v.p_value) else ""
     return f"{est}{p}"
-
-
-def clopper_pearson(k: int, n: int, level: float = LEVEL) -> tuple[float, float]:
-    """One-sided ``level`` Clopper-Pearson bounds (lower, upper) of a share ``k / n``."""
-    if n == 0:
-        return math.nan, math.nan
-    a = 1.0 - level
-    lo = 0.0 if k == 0 else float(stats.beta.ppf(a, k, n - k + 1))
-    hi = 1.0 if k == n else float(stats.beta.ppf(1 - a, k + 1, n - k))
-    return lo, hi
-
-
-def share_verdict(k: int, n: int, level: float = LEVEL) -> tuple[str, int | None, float,
-                                                                 float]:
-    """A statement that holds on ``k`` of ``n`` meshes: agrees when the one-sided lower
-    bound of the share is above :data:`SHARE_MAJORITY` (it holds on most meshes), differs
-    when the upper bound is below it, else not resolved with the meshes that would
-    resolve it at the same share (the smallest N' whose bound clears one half)."""
-    lo, hi = clopper_pearson(k, n, level)
-    if lo > SHARE_MAJORITY:
-        return "agrees", None, lo, hi
-    if hi < SHARE_MAJORITY:
-        return "differs", None, lo, hi
-    share = k / n if n else math.nan
-    need = None
-    if n and share != SHARE_MAJORITY:
-        for m in range(n + 1, 501):
-            km = round(share * m)
-            lo_m, hi_m = clopper_pearson(km, m, level)
-            if lo_m > SHARE_MAJORITY or hi_m < SHARE_MAJORITY:
-                need = m
-                break
-    return "not resolved", need, lo, hi
-
-
-def lack_of_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    """The lack-of-fit F test of a straight line through replicated points: (F, p, R^2 of
-    the configuration means). The pure error is the scatter between the meshes of one
-    angle."""
-    ok = np.isfinite(x) & np.isfinite(y)
-    x, y = x[ok], y[ok]
-    levels = np.unique(x)
-    k, n = len(levels), len(x)
-    if k < 3 or n <= k:
-        return math.nan, math.nan, math.nan
-    fit = stats.linregress(x, y)
-    resid = y - (fit.intercept + fit.slope * x)
-    ss_res = float((resid ** 2).sum())
-    means = np.array([y[x == v].mean() for v in levels])
-    ss_pe = float(sum(((y[x == v] - m) ** 2).sum() for v, m in zip(levels, means)))
-    ss_lof = ss_res - ss_pe
-    df_lof, df_pe = k - 2, n - k
-    if ss_pe <= 0:
-        return math.inf, 0.0, math.nan
-    f = (ss_lof / df_lof) / (ss_pe / df_pe)
-    p = float(stats.f.sf(f, df_lof, df_pe))
-    pred = fit.intercept + fit.slope * levels
-    r2 = 1 - float(((means - pred) ** 2).sum()) / float(((means - means.mean()) ** 2).sum())
-    return float(f), p, r2
 
 
 # --- the statements -------------------------------------------------------------------------
@@ -456,37 +395,6 @@ def _paired(d: np.ndarray) -> Verdict:
     """A per-mesh difference claimed positive: its t interval, margin 0."""
     iv = interval(d, method="t")
     return verdict_positive("", iv.mean, iv.low, iv.high, iv.n, 0.0, "paired t")
-
-
-def overall_difference(a: Sequence[np.ndarray], b: Sequence[np.ndarray], margin: float,
-                       level: float = LEVEL) -> Verdict:
-    """"``a`` below ``b`` over the configurations": the mean over the configurations of
-    mean(b) - mean(a), its standard error from each mean's own variance and the
-    Welch-Satterthwaite degrees of freedom; tested against ``margin``."""
-    diffs, var_terms, dof_terms = [], [], []
-    n_min = None
-    for aa, bb in zip(a, b):
-        aa, bb = aa[np.isfinite(aa)], bb[np.isfinite(bb)]
-        if len(aa) < 2 or len(bb) < 2:
-            continue
-        diffs.append(bb.mean() - aa.mean())
-        for s in (aa, bb):
-            v = s.var(ddof=1) / len(s)
-            var_terms.append(v)
-            dof_terms.append(v ** 2 / (len(s) - 1))
-        n = min(len(aa), len(bb))
-        n_min = n if n_min is None else min(n_min, n)
-    k = len(diffs)
-    if not k:
-        return Verdict("", "not resolved", math.nan, math.nan, math.nan, 0, "")
-    d = float(np.mean(diffs))
-    var = float(sum(var_terms)) / k ** 2
-    se = math.sqrt(var)
-    dof = (sum(var_terms) ** 2 / sum(dof_terms)) if sum(dof_terms) > 0 else 1.0
-    q = float(stats.t.ppf(0.5 + 0.5 * level, dof))
-    p = float(stats.t.sf(d / se, dof)) if se > 0 else math.nan
-    return verdict_positive("", d, d - q * se, d + q * se, n_min or 0, margin,
-                            "mean of the Welch differences", p)
 
 
 # --- coalescence over the meshes ------------------------------------------------------------
@@ -1229,5 +1137,4 @@ def write_ensemble_report(
                               {key: e.folder for key, e in ens.items()})
 
 
-__all__ = ["Ensemble", "Row", "calibration_fit", "clopper_pearson", "lack_of_fit",
-           "overall_difference", "share_verdict", "write_ensemble_report"]
+__all__ = ["Ensemble", "Row", "calibration_fit", "write_ensemble_report"]

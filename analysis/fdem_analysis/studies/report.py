@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 import xarray as xr
+from scipy import stats
 
 from ..core.io import DAMAGE_CLASSES, open_result
 from ..plot import plots, sweepplots
@@ -56,40 +57,27 @@ def _rel(ours: float, ref: float) -> str:
 
 
 def spearman(x: Sequence[float], y: Sequence[float]) -> float:
-    """Spearman's rank correlation of finite pairs (ties get their mean rank)."""
+    """Spearman's rank correlation of the finite pairs (scipy's; ties get their mean rank);
+    NaN with fewer than three pairs or a constant side."""
     xa, ya = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     ok = np.isfinite(xa) & np.isfinite(ya)
     xa, ya = xa[ok], ya[ok]
-    if len(xa) < 3:
+    if len(xa) < 3 or np.ptp(xa) == 0 or np.ptp(ya) == 0:
         return math.nan
-
-    def ranks(v: np.ndarray) -> np.ndarray:
-        order = np.argsort(v, kind="stable")
-        r = np.empty(len(v))
-        r[order] = np.arange(len(v), dtype=float)
-        for u in np.unique(v):
-            m = v == u
-            r[m] = r[m].mean()
-        return r
-
-    rx, ry = ranks(xa), ranks(ya)
-    if rx.std() == 0 or ry.std() == 0:
-        return math.nan
-    return float(np.corrcoef(rx, ry)[0, 1])
+    return float(stats.spearmanr(xa, ya).statistic)
 
 
 def linear_fit(x: Sequence[float], y: Sequence[float]) -> tuple[float, float, float]:
-    """(slope, intercept, R^2) of a least-squares line through the finite pairs."""
+    """(slope, intercept, R^2) of the least-squares line through the finite pairs
+    (scipy's ``linregress``); R^2 is NaN when y is constant, all three when x is."""
     xa, ya = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     ok = np.isfinite(xa) & np.isfinite(ya)
     xa, ya = xa[ok], ya[ok]
-    if len(xa) < 2:
+    if len(xa) < 2 or np.ptp(xa) == 0:
         return math.nan, math.nan, math.nan
-    slope, icpt = np.polyfit(xa, ya, 1)
-    res = ya - (slope * xa + icpt)
-    tot = ((ya - ya.mean()) ** 2).sum()
-    r2 = 1 - (res ** 2).sum() / tot if tot > 0 else math.nan
-    return float(slope), float(icpt), float(r2)
+    fit = stats.linregress(xa, ya)
+    r2 = float(fit.rvalue) ** 2 if np.ptp(ya) > 0 else math.nan
+    return float(fit.slope), float(fit.intercept), r2
 
 
 # --- reading the study folder -----------------------------------------------------------
