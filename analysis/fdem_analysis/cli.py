@@ -1,30 +1,43 @@
-"""Command line: ``python -m fdem_analysis
-report|compare|sweep|report-sweep|paper|coalescence|paraview``.
+"""Command line: ``python -m fdem_analysis COMMAND`` (or ``fdem-analysis COMMAND``), one
+sub-command each, bound to its function (``set_defaults(func=...)``):
 
 * ``report RESULT.nc -o DIR`` writes every single-run figure as a PNG and the recomputed
   ``summary.json`` into DIR, one progress line per file;
 * ``compare A.nc B.nc ... -o DIR`` writes the cross-run figures (peak stress against flaw
   angle, overlaid stress-strain curves) and a summary table (CSV and JSON);
-* ``sweep SWEEP.toml -o DIR`` runs a sweep on dask.distributed (:mod:`fdem_analysis.sweeps.sweep`),
-  combines it into ``DIR/sweep.nc`` and draws its figures (``report-sweep``);
-* ``report-sweep DIR`` draws the figures of a sweep folder;
+* ``sweep SWEEP.toml -o DIR`` runs a sweep on dask.distributed
+  (:mod:`fdem_analysis.sweeps.sweep`), combines it into ``DIR/sweep.nc`` and draws its
+  figures (``report-sweep``);
+* ``report-sweep DIR`` draws the figures of a sweep folder
+  (:mod:`fdem_analysis.studies.study`);
 * ``paper -o DIR`` runs the seed paper's whole study and writes ``DIR/REPORT.md``
   (:mod:`fdem_analysis.studies.paper`);
+* ``convergence -o DIR`` runs the mesh convergence of the Brazilian, UCS and 45-degree
+  flaw tests and writes ``DIR/convergence.md`` (:mod:`fdem_analysis.studies.convergence`,
+  docs/convergence.md);
 * ``coalescence RESULT.nc [-o DIR]`` prints the initiation, coalescence and network
   tables of a run and writes them with a figure and the trace export
-  (:mod:`fdem_analysis.fracture.coalescence`);
+  (:mod:`fdem_analysis.fracture.command`);
+* ``mesh-realisations CASE.toml ... -o DIR`` writes the statistics of each ``mesh.seed``'s
+  mesh from ``fdem mesh`` (:mod:`fdem_analysis.studies.meshstats`);
 * ``paraview RESULT.nc -o PNG`` renders a frame as ParaView shows it (VTK's UGRID reader,
-  Calculator, Warp By Vector; :mod:`fdem_analysis.plot.paraview`, docs/paraview.md).
+  Calculator, Warp By Vector; :mod:`fdem_analysis.plot.paraview`, docs/paraview.md);
+* ``calibrate -o DIR`` fits f_t (with G_I) on the Brazilian disc and the cohesion on the
+  UCS test to the experiment (:mod:`fdem_analysis.studies.calibrate`, cases/README.md).
 
-A figure that needs a field the run did not write is skipped with a message. Exit codes:
-0 done (some figures possibly skipped), 1 a sweep with failed runs (named on stderr), 2 bad
-arguments, a bad sweep file or a missing / non-fdem file.
+The sweeps' commands (``sweep``, ``paper``, ``convergence``) run on dask.distributed,
+the extra ``sweep`` of the package; without it they say so, by name, when they have runs
+to make. A figure that needs a field the run did not write is skipped with a message.
+Exit codes: 0 done (some figures possibly skipped), 1 a sweep with failed runs (named on
+stderr), a calibration stage that missed its tolerance, or outputs that could not be
+written, 2 bad arguments, a bad sweep file or a missing / non-fdem file, 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import math
 import re
 import sys
@@ -79,8 +92,13 @@ def _frame(text: str) -> int | str:
         return text
 
 
+#: A sub-command's function: (the parser, the parsed arguments) -> the exit code.
+Command = Callable[[argparse.ArgumentParser, argparse.Namespace], int]
+
+
 def make_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``python -m fdem_analysis``."""
+    """The argument parser of ``python -m fdem_analysis``: every sub-command, each bound
+    to its function (``args.func``)."""
     p = argparse.ArgumentParser(
         prog="python -m fdem_analysis",
         description="Figures and summaries from fdem result files (result.nc).",
@@ -89,6 +107,14 @@ def make_parser() -> argparse.ArgumentParser:
                    help="xarray engine to read the files with [default: xarray's choice]")
     p.add_argument("--dpi", type=int, default=150, help="PNG resolution [default: 150]")
     sub = p.add_subparsers(dest="command", required=True)
+    for add in (_add_report, _add_compare, _add_sweep, _add_report_sweep, _add_paper,
+                _add_convergence, _add_coalescence, _add_mesh_realisations, _add_paraview,
+                _add_calibrate):
+        add(sub)
+    return p
+
+
+def _add_report(sub: argparse._SubParsersAction) -> None:
     r = sub.add_parser("report", help="all single-run figures and summary.json of one run")
     r.add_argument("result", type=Path, help="the run's result.nc")
     r.add_argument("-o", "--out", type=Path, required=True, help="output folder")
@@ -99,18 +125,37 @@ def make_parser() -> argparse.ArgumentParser:
                    help="frames of the damage progression [default: the event frames]")
     r.add_argument("--scale", type=float, default=1.0,
                    help="displacement magnification of the deformed mesh [default: 1]")
+    r.set_defaults(func=_run_report)
+
+
+def _add_compare(sub: argparse._SubParsersAction) -> None:
     c = sub.add_parser("compare", help="cross-run figures and a summary table")
     c.add_argument("results", type=Path, nargs="+", help="result.nc files")
     c.add_argument("-o", "--out", type=Path, required=True, help="output folder")
     c.add_argument("--labels", nargs="+", default=None,
                    help="one label per run [default: the folder of each result.nc]")
-    _sweep_options(sub.add_parser(
-        "sweep", help="run a sweep of fdem runs on dask.distributed, combine it into "
-                      "sweep.nc and draw its figures"))
+    c.set_defaults(func=_run_compare)
+
+
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep", help="run a sweep of fdem runs on dask.distributed, combine "
+                                     "it into sweep.nc and draw its figures")
+    p.add_argument("sweep", type=Path, help="the sweep file (or a case file: one run)")
+    p.add_argument("-o", "--out", type=Path, required=True, help="the sweep folder")
+    _cluster_options(p)
+    p.add_argument("--no-report", action="store_true", help="do not draw the figures")
+    p.set_defaults(func=_run_sweep)
+
+
+def _add_report_sweep(sub: argparse._SubParsersAction) -> None:
     rs = sub.add_parser("report-sweep", help="the figures of a sweep folder")
     rs.add_argument("folder", type=Path, help="the sweep folder (holds sweep.nc)")
     rs.add_argument("-o", "--out", type=Path, default=None,
                     help="output folder [default: FOLDER/figures]")
+    rs.set_defaults(func=_run_report_sweep)
+
+
+def _add_paper(sub: argparse._SubParsersAction) -> None:
     pp = sub.add_parser("paper", help="the seed paper's whole study: calibration runs, both "
                                       "flaw sweeps, the figures and REPORT.md")
     _cluster_options(pp)
@@ -134,6 +179,10 @@ def make_parser() -> argparse.ArgumentParser:
                     help="with --realisations, run and report only these groups of the study "
                          "(ucs, single_flaw, double_flaw, brazilian), e.g. ucs,brazilian for "
                          "the calibration on N meshes [default: all]")
+    pp.set_defaults(func=_run_paper)
+
+
+def _add_convergence(sub: argparse._SubParsersAction) -> None:
     cv = sub.add_parser("convergence", help="mesh convergence of the Brazilian, UCS and "
                                             "45-degree flaw tests (docs/convergence.md)")
     _cluster_options(cv)
@@ -149,6 +198,10 @@ def make_parser() -> argparse.ArgumentParser:
     cv.add_argument("--publish", type=Path, default=None,
                     help="also copy convergence.md, .json and .png into this folder "
                          "(e.g. docs/convergence)")
+    cv.set_defaults(func=_run_convergence)
+
+
+def _add_coalescence(sub: argparse._SubParsersAction) -> None:
     co = sub.add_parser("coalescence", help="initiation at the flaws' tips and centres, "
                                             "coalescence (which features link, when, in "
                                             "which mode) and the crack network's topology")
@@ -158,6 +211,10 @@ def make_parser() -> argparse.ArgumentParser:
                          "export (GeoPackage) into this folder")
     co.add_argument("--no-export", action="store_true",
                     help="do not write the GeoPackage of the traces")
+    co.set_defaults(func=_run_coalescence)
+
+
+def _add_mesh_realisations(sub: argparse._SubParsersAction) -> None:
     mr = sub.add_parser("mesh-realisations", help="the statistics of each mesh.seed's mesh "
                                                   "(fdem mesh): counts, angles, sizes, c")
     mr.add_argument("cases", type=Path, nargs="+", help="case files")
@@ -167,6 +224,10 @@ def make_parser() -> argparse.ArgumentParser:
     mr.add_argument("-o", "--out", type=Path, required=True, help="output folder")
     mr.add_argument("--fdem", default=None, metavar="PATH",
                     help="the fdem binary [default: $FDEM_BIN, else target/release/fdem]")
+    mr.set_defaults(func=_run_mesh_realisations)
+
+
+def _add_paraview(sub: argparse._SubParsersAction) -> None:
     pv = sub.add_parser("paraview", help="a frame as ParaView shows it (VTK's UGRID reader, "
                                          "warped, coloured by a face field), off screen")
     pv.add_argument("result", type=Path, help="the run's result.nc")
@@ -181,6 +242,10 @@ def make_parser() -> argparse.ArgumentParser:
                     help="Warp By Vector's scale factor [default: 1]")
     pv.add_argument("--size", default="900x1100", metavar="WxH",
                     help="picture size in pixels [default: 900x1100]")
+    pv.set_defaults(func=_run_paraview)
+
+
+def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     ca = sub.add_parser("calibrate", help="fit f_t (and G_I) on the Brazilian disc, then the "
                                           "cohesion on the UCS test, to the experiment "
                                           "(cases/README.md)")
@@ -208,7 +273,7 @@ def make_parser() -> argparse.ArgumentParser:
     ca.add_argument("--fdem", default=None, metavar="PATH",
                     help="the fdem binary [default: $FDEM_BIN, else target/release/fdem "
                          "of this repository, else fdem on PATH]")
-    return p
+    ca.set_defaults(func=_run_calibrate)
 
 
 def _cluster_options(p: argparse.ArgumentParser) -> None:
@@ -274,13 +339,6 @@ def _cluster_options(p: argparse.ArgumentParser) -> None:
                          "options")
 
 
-def _sweep_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("sweep", type=Path, help="the sweep file (or a case file: one run)")
-    p.add_argument("-o", "--out", type=Path, required=True, help="the sweep folder")
-    _cluster_options(p)
-    p.add_argument("--no-report", action="store_true", help="do not draw the figures")
-
-
 def _positive(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     if args.threads_per_run < 1:
         parser.error(f"--threads-per-run must be >= 1, got {args.threads_per_run}")
@@ -322,36 +380,58 @@ def _cluster(args: argparse.Namespace) -> ClusterOptions:
                           checkpoint_every=args.checkpoint_every, slurm=slurm)
 
 
-def _sweep_commands(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    try:
-        if args.command == "report-sweep":
-            if not (args.folder / "sweep.nc").is_file():
-                print(f"fdem_analysis: error: {args.folder}: no sweep.nc (run the sweep "
-                      "first)", file=sys.stderr)
-                return EXIT_USAGE
-            report_sweep(args.folder, args.out, dpi=args.dpi)
-            return 0
-        if args.command == "calibrate":
-            return _calibrate(parser, args)
-        _positive(parser, args)
-        if args.command == "sweep":
-            sweep = load_sweep(args.sweep)
-            return run_sweep_command(sweep, args.out, _cluster(args), args.fdem,
-                                     args.element_size, report=not args.no_report,
-                                     dpi=args.dpi)
-        if args.command == "convergence":
-            return convergence.main(args, _cluster(args))
-        return paper.main(args, _cluster(args))
-    except SweepError as e:
-        print(f"fdem_analysis: error: {e}", file=sys.stderr)
+def _sweep_errors(run: Command) -> Command:
+    """The sweeps' commands' errors: a bad sweep file or set-up (:class:`SweepError`) is a
+    message and exit 2, an interrupt (Ctrl-C, SIGTERM) exit 130 with the finished runs
+    kept."""
+
+    @functools.wraps(run)
+    def command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+        try:
+            return run(parser, args)
+        except SweepError as e:
+            print(f"fdem_analysis: error: {e}", file=sys.stderr)
+            return EXIT_USAGE
+        except KeyboardInterrupt:
+            print("\nfdem_analysis: interrupted; the finished runs are kept: the same "
+                  "command finishes the rest", file=sys.stderr)
+            return 130
+
+    return command
+
+
+@_sweep_errors
+def _run_sweep(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    _positive(parser, args)
+    sweep = load_sweep(args.sweep)
+    return run_sweep_command(sweep, args.out, _cluster(args), args.fdem, args.element_size,
+                             report=not args.no_report, dpi=args.dpi)
+
+
+@_sweep_errors
+def _run_report_sweep(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    if not (args.folder / "sweep.nc").is_file():
+        print(f"fdem_analysis: error: {args.folder}: no sweep.nc (run the sweep first)",
+              file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("\nfdem_analysis: interrupted; the finished runs are kept: the same command "
-              "finishes the rest", file=sys.stderr)
-        return 130
+    report_sweep(args.folder, args.out, dpi=args.dpi)
+    return 0
 
 
-def _calibrate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+@_sweep_errors
+def _run_paper(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    _positive(parser, args)
+    return paper.main(args, _cluster(args))
+
+
+@_sweep_errors
+def _run_convergence(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    _positive(parser, args)
+    return convergence.main(args, _cluster(args))
+
+
+@_sweep_errors
+def _run_calibrate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     for name in ("brazilian_target", "ucs_target", "brazilian_tolerance", "ucs_tolerance",
                  "element_size", "start_tensile_strength"):
         v = getattr(args, name)
@@ -422,7 +502,7 @@ def compare(datasets: Sequence[xr.Dataset], paths: Sequence[Path], labels: Seque
     _progress(4, n, "compare_summary.json")
 
 
-def _paraview(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+def _run_paraview(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     try:
         w, h = (int(v) for v in args.size.lower().split("x"))
         if w < 16 or h < 16:
@@ -441,7 +521,7 @@ def _paraview(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     return 0
 
 
-def _coalescence(args: argparse.Namespace) -> int:
+def _run_coalescence(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     try:
         return coalescence_command.main(args)
     except (FileNotFoundError, ResultFileError, MissingFieldError, CrackGraphError) as e:
@@ -452,7 +532,7 @@ def _coalescence(args: argparse.Namespace) -> int:
         return 1
 
 
-def _mesh_realisations(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+def _run_mesh_realisations(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     try:
         seeds = meshstats.parse_seeds(args.seeds)
     except ValueError as e:
@@ -467,35 +547,47 @@ def _mesh_realisations(parser: argparse.ArgumentParser, args: argparse.Namespace
     return 0
 
 
+def _open_all(paths: Sequence[Path], engine: str | None, stack: ExitStack
+              ) -> list[xr.Dataset] | None:
+    """The result files opened (closed with ``stack``), or None after a message naming
+    the one that is missing or not an fdem file."""
+    datasets = []
+    for path in paths:
+        try:
+            datasets.append(stack.enter_context(open_result(path, engine=engine)))
+        except (FileNotFoundError, ResultFileError) as e:
+            print(f"fdem_analysis: error: {str(e).splitlines()[0]}", file=sys.stderr)
+            return None
+    return datasets
+
+
+def _run_report(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    with ExitStack() as stack:
+        datasets = _open_all([args.result], args.engine, stack)
+        if datasets is None:
+            return EXIT_USAGE
+        report(datasets[0], args.out, args)
+    return 0
+
+
+def _run_compare(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    paths = list(args.results)
+    if args.labels is not None and len(args.labels) != len(paths):
+        parser.error(f"--labels: {len(args.labels)} labels for {len(paths)} files")
+    with ExitStack() as stack:
+        datasets = _open_all(paths, args.engine, stack)
+        if datasets is None:
+            return EXIT_USAGE
+        labels = args.labels or [default_label(p) for p in paths]
+        compare(datasets, paths, labels, args.out, args.dpi)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = make_parser()
     args = parser.parse_args(argv)
-    if args.command in ("sweep", "report-sweep", "paper", "convergence", "calibrate"):
-        return _sweep_commands(parser, args)
-    if args.command == "paraview":
-        return _paraview(parser, args)
-    if args.command == "mesh-realisations":
-        return _mesh_realisations(parser, args)
-    if args.command == "coalescence":
-        return _coalescence(args)
-    paths = [args.result] if args.command == "report" else list(args.results)
-    if args.command == "compare" and args.labels is not None and len(args.labels) != len(paths):
-        parser.error(f"--labels: {len(args.labels)} labels for {len(paths)} files")
-    with ExitStack() as stack:
-        datasets = []
-        for path in paths:
-            try:
-                datasets.append(stack.enter_context(open_result(path, engine=args.engine)))
-            except (FileNotFoundError, ResultFileError) as e:
-                print(f"fdem_analysis: error: {str(e).splitlines()[0]}", file=sys.stderr)
-                return EXIT_USAGE
-        if args.command == "report":
-            report(datasets[0], args.out, args)
-        else:
-            labels = args.labels or [default_label(p) for p in paths]
-            compare(datasets, paths, labels, args.out, args.dpi)
-    return 0
+    return args.func(parser, args)
 
 
 if __name__ == "__main__":

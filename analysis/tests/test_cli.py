@@ -124,3 +124,26 @@ def test_paper_realisations_refused_by_name(tmp_path: Path) -> None:
     assert '"mesh.seed"' in twice.file_text() and "values = [1, 2]" in twice.file_text()
     with pytest.raises(SweepError, match="axis over mesh.seed already"):
         ensemble(twice, 2)
+
+
+def test_every_command_is_bound_to_its_function_and_documented() -> None:
+    """Each sub-command is bound to its own function (``set_defaults(func=...)``, no chain
+    of command names), and named in ``--help`` and in the module's docstring."""
+    import argparse
+
+    from fdem_analysis import cli as cli_module
+
+    parser = cli_module.make_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    names = list(sub.choices)
+    assert names == ["report", "compare", "sweep", "report-sweep", "paper", "convergence",
+                     "coalescence", "mesh-realisations", "paraview", "calibrate"]
+    funcs = [p.get_default("func") for p in sub.choices.values()]
+    assert all(callable(f) for f in funcs) and len(set(funcs)) == len(names)
+    help_text = parser.format_help()
+    for name, help_line in zip(names, sub._choices_actions):
+        assert help_line.dest == name and help_line.help
+        assert f"    {name} " in help_text, name
+        assert f"* ``{name} " in cli_module.__doc__, name
+    source = Path(cli_module.__file__).read_text()
+    assert "args.command ==" not in source and "args.command in" not in source
