@@ -30,6 +30,7 @@ the retries allow) is recorded with its error and does not stop the others.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import ctypes
 import fcntl
@@ -47,7 +48,7 @@ import sys
 import threading
 import time
 import tomllib
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -805,6 +806,47 @@ def _connect(opts: ClusterOptions, n_runs: int = 1) -> tuple[Any, Any, int]:
     return Client(cluster), cluster, n
 
 
+def _finished_runs(specs: Sequence[RunSpec]
+                   ) -> tuple[dict[str, dict[str, Any]], list[RunSpec]]:
+    """The records of the runs finished in their folders (reused) or refused (a finished
+    run of another case there), by label, and the runs still to make."""
+    records: dict[str, dict[str, Any]] = {}
+    pending: list[RunSpec] = []
+    for s in specs:
+        try:
+            done = finished_record(s.out, s.case_text)
+        except SweepError as e:
+            records[s.label] = {"name": s.name, "sweep": s.sweep, "coords": s.coords,
+                                "out": str(s.out), "status": "failed", "error": str(e),
+                                "summary": None, "wall_time_s": 0.0, "exit_code": None}
+            continue
+        if done is not None:
+            records[s.label] = {**done, "name": s.name, "sweep": s.sweep, "coords": s.coords,
+                                "out": str(s.out), "reused": True}
+        else:
+            pending.append(s)
+    return records, pending
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """SIGTERM ends the sweep like Ctrl-C (a :class:`KeyboardInterrupt`): the cluster is
+    closed, its workers and their fdem runs stopped (a half-done run is run again next
+    time). The old handler is back on leaving; off the main thread, nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def _terminate(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    old_term = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+
+
 def run_sweeps(
     groups: Sequence[tuple[Sweep, Path]],
     opts: ClusterOptions,
@@ -823,27 +865,11 @@ def run_sweeps(
     that the longest runs do not come last on an otherwise idle cluster.
     """
     binary = binary or default_binary()
-    specs: list[RunSpec] = []
-    for sweep, out in groups:
-        specs.extend(sweep.runs(out, element_size))
+    specs = [s for sweep, out in groups for s in sweep.runs(out, element_size)]
     if not Path(binary).is_file() and shutil.which(binary) is None:
         raise SweepError(f"no fdem binary at {binary} (build it with `cargo build --release` "
                          "or give --fdem)")
-    records: dict[str, dict[str, Any]] = {}
-    pending: list[RunSpec] = []
-    for s in specs:
-        try:
-            done = finished_record(s.out, s.case_text)
-        except SweepError as e:
-            records[s.label] = {"name": s.name, "sweep": s.sweep, "coords": s.coords,
-                                "out": str(s.out), "status": "failed", "error": str(e),
-                                "summary": None, "wall_time_s": 0.0, "exit_code": None}
-            continue
-        if done is not None:
-            records[s.label] = {**done, "name": s.name, "sweep": s.sweep, "coords": s.coords,
-                                "out": str(s.out), "reused": True}
-        else:
-            pending.append(s)
+    records, pending = _finished_runs(specs)
     out_stream = stream or sys.stdout
     n_reused = sum(1 for r in records.values() if r.get("reused"))
     if n_reused:
@@ -851,145 +877,167 @@ def run_sweeps(
               file=out_stream, flush=True)
     if not pending:
         return [records[s.label] for s in specs]
-
     from distributed import as_completed
 
-    # SIGTERM ends the sweep like Ctrl-C: the cluster is closed, its workers and their
-    # fdem runs stopped (a half-done run is run again next time)
-    if threading.current_thread() is threading.main_thread():
-        def _terminate(signum: int, frame: Any) -> None:
-            raise KeyboardInterrupt(f"signal {signum}")
-
-        old_term = signal.signal(signal.SIGTERM, _terminate)
-    else:
-        old_term = None
-    try:
+    with _sigterm_interrupts():
         client, cluster, slots = _connect(opts, len(pending))
-    except BaseException:
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
-        raise
-    progress = Progress(len(specs), slots, stream=out_stream)
-    progress.done = n_reused
-    progress.reused = n_reused
-    progress.failed = sum(1 for r in records.values() if r["status"] == "failed")
-    where = opts.scheduler or (f"SLURM, up to {slots} job(s)" if opts.slurm is not None
-                               else f"LocalCluster of {slots} worker(s)")
-    if cluster is not None and _has_bokeh():
-        where += f" (dashboard {client.dashboard_link})"
-    progress.message(f"[sweep] {len(pending)} run(s) on {where}, {opts.threads_per_run} "
-                     f"thread(s) each, binary {binary}")
-    started: dict[str, float] = {}
+        progress = Progress(len(specs), slots, stream=out_stream)
+        driver = _Driver(client, cluster, opts, binary, records, progress, on_record)
+        driver.start(len(pending), n_reused, slots)
+        try:
+            if priority is not None:
+                pending.sort(key=priority, reverse=True)
+            driver.run(pending, as_completed)
+        finally:
+            progress.close()
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    return [records[s.label] for s in specs]
 
-    resumes: list[str] = []
 
-    def on_start(event: Any) -> None:
+class _Driver:
+    """The loop of :func:`run_sweeps` on a connected cluster: it submits the pending runs,
+    follows their start events and the SLURM jobs, gives again the runs stopped with a
+    checkpoint, and collects every record (into ``records``, by label)."""
+
+    def __init__(self, client: Any, cluster: Any, opts: ClusterOptions, binary: str,
+                 records: dict[str, dict[str, Any]], progress: Progress,
+                 on_record: Callable[[dict[str, Any]], None] | None) -> None:
+        self.client, self.cluster, self.opts, self.binary = client, cluster, opts, binary
+        self.records, self.progress, self.on_record = records, progress, on_record
+        self.futures: dict[str, tuple[Any, RunSpec]] = {}  # task key -> (future, run)
+        self.attempts: dict[str, int] = {}  # run label -> times submitted
+        self.started: dict[str, float] = {}  # run label -> when its task started
+        self.resumes: list[str] = []  # run labels resumed from a checkpoint, to announce
+        self.watch: JobWatch | None = None  # --cluster slurm: jobs ended before connecting
+        self.next_watch = 0.0
+
+    def start(self, n_pending: int, n_reused: int, slots: int) -> None:
+        """The progress so far, the line naming the cluster, and the start events."""
+        progress, opts = self.progress, self.opts
+        progress.done = n_reused
+        progress.reused = n_reused
+        progress.failed = sum(1 for r in self.records.values() if r["status"] == "failed")
+        where = opts.scheduler or (f"SLURM, up to {slots} job(s)" if opts.slurm is not None
+                                   else f"LocalCluster of {slots} worker(s)")
+        if self.cluster is not None and _has_bokeh():
+            where += f" (dashboard {self.client.dashboard_link})"
+        progress.message(f"[sweep] {n_pending} run(s) on {where}, {opts.threads_per_run} "
+                         f"thread(s) each, binary {self.binary}")
+        self.client.subscribe_topic(START_TOPIC, self.on_start)
+        if opts.slurm is not None and self.cluster is not None:
+            self.watch = JobWatch(self.cluster, getattr(getattr(
+                self.cluster, "_dummy_job", None), "log_directory", None))
+            self.next_watch = time.monotonic() + WATCH_INTERVAL_S
+
+    def on_start(self, event: Any) -> None:
+        """A task's start event (:func:`_announce_start`)."""
         _, msg = event
         if isinstance(msg, dict) and msg.get("label"):
-            started[str(msg["label"])] = float(msg.get("time", time.time()))
+            self.started[str(msg["label"])] = float(msg.get("time", time.time()))
             if msg.get("resumed"):
-                resumes.append(str(msg["label"]))
+                self.resumes.append(str(msg["label"]))
 
-    client.subscribe_topic(START_TOPIC, on_start)
-    watch = None  # --cluster slurm: the jobs that end before their workers connect
-    if opts.slurm is not None and cluster is not None:
-        watch = JobWatch(cluster, getattr(getattr(cluster, "_dummy_job", None),
-                                          "log_directory", None))
-        next_watch = time.monotonic() + WATCH_INTERVAL_S
-    try:
-        futures = {}
-        if priority is not None:
-            pending.sort(key=priority, reverse=True)
-        attempts: dict[str, int] = {}
+    def submit(self, s: RunSpec, rank: int) -> Any:
+        """Submit run ``s`` (again: a new task key) at priority ``rank``."""
+        n = self.attempts.get(s.label, 0)
+        self.attempts[s.label] = n + 1
+        suffix = f"-resume{n}" if n else ""
+        opts = self.opts
+        f = self.client.submit(
+            run_one, task_spec(s, self.binary, opts.threads_per_run, opts.checkpoint_every),
+            key=f"fdem-run-{s.label}-{_case_digest(s.case_text)[:12]}{suffix}",
+            pure=False, retries=opts.retries, priority=rank)
+        self.futures[f.key] = (f, s)
+        return f
 
-        def submit(s: RunSpec, rank: int) -> Any:
-            n = attempts.get(s.label, 0)
-            attempts[s.label] = n + 1
-            suffix = f"-resume{n}" if n else ""
-            f = client.submit(run_one, task_spec(s, binary, opts.threads_per_run,
-                                                 opts.checkpoint_every),
-                              key=f"fdem-run-{s.label}-{_case_digest(s.case_text)[:12]}{suffix}",
-                              pure=False, retries=opts.retries, priority=rank)
-            futures[f.key] = (f, s)
-            by_key[f.key] = s
-            return f
-
-        by_key: dict[str, RunSpec] = {}
+    def run(self, pending: Sequence[RunSpec], as_completed: Any) -> None:
+        """Submit ``pending`` (the first the highest priority) and collect until every
+        run has a record."""
         for rank, s in enumerate(pending):
-            submit(s, len(pending) - rank)
-        ac = as_completed([f for f, _ in futures.values()], with_results=False)
-        remaining = set(futures)
+            self.submit(s, len(pending) - rank)
+        ac = as_completed([f for f, _ in self.futures.values()], with_results=False)
+        remaining = set(self.futures)
         while remaining:
-            # running: started (the task's start event) and not completed
-            progress.finishing = 0
-            for k in remaining:
-                t = started.get(futures[k][1].label)
-                if futures[k][0].status != "pending":
-                    progress.running.pop(k, None)
-                    progress.finishing += 1  # completed, not yet collected
-                elif t is not None:
-                    progress.running[k] = t
-            while resumes:
-                progress.message(f"[sweep] resume {resumes.pop(0)} from its checkpoint")
-            progress.show()
+            self.show(remaining)
             batch = ac.next_batch(block=False)
             if not batch:
-                if watch is not None and time.monotonic() >= next_watch:
-                    next_watch = time.monotonic() + WATCH_INTERVAL_S
-                    try:
-                        line = watch.check()
-                    except SlurmError as e:
-                        raise SweepError(str(e)) from None
-                    if line:
-                        progress.message(line)
+                self.check_jobs()
                 time.sleep(1.0)
                 continue
             for f in batch:
-                s = by_key[f.key]
                 remaining.discard(f.key)
-                t_start = progress.running.pop(f.key, None)
-                try:
-                    rec = f.result()
-                except Exception as e:  # noqa: BLE001 - e.g. KilledWorker after the retries
-                    rec = {"name": s.name, "sweep": s.sweep, "coords": s.coords,
-                           "out": str(s.out), "status": "failed", "summary": None,
-                           "exit_code": None, "wall_time_s": (time.time() - t_start)
-                           if t_start else None,
-                           "error": f"{type(e).__name__}: {e}"}
-                progress.finishing = max(0, progress.finishing - 1)
-                if rec.get("status") == "interrupted" and attempts[s.label] <= opts.max_resumes:
-                    # its job ended under it (time limit, pre-emption, scancel): again, from
-                    # its checkpoint, on whichever worker is free
-                    progress.message(f"[sweep] {s.label} stopped with a checkpoint (its "
-                                     "worker's job ended): given again to resume")
-                    nf = submit(s, 1_000_000)
-                    remaining.add(nf.key)
-                    ac.add(nf)
-                    continue
-                records[s.label] = rec
-                if rec["status"] == "done":
-                    progress.done += 1
-                    if not rec.get("reused") and not rec.get("resumed") \
-                            and rec.get("wall_time_s"):
-                        progress.durations.append(float(rec["wall_time_s"]))
-                    progress.message(f"[sweep] done   {s.label} in "
-                                     f"{_fmt_duration(rec.get('wall_time_s'))}"
-                                     f"{_peak_note(rec)}")
-                else:
-                    progress.failed += 1
-                    first = str(rec.get("error", "")).splitlines()[0] if rec.get("error") else ""
-                    progress.message(f"[sweep] FAILED {s.label}: {first}")
-                if on_record is not None:
-                    on_record(rec)
-        progress.show(force=True)
-    finally:
-        progress.close()
-        client.close()
-        if cluster is not None:
-            cluster.close()
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
-    return [records[s.label] for s in specs]
+                again = self.collect(f)
+                if again is not None:
+                    remaining.add(again.key)
+                    ac.add(again)
+        self.progress.show(force=True)
+
+    def show(self, remaining: set[str]) -> None:
+        """The progress line: running = started (the task's start event) and not
+        completed; and the runs resumed since."""
+        progress = self.progress
+        progress.finishing = 0
+        for k in remaining:
+            future, s = self.futures[k]
+            t = self.started.get(s.label)
+            if future.status != "pending":
+                progress.running.pop(k, None)
+                progress.finishing += 1  # completed, not yet collected
+            elif t is not None:
+                progress.running[k] = t
+        while self.resumes:
+            progress.message(f"[sweep] resume {self.resumes.pop(0)} from its checkpoint")
+        progress.show()
+
+    def check_jobs(self) -> None:
+        """Every :data:`WATCH_INTERVAL_S`, the SLURM jobs that ended before their workers
+        connected are replaced (:class:`JobWatch`); a SweepError when they all do."""
+        if self.watch is None or time.monotonic() < self.next_watch:
+            return
+        self.next_watch = time.monotonic() + WATCH_INTERVAL_S
+        try:
+            line = self.watch.check()
+        except SlurmError as e:
+            raise SweepError(str(e)) from None
+        if line:
+            self.progress.message(line)
+
+    def collect(self, f: Any) -> Any:
+        """The record of a completed task, kept and shown; or, for a run stopped with a
+        checkpoint, the task that gives it again (returned)."""
+        progress, s = self.progress, self.futures[f.key][1]
+        t_start = progress.running.pop(f.key, None)
+        try:
+            rec = f.result()
+        except Exception as e:  # noqa: BLE001 - e.g. KilledWorker after the retries
+            rec = {"name": s.name, "sweep": s.sweep, "coords": s.coords,
+                   "out": str(s.out), "status": "failed", "summary": None,
+                   "exit_code": None, "wall_time_s": (time.time() - t_start)
+                   if t_start else None,
+                   "error": f"{type(e).__name__}: {e}"}
+        progress.finishing = max(0, progress.finishing - 1)
+        if rec.get("status") == "interrupted" and self.attempts[s.label] <= self.opts.max_resumes:
+            # its job ended under it (time limit, pre-emption, scancel): again, from its
+            # checkpoint, on whichever worker is free
+            progress.message(f"[sweep] {s.label} stopped with a checkpoint (its "
+                             "worker's job ended): given again to resume")
+            return self.submit(s, 1_000_000)
+        self.records[s.label] = rec
+        if rec["status"] == "done":
+            progress.done += 1
+            if not rec.get("reused") and not rec.get("resumed") and rec.get("wall_time_s"):
+                progress.durations.append(float(rec["wall_time_s"]))
+            progress.message(f"[sweep] done   {s.label} in "
+                             f"{_fmt_duration(rec.get('wall_time_s'))}{_peak_note(rec)}")
+        else:
+            progress.failed += 1
+            first = str(rec.get("error", "")).splitlines()[0] if rec.get("error") else ""
+            progress.message(f"[sweep] FAILED {s.label}: {first}")
+        if self.on_record is not None:
+            self.on_record(rec)
+        return None
 
 
 def _peak_note(rec: dict[str, Any]) -> str:
