@@ -38,6 +38,18 @@ class MissingFmuError(FileNotFoundError):
     """No FMU at the path given."""
 
 
+def missing_fmpy() -> str | None:
+    """Why the example's FMI master cannot run: fmpy, the extra ``fmu`` of the analysis
+    package, is not installed (the message says how to install it); None when it is."""
+    from fdem_analysis.core.optional import MissingExtraError, need
+
+    try:
+        need("fmpy", "the example's FMI master")
+    except MissingExtraError as e:
+        return str(e)
+    return None
+
+
 def fmu_path(path: str | os.PathLike | None = None, fmi3: bool = False) -> Path:
     """The FMU to load: ``path`` (default ``target/fmu/FdemSpecimen.fmu`` of the
     repository) or, with ``fmi3``, its FMI 3.0 sibling ``FdemSpecimen-fmi3.fmu``.

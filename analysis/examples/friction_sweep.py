@@ -198,6 +198,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
     common.check_arguments(parser, args)
+    why = common.missing_fmpy()
+    if why is not None:
+        print(f"error: {why}", file=sys.stderr)
+        return common.EXIT_USAGE
     if args.stop_time is not None and not args.stop_time > 0:
         parser.error(f"--stop-time must be > 0, got {args.stop_time}")
     if not args.max_time > 0:

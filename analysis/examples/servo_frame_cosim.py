@@ -607,6 +607,10 @@ def run_system(system: System, args, vars_) -> Run:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    why = common.missing_fmpy()
+    if why is not None:
+        print(f"error: {why}", file=sys.stderr)
+        return common.EXIT_USAGE
     for name in ("stop_time", "after_failure", "max_time", "settle_time"):
         v = getattr(args, name)
         if v is not None and not (math.isfinite(v) and v >= 0):

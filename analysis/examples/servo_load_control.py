@@ -470,6 +470,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
     common.check_arguments(parser, args)
+    why = common.missing_fmpy()
+    if why is not None:
+        print(f"error: {why}", file=sys.stderr)
+        return common.EXIT_USAGE
     for name in ("rate", "switch_stress", "v_max", "bandwidth", "max_time"):
         if not getattr(args, name) > 0:
             parser.error(f"--{name.replace('_', '-')} must be > 0")

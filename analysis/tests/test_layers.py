@@ -264,6 +264,14 @@ def test_the_package_is_a_stack_of_layers() -> None:
     assert not found, "\n".join(found)
 
 
+def test_every_extra_is_an_optional_dependency_here() -> None:
+    """The optional dependencies of :mod:`fdem_analysis.core.optional` (each with its
+    extra) are among those this test keeps out of the modules' tops."""
+    from fdem_analysis.core.optional import EXTRA
+
+    assert set(EXTRA) <= set(OPTIONAL), sorted(set(EXTRA) - set(OPTIONAL))
+
+
 def test_every_sub_package_says_what_it_may_import() -> None:
     """Each sub-package's ``__init__`` says what lives there and what it may import."""
     for sub in LAYERS[:-1]:

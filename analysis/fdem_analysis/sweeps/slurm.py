@@ -32,6 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..core.optional import MissingExtraError, need
+
 #: Defaults where neither an option nor dask's jobqueue configuration says.
 DEFAULT_WALLTIME = "01:00:00"
 DEFAULT_MEMORY = "4GiB"
@@ -118,10 +120,17 @@ def partitions() -> list[str]:
     return [line.strip().rstrip("*") for line in p.stdout.splitlines() if line.strip()]
 
 
-def _configured(name: str) -> Any:
-    import dask
+def _need(module: str) -> Any:
+    """dask's ``module`` (the extra ``sweep``); a :class:`SlurmError` naming the extra when
+    it is not installed."""
+    try:
+        return need(module, "--cluster slurm (dask-jobqueue)")
+    except MissingExtraError as e:
+        raise SlurmError(str(e)) from None
 
-    return dask.config.get(f"jobqueue.slurm.{name}", None)
+
+def _configured(name: str) -> Any:
+    return _need("dask").config.get(f"jobqueue.slurm.{name}", None)
 
 
 def resolve(opts: SlurmOptions, threads: int, checkpoint_every: str | None) -> dict[str, Any]:
@@ -130,10 +139,9 @@ def resolve(opts: SlurmOptions, threads: int, checkpoint_every: str | None) -> d
     partition that does not exist, a walltime that is not longer than the checkpoint
     interval (every job would end before its run checkpoints), a lifetime that is not
     below the walltime."""
-    import dask
-
+    dask = _need("dask")
     if opts.config is not None:
-        import yaml
+        yaml = _need("yaml")
 
         try:
             data = yaml.safe_load(Path(opts.config).read_text(encoding="utf-8")) or {}
@@ -199,9 +207,9 @@ def make_cluster(opts: SlurmOptions, threads: int, checkpoint_every: str | None,
                  n_runs: int) -> tuple[Any, int]:
     """The SLURMCluster of a sweep of ``n_runs`` runs, adapting between 0 and
     ``max_jobs`` (default: the runs) jobs; returns (cluster, the most jobs)."""
-    import dask
-    from dask_jobqueue import SLURMCluster
-    from dask_jobqueue.slurm import SLURMJob
+    dask = _need("dask")
+    SLURMCluster = _need("dask_jobqueue").SLURMCluster
+    SLURMJob = _need("dask_jobqueue.slurm").SLURMJob
 
     class ExecJob(SLURMJob):
         # the worker replaces the batch shell, so that --signal=B:... reaches it

@@ -56,6 +56,7 @@ from typing import Any
 import tomlkit
 
 from ..core import repo
+from ..core.optional import MissingExtraError, need
 from .slurm import WATCH_INTERVAL_S, JobWatch, SlurmError, make_cluster
 
 #: ``stop_reason`` values of a run that reached one of its stop rules.
@@ -768,9 +769,19 @@ def _has_bokeh() -> bool:
     return importlib.util.find_spec("bokeh") is not None
 
 
+def _dask(module: str = "distributed") -> Any:
+    """dask's ``module``, imported here (the extra ``sweep``); a :class:`SweepError`
+    naming the extra when it is not installed."""
+    try:
+        return need(module, "the sweep runner (dask.distributed)")
+    except MissingExtraError as e:
+        raise SweepError(str(e)) from None
+
+
 def _connect(opts: ClusterOptions, n_runs: int = 1) -> tuple[Any, Any, int]:
     """(client, cluster or None, worker thread count)."""
-    from distributed import Client, LocalCluster
+    distributed = _dask()
+    Client, LocalCluster = distributed.Client, distributed.LocalCluster
 
     if opts.slurm is not None:
         try:
@@ -793,7 +804,7 @@ def _connect(opts: ClusterOptions, n_runs: int = 1) -> tuple[Any, Any, int]:
                              "(start them with `dask worker ADDRESS --nthreads 1`)") from None
         slots = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
         return client, None, max(1, slots)
-    import dask
+    dask = _dask("dask")
 
     n = opts.local_workers()
     # one thread per worker process: one fdem run at a time per worker; the scheduler's
@@ -877,7 +888,7 @@ def run_sweeps(
               file=out_stream, flush=True)
     if not pending:
         return [records[s.label] for s in specs]
-    from distributed import as_completed
+    as_completed = _dask().as_completed
 
     with _sigterm_interrupts():
         client, cluster, slots = _connect(opts, len(pending))
