@@ -392,8 +392,8 @@ def test_committed_reports_statements_rerender_from_their_sweeps() -> None:
     single mesh's Spearman and line fits, the ensemble's trends, Welch differences,
     lack-of-fit and bootstrap intervals), and the same tables in REPORT.md."""
     from fdem_analysis.studies import report as rp
-    from fdem_analysis.studies.ensemble_report import (Ensemble, _resolution_table,
-                                                       flaw_rows, steps_table)
+    from fdem_analysis.studies.ensemble_data import Ensemble
+    from fdem_analysis.studies.ensemble_report import _resolution_table, flaw_rows, steps_table
     from fdem_analysis.sweeps.sweepdata import open_sweep
 
     docs = REPO / "docs" / "paper"

@@ -7,8 +7,9 @@ the meshes with its 95 % confidence interval (:mod:`fdem_analysis.core.ensemble`
 the seed's statements is a verdict of a stated test against a stated margin: **agrees**,
 **differs**, or **not resolved at N meshes** with the number of meshes that would resolve
 it at the measured scatter. The coalescence statements are tested on every mesh by the
-rules of :mod:`fdem_analysis.studies.coalescence_study`; their verdict rests on the share of the
-meshes where the statement holds (a Clopper-Pearson bound against one half).
+rules of :mod:`fdem_analysis.studies.coalescence_study` (:mod:`.ensemble_coalescence`); their
+verdict rests on the share of the meshes where the statement holds (a Clopper-Pearson
+bound against one half). The data of a group over the meshes is :mod:`.ensemble_data`.
 
 The seed's numbers are those its text quotes (``../shared/design/study.md``).
 """
@@ -18,28 +19,24 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 import xarray as xr
-from matplotlib.figure import Figure
 from scipy import stats
 
 from ..core.ensemble import (SHARE_MAJORITY, Interval, Verdict, difference, ensemble_stats,
-                             interval, lack_of_fit, overall_difference, share_verdict, trend,
+                             interval, lack_of_fit, overall_difference, trend,
                              verdict_positive, verdict_within)
-from ..core.io import DAMAGE_CLASSES, open_result
-from ..fracture.coalescence import analyse
-from ..fracture.coalescence_plots import coalescence_grid, first_initiation, first_link
-from ..fracture.crackgraph import CrackGraphError
+from ..core.io import open_result
 from ..plot import plots, sweepplots
-from ..sweeps.sweep import Sweep
-from ..sweeps.sweepdata import open_sweep, run_folder
-from .coalescence_study import (SweepCoalescence, checks, feature_name, shown_links,
-                                sweep_title)
+from ..sweeps.sweepdata import open_sweep
+from .ensemble_coalescence import (analyse_runs, coalescence_figures, coalescence_rows,
+                                   coalescence_section)
+from .ensemble_data import Ensemble, R, Row, fmt, iv_text
 from .seed import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL_STRAIN,
                    SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
                    TOL_VALUE, brazilian_strength)
@@ -48,8 +45,6 @@ from .skeleton import (FIGURE_IDS, Figures, Groups, assumed, calibration_run, du
                        provenance, provenance_line, section_what, seed_references,
                        study_record, study_time, wall_time, wall_times, write_report_files)
 from .study import sweep_runs
-
-R = sweepplots.REALISATION
 
 #: The margins: the smallest effect that counts for each kind of statement.
 #: a rise with alpha counts when the fitted line rises by this share of the sweep's mean
@@ -67,99 +62,18 @@ ALPHA_LINEAR = 0.05
 # --- formatting ---------------------------------------------------------------------------
 
 
-def _f(v: float, scale: float = 1e-6, digits: int = 1) -> str:
-    return "n/a" if v is None or not math.isfinite(v) else f"{v * scale:.{digits}f}"
-
-
-def iv_text(iv: Interval, scale: float = 1e-6, digits: int = 1) -> str:
-    """``81.3 [76.1, 86.5]``: the mean and its 95 % interval (``81.3`` alone with fewer
-    than two values)."""
-    if iv.n == 0:
-        return "n/a"
-    if not math.isfinite(iv.low):
-        return _f(iv.mean, scale, digits)
-    boot = " (bootstrap)" if iv.method == "bootstrap" else ""
-    return (f"{_f(iv.mean, scale, digits)} [{_f(iv.low, scale, digits)}, "
-            f"{_f(iv.high, scale, digits)}]{boot}")
-
-
 def _sd_text(iv: Interval, scale: float = 1e-6, digits: int = 1) -> str:
     if not math.isfinite(iv.sd):
         return "n/a"
     rel = f" ({abs(iv.sd / iv.mean) * 100:.0f} %)" if iv.mean else ""
-    return f"{_f(iv.sd, scale, digits)}{rel}"
+    return f"{fmt(iv.sd, scale, digits)}{rel}"
 
 
 def _rel(v: float, ref: float) -> str:
     return "n/a" if not math.isfinite(v) else f"{(v - ref) / ref * 100:+.1f} %"
 
 
-# --- the data -------------------------------------------------------------------------------
-
-
-@dataclass
-class Ensemble:
-    """One group of the study: its sweep, folder and ``sweep.nc`` (dims ``alpha_deg``,
-    ``realisation`` for a flaw sweep; ``realisation`` alone for a calibration test)."""
-
-    key: str
-    sweep: Sweep
-    folder: Path
-    ds: xr.Dataset
-
-    @property
-    def n_meshes(self) -> int:
-        return int(self.ds.sizes[R])
-
-    def alpha(self) -> np.ndarray:
-        return np.asarray(self.ds["alpha_deg"].values, dtype=float)
-
-    def values(self, name: str, **sel: Any) -> np.ndarray:
-        """``name`` as (alpha, realisation) floats (realisation alone for a calibration
-        test), NaN where a run failed."""
-        ds = self.ds.sel(sel) if sel else self.ds
-        da = ds[name]
-        dims = [d for d in ("alpha_deg", R) if d in da.dims]
-        v = np.asarray(da.transpose(*dims).values, dtype=float)
-        done = np.asarray((ds["status"] == "done").transpose(*dims).values)
-        return np.where(done, v, np.nan)
-
-    def shares(self, stage: str) -> dict[str, np.ndarray]:
-        """Each damage class's share of the joints broken by ``stage``, (alpha,
-        realisation)."""
-        c = self.ds["broken_by_stage"].sel(stage=stage)
-        total = c.sum("damage_class")
-        dims = [d for d in ("alpha_deg", R) if d in c.dims]
-        done = np.asarray((self.ds["status"] == "done").transpose(*dims).values)
-        out = {}
-        for cls in DAMAGE_CLASSES:
-            v = np.asarray((c.sel(damage_class=cls) / total.where(total > 0))
-                           .transpose(*dims).values, dtype=float)
-            out[cls] = np.where(done, v, np.nan)
-        return out
-
-    def run_dir(self, alpha: float | None, realisation: int) -> Path:
-        sel: dict[str, Any] = {R: realisation}
-        if alpha is not None:
-            sel["alpha_deg"] = alpha
-        idx = {d: int(np.nonzero(np.asarray(self.ds[d].values) == v)[0][0])
-               for d, v in sel.items()}
-        return run_folder(self.ds, self.folder, **idx)
-
-
-@dataclass
-class Row:
-    """A statement tested on the ensemble: what we measured, the rule, the verdict and,
-    when not resolved, the meshes per configuration that would resolve it."""
-
-    statement: str
-    source: str
-    measured: str
-    rule: str
-    verdict: str
-    n_to_resolve: int | None = None
-    why: str = ""
-    parts: list[dict[str, Any]] = field(default_factory=list)
+# --- the verdicts of several parts ---------------------------------------------------------
 
 
 def _combine(verdicts: Sequence[Verdict]) -> tuple[str, int | None]:
@@ -177,8 +91,8 @@ def _combine(verdicts: Sequence[Verdict]) -> tuple[str, int | None]:
 
 
 def _vtext(v: Verdict, scale: float = 1e-6, digits: int = 1, unit: str = "MPa") -> str:
-    est = f"{_f(v.estimate, scale, digits)} [{_f(v.low, scale, digits)}, " \
-          f"{_f(v.high, scale, digits)}] {unit}".rstrip()
+    est = f"{fmt(v.estimate, scale, digits)} [{fmt(v.low, scale, digits)}, " \
+          f"{fmt(v.high, scale, digits)}] {unit}".rstrip()
     p = f", p = {v.p_value:.2g}" if v.p_value is not None and math.isfinite(v.p_value) else ""
     return f"{est}{p}"
 
@@ -248,11 +162,11 @@ def _trend_rows(single: Ensemble | None, double: Ensemble | None) -> list[Row]:
         fig = "Fig. 14" if name == "single" else "Fig. 22"
         rows.append(Row(
             f"{name} flaw: the peak stress rises with alpha", f"{fig}, text",
-            f"slope {_f(v.estimate, 1e-6, 3)} [{_f(v.low, 1e-6, 3)}, {_f(v.high, 1e-6, 3)}] "
+            f"slope {fmt(v.estimate, 1e-6, 3)} [{fmt(v.low, 1e-6, 3)}, {fmt(v.high, 1e-6, 3)}] "
             f"MPa/deg over {np.isfinite(y).sum()} runs; {v.test.split(', ', 1)[-1]}, "
             f"one-sided p = {v.p_value:.2g}" if v.p_value is not None else "n/a",
             f"least-squares slope's 95 % t interval above 0; differs when it lies below "
-            f"{MARGIN_RISE:.0%} of the mean peak over 90 deg ({_f(margin, 1e-6, 3)} MPa/deg)",
+            f"{MARGIN_RISE:.0%} of the mean peak over 90 deg ({fmt(margin, 1e-6, 3)} MPa/deg)",
             v.verdict, v.n_to_resolve))
         if name == "single":
             f, pv, r2 = lack_of_fit(x, y)
@@ -294,9 +208,9 @@ def _single_rows(single: Ensemble | None) -> list[Row]:
         "single flaw: more shear fracturing as alpha grows",
         "text (Figs. 7-12), discussion",
         f"shear share of the broken joints at the end: slope "
-        f"{_f(v.estimate * 90, 100, 1)} [{_f(v.low * 90, 100, 1)}, "
-        f"{_f(v.high * 90, 100, 1)}] points per 90 deg; "
-        + ", ".join(f"{x_:g}: {_f(m, 100, 0)} %" for x_, m in
+        f"{fmt(v.estimate * 90, 100, 1)} [{fmt(v.low * 90, 100, 1)}, "
+        f"{fmt(v.high * 90, 100, 1)}] points per 90 deg; "
+        + ", ".join(f"{x_:g}: {fmt(m, 100, 0)} %" for x_, m in
                     zip(a, np.nanmean(sh, axis=1))),
         f"the slope's 95 % interval above 0; differs below {MARGIN_SHARE_RISE * 100:.0f} "
         "points over 90 deg", v.verdict, v.n_to_resolve))
@@ -323,9 +237,9 @@ def _tensile_first_rows(single: Ensemble | None, double: Ensemble | None) -> lis
             "discussion, Figs. 6 and 15",
             "tensile - shear share of the first breaks; shear share at the end - of the "
             "first breaks [points]: " + "; ".join(
-                f"{a[i]:g}: {_f(u.estimate, 100, 0)} [{_f(u.low, 100, 0)}, "
-                f"{_f(u.high, 100, 0)}] / {_f(w.estimate, 100, 0)} [{_f(w.low, 100, 0)}, "
-                f"{_f(w.high, 100, 0)}]" for i, u, w in zip(np.nonzero(sel)[0], early, later)),
+                f"{a[i]:g}: {fmt(u.estimate, 100, 0)} [{fmt(u.low, 100, 0)}, "
+                f"{fmt(u.high, 100, 0)}] / {fmt(w.estimate, 100, 0)} [{fmt(w.low, 100, 0)}, "
+                f"{fmt(w.high, 100, 0)}]" for i, u, w in zip(np.nonzero(sel)[0], early, later)),
             f"each mesh's two differences (paired); both t intervals above 0 at {where}",
             verdict, need))
     return rows
@@ -370,7 +284,7 @@ def _double_rows(double: Ensemble | None, single: Ensemble | None) -> list[Row]:
             d_vals = p[int(np.nonzero(a == x)[0][0])]
             v = difference(d_vals, s_vals, "", MARGIN_BELOW * float(np.nanmean(s_vals)))
             parts.append(v)
-            cells.append(f"{x:g}: {_f(v.estimate)} [{_f(v.low)}, {_f(v.high)}]")
+            cells.append(f"{x:g}: {fmt(v.estimate)} [{fmt(v.low)}, {fmt(v.high)}]")
         overall = overall_difference(
             [p[int(np.nonzero(a == x)[0][0])] for x in common],
             [sp[int(np.nonzero(sa == x)[0][0])] for x in common],
@@ -395,175 +309,6 @@ def _paired(d: np.ndarray) -> Verdict:
     """A per-mesh difference claimed positive: its t interval, margin 0."""
     iv = interval(d, method="t")
     return verdict_positive("", iv.mean, iv.low, iv.high, iv.n, 0.0, "paired t")
-
-
-# --- coalescence over the meshes ------------------------------------------------------------
-
-
-def analyse_runs(ens: Ensemble) -> dict[int, list[tuple[float, Any]]]:
-    """Each mesh's coalescence results, (alpha, Coalescence) in the sweep's order (a run
-    without a result or without breaks is left out)."""
-    out: dict[int, list[tuple[float, Any]]] = {}
-    for r in ens.ds[R].values:
-        runs = []
-        for a in ens.alpha():
-            path = ens.run_dir(a, int(r)) / "result.nc"
-            if not path.is_file():
-                continue
-            try:
-                with open_result(path) as ds:
-                    runs.append((float(a), analyse(ds)))
-            except CrackGraphError:
-                continue
-        out[int(r)] = runs
-    return out
-
-
-def coalescence_rows(co: dict[str, dict[int, list[tuple[float, Any]]]]) -> list[Row]:
-    """The seed's coalescence statements (:func:`coalescence_study.checks`) on every mesh,
-    with the share of meshes where each holds."""
-    meshes = sorted({r for per in co.values() for r in per})
-    by_statement: dict[str, list[tuple[int, Any]]] = {}
-    for r in meshes:
-        single = co.get("single_flaw", {}).get(r)
-        double = co.get("double_flaw", {}).get(r)
-        cs = checks(SweepCoalescence("single_flaw", single) if single else None,
-                    SweepCoalescence("double_flaw", double) if double else None)
-        for c in cs:
-            by_statement.setdefault(c.statement, []).append((r, c))
-    rows = []
-    for statement, per in by_statement.items():
-        n = len(per)
-        k = sum(1 for _, c in per if c.verdict == "agrees")
-        partly = sum(1 for _, c in per if c.verdict == "partly")
-        verdict, need, lo, hi = share_verdict(k, n)
-        rows.append(Row(
-            statement, per[0][1].source,
-            f"holds on {k} of {n} meshes ({k / n * 100:.0f} %; one-sided 95 % bounds "
-            f"{lo * 100:.0f}-{hi * 100:.0f} %), partly on {partly}; mesh 1: "
-            f"{per[0][1].measured}",
-            f"on each mesh: {per[0][1].rule}; on the ensemble: the share's lower bound "
-            f"above {SHARE_MAJORITY:.0%} (Clopper-Pearson)", verdict, need, per[0][1].why,
-            parts=[{"realisation": r, "verdict": c.verdict, "measured": c.measured}
-                   for r, c in per]))
-    return rows
-
-
-def _first(c: Any, kind: str) -> Any:
-    if kind == "initiation":
-        return first_initiation(c)
-    if kind == "through":
-        return c.through_going()
-    return first_link(c, kind)
-
-
-#: The events whose stresses the report gives over the meshes.
-EVENTS = (("initiation", "first initiation at a flaw"),
-          ("flaw-flaw", "first direct flaw - flaw link (coalescence)"),
-          ("flaw-boundary", "first flaw - boundary link"),
-          ("through", "through-going failure"))
-
-
-def event_stresses(runs: dict[int, list[tuple[float, Any]]], alphas: np.ndarray
-                   ) -> dict[str, np.ndarray]:
-    """Per event, its stress [Pa] as (alpha, mesh): NaN where the mesh has none."""
-    meshes = sorted(runs)
-    out = {}
-    for kind, _ in EVENTS:
-        v = np.full((len(alphas), len(meshes)), np.nan)
-        for j, r in enumerate(meshes):
-            for a, c in runs[r]:
-                e = _first(c, kind)
-                i = np.nonzero(alphas == a)[0]
-                if e is not None and len(i):
-                    v[int(i[0]), j] = e.stress
-        out[kind] = v
-    return out
-
-
-def coalescence_table(key: str, ens: Ensemble, runs: dict[int, list[tuple[float, Any]]]
-                      ) -> list[str]:
-    a = ens.alpha()
-    ev = event_stresses(runs, a)
-    n = len(runs)
-    rows = ["| alpha [deg] | peak [MPa] | " + " | ".join(
-        f"{label} [MPa] (meshes with it)" for _, label in EVENTS) + " |",
-        "|---" * (len(EVENTS) + 2) + "|"]
-    p = ens.values("peak_axial_stress")
-    for i, x in enumerate(a):
-        cells = []
-        for kind, _ in EVENTS:
-            vals = ev[kind][i]
-            k = int(np.isfinite(vals).sum())
-            cells.append(f"{iv_text(interval(vals))} ({k}/{n})" if k else f"none (0/{n})")
-        rows.append(f"| {x:g} | {iv_text(interval(p[i]))} | " + " | ".join(cells) + " |")
-    return rows
-
-
-def link_counts(key: str, runs: dict[int, list[tuple[float, Any]]], alphas: np.ndarray
-                ) -> list[str]:
-    """How many of the meshes show each link (the pairs of the coalescence table) at each
-    angle, with its mode on those meshes."""
-    n = len(runs)
-    counts: dict[tuple[float, str], list[str]] = {}
-    for r, per in runs.items():
-        for a, c in per:
-            for lk in shown_links(c):
-                if lk.kind == "through-going":
-                    continue
-                pair = f"{feature_name(lk.a, key)} - {feature_name(lk.b, key)}"
-                if lk.kind == "flaw-boundary":
-                    pair += " (boundary)"
-                label = f"{pair}, {lk.route}"
-                counts.setdefault((a, label), []).append(lk.mode)
-    rows = ["| alpha [deg] | link (route) | meshes with it | its mode on them |",
-            "|---|---|---|---|"]
-    for a in alphas:
-        here = sorted(((lab, modes) for (x, lab), modes in counts.items() if x == a),
-                      key=lambda t: -len(t[1]))
-        for lab, modes in here:
-            mc = ", ".join(f"{m} {modes.count(m)}" for m in sorted(set(modes)))
-            rows.append(f"| {a:g} | {lab} | {len(modes)}/{n} | {mc} |")
-        if not here:
-            rows.append(f"| {a:g} | no link | 0/{n} | |")
-    return rows
-
-
-def stresses_ensemble_figure(sweeps: Sequence[tuple[str, Ensemble, dict[int, Any]]]) -> Any:
-    """The initiation, coalescence and through-going stresses and the peak against alpha
-    over the meshes: the mean with its 95 % interval, each mesh faint."""
-    fig = Figure(figsize=(5.4 * len(sweeps) + 0.5, 4.9), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(sweeps), squeeze=False)[0])
-    styles = {"initiation": ("o", "#2ca02c"), "flaw-flaw": ("s", "#d62728"),
-              "flaw-boundary": ("^", "#9467bd"), "through": ("D", "#555555")}
-    for ax, (name, ens, runs) in zip(axes, sweeps):
-        a = ens.alpha()
-        series = {"peak": ens.values("peak_axial_stress"), **event_stresses(runs, a)}
-        labels = {"peak": "peak", **dict(EVENTS)}
-        for k, (kind, vals) in enumerate(series.items()):
-            marker, colour = styles.get(kind, ("*", "black"))
-            ivs = [interval(v) for v in vals]
-            mean = np.array([i.mean for i in ivs]) / 1e6
-            lo = np.array([i.low for i in ivs]) / 1e6
-            hi = np.array([i.high for i in ivs]) / 1e6
-            off = (k - 2) * 0.8
-            ax.plot(a + off, mean, marker=marker, color=colour, lw=1.2, ms=7,
-                    label=labels[kind])
-            ax.vlines(a + off, lo, hi, color=colour, lw=2, alpha=0.6)
-            for j in range(vals.shape[1]):
-                ax.plot(a + off, vals[:, j] / 1e6, ls="none", marker=".", ms=4,
-                        color=colour, alpha=0.35)
-        ax.set_xlabel("flaw inclination angle \u03b1 [\u00b0]")
-        ax.set_xticks(range(0, 91, 15))
-        ax.set_ylabel("axial stress [MPa]")
-        ax.set_ylim(bottom=0)
-        ax.grid(alpha=0.3)
-        ax.set_title(f"{name} ({ens.n_meshes} meshes)", fontsize=9)
-    handles, labels_ = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels_, fontsize=8, loc="outside lower center", ncols=5)
-    fig.suptitle("Initiation, coalescence and failure stresses against \u03b1 over the "
-                 "meshes: mean, 95 % interval (bar), each mesh (dots)", fontsize=10)
-    return fig
 
 
 # --- the calibration's uncertainty ----------------------------------------------------------
@@ -673,7 +418,7 @@ def steps_table(study: dict[str, Ensemble]) -> list[str]:
             v = difference(p[i], p[i + 1], "", 0.0)
             res = ("a rise" if v.low > 0 else "a fall" if v.high < 0 else "no")
             rows.append(f"| {key.replace('_', ' ')} | {a[i]:g} -> {a[i + 1]:g} deg | "
-                        f"{_f(v.estimate)} [{_f(v.low)}, {_f(v.high)}] | {res} |")
+                        f"{fmt(v.estimate)} [{fmt(v.low)}, {fmt(v.high)}] | {res} |")
     return rows
 
 
@@ -799,24 +544,6 @@ def _flaw_figures(study: dict[str, Ensemble], ucs: Ensemble | None, n_meshes: in
         figs.save("fig14_22_peak_vs_alpha_ensemble.png", sweepplots.peak_ensemble(
             both, references=refs, title=f"Peak axial stress against flaw angle over "
             f"{n_meshes} meshes (seed Figs. 14 and 22)"))
-
-
-def _coalescence_figures(study: dict[str, Ensemble],
-                         co: dict[str, dict[int, list[tuple[float, Any]]]],
-                         figs: Figures) -> None:
-    """Mesh 1's linking paths of each flaw sweep and the events' stresses over the
-    meshes."""
-    for key, e in study.items():
-        first = e.ds.isel({R: 0})
-        runs = [(lab, p) for lab, p in sweep_runs(first, e.folder) if p.is_file()]
-        if runs:
-            fig, _ = coalescence_grid(
-                runs, name=lambda k, key=key: feature_name(k, key),
-                title=f"{sweep_title(key)}, mesh {int(e.ds[R].values[0])}: broken joints "
-                      "shortly after the peak with the linking paths formed by then")
-            figs.save(f"{key}_coalescence.png", fig, dpi_max=110)
-    figs.save("coalescence_stresses_ensemble.png", stresses_ensemble_figure(
-        [(sweep_title(k), study[k], co[k]) for k in co]))
 
 
 def _how_made(h: float | None, n_meshes: int, prov: dict[str, Any], timing: dict[str, Any],
@@ -975,32 +702,6 @@ def _flaw_sections(number: Iterator[int], study: dict[str, Ensemble], figs: Figu
     return L
 
 
-def _coalescence_section(number: Iterator[int], study: dict[str, Ensemble],
-                         co: dict[str, dict[int, list[tuple[float, Any]]]],
-                         figs: Figures) -> list[str]:
-    """The coalescence over the meshes: the events' stresses and the links' counts."""
-    L = [f"## {next(number)}. Coalescence over the meshes (seed Figs. 6-20, their text)", "",
-         "Measured on each run's `result.nc` (`fdem_analysis.coalescence`; the "
-         "definitions are the single-mesh report's: a feature's initiation is the "
-         "first break within r0 = 2.5 h of it; a link, the first break after which a "
-         "path of broken joints joins two features; its mode, that of the path's "
-         "length). Stresses are means with their 95 % intervals over the meshes that "
-         "show the event; the count says how many do.", ""]
-    for key, runs in co.items():
-        e = study[key]
-        L += [f"### {sweep_title(key)}", ""]
-        L += figs.links(((f"{key}_coalescence.png", f"{key}: linking paths, mesh 1"),),
-                        spaced=True)
-        L += ["Stresses of the first events:", ""]
-        L += coalescence_table(key, e, runs) + [""]
-        L += ["How many meshes show each link (tips, centres and the flaws as wholes; "
-              "direct or indirect route), and its mode on them:", ""]
-        L += link_counts(key, runs, e.alpha()) + [""]
-    L += figs.links((("coalescence_stresses_ensemble.png",
-                      "Initiation and coalescence stresses over the meshes"),), spaced=True)
-    return L
-
-
 def _verdicts_section(number: Iterator[int], rows: Sequence[Row], n_meshes: int) -> list[str]:
     """Every statement tested on the ensemble, and how many agree, differ or are not
     resolved."""
@@ -1083,7 +784,7 @@ def write_ensemble_report(
     # coalescence on every mesh
     co = {key: analyse_runs(e) for key, e in study.items()}
     if co:
-        _coalescence_figures(study, co, figs)
+        coalescence_figures(study, co, figs)
     rows = (calibration_rows(ucs, br, calib)
             + flaw_rows(study.get("single_flaw"), study.get("double_flaw"))
             + (coalescence_rows(co) if co else []))
@@ -1118,7 +819,7 @@ def write_ensemble_report(
     L += lines
     L += _flaw_sections(number, study, figs)
     if co:
-        L += _coalescence_section(number, study, co, figs)
+        L += coalescence_section(number, study, co, figs)
     L += _verdicts_section(number, rows, n_meshes)
     L += _resolution_section(number, study, rows)
     L += notes_text(notes)
@@ -1137,4 +838,5 @@ def write_ensemble_report(
                               {key: e.folder for key, e in ens.items()})
 
 
-__all__ = ["Ensemble", "Row", "calibration_fit", "write_ensemble_report"]
+__all__ = ["calibration_fit", "calibration_rows", "flaw_rows", "steps_table",
+           "write_ensemble_report"]
