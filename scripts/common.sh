@@ -59,11 +59,45 @@ has_nextest() {
 # VENV: the Python virtual environment of the analysis package (xarray, netCDF4, ...).
 VENV=${FDEM_VENV:-.venv}
 
-# ensure_venv: $VENV with the analysis package (analysis/, editable) and its test,
-# xugrid, vtk, cosim (pythonfmu, libcosimpy) and network (geopandas; fractopo is in test)
-# extras. Skipped when the stamp matches analysis/pyproject.toml and the package
-# imports.
+# The extras of the analysis package (analysis/pyproject.toml) that each command installs:
+# the test command everything the tests use (test pulls every extra; ugrid, vtk, cosim and
+# network are named too), the main job only fmpy (extra fmu: the FMU driven by fmpy, then
+# `python -m fdem_analysis report`).
+TEST_EXTRAS=test,ugrid,vtk,cosim,network
+MAIN_EXTRAS=fmu
+
+# _extras_closure EXTRAS: the comma-separated EXTRAS with what each pulls in (test: every
+# extra), sorted and without repeats, one a line.
+_extras_closure() {
+    local e
+    for e in ${1//,/ }; do
+        echo "$e"
+        if [ "$e" = test ]; then printf '%s\n' fmu sweep ugrid vtk cosim network fractopo; fi
+    done | sort -u
+}
+
+# _venv_has EXTRAS: the package imports, and the modules of each of EXTRAS are installed
+# (found, not imported: a second call stays fast).
+_venv_has() {
+    "$VENV/bin/python" - "$@" >/dev/null 2>&1 <<'PY'
+import importlib.util, sys
+import fdem_analysis, xarray, netCDF4, h5netcdf, scipy, matplotlib, tomlkit  # noqa: F401
+MODULES = {"fmu": ["fmpy"], "sweep": ["distributed", "dask_jobqueue"], "ugrid": ["xugrid"],
+           "vtk": ["vtkmodules"], "cosim": ["pythonfmu", "libcosimpy"],
+           "network": ["geopandas", "shapely", "pyogrio"], "fractopo": ["fractopo"],
+           "test": ["pytest", "xdist", "hypothesis", "ugrid_checks"]}
+missing = [m for e in sys.argv[1:] for m in MODULES.get(e, []) if importlib.util.find_spec(m) is None]
+sys.exit(1 if missing else 0)
+PY
+}
+
+# ensure_venv [EXTRAS]: $VENV with the analysis package (analysis/, editable) and the
+# comma-separated EXTRAS (default $TEST_EXTRAS, everything; "" for the package alone).
+# Skipped when the stamp holds this analysis/pyproject.toml and every extra asked for (a
+# venv set up for the tests has the main job's fmu) and they are installed; otherwise
+# installs the extras asked for with those the stamp lists (they stay), and stamps them.
 ensure_venv() {
+    local extras=${1-$TEST_EXTRAS}
     local py=${PYTHON:-python3}
     if ! "$VENV/bin/python" -c "import sys" >/dev/null 2>&1; then
         if ! "$py" -m venv "$VENV" >/dev/null 2>&1; then
@@ -72,17 +106,23 @@ ensure_venv() {
             "$py" -m venv "$VENV"
         fi
     fi
-    local stamp="$VENV/.fdem-analysis-stamp" want
+    local stamp="$VENV/.fdem-analysis-stamp" want hash="" have="" need
     want=$(sha256sum analysis/pyproject.toml | cut -d' ' -f1)
-    if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] &&
-        "$VENV/bin/python" -c "import fdem_analysis, dask_jobqueue, xarray, netCDF4, h5netcdf, xugrid, ugrid_checks, pytest, xdist, hypothesis, fmpy, distributed, tomlkit, vtkmodules, pythonfmu, libcosimpy, geopandas, importlib.util; assert importlib.util.find_spec('fractopo')" \
-            >/dev/null 2>&1; then
+    if [ -f "$stamp" ]; then
+        read -r hash have <"$stamp" || true
+    fi
+    # the extras asked for that the stamp lacks
+    need=$(comm -23 <(_extras_closure "$extras") <(_extras_closure "$have"))
+    if [ "$hash" = "$want" ] && [ -z "$need" ] &&
+        _venv_has $(_extras_closure "$extras"); then
         return 0
     fi
-    echo "ensure_venv: installing the analysis package into $VENV" >&2
+    local all
+    all=$( (_extras_closure "$extras"; _extras_closure "$have") | sort -u | paste -sd, -)
+    echo "ensure_venv: installing the analysis package${all:+ with [$all]} into $VENV" >&2
     "$VENV/bin/python" -m pip install --quiet --upgrade pip
-    "$VENV/bin/python" -m pip install --quiet -e "analysis[test,ugrid,vtk,cosim,network]"
-    echo "$want" >"$stamp"
+    "$VENV/bin/python" -m pip install --quiet -e "analysis${all:+[$all]}"
+    echo "$want $all" >"$stamp"
 }
 
 # The cargo build of the scripts: the whole workspace with its tests (not the criterion
@@ -115,14 +155,14 @@ ensure_offscreen_gl() {
     ensure_packages libegl1 libegl-mesa0 libgl1-mesa-dri
 }
 
-# ensure_all: everything the build and the tests need: a C toolchain and libclang (the
-# static netCDF/HDF5 build and fmi-sys's bindgen), Rust, the virtual environment (the
-# analysis package and fmpy), CMake >= 3.26 for the netCDF build (ensure_cmake), and
-# CMAKE pointing at that CMake.
+# ensure_all [EXTRAS]: everything the build and a command need: a C toolchain and
+# libclang (the static netCDF/HDF5 build and fmi-sys's bindgen), Rust, the virtual
+# environment with the analysis package and EXTRAS (ensure_venv: default the tests'),
+# CMake >= 3.26 for the netCDF build (ensure_cmake), and CMAKE pointing at that CMake.
 ensure_all() {
     ensure_packages build-essential libclang-14-dev
     ensure_rust
-    ensure_venv
+    ensure_venv "$@"
     ensure_cmake
     if [ -z "${CMAKE:-}" ]; then
         case $VENV in

@@ -8,7 +8,9 @@
 set -euo pipefail
 # shellcheck source=scripts/common.sh
 . "$(dirname "${BASH_SOURCE[0]}")/common.sh"
-ensure_all
-"$(dirname "${BASH_SOURCE[0]}")/pack-fmu.sh"
+# only what the main job needs: the analysis package with fmpy (a venv set up for the
+# tests has it too), the Rust build's tools, and the specimen's FMUs (not the servo frame)
+ensure_all "$MAIN_EXTRAS"
+"$(dirname "${BASH_SOURCE[0]}")/pack-fmu.sh" --no-servo-frame
 "$VENV/bin/python" analysis/examples/constant_velocity.py \
     --element-size 2.5e-3 --out out/ucs-fmu --overwrite "$@"
