@@ -4,6 +4,7 @@ list parser."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -31,7 +32,7 @@ def test_seed_zero_within_by_hand() -> None:
 
 
 def test_mesh_realisations_command(tmp_path: Path) -> None:
-    binary = REPO / "target" / "release" / "fdem"
+    binary = Path(os.environ.get("FDEM_BIN") or REPO / "target" / "release" / "fdem")
     if not binary.is_file():
         pytest.skip(f"no fdem binary at {binary}")
     code = cli.main(["mesh-realisations", str(REPO / "cases" / "single_flaw.toml"),
