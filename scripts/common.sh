@@ -86,7 +86,8 @@ MODULES = {"fmu": ["fmpy"], "sweep": ["distributed", "dask_jobqueue"], "ugrid": 
            "vtk": ["vtkmodules"], "cosim": ["pythonfmu", "libcosimpy"],
            "network": ["geopandas", "shapely", "pyogrio"], "fractopo": ["fractopo"],
            "test": ["pytest", "xdist", "hypothesis", "ugrid_checks"]}
-missing = [m for e in sys.argv[1:] for m in MODULES.get(e, []) if importlib.util.find_spec(m) is None]
+missing = [m for e in sys.argv[1:] for m in MODULES.get(e, [])
+           if importlib.util.find_spec(m) is None]
 sys.exit(1 if missing else 0)
 PY
 }

@@ -13,7 +13,8 @@ import pytest
 
 from fdem_analysis import cli
 from fdem_analysis.studies.calibrate import MAX_STEP_FACTOR, next_value, round_sig
-from fdem_analysis.studies.convergence import describe, observed, parse_limits, realization_stats
+from fdem_analysis.studies.convergence import (describe, observed, parse_limits,
+                                               realization_stats)
 from fdem_analysis.studies.study import run_cost
 from fdem_analysis.sweeps.sweep import RunSpec, SweepError
 

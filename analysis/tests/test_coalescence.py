@@ -13,7 +13,8 @@ import pytest
 from crackmesh import Grid
 from fdem_analysis import cli
 from fdem_analysis.fracture import coalescence as co
-from fdem_analysis.fracture.crackgraph import NoBreaksError, crack_graph, first_links, initiations
+from fdem_analysis.fracture.crackgraph import (NoBreaksError, crack_graph, first_links,
+                                              initiations)
 from fdem_analysis.fracture.network import network
 
 D = 1e-3  # cell size [m]

@@ -104,7 +104,8 @@ def test_difference_rules() -> None:
     dof = (va + vb) ** 2 / (va ** 2 / 2 + vb ** 2 / 5)
     hw = stats.t.ppf(0.975, dof) * math.sqrt(va + vb)
     d = b.mean() - a.mean()
-    assert (v.low, v.high) == (pytest.approx(d - hw, rel=1e-12), pytest.approx(d + hw, rel=1e-12))
+    assert v.low == pytest.approx(d - hw, rel=1e-12)
+    assert v.high == pytest.approx(d + hw, rel=1e-12)
     same = [100.0, 100.5, 99.5, 100.2, 99.8]
     v = difference(same, [100.1, 99.9, 100.0, 100.3, 99.7], "double below single", margin=2.0)
     assert v.verdict == "differs"

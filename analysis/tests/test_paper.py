@@ -402,7 +402,8 @@ def test_committed_reports_statements_rerender_from_their_sweeps() -> None:
     s, d = one["single_flaw"], one["double_flaw"]
     checks = (rp._trend_checks(s, d) + rp._single_checks(s) + rp._double_checks(d, s)
               + rp._early_tensile_checks(s, d))
-    committed = {c["statement"]: c for c in json.loads((docs / "study.json").read_text())["checks"]}
+    committed = {c["statement"]: c
+                 for c in json.loads((docs / "study.json").read_text())["checks"]}
     assert len(checks) == 12
     for c in checks:
         want = committed[c.statement]

@@ -27,7 +27,7 @@ The pairs of the coalescence table:
 The mode of a link is that of the shortest linking path (reference length) at the link's
 time: the length shares of its tensile, shear and mixed joints, ``tensile`` or ``shear``
 when one class has at least two thirds of the length, ``mixed`` otherwise
-(:data:`fdem_analysis.fracture.crackgraph.MODE_MAJORITY`). The axial stress at a time is the series'
+(:data:`.crackgraph.MODE_MAJORITY`). The axial stress at a time is the series'
 ``axial_stress`` interpolated between samples.
 """
 
@@ -263,7 +263,7 @@ def stage_times(ds: xr.Dataset, g: CrackGraph) -> tuple[dict[str, float], dict[s
 def analyse(ds: xr.Dataset) -> Coalescence:
     """Initiation, coalescence and the network at every stage of the run in ``ds``.
 
-    Raises :class:`fdem_analysis.fracture.crackgraph.NoBreaksError` for a run with no break, and
+    Raises :class:`.crackgraph.NoBreaksError` for a run with no break, and
     :class:`fdem_analysis.core.io.MissingFieldError` for a file without joints or breaks.
     """
     g = crack_graph(ds)

@@ -1,5 +1,5 @@
-"""Figures of coalescence (:mod:`fdem_analysis.fracture.coalescence`): the fracture pattern with the
-flaw features marked and the linking paths drawn over the cracks, for one run and as the
+"""Figures of coalescence (:mod:`.coalescence`): the fracture pattern with the flaw
+features marked and the linking paths drawn over the cracks, for one run and as the
 grid of a sweep (the seed's Figs. 7-12 and 16-20), the time line of initiations and links,
 and the initiation and coalescence stresses against the flaw angle (as Lee & Jeon report
 them)."""

@@ -34,7 +34,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from ..core.io import DAMAGE_CLASSES, MissingFieldError, attr_float, damage_class, damage_thresholds
+from ..core.io import (DAMAGE_CLASSES, MissingFieldError, attr_float, damage_class,
+                       damage_thresholds)
 from ..core.io import flaws as case_flaws
 from ..core.io import has
 from ..core.summary import find_peak

@@ -1,6 +1,5 @@
 """The crack network's topology, as fracture geologists measure it (Sanderson & Nixon
-2015; as in FracPaQ and fractopo), from the crack graph (:mod:`fdem_analysis.fracture.crackgraph`)
-at a time.
+2015; as in FracPaQ and fractopo), from the crack graph (:mod:`.crackgraph`) at a time.
 
 * **Nodes** are the vertices where the broken joints meet: **I** (one broken joint: a crack
   tip in the rock), **Y** (three), **X** (four or more: a vertex of the mesh may join more

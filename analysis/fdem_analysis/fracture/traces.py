@@ -5,7 +5,7 @@ geographic CRS), written with geopandas (the package's extra ``network``).
 Layers:
 
 * ``traces_<stage>`` for ``first_break``, ``peak``, ``after_peak`` and ``end``: one
-  LineString per branch of the network at that stage (:mod:`fdem_analysis.fracture.network`),
+  LineString per branch of the network at that stage (:mod:`.network`),
   with its class, end nodes, cluster id, length, mode and shares, first and last break
   times, the features its cluster touches and the links whose path runs along it;
 * ``nodes_<stage>``: the I, Y, X and E nodes (column ``class``, as fractopo names it);

@@ -1,5 +1,5 @@
-"""Coalescence over the seed's flaw-angle sweeps (:mod:`fdem_analysis.fracture.coalescence` on
-every run): the tables of initiation and links for every angle, the pattern grids with
+"""Coalescence over the seed's flaw-angle sweeps
+(:mod:`fdem_analysis.fracture.coalescence` on every run): the tables of initiation and links for every angle, the pattern grids with
 the linking paths, the initiation and coalescence stresses against alpha, and the seed's
 coalescence statements tested one by one, by stated rules (``paper`` and
 ``report-sweep``).

@@ -3,11 +3,11 @@
 
 Every configuration (the two calibration tests, every angle of both flaw sweeps) is run on
 the meshes ``mesh.seed`` = 1 .. N of one element size. Each number is then the mean over
-the meshes with its 95 % confidence interval (:mod:`fdem_analysis.core.ensemble`), and each of
-the seed's statements is a verdict of a stated test against a stated margin: **agrees**,
+the meshes with its 95 % confidence interval (:mod:`fdem_analysis.core.ensemble`), and
+each of the seed's statements is a verdict of a stated test against a stated margin: **agrees**,
 **differs**, or **not resolved at N meshes** with the number of meshes that would resolve
 it at the measured scatter. The coalescence statements are tested on every mesh by the
-rules of :mod:`fdem_analysis.studies.coalescence_study` (:mod:`.ensemble_coalescence`); their
+rules of :mod:`.coalescence_study` (:mod:`.ensemble_coalescence`); their
 verdict rests on the share of the meshes where the statement holds (a Clopper-Pearson
 bound against one half). The data of a group over the meshes is :mod:`.ensemble_data`.
 

@@ -3,8 +3,8 @@
 Runs, on one dask cluster, the calibration runs (``cases/ucs.toml``,
 ``cases/brazilian.toml``) and both flaw sweeps (``cases/sweeps/single_flaw.toml``,
 ``cases/sweeps/double_flaw.toml``), combines each sweep into its ``sweep.nc``, draws the
-seed's figures and writes ``DIR/REPORT.md`` (:mod:`fdem_analysis.studies.report`), which sets our
-numbers beside the seed's. Layout::
+seed's figures and writes ``DIR/REPORT.md`` (:mod:`.report`), which sets our numbers
+beside the seed's. Layout::
 
     DIR/calibration/ucs/, DIR/calibration/brazilian/     the calibration runs
     DIR/single_flaw/, DIR/double_flaw/                   the sweep folders
@@ -19,8 +19,8 @@ With ``--realisations N`` every group is run on the meshes ``mesh.seed`` = 1 .. 
 same element size (:func:`ensemble`): the flaw sweeps get a second axis, ``realisation``,
 and each calibration case becomes a one-axis sweep of its own (``DIR/calibration/ucs/``,
 ``DIR/calibration/brazilian/``, each with its ``sweep.nc``). The report is then
-:mod:`fdem_analysis.studies.ensemble_report`'s: every number a mean with its 95 % interval, every
-seed statement a verdict with its test. ``--groups ucs,brazilian`` (with
+:mod:`.ensemble_report`'s: every number a mean with its 95 % interval, every seed
+statement a verdict with its test. ``--groups ucs,brazilian`` (with
 ``--realisations``) runs only the groups it names, in the same folders, so that a part of
 the study (the calibration on N meshes, say) can be reported before the rest is run; the
 whole study run later in the same DIR reuses those runs.

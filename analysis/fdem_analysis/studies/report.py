@@ -1,5 +1,5 @@
-"""``REPORT.md`` of the seed paper's study (:mod:`fdem_analysis.studies.paper`): our numbers beside
-the seed's, figure by figure, the seed's statements tested on our numbers with stated
+"""``REPORT.md`` of the seed paper's study (:mod:`.paper`): our numbers beside the seed's,
+figure by figure, the seed's statements tested on our numbers with stated
 tolerances, the assumptions, and the wall time of every run.
 
 The seed's numbers are those its text quotes (``../shared/design/study.md``); the values of

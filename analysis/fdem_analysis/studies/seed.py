@@ -60,6 +60,6 @@ def verdict(ok: bool | None, partly: bool = False) -> str:
     return "agrees" if ok else ("partly" if partly else "differs")
 
 
-__all__ = ["Check", "SEED_BD_EXP", "SEED_BD_SIM", "SEED_DOUBLE_HIGH", "SEED_E", "SEED_FAIL_STRAIN",
-           "SEED_SINGLE_0", "SEED_TABLE1", "SEED_UCS_EXP", "SEED_UCS_SIM", "TOL_CALIBRATION",
-           "TOL_STRAIN", "TOL_VALUE", "brazilian_strength", "verdict"]
+__all__ = ["Check", "SEED_BD_EXP", "SEED_BD_SIM", "SEED_DOUBLE_HIGH", "SEED_E",
+           "SEED_FAIL_STRAIN", "SEED_SINGLE_0", "SEED_TABLE1", "SEED_UCS_EXP", "SEED_UCS_SIM",
+           "TOL_CALIBRATION", "TOL_STRAIN", "TOL_VALUE", "brazilian_strength", "verdict"]

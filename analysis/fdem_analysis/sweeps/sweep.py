@@ -749,8 +749,8 @@ class ClusterOptions:
     retries: int = 2
     #: ``fdem run --checkpoint-every`` of each run (``None``: fdem's default, 5m)
     checkpoint_every: str | None = None
-    #: the jobs of a SLURM cluster (:class:`fdem_analysis.sweeps.slurm.SlurmOptions`): the runs go
-    #: to SLURM jobs through dask-jobqueue instead of a LocalCluster
+    #: the jobs of a SLURM cluster (:class:`.slurm.SlurmOptions`): the runs go to SLURM
+    #: jobs through dask-jobqueue instead of a LocalCluster
     slurm: Any = None
     #: the most times a run stopped with a checkpoint (exit 75: a job's time limit, a
     #: pre-emption) is given again; each time it resumes where it stopped
