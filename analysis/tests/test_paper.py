@@ -5,6 +5,7 @@ REPORT.md whose tables hold the runs' own numbers beside the seed's."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -16,9 +17,10 @@ import tomlkit
 
 import numpy as np
 
-from fdem_analysis.report import (_calibrated, _material_text, _mesh_note, _unrecorded_note,
-                                linear_fit, spearman)
-from fdem_analysis.sweep import set_key
+from fdem_analysis.studies.report import (_calibrated, _mesh_note, _unrecorded_note, linear_fit,
+                                        spearman)
+from fdem_analysis.studies.skeleton import material_text
+from fdem_analysis.sweeps.sweep import set_key
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -64,8 +66,20 @@ def test_spearman_and_fit() -> None:
     assert spearman([0, 15, 30, 45], [4, 3, 2, 1]) == pytest.approx(-1.0)
     # ranks 1 2 3 4 against 1 3 2 4: 1 - 6 * 2 / (4 * 15) = 0.8
     assert spearman([0, 1, 2, 3], [10, 30, 20, 40]) == pytest.approx(0.8)
+    # ties get their mean rank: x ranks 1 2 3 4, y ranks 1.5 1.5 3 4
+    rx, ry = np.array([1, 2, 3, 4.0]), np.array([1.5, 1.5, 3, 4])
+    assert spearman([0, 15, 30, 45], [7, 7, 8, 9]) == pytest.approx(np.corrcoef(rx, ry)[0, 1])
+    # fewer than three pairs (NaN left out), or a constant side: no correlation
+    assert math.isnan(spearman([0, 15, 30], [1, 2, math.nan]))
+    assert math.isnan(spearman([0, 15, 30], [5, 5, 5]))
     slope, icpt, r2 = linear_fit([0, 1, 2], [1, 3, 5])
     assert (slope, icpt, r2) == pytest.approx((2.0, 1.0, 1.0))
+    # R^2 = 1 - residual / total sum of squares, as the hand-written fit had it
+    x, y = np.array([0, 15, 30, 45, 60.0]), np.array([80, 86, 85, 97, 99.0])
+    s, i, r2 = linear_fit(x, y)
+    assert (s, i) == pytest.approx(tuple(np.polyfit(x, y, 1)), rel=1e-12)
+    assert r2 == pytest.approx(1 - ((y - s * x - i) ** 2).sum() / ((y - y.mean()) ** 2).sum())
+    assert math.isnan(linear_fit([0, 15, 30], [4, 4, 4])[2])
 
 
 def test_material_text_tells_table1_from_calibrated_values() -> None:
@@ -75,7 +89,7 @@ def test_material_text_tells_table1_from_calibrated_values() -> None:
     for name in ("single_flaw.toml", "double_flaw.toml"):
         sweep = SimpleNamespace(axes={"alpha_deg": [0]},
                                 base_text=(REPO / "cases" / name).read_text())
-        text = _material_text({"x": (sweep, REPO, [])})
+        text = material_text({"x": (sweep, REPO, [])})
         assert "The seed's Table 1: E 55 GPa, nu 0.15, phi 35 deg." in text, text
         assert "f_t 6.217 MPa (Table 1: 9.2), c 53.6 MPa (Table 1: 55.4), G_I = 10.96" in text
         assert "Calibrated to the experiment" in text
@@ -84,18 +98,18 @@ def test_material_text_tells_table1_from_calibrated_values() -> None:
     doc = tomlkit.parse(base)
     doc["material"]["tensile_strength"] = 9.2e6
     doc["material"]["cohesion"] = 55.4e6
-    text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
+    text = material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
                                  REPO, [])})
     assert "f_t 9.2 MPa, c 55.4 MPa, phi 35 deg." in text and "Calibrated" not in text
     assert "its compliance compensated" in text
     doc["solver"]["compensate_joint_compliance"] = False
-    text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
+    text = material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
                                  REPO, [])})
     assert "its compliance NOT compensated" in text
     # a value off Table 1 that the calibration does not fit is not called calibrated
     doc["material"]["youngs_modulus"] = 50e9
     doc["material"]["tensile_strength"] = 6.217e6
-    text = _material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
+    text = material_text({"x": (SimpleNamespace(axes={"a": [0]}, base_text=tomlkit.dumps(doc)),
                                  REPO, [])})
     assert "The seed's Table 1: nu 0.15, c 55.4 MPa, phi 35 deg." in text, text
     assert "Calibrated to the experiment" in text and "f_t 6.217 MPa (Table 1: 9.2), G_I" in text
@@ -184,8 +198,8 @@ def test_paper_on_small_cases(tmp_path: Path) -> None:
     assert (pub / "REPORT.md").read_text() == report
     assert (pub / "single_flaw_sweep_table.csv").is_file()
     # the coalescence tables hold each run's own measurements
-    from fdem_analysis.coalescence import analyse
-    from fdem_analysis.io import open_result
+    from fdem_analysis.fracture.coalescence import analyse
+    from fdem_analysis.core.io import open_result
 
     for sweep, alphas in (("single_flaw", (0, 90)), ("double_flaw", (90,))):
         for what in ("initiation", "links", "network"):
@@ -313,9 +327,9 @@ def test_paper_ensemble_on_small_cases(tmp_path: Path) -> None:
         assert needle in report, needle
     # the coalescence stresses over the meshes: each run's own first initiation, its mean
     # and t interval over the two meshes
-    from fdem_analysis.coalescence import analyse
-    from fdem_analysis.coalescence_plots import first_initiation
-    from fdem_analysis.io import open_result
+    from fdem_analysis.fracture.coalescence import analyse
+    from fdem_analysis.fracture.coalescence_plots import first_initiation
+    from fdem_analysis.core.io import open_result
 
     firsts = []
     for r in (1, 2):
@@ -369,3 +383,47 @@ def test_paper_calibration_ensemble_alone(tmp_path: Path) -> None:
     assert statements and not [t for t in statements if "flaw" in t], statements
     assert any(t.startswith("UCS") for t in statements)
     assert any(t.startswith("Brazilian") for t in statements)
+
+
+def test_committed_reports_statements_rerender_from_their_sweeps() -> None:
+    """The seed's statements on the flaw sweeps in the committed reports (docs/paper:
+    the single mesh at 1 mm, the ensemble of 5 meshes at 2 mm) are what the code gives
+    from the committed sweep.nc files: the same measured text, rule and verdict (the
+    single mesh's Spearman and line fits, the ensemble's trends, Welch differences,
+    lack-of-fit and bootstrap intervals), and the same tables in REPORT.md."""
+    from fdem_analysis.studies import report as rp
+    from fdem_analysis.studies.ensemble_data import Ensemble
+    from fdem_analysis.studies.ensemble_report import _resolution_table, flaw_rows, steps_table
+    from fdem_analysis.sweeps.sweepdata import open_sweep
+
+    docs = REPO / "docs" / "paper"
+    one = {k: rp.SweepData(k, None, docs, open_sweep(docs / f"{k}_sweep.nc"))
+           for k in ("single_flaw", "double_flaw")}
+    s, d = one["single_flaw"], one["double_flaw"]
+    checks = (rp._trend_checks(s, d) + rp._single_checks(s) + rp._double_checks(d, s)
+              + rp._early_tensile_checks(s, d))
+    committed = {c["statement"]: c
+                 for c in json.loads((docs / "study.json").read_text())["checks"]}
+    assert len(checks) == 12
+    for c in checks:
+        want = committed[c.statement]
+        assert (c.measured, c.rule, c.verdict) == (want["measured"], want["rule"],
+                                                    want["verdict"]), c.statement
+    text = (docs / "REPORT.md").read_text()
+    for sd in one.values():
+        for line in rp._sweep_table(sd):
+            assert line in text, line
+    ens_dir = docs / "ensemble-2mm"
+    ens = {k: Ensemble(k, None, ens_dir, open_sweep(ens_dir / f"{k}_sweep.nc"))
+           for k in ("single_flaw", "double_flaw")}
+    rows = flaw_rows(ens["single_flaw"], ens["double_flaw"])
+    committed = {v["statement"]: v for v in
+                 json.loads((ens_dir / "study.json").read_text())["verdicts"]}
+    assert len(rows) == 12 and any("(bootstrap)" in r.measured for r in rows)
+    for r in rows:
+        want = committed[r.statement]
+        assert (r.measured, r.rule, r.verdict, r.n_to_resolve) == (
+            want["measured"], want["rule"], want["verdict"], want["n_to_resolve"]), r.statement
+    text = (ens_dir / "REPORT.md").read_text()
+    for line in _resolution_table(ens) + steps_table(ens):
+        assert line in text, line

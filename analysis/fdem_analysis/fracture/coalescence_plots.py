@@ -1,5 +1,5 @@
-"""Figures of coalescence (:mod:`fdem_analysis.coalescence`): the fracture pattern with the
-flaw features marked and the linking paths drawn over the cracks, for one run and as the
+"""Figures of coalescence (:mod:`.coalescence`): the fracture pattern with the flaw
+features marked and the linking paths drawn over the cracks, for one run and as the
 grid of a sweep (the seed's Figs. 7-12 and 16-20), the time line of initiations and links,
 and the initiation and coalescence stresses against the flaw angle (as Lee & Jeon report
 them)."""
@@ -19,11 +19,11 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
+from ..core.io import node_positions
+from ..plot.plots import damage_type_colorbar, draw_fracture_pattern
+from ..plot.sweepplots import panel_grid
 from .coalescence import Coalescence, Link, analyse
 from .crackgraph import Initiation
-from .io import node_positions
-from .plots import _damage_type_colorbar, draw_fracture_pattern
-from .sweepplots import panel_grid
 
 #: Colours of the linking paths (none of them the cracks' blue or orange).
 PATH_COLOURS = ("#2ca02c", "#d62728", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#bcbd22",
@@ -170,7 +170,7 @@ def coalescence_figure(ds: xr.Dataset, c: Coalescence) -> Figure:
     lc = draw_fracture_pattern(ax, ds, frame, threshold=1.0, title="", by_fragment=False)
     draw_features(ax, c)
     draw_links(ax, ds, c, frame, t)
-    _damage_type_colorbar(fig, lc, ax, ds)
+    damage_type_colorbar(fig, lc, ax, ds)
     ax.set_title(textwrap.fill(f"{c.title}: broken joints shortly after the peak, the "
                                "linking paths formed by then and the initiations", 60),
                  fontsize=9)

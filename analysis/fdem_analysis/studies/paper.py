@@ -3,8 +3,8 @@
 Runs, on one dask cluster, the calibration runs (``cases/ucs.toml``,
 ``cases/brazilian.toml``) and both flaw sweeps (``cases/sweeps/single_flaw.toml``,
 ``cases/sweeps/double_flaw.toml``), combines each sweep into its ``sweep.nc``, draws the
-seed's figures and writes ``DIR/REPORT.md`` (:mod:`fdem_analysis.report`), which sets our
-numbers beside the seed's. Layout::
+seed's figures and writes ``DIR/REPORT.md`` (:mod:`.report`), which sets our numbers
+beside the seed's. Layout::
 
     DIR/calibration/ucs/, DIR/calibration/brazilian/     the calibration runs
     DIR/single_flaw/, DIR/double_flaw/                   the sweep folders
@@ -19,8 +19,8 @@ With ``--realisations N`` every group is run on the meshes ``mesh.seed`` = 1 .. 
 same element size (:func:`ensemble`): the flaw sweeps get a second axis, ``realisation``,
 and each calibration case becomes a one-axis sweep of its own (``DIR/calibration/ucs/``,
 ``DIR/calibration/brazilian/``, each with its ``sweep.nc``). The report is then
-:mod:`fdem_analysis.ensemble_report`'s: every number a mean with its 95 % interval, every
-seed statement a verdict with its test. ``--groups ucs,brazilian`` (with
+:mod:`.ensemble_report`'s: every number a mean with its 95 % interval, every seed
+statement a verdict with its test. ``--groups ucs,brazilian`` (with
 ``--realisations``) runs only the groups it names, in the same folders, so that a part of
 the study (the calibration on N meshes, say) can be reported before the rest is run; the
 whole study run later in the same DIR reuses those runs.
@@ -39,10 +39,14 @@ from typing import Any
 
 import tomlkit
 
-from .study import failed_runs, prepare_folder, print_failures, run_cost, write_sweep_outputs
-from .sweep import (Axis, ClusterOptions, Sweep, SweepError, SweepLock, default_binary,
-                    load_sweep, run_sweeps)
-from .sweepplots import REALISATION
+from ..core import repo
+from ..plot.sweepplots import REALISATION
+from ..sweeps.sweep import (Axis, ClusterOptions, Sweep, SweepError, SweepLock,
+                            default_binary, load_sweep, run_sweeps)
+from .ensemble_report import write_ensemble_report
+from .report import write_coalescence_report, write_report
+from .study import (failed_runs, prepare_folder, print_failures, run_cost,
+                    write_sweep_outputs)
 
 #: The case key a realisation sets (its values are the mesh seeds 1 .. N).
 SEED_KEY = "mesh.seed"
@@ -74,7 +78,7 @@ def select_groups(text: str | None) -> tuple[str, ...]:
 
 
 def repo_cases() -> Path:
-    return Path(__file__).resolve().parents[2] / "cases"
+    return repo.CASES
 
 
 def _timing(out: Path, wall: float, runs_here: int, started: float) -> dict[str, Any]:
@@ -164,11 +168,8 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
             if sweep.axes:
                 write_sweep_outputs(sweep, by_group[key], folder)
         runs_here = sum(1 for r in records if r.get("status") == "done" and not r.get("reused"))
-        from .report import write_coalescence_report, write_report
 
         if n_real is not None:
-            from .ensemble_report import write_ensemble_report
-
             write_ensemble_report(
                 out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
                 groups_run=None if wanted == GROUP_KEYS else wanted,
