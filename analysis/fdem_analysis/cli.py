@@ -6,7 +6,7 @@ sub-command each, bound to its function (``set_defaults(func=...)``):
 * ``compare A.nc B.nc ... -o DIR`` writes the cross-run figures (peak stress against flaw
   angle, overlaid stress-strain curves) and a summary table (CSV and JSON);
 * ``sweep SWEEP.toml -o DIR`` runs a sweep on dask.distributed
-  (:mod:`fdem_analysis.sweeps.sweep`), combines it into ``DIR/sweep.nc`` and draws its
+  (:mod:`fdem_analysis.sweeps.runner`), combines it into ``DIR/sweep.nc`` and draws its
   figures (``report-sweep``);
 * ``report-sweep DIR`` draws the figures of a sweep folder
   (:mod:`fdem_analysis.studies.study`);
@@ -56,8 +56,9 @@ from .fracture.crackgraph import CrackGraphError
 from .plot import paraview, plots
 from .studies import calibrate, convergence, meshstats, paper
 from .studies.study import report_sweep, run_sweep_command
+from .sweeps.runner import ClusterOptions, default_binary
 from .sweeps.slurm import SlurmOptions
-from .sweeps.sweep import ClusterOptions, SweepError, default_binary, load_sweep
+from .sweeps.sweepfile import SweepError, load_sweep
 
 EXIT_USAGE = 2
 

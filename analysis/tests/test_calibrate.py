@@ -16,7 +16,7 @@ from fdem_analysis.studies.calibrate import MAX_STEP_FACTOR, next_value, round_s
 from fdem_analysis.studies.convergence import (describe, observed, parse_limits,
                                                realization_stats)
 from fdem_analysis.studies.study import run_cost
-from fdem_analysis.sweeps.sweep import RunSpec, SweepError
+from fdem_analysis.sweeps.sweepfile import RunSpec, SweepError
 
 REPO = Path(__file__).resolve().parents[2]
 

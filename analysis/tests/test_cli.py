@@ -115,7 +115,7 @@ def test_paper_realisations_refused_by_name(tmp_path: Path) -> None:
     assert p.returncode == 2 and "--groups needs --realisations" in p.stderr
     assert not (tmp_path / "p").exists()
     from fdem_analysis.studies.paper import ensemble
-    from fdem_analysis.sweeps.sweep import SweepError, load_sweep
+    from fdem_analysis.sweeps.sweepfile import SweepError, load_sweep
 
     import pytest
 

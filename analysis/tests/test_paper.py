@@ -20,7 +20,7 @@ import numpy as np
 from fdem_analysis.studies.report import (_calibrated, _mesh_note, _unrecorded_note, linear_fit,
                                         spearman)
 from fdem_analysis.studies.skeleton import material_text
-from fdem_analysis.sweeps.sweep import set_key
+from fdem_analysis.sweeps.sweepfile import set_key
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -28,13 +28,8 @@ import tomllib
 import xarray as xr
 
 from fdem_analysis import cli
-from fdem_analysis.sweeps.sweep import (
-    SweepError,
-    format_value,
-    load_sweep,
-    parse_key,
-    same_case,
-)
+from fdem_analysis.sweeps.sweepfile import SweepError, format_value, load_sweep, parse_key
+from fdem_analysis.sweeps.task import same_case
 from fdem_analysis.sweeps.sweepdata import open_sweep
 
 REPO = Path(__file__).resolve().parents[2]

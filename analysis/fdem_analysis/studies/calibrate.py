@@ -43,8 +43,9 @@ from pathlib import Path
 from typing import Any
 
 from ..core import repo
-from ..sweeps.sweep import (RunSpec, Sweep, SweepError, SweepLock, task_spec, default_binary,
-                    get_key, load_sweep, run_one)
+from ..sweeps.runner import SweepLock, default_binary
+from ..sweeps.sweepfile import RunSpec, Sweep, SweepError, get_key, load_sweep
+from ..sweeps.task import run_one, task_spec
 
 
 @dataclass(frozen=True)

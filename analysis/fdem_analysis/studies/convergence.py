@@ -23,8 +23,8 @@ from matplotlib.figure import Figure
 
 from ..core import repo
 from ..core.io import open_result
-from ..sweeps.sweep import (ClusterOptions, SweepError, SweepLock, default_binary,
-                            load_sweep, run_sweeps)
+from ..sweeps.runner import ClusterOptions, SweepLock, default_binary, run_sweeps
+from ..sweeps.sweepfile import SweepError, load_sweep
 from .study import (failed_runs, prepare_folder, print_failures, run_cost,
                     write_sweep_outputs)
 

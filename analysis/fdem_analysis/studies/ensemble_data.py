@@ -17,7 +17,7 @@ import xarray as xr
 from ..core.ensemble import Interval
 from ..core.io import DAMAGE_CLASSES
 from ..plot.sweepplots import REALISATION
-from ..sweeps.sweep import Sweep
+from ..sweeps.sweepfile import Sweep
 from ..sweeps.sweepdata import run_folder
 
 #: The dimension of the meshes (``mesh.seed`` = 1 .. N) in a ``sweep.nc``.

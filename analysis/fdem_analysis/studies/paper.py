@@ -41,8 +41,8 @@ import tomlkit
 
 from ..core import repo
 from ..plot.sweepplots import REALISATION
-from ..sweeps.sweep import (Axis, ClusterOptions, Sweep, SweepError, SweepLock,
-                            default_binary, load_sweep, run_sweeps)
+from ..sweeps.runner import ClusterOptions, SweepLock, default_binary, run_sweeps
+from ..sweeps.sweepfile import Axis, Sweep, SweepError, load_sweep
 from .ensemble_report import write_ensemble_report
 from .report import write_coalescence_report, write_report
 from .study import (failed_runs, prepare_folder, print_failures, run_cost,

@@ -22,7 +22,7 @@ from scipy import stats
 
 from ..core.io import DAMAGE_CLASSES, open_result
 from ..plot import plots, sweepplots
-from ..sweeps.sweep import Sweep
+from ..sweeps.sweepfile import Sweep
 from ..sweeps.sweepdata import open_sweep, run_folder
 from .coalescence_study import section, study_coalescence, write_csvs, write_standalone
 from .seed import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL_STRAIN,

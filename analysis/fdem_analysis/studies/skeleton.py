@@ -37,7 +37,7 @@ from ..core import repo
 from ..core.io import open_result
 from ..core.summary import summary
 from ..plot import plots, sweepplots
-from ..sweeps.sweep import Sweep
+from ..sweeps.sweepfile import Sweep
 from .seed import SEED_DOUBLE_HIGH, SEED_SINGLE_0, SEED_TABLE1, SEED_UCS_SIM
 
 #: The seed's figure numbers of a flaw sweep's parts: (its section's figures, the time

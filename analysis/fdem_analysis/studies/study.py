@@ -32,9 +32,9 @@ from ..core.io import open_result
 from ..fracture import coalescence_plots
 from ..fracture.crackgraph import CrackGraphError
 from ..plot import plots, sweepplots
-from ..sweeps.sweep import (ClusterOptions, RunSpec, Sweep, SweepError, SweepLock,
-                            parse_axis, run_sweeps, write_table)
+from ..sweeps.runner import ClusterOptions, SweepLock, run_sweeps, write_table
 from ..sweeps.sweepdata import SCALARS, combine, open_sweep, run_folder, write_sweep_nc
+from ..sweeps.sweepfile import RunSpec, Sweep, SweepError, parse_axis
 from . import coalescence_study
 
 #: Figures of ``report-sweep``.

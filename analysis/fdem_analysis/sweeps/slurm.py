@@ -11,7 +11,7 @@ checkpoint: SLURM sends SIGTERM to every process of the job at its time limit, a
 pre-emption or a ``scancel`` (and SIGKILL ``KillWait`` seconds later), so ``fdem run``
 writes a checkpoint and exits resumably (exit 75, ``docs/checkpoints.md``) in a second or
 two; its worker is lost, dask gives the task to another worker, and :func:`run_one
-<fdem_analysis.sweeps.sweep.run_one>` resumes the run from its checkpoint, to the same bits.
+<fdem_analysis.sweeps.task.run_one>` resumes the run from its checkpoint, to the same bits.
 With ``signal_lead`` the job's worker gets SIGTERM that many seconds before the limit
 (``--signal=B:TERM@N``; the job script ``exec``s the worker so that the batch shell's
 signal reaches it) and its run checkpoints then. ``lifetime`` (below the walltime) makes

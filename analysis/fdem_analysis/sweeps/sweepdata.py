@@ -20,7 +20,7 @@ import xarray as xr
 
 from ..core.io import DAMAGE_CLASSES, has, open_result
 from ..core.summary import find_peak, summary
-from .sweep import Sweep, format_value
+from .sweepfile import Sweep, format_value
 
 #: The stages of :func:`stage_counts`.
 STAGES: tuple[str, ...] = ("first_breaks", "peak", "end")
