@@ -66,7 +66,7 @@ from test_fmu import H, Slave, unpacked  # noqa: E402,F401  (unpacked: the fixtu
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 INST, INIT, STEP, FAILED, TERM = "instantiated", "initialization", "step", "failed", "terminated"
-GET_OK = {INIT, STEP, FAILED, TERM}  # getters, FMU states (docs/fmu.md, fmu/src/instance.rs)
+GET_OK = {INIT, STEP, FAILED, TERM}  # getters, FMU states (docs/fmu.md, fmu/src/instance/phase.rs)
 SET_INPUT_OK = {INST, INIT, STEP}
 SET_PARAMETER_OK = {INST, INIT}
 STATUS_OK = {STEP, FAILED, TERM}  # fmi2Get*Status

@@ -1,8 +1,8 @@
 """The run summary recomputed from the scalar series of a result file.
 
-The arithmetic follows the Rust code (``src/run/driver.rs``: ``find_peak``, ``secant_modulus``,
-``brazilian_tensile_strength``, ``summarize``) step by step, so that the numbers equal
-the run's ``summary.json`` to rounding.
+The arithmetic follows the Rust code (``src/run/driver/summary.rs``: ``find_peak``,
+``secant_modulus``, ``brazilian_tensile_strength``, ``summarize``) step by step, so
+that the numbers equal the run's ``summary.json`` to rounding.
 """
 
 from __future__ import annotations

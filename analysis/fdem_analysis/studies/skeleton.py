@@ -271,7 +271,7 @@ def material_text(groups: Groups) -> str:
     stop = c["loading"].get("stop", {})
     rule = (f"Runs stop when the stress falls below {stop['post_peak_fraction']:.0%} of its "
             "peak." if "post_peak_fraction" in stop else "")
-    # the solver's default compensates the joints' penalty compliance (src/setup/case.rs)
+    # the solver's default compensates the joints' penalty compliance (src/setup/case/types.rs)
     comp = ("its compliance compensated" if c.get("solver", {}).get(
         "compensate_joint_compliance", True) else "its compliance NOT compensated")
     comp += ": `[solver] compensate_joint_compliance`"
