@@ -22,6 +22,9 @@ sub-command each, bound to its function (``set_defaults(func=...)``):
   mesh from ``fdem mesh`` (:mod:`fdem_analysis.studies.meshstats`);
 * ``paraview RESULT.nc -o PNG`` renders a frame as ParaView shows it (VTK's UGRID reader,
   Calculator, Warp By Vector; :mod:`fdem_analysis.plot.paraview`, docs/paraview.md);
+* ``digest FOLDER... [--to DIR]`` writes the digest of each finished run
+  (:mod:`fdem_analysis.core.digest`) and copies them into a study tree to commit
+  (:mod:`fdem_analysis.studies.digests`; ``paper --rebuild DIR`` reports from it);
 * ``calibrate -o DIR`` fits f_t (with G_I) on the Brazilian disc and the cohesion on the
   UCS test to the experiment (:mod:`fdem_analysis.studies.calibrate`, cases/README.md).
 
@@ -49,12 +52,13 @@ from pathlib import Path
 import xarray as xr
 from matplotlib.figure import Figure
 
+from .core.digest import DigestError, is_digest, open_run
 from .core.io import MissingFieldError, ResultFileError, open_result
 from .core.summary import summary, to_json
 from .fracture import command as coalescence_command
 from .fracture.crackgraph import CrackGraphError
 from .plot import paraview, plots
-from .studies import calibrate, convergence, meshstats, paper
+from .studies import calibrate, convergence, digests, meshstats, paper
 from .studies.study import report_sweep, run_sweep_command
 from .sweeps.runner import ClusterOptions, default_binary
 from .sweeps.slurm import SlurmOptions
@@ -110,7 +114,7 @@ def make_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     for add in (_add_report, _add_compare, _add_sweep, _add_report_sweep, _add_paper,
                 _add_convergence, _add_coalescence, _add_mesh_realisations, _add_paraview,
-                _add_calibrate):
+                _add_calibrate, _add_digest):
         add(sub)
     return p
 
@@ -180,7 +184,36 @@ def _add_paper(sub: argparse._SubParsersAction) -> None:
                     help="with --realisations, run and report only these groups of the study "
                          "(ucs, single_flaw, double_flaw, brazilian), e.g. ucs,brazilian for "
                          "the calibration on N meshes [default: all]")
+    pp.add_argument("--rebuild", type=Path, default=None, metavar="DIGESTS",
+                    help="run nothing: copy the study tree of run digests DIGESTS (as "
+                         "`digest STUDY --to DIGESTS` writes it) into OUT and write the "
+                         "report from it; runs without a digest are reported missing")
     pp.set_defaults(func=_run_paper)
+
+
+def _add_digest(sub: argparse._SubParsersAction) -> None:
+    dg = sub.add_parser("digest", help="the digest of each finished run (digest.npz beside "
+                                       "result.nc), and a study tree of digests to commit")
+    dg.add_argument("folders", type=Path, nargs="+",
+                    help="run folders, or folders holding run folders (a sweep, a study)")
+    dg.add_argument("--to", type=Path, default=None, metavar="DIR",
+                    help="also copy each digest (case.toml, summary.json, sweep_run.json, "
+                         "digest.npz) and the sweep.toml, study.json and timing.json met on "
+                         "the way into DIR, at its path under the folder given")
+    dg.add_argument("--fields", choices=("auto", "frames", "after_peak", "none"),
+                    default="auto",
+                    help="the figure fields kept: at every kept frame, shortly after the "
+                         "peak, or none; auto: as a sweep keeps them (every kept frame for a "
+                         "run of no ensemble and for the first mesh's progression run, "
+                         "shortly after the peak for the first mesh's others, none on the "
+                         "other meshes) [default: auto]")
+    dg.add_argument("--solver-commit", default=None, metavar="COMMIT",
+                    help="the commit of the solver the runs were computed with, for runs "
+                         "whose sweep_run.json does not say (it is added there) [default: "
+                         "$FDEM_SOLVER_COMMIT, else unknown]")
+    dg.add_argument("--force", action="store_true",
+                    help="write the digest again where one is already up to date")
+    dg.set_defaults(func=_run_digest)
 
 
 def _add_convergence(sub: argparse._SubParsersAction) -> None:
@@ -425,6 +458,14 @@ def _run_paper(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
     return paper.main(args, _cluster(args))
 
 
+def _run_digest(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    try:
+        return digests.main(args)
+    except DigestError as e:
+        print(f"fdem_analysis digest: error: {e}", file=sys.stderr)
+        return 1
+
+
 @_sweep_errors
 def _run_convergence(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     _positive(parser, args)
@@ -555,8 +596,10 @@ def _open_all(paths: Sequence[Path], engine: str | None, stack: ExitStack
     datasets = []
     for path in paths:
         try:
-            datasets.append(stack.enter_context(open_result(path, engine=engine)))
-        except (FileNotFoundError, ResultFileError) as e:
+            ds = (open_run(path) if is_digest(path) or Path(path).is_dir()
+                  else open_result(path, engine=engine))
+            datasets.append(stack.enter_context(ds))
+        except (FileNotFoundError, ResultFileError, DigestError) as e:
             print(f"fdem_analysis: error: {str(e).splitlines()[0]}", file=sys.stderr)
             return None
     return datasets

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from .io import attr_float, case_title, has, n_frames
+from .io import attr_float, case_title, event_frames, has, n_frames
 
 
 @dataclass(frozen=True)
@@ -278,3 +278,27 @@ def to_json(obj: Any) -> str:
         return v
 
     return json.dumps(clean(obj), indent=2) + "\n"
+
+
+def after_peak_frame(ds: xr.Dataset) -> int:
+    """The frame "shortly after the peak" (the seed's Figs. 7-12): the first frame below
+    90 % of the peak (``post_peak_90``), else the first frame after the peak sample, else
+    the last frame.
+
+    The peak is the series' largest stress. The solver flags ``post_peak_90`` below 90 %
+    of the largest stress *seen so far*, so when the stress recovers from an early drop
+    to a higher peak later, its ``post_peak_90`` frame comes before the peak: the frame
+    is then the first one after the peak below 90 % of it, found from the series."""
+    ev = event_frames(ds)
+    peak = find_peak(ds)
+    idx = np.asarray(ds["frame_series_index"].values) if "frame_series_index" in ds else None
+    if "post_peak_90" in ev and (peak is None or idx is None
+                                 or int(idx[ev["post_peak_90"]]) > peak.index):
+        return ev["post_peak_90"]
+    if peak is not None and idx is not None:
+        later = np.nonzero(idx > peak.index)[0]
+        if len(later):
+            stress = np.asarray(ds["axial_stress"].values, dtype=float)[idx[later]]
+            below = later[stress < 0.9 * peak.stress]
+            return int(below[0]) if len(below) else int(later[0])
+    return n_frames(ds) - 1

@@ -41,7 +41,7 @@ import numpy as np
 import xarray as xr
 
 from ..core.io import case_title, event_frames, n_frames
-from ..plot.sweepplots import after_peak_frame
+from ..core.summary import after_peak_frame
 from . import crackgraph as cg
 from .crackgraph import CrackGraph, Initiation, crack_graph, first_links, initiations
 from .network import Network, network

@@ -16,6 +16,7 @@ from typing import Any
 
 import xarray as xr
 
+from ..core.digest import is_digest, open_run
 from ..core.io import n_frames, open_result
 from ..plot import plots
 from . import coalescence_plots, traces
@@ -62,7 +63,9 @@ def write_outputs(c: Coalescence, ds: xr.Dataset, out: Path, dpi: int = 150,
 
 def main(args: argparse.Namespace) -> int:
     """``python -m fdem_analysis coalescence RESULT.nc [-o DIR]``."""
-    with open_result(args.result, engine=args.engine) as ds:
+    digest = is_digest(args.result) or Path(args.result).is_dir()
+    with (open_run(args.result) if digest
+          else open_result(args.result, engine=args.engine)) as ds:
         c = analyse(ds)
         print(text_report(c), end="", flush=True)
         if args.out is not None:

@@ -29,8 +29,9 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from ..core.ensemble import ensemble_stats
-from ..core.io import DAMAGE_CLASSES, event_frames, frame_flags, n_frames, open_result
-from ..core.summary import find_peak
+from ..core.digest import open_run
+from ..core.io import DAMAGE_CLASSES, event_frames, frame_flags, n_frames
+from ..core.summary import after_peak_frame, find_peak
 from .plots import (CLASS_COLOURS, damage_type_colorbar, draw_fracture_pattern,
                     stress_strain_axes)
 
@@ -60,30 +61,6 @@ def _lines(ds: xr.Dataset) -> list[tuple[str, xr.Dataset]]:
         label = ", ".join(f"{d} = {part[d].values.item()}" for d in rest)
         out.append((label, part))
     return out
-
-
-def after_peak_frame(ds: xr.Dataset) -> int:
-    """The frame "shortly after the peak" (the seed's Figs. 7-12): the first frame below
-    90 % of the peak (``post_peak_90``), else the first frame after the peak sample, else
-    the last frame.
-
-    The peak is the series' largest stress. The solver flags ``post_peak_90`` below 90 %
-    of the largest stress *seen so far*, so when the stress recovers from an early drop
-    to a higher peak later, its ``post_peak_90`` frame comes before the peak: the frame
-    is then the first one after the peak below 90 % of it, found from the series."""
-    ev = event_frames(ds)
-    peak = find_peak(ds)
-    idx = np.asarray(ds["frame_series_index"].values) if "frame_series_index" in ds else None
-    if "post_peak_90" in ev and (peak is None or idx is None
-                                 or int(idx[ev["post_peak_90"]]) > peak.index):
-        return ev["post_peak_90"]
-    if peak is not None and idx is not None:
-        later = np.nonzero(idx > peak.index)[0]
-        if len(later):
-            stress = np.asarray(ds["axial_stress"].values, dtype=float)[idx[later]]
-            below = later[stress < 0.9 * peak.stress]
-            return int(below[0]) if len(below) else int(later[0])
-    return n_frames(ds) - 1
 
 
 def stress_strain_curves(ds: xr.Dataset, title: str | None = None,
@@ -327,7 +304,7 @@ def panel_grid(
                     transform=ax.transAxes)
             ax.set_axis_off()
             continue
-        with open_result(path) as ds:
+        with open_run(path) as ds:
             lc = draw(ax, label, ds)
             ax.title.set_fontsize(8)
             ax.set_xlabel("")

@@ -22,7 +22,7 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from ..core import repo
-from ..core.io import open_result
+from ..core.digest import open_run
 from ..sweeps.runner import ClusterOptions, SweepLock, default_binary, run_sweeps
 from ..sweeps.sweepfile import SweepError, load_sweep
 from .study import (failed_runs, prepare_folder, print_failures, run_cost,
@@ -105,7 +105,7 @@ def first_breaks(folder: Path, summary: dict[str, Any], n: int = 10) -> dict[str
     events (``R`` the radius; the disc's centre is the origin) and their mean damage
     type (1 tensile), from the run's ``result.nc``; ``None`` without events."""
     try:
-        with open_result(folder / "result.nc") as ds:
+        with open_run(folder) as ds:
             if "event_y" not in ds or ds.sizes.get("event", 0) == 0:
                 return None
             r = float(ds.attrs["disc_radius_m"])

@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..core.ensemble import SHARE_MAJORITY, interval, share_verdict
-from ..core.io import open_result
+from ..core.digest import open_run, run_result
 from ..fracture.coalescence import analyse
 from ..fracture.coalescence_plots import coalescence_grid, first_initiation, first_link
 from ..fracture.crackgraph import CrackGraphError
@@ -33,11 +33,11 @@ def analyse_runs(ens: Ensemble) -> dict[int, list[tuple[float, Any]]]:
     for r in ens.ds[R].values:
         runs = []
         for a in ens.alpha():
-            path = ens.run_dir(a, int(r)) / "result.nc"
+            path = run_result(ens.run_dir(a, int(r)))
             if not path.is_file():
                 continue
             try:
-                with open_result(path) as ds:
+                with open_run(path) as ds:
                     runs.append((float(a), analyse(ds)))
             except CrackGraphError:
                 continue

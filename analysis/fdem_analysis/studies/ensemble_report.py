@@ -31,7 +31,7 @@ from scipy import stats
 from ..core.ensemble import (SHARE_MAJORITY, Interval, Verdict, difference, ensemble_stats,
                              interval, lack_of_fit, overall_difference, trend,
                              verdict_positive, verdict_within)
-from ..core.io import open_result
+from ..core.digest import open_run, run_result
 from ..plot import plots, sweepplots
 from ..sweeps.sweepdata import open_sweep
 from .ensemble_coalescence import (analyse_runs, coalescence_figures, coalescence_rows,
@@ -41,9 +41,10 @@ from .seed import (SEED_BD_EXP, SEED_BD_SIM, SEED_DOUBLE_HIGH, SEED_E, SEED_FAIL
                    SEED_SINGLE_0, SEED_UCS_EXP, SEED_UCS_SIM, TOL_CALIBRATION, TOL_STRAIN,
                    TOL_VALUE, brazilian_strength)
 from .skeleton import (FIGURE_IDS, Figures, Groups, assumed, calibration_run, dur,
-                       element_size_of, flaw_what, header, how_made, measured, notes_text,
-                       provenance, provenance_line, section_what, seed_references,
-                       study_record, study_time, wall_time, wall_times, write_report_files)
+                       element_size_of, flaw_what, header, how_made, measured, missing_runs,
+                       notes_text, provenance, provenance_line, section_what,
+                       seed_references, solver_commits_line, study_record, study_time,
+                       wall_time, wall_times, write_report_files)
 from .study import sweep_runs
 
 #: The margins: the smallest effect that counts for each kind of statement.
@@ -400,6 +401,9 @@ def _resolution_table(study: dict[str, Ensemble]) -> list[str]:
         need = next((m for m in range(2, 2001)
                      if stats.t.ppf(0.975, m - 1) * sd_med / math.sqrt(m) <= 0.05), None) \
             if math.isfinite(sd_med) else None
+        if not len(sds):  # no angle with two finished meshes (part of a study)
+            rows.append(f"| {key.replace('_', ' ')} | {n} | n/a | n/a | n/a | n/a |")
+            continue
         rows.append(f"| {key.replace('_', ' ')} | {n} | {np.median(sds) * 100:.1f} % "
                     f"({sds.min() * 100:.1f}-{sds.max() * 100:.1f} %) | "
                     f"{np.median(hws) * 100:.1f} % | {np.median(mdd) * 100:.1f} % | "
@@ -502,9 +506,9 @@ def _calibration_figures(ucs: Ensemble | None, br: Ensemble | None, figs: Figure
         figs.save(f"{fig_id}_{key}_stress_strain_ensemble.png", sweepplots.stress_strain_band(
             _band_ds(e, label), title=f"{label}: stress-strain over {e.n_meshes} meshes, "
             "mean and 95 % interval to the first peak; faint: each mesh"))
-        path = e.run_dir(None, int(e.ds[R].values[0])) / "result.nc"
+        path = run_result(e.run_dir(None, int(e.ds[R].values[0])))
         if path.is_file():
-            with open_result(path) as ds:
+            with open_run(path) as ds:
                 figs.save(f"{fig_id}_{key}_fracture.png", plots.fracture_pattern(
                     ds, sweepplots.after_peak_frame(ds), threshold=1.0))
 
@@ -526,9 +530,9 @@ def _flaw_figures(study: dict[str, Ensemble], ucs: Ensemble | None, n_meshes: in
                   "shortly after the peak (blue shear, orange tensile)"))
         a = e.alpha()
         a_prog = 45.0 if np.any(a == 45) else float(a[len(a) // 2])
-        path = e.run_dir(a_prog, int(e.ds[R].values[0])) / "result.nc"
+        path = run_result(e.run_dir(a_prog, int(e.ds[R].values[0])))
         if path.is_file():
-            with open_result(path) as ds:
+            with open_run(path) as ds:
                 figs.save(f"{prog}_{key}_progression.png", plots.damage_progression(ds),
                           dpi_max=70)
         figs.save(f"shares_{key}_ensemble.png", sweepplots.damage_shares_ensemble(
@@ -548,7 +552,7 @@ def _flaw_figures(study: dict[str, Ensemble], ucs: Ensemble | None, n_meshes: in
 
 def _how_made(h: float | None, n_meshes: int, prov: dict[str, Any], timing: dict[str, Any],
               runs_total: float, runs_count: int, groups_run: Sequence[str] | None,
-              threads_per_run: int, workers: int | None) -> list[str]:
+              threads_per_run: int, workers: int | None, commits: str = "") -> list[str]:
     """The command, the provenance, the cluster, the wall time, the groups run and the
     element size."""
     hmm = f"{h * 1e3:g} mm" if h else "the cases' own element size"
@@ -558,6 +562,7 @@ def _how_made(h: float | None, n_meshes: int, prov: dict[str, Any], timing: dict
         f"(`python -m fdem_analysis paper --element-size {h if h else ''} "
         f"--realisations {n_meshes}{only}`).",
         provenance_line(prov),
+        *([commits] if commits else []),
         f"- {runs_count} runs on a dask.distributed LocalCluster"
         f"{f' of {workers} workers' if workers else ''}, one `fdem run` per worker, "
         f"{threads_per_run} thread(s) each; resumable (finished runs are kept, half-done "
@@ -807,7 +812,8 @@ def write_ensemble_report(
         f"{n_meshes}` from the run folders; the seed's numbers are those its text quotes.")
     timing_rows, runs_total, runs_count = _timing_rows(ens)
     L += _how_made(h, n_meshes, prov, timing, runs_total, runs_count, groups_run,
-                   threads_per_run, workers)
+                   threads_per_run, workers, solver_commits_line(groups))
+    L += missing_runs(groups)
     L += _method()
     L += assumed(["The seed's Fig. 3 gives the flaw dimensions only in the figure, which we "
                   "do not have. **The flaw geometry below is our assumption**, not the "
@@ -833,7 +839,8 @@ def write_ensemble_report(
                  "share_rise": MARGIN_SHARE_RISE, "value": TOL_VALUE,
                  "strain": TOL_STRAIN, "calibration": TOL_CALIBRATION,
                  "linear_alpha": ALPHA_LINEAR, "share_majority": SHARE_MAJORITY},
-        verdicts=[asdict(r) for r in rows], calibration_fit=fit)
+        verdicts=[asdict(r) for r in rows], calibration_fit=fit,
+        cluster={"workers": workers, "threads_per_run": threads_per_run})
     return write_report_files(out, L, record, figs.names, publish, _stats_files(ens, out),
                               {key: e.folder for key, e in ens.items()})
 

@@ -25,7 +25,13 @@ statement a verdict with its test. ``--groups ucs,brazilian`` (with
 the study (the calibration on N meshes, say) can be reported before the rest is run; the
 whole study run later in the same DIR reuses those runs.
 
-Resumable like a sweep: finished runs are not run again.
+Resumable like a sweep: finished runs are not run again. Each finished run leaves its
+digest (``digest.npz``, :mod:`fdem_analysis.core.digest`) in its folder.
+
+With ``--rebuild DIGESTS`` nothing is run: the study tree of digests ``DIGESTS`` (as
+``python -m fdem_analysis digest STUDY --to DIGESTS`` writes it, with its ``study.json``
+and ``timing.json``) is copied into DIR and the report is written from it, the same as
+from the run folders; a run that has no digest there is reported missing.
 """
 
 from __future__ import annotations
@@ -33,6 +39,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import shutil
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -41,11 +49,12 @@ import tomlkit
 
 from ..core import repo
 from ..plot.sweepplots import REALISATION
-from ..sweeps.runner import ClusterOptions, SweepLock, default_binary, run_sweeps
+from ..sweeps.runner import (ClusterOptions, SweepLock, default_binary, finished_records,
+                             run_sweeps)
 from ..sweeps.sweepfile import Axis, Sweep, SweepError, load_sweep
 from .ensemble_report import write_ensemble_report
 from .report import write_coalescence_report, write_report
-from .study import (failed_runs, prepare_folder, print_failures, run_cost,
+from .study import (prepare_folder, print_failures, run_cost,
                     write_sweep_outputs)
 
 #: The case key a realisation sets (its values are the mesh seeds 1 .. N).
@@ -122,6 +131,38 @@ def ensemble(sweep: Sweep, n: int) -> Sweep:
     return dataclasses.replace(sweep, axes=[*sweep.axes, axis], text=tomlkit.dumps(doc))
 
 
+def copy_digests(src: Path, out: Path) -> None:
+    """Copy the study tree of digests ``src`` into ``out`` (the files of each folder;
+    what ``out`` holds besides is kept)."""
+    if not src.is_dir():
+        raise SweepError(f"--rebuild: {src} is not a folder of run digests")
+    if src.resolve() == out.resolve():
+        return
+    for path in sorted(src.rglob("*")):
+        if path.is_file():
+            dst = out / path.relative_to(src)
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(path, dst)
+
+
+def _read_timing(out: Path) -> dict[str, Any]:
+    """The study's ``timing.json`` as the runs left it (a rebuild adds no invocation)."""
+    try:
+        return json.loads((out / "timing.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {"invocations": [], "total_wall_time_s": None}
+
+
+def _cluster_of(out: Path, workers: int | None, threads: int) -> tuple[int | None, int]:
+    """The workers and threads per run of the study in ``out`` (its ``study.json``'s
+    ``cluster``), else the given ones."""
+    try:
+        c = json.loads((out / "study.json").read_text(encoding="utf-8")).get("cluster") or {}
+    except (OSError, ValueError, AttributeError):
+        c = {}
+    return c.get("workers", workers), int(c.get("threads_per_run") or threads)
+
+
 def _intro(notes: Path | None) -> list[str]:
     """The introduction of a coalescence-only report: the notes file's text, if any."""
     if notes is None or not notes.is_file():
@@ -151,13 +192,18 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
             sweep = ensemble(sweep, n_real)
         groups.append((key, sweep, where))
     binary = args.fdem or default_binary()
+    rebuild = getattr(args, "rebuild", None)
+    if rebuild is not None:
+        copy_digests(rebuild, out)
     with SweepLock(out):
         for key, sweep, folder in groups:
             if sweep.axes:
                 prepare_folder(sweep, folder)
-        # the costliest runs first, so that the longest do not come last
-        records = run_sweeps([(s, f) for _, s, f in groups], opts, binary=binary,
-                             element_size=args.element_size, priority=run_cost)
+        if rebuild is not None:
+            records = finished_records([(s, f) for _, s, f in groups], args.element_size)
+        else:  # the costliest runs first, so that the longest do not come last
+            records = run_sweeps([(s, f) for _, s, f in groups], opts, binary=binary,
+                                 element_size=args.element_size, priority=run_cost)
         by_group: dict[str, list[dict[str, Any]]] = {}
         k = 0
         for key, sweep, _ in groups:
@@ -168,27 +214,43 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
             if sweep.axes:
                 write_sweep_outputs(sweep, by_group[key], folder)
         runs_here = sum(1 for r in records if r.get("status") == "done" and not r.get("reused"))
+        timing = ((lambda: _read_timing(out)) if rebuild is not None
+                  else (lambda: _timing(out, time.time() - t0, runs_here, t0)))
 
+        workers = None if opts.scheduler else opts.local_workers()
+        threads = opts.threads_per_run
+        if rebuild is not None:  # the cluster the runs had, as the study recorded it
+            workers, threads = _cluster_of(out, workers, threads)
         if n_real is not None:
             write_ensemble_report(
                 out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
                 groups_run=None if wanted == GROUP_KEYS else wanted,
-                timing=lambda: _timing(out, time.time() - t0, runs_here, t0), dpi=args.dpi,
-                notes=args.notes, publish=args.publish, element_size=args.element_size,
-                threads_per_run=opts.threads_per_run, started=t0,
-                workers=None if opts.scheduler else opts.local_workers())
-            print_failures(records)
-            return 1 if failed_runs(records) else 0
+                timing=timing, dpi=args.dpi, notes=args.notes, publish=args.publish,
+                element_size=args.element_size, threads_per_run=threads, started=t0,
+                workers=workers)
+            return _exit(records, rebuild is not None)
         if args.coalescence_only:
             write_coalescence_report(
                 out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
                 dpi=args.dpi, element_size=args.element_size, publish=args.publish,
                 intro=_intro(args.notes))
-            print_failures(records)
-            return 1 if failed_runs(records) else 0
+            return _exit(records, rebuild is not None)
         write_report(out, {key: (sweep, folder, by_group[key]) for key, sweep, folder in groups},
-                     timing=lambda: _timing(out, time.time() - t0, runs_here, t0), dpi=args.dpi, notes=args.notes, publish=args.publish,
+                     timing=timing, dpi=args.dpi, notes=args.notes, publish=args.publish,
                      element_size=args.element_size, threads_per_run=opts.threads_per_run,
-                     started=t0, workers=None if opts.scheduler else opts.local_workers())
-    print_failures(records)
-    return 1 if failed_runs(records) else 0
+                     started=t0, workers=workers)
+    return _exit(records, rebuild is not None)
+
+
+def _exit(records: list[dict[str, Any]], rebuild: bool) -> int:
+    """Name the failed runs (and, in a rebuild, those without a digest); the exit code:
+    1 when a run failed, 0 otherwise (a rebuild of part of a study is not a failure)."""
+    missing = [r for r in records if r.get("status") == "missing"]
+    if rebuild and missing:
+        print(f"[paper] {len(missing)} of {len(records)} runs have no digest, and the "
+              "report says so:", file=sys.stderr)
+        for r in missing:
+            print(f"  {r.get('sweep')}/{r.get('name')}", file=sys.stderr)
+    failed = [r for r in records if r.get("status") not in ("done", "missing")]
+    print_failures(failed)
+    return 1 if failed or (missing and not rebuild) else 0

@@ -20,7 +20,8 @@ import numpy as np
 import xarray as xr
 from scipy import stats
 
-from ..core.io import DAMAGE_CLASSES, open_result
+from ..core.digest import open_run, run_result
+from ..core.io import DAMAGE_CLASSES
 from ..plot import plots, sweepplots
 from ..sweeps.sweepfile import Sweep
 from ..sweeps.sweepdata import open_sweep, run_folder
@@ -122,9 +123,9 @@ def _figures(study: dict[str, SweepData], calib: dict[str, dict[str, Any] | None
             title=f"{what}: broken joints shortly after the peak (blue shear, orange tensile)"))
         sel = {"alpha_deg": int(np.nonzero(sd.alpha() == 45)[0][0])} if np.any(
             sd.alpha() == 45) else {"alpha_deg": sd.ds.sizes["alpha_deg"] // 2}
-        path = run_folder(sd.ds, sd.folder, **sel) / "result.nc"
+        path = run_result(run_folder(sd.ds, sd.folder, **sel))
         if path.is_file():
-            with open_result(path) as ds:
+            with open_run(path) as ds:
                 # a field on every triangle: a PNG of megabytes at the figures' dpi
                 figs.save(f"{prog}_{key}_progression.png", plots.damage_progression(ds),
                           dpi_max=70)
@@ -148,7 +149,7 @@ def _calibration_figures(calib: dict[str, dict[str, Any] | None], figs: Figures
     ucs = calib.get("ucs")
     ref_curve = None
     if ucs is not None:
-        with open_result(ucs["path"]) as ds:
+        with open_run(ucs["path"]) as ds:
             ref_curve = ("intact UCS (ours)", np.asarray(ds["axial_strain"].values),
                          np.asarray(ds["axial_stress"].values))
             figs.save("fig04_ucs_stress_strain.png", plots.stress_strain(ds))
@@ -157,7 +158,7 @@ def _calibration_figures(calib: dict[str, dict[str, Any] | None], figs: Figures
                                              threshold=1.0))
     br = calib.get("brazilian")
     if br is not None:
-        with open_result(br["path"]) as ds:
+        with open_run(br["path"]) as ds:
             figs.save("fig05_brazilian_stress_strain.png", plots.stress_strain(ds))
             figs.save("fig05_brazilian_fracture.png",
                       plots.fracture_pattern(ds, sweepplots.after_peak_frame(ds),

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core import repo
-from ..core.io import open_result
+from ..core.digest import open_run, run_result
 from ..core.summary import summary
 from ..plot import plots, sweepplots
 from ..sweeps.sweepfile import Sweep
@@ -173,10 +173,10 @@ def write_report_files(out: Path, lines: Sequence[str], record: dict[str, Any],
 def calibration_run(folder: Path) -> dict[str, Any] | None:
     """A calibration run's summary recomputed from its ``result.nc``, with the wall time,
     steps and speed of its own ``summary.json`` and the ``path``; None without a result."""
-    path = folder / "result.nc"
+    path = run_result(folder)
     if not path.is_file():
         return None
-    with open_result(path) as ds:
+    with open_run(path) as ds:
         s = summary(ds)
     try:
         rust = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
@@ -226,6 +226,38 @@ def provenance_line(prov: dict[str, Any]) -> str:
             f"`Cargo.lock`) as of commit `{prov['solver_commit'] or 'unknown'}`{solver_dirty}; "
             f"written {prov['date']} on `{prov['host']}` ({prov['cores']} cores, "
             f"{prov['cpu']}).")
+
+
+def solver_commits_line(groups: dict[str, Any]) -> str:
+    """The report's bullet of the solver commits the runs were computed with (each run's
+    ``sweep_run.json``, which its digest keeps), with how many runs each."""
+    counts: dict[str, int] = {}
+    for _sweep, _folder, records in groups.values():
+        for r in records:
+            if r.get("status") == "done":
+                c = str(r.get("solver_commit") or "unknown")
+                counts[c] = counts.get(c, 0) + 1
+    if not counts:
+        return "- No run finished."
+    parts = [f"`{c}` ({n} run{'s' if n != 1 else ''})" for c, n in
+             sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))]
+    return f"- The runs were computed by the solver (`src/`) of commit {', '.join(parts)}."
+
+
+def missing_runs(groups: dict[str, Any]) -> list[str]:
+    """A section naming the runs that are not in the report (no finished run and no
+    digest in the study's folder), or nothing when every run is there."""
+    rows = [(key, r) for key, (_s, _f, records) in groups.items() for r in records
+            if r.get("status") != "done"]
+    if not rows:
+        return []
+    total = sum(len(records) for _s, _f, records in groups.values())
+    L = ["## Runs not in this report", "",
+         f"{len(rows)} of the study's {total} runs are not in this report (not run yet, "
+         "or failed): every number and verdict below is over the runs that are, and each "
+         "configuration's N says how many meshes it has.", ""]
+    L += [f"- {key}/{r.get('name')}: {r.get('status')}" for key, r in rows]
+    return [*L, ""]
 
 
 def cpu_name() -> str:

@@ -28,7 +28,7 @@ import numpy as np
 import xarray as xr
 
 from ..core.ensemble import ensemble_stats
-from ..core.io import open_result
+from ..core.digest import open_run, run_result
 from ..fracture import coalescence_plots
 from ..fracture.crackgraph import CrackGraphError
 from ..plot import plots, sweepplots
@@ -80,9 +80,18 @@ def print_failures(records: Sequence[dict[str, Any]], stream: Any = None) -> Non
         print(f"  {r.get('sweep')}/{r.get('name')}: {r.get('error')}", file=stream)
 
 
+def _base_named(doc: dict[str, Any]) -> dict[str, Any]:
+    """A sweep file's data with its base case named by its file name alone: the same
+    sweep whose cases folder moved (a study rebuilt from its digests in another clone) is
+    the same sweep (each run's case text is still compared with the folder's)."""
+    if isinstance(doc.get("base"), str):
+        return {**doc, "base": Path(doc["base"]).name}
+    return doc
+
+
 def _same_sweep(a: str, b: str) -> bool:
     try:
-        return tomllib.loads(a) == tomllib.loads(b)
+        return _base_named(tomllib.loads(a)) == _base_named(tomllib.loads(b))
     except tomllib.TOMLDecodeError:
         return a == b
 
@@ -92,7 +101,7 @@ def extension(old: str, new: str) -> list[str] | None:
     same base, [set], axes and axis names; every old value kept), as "KEY: VALUES"
     texts; None when it is another sweep (or the same one)."""
     try:
-        a, b = tomllib.loads(old), tomllib.loads(new)
+        a, b = _base_named(tomllib.loads(old)), _base_named(tomllib.loads(new))
     except tomllib.TOMLDecodeError:
         return None
     if a == b or {k: v for k, v in a.items() if k != "axes"} != {
@@ -185,7 +194,7 @@ def sweep_runs(ds: xr.Dataset, root: Path) -> list[tuple[str, Path]]:
         label = ", ".join(
             (f"\u03b1 = {ds[d].values[i]}\u00b0" if d == "alpha_deg" else f"{d} = {ds[d].values[i]}")
             for d, i in idx.items()) or str(ds["run_name"].values.item())
-        out.append((label, run_folder(ds, root, **idx) / "result.nc"))
+        out.append((label, run_result(run_folder(ds, root, **idx))))
     return out
 
 
@@ -233,9 +242,9 @@ def report_sweep(folder: Path, out: Path | None = None, dpi: int = 120,
                   f"{title}"))
     sel = _progression_run(ds)
     if sel is not None:
-        path = run_folder(ds, folder, **sel) / "result.nc"
+        path = run_result(run_folder(ds, folder, **sel))
         if path.is_file():
-            with open_result(path) as run:
+            with open_run(path) as run:
                 save("progression.png", plots.damage_progression(run))
     _coalescence(ds, folder, out, runs, dpi, written, stream)
     return written

@@ -33,10 +33,11 @@ from pathlib import Path
 from typing import Any
 
 from ..core import repo
+from ..core.digest import DIGEST
 from ..core.optional import MissingExtraError, need
 from .slurm import WATCH_INTERVAL_S, JobWatch, SlurmError, make_cluster
 from .sweepfile import RunSpec, Sweep, SweepError
-from .task import START_TOPIC, finished_record, run_one, task_spec
+from .task import START_TOPIC, finished_record, run_one, task_spec, write_run_digest
 
 
 def _case_digest(text: str) -> str:
@@ -45,15 +46,8 @@ def _case_digest(text: str) -> str:
 
 def default_binary() -> str:
     """``$FDEM_BIN``, else ``target/release/fdem`` of this repository, else ``fdem`` on
-    PATH."""
-    env = os.environ.get("FDEM_BIN")
-    if env:
-        return str(Path(env).resolve())
-    local = repo.ROOT / "target" / "release" / "fdem"
-    if local.is_file():
-        return str(local)
-    found = shutil.which("fdem")
-    return found or str(local)
+    PATH (:func:`fdem_analysis.core.repo.fdem_binary`)."""
+    return repo.fdem_binary()
 
 
 def _fmt_duration(seconds: float | None) -> str:
@@ -263,6 +257,21 @@ def _finished_runs(specs: Sequence[RunSpec]
     return records, pending
 
 
+def finished_records(groups: Sequence[tuple[Sweep, Path]], element_size: float | None = None
+                     ) -> list[dict[str, Any]]:
+    """The records of every run of every ``(sweep, folder)`` from what the folders hold,
+    running nothing (``paper --rebuild``): a finished run (its ``result.nc`` or its
+    digest) is ``done``; a run that is not there is ``missing``, with the reason."""
+    specs = [s for sweep, out in groups for s in sweep.runs(out, element_size)]
+    records, pending = _finished_runs(specs)
+    for s in pending:
+        records[s.label] = {"name": s.name, "sweep": s.sweep, "coords": s.coords,
+                            "out": str(s.out), "status": "missing", "summary": None,
+                            "error": f"not in the study: no finished run or digest in {s.out}",
+                            "wall_time_s": None, "exit_code": None}
+    return [records[s.label] for s in specs]
+
+
 @contextlib.contextmanager
 def _sigterm_interrupts() -> Iterator[None]:
     """SIGTERM ends the sweep like Ctrl-C (a :class:`KeyboardInterrupt`): the cluster is
@@ -305,6 +314,11 @@ def run_sweeps(
         raise SweepError(f"no fdem binary at {binary} (build it with `cargo build --release` "
                          "or give --fdem)")
     records, pending = _finished_runs(specs)
+    for s in specs:  # a run finished before digests were written gets one
+        rec, folder = records.get(s.label), s.out
+        if (rec is not None and rec.get("status") == "done"
+                and (folder / "result.nc").is_file() and not (folder / DIGEST).is_file()):
+            write_run_digest(folder, rec, binary, fields=s.digest)
     out_stream = stream or sys.stdout
     n_reused = sum(1 for r in records.values() if r.get("reused"))
     if n_reused:
@@ -340,6 +354,7 @@ class _Driver:
                  records: dict[str, dict[str, Any]], progress: Progress,
                  on_record: Callable[[dict[str, Any]], None] | None) -> None:
         self.client, self.cluster, self.opts, self.binary = client, cluster, opts, binary
+        self.solver_commit = repo.solver_commit()
         self.records, self.progress, self.on_record = records, progress, on_record
         self.futures: dict[str, tuple[Any, RunSpec]] = {}  # task key -> (future, run)
         self.attempts: dict[str, int] = {}  # run label -> times submitted
@@ -381,7 +396,8 @@ class _Driver:
         suffix = f"-resume{n}" if n else ""
         opts = self.opts
         f = self.client.submit(
-            run_one, task_spec(s, self.binary, opts.threads_per_run, opts.checkpoint_every),
+            run_one, task_spec(s, self.binary, opts.threads_per_run, opts.checkpoint_every,
+                              self.solver_commit),
             key=f"fdem-run-{s.label}-{_case_digest(s.case_text)[:12]}{suffix}",
             pure=False, retries=opts.retries, priority=rank)
         self.futures[f.key] = (f, s)

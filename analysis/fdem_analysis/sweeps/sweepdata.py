@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..core.io import DAMAGE_CLASSES, has, open_result
+from ..core.digest import open_run, run_result
+from ..core.io import DAMAGE_CLASSES, has
 from ..core.summary import find_peak, summary
 from .sweepfile import Sweep, format_value
 
@@ -85,7 +86,7 @@ def run_metrics(result: Path, record: dict[str, Any] | None = None) -> dict[str,
     """The numbers of one finished run, from its ``result.nc`` and its sweep record."""
     rec = record or {}
     rust = rec.get("summary") or {}
-    with open_result(result) as ds:
+    with open_run(result) as ds:
         s = summary(ds)
         strain = np.asarray(ds["axial_strain"].values, dtype=float)
         stress = np.asarray(ds["axial_stress"].values, dtype=float)
@@ -181,11 +182,11 @@ def combine(sweep: Sweep, records: Sequence[dict[str, Any]], root: Path | None =
         status[idx] = rec.get("status", "missing")
         error[idx] = rec.get("error") or ""
         stop[idx] = ""
-        result = Path(rec.get("out") or "") / "result.nc"
+        result = run_result(Path(rec.get("out") or ""))
         if rec.get("status") != "done" or not result.is_file():
             if rec.get("status") == "done":
                 status[idx] = "failed"
-                error[idx] = f"{result}: no result.nc"
+                error[idx] = f"{result}: no result.nc and no digest"
             if rec.get("wall_time_s") is not None:
                 scal["wall_time"][idx] = _num(rec.get("wall_time_s"))
             continue

@@ -33,6 +33,8 @@ from typing import Any
 
 import tomlkit
 
+from ..core.digest import digest_fields
+
 _KEY_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_-]*)(?:\[(\d+)\])?$")
 
 
@@ -150,6 +152,8 @@ class RunSpec:
     coords: dict[str, Any]
     case_text: str
     out: Path
+    #: the figure fields its digest keeps (:func:`fdem_analysis.core.digest.digest_fields`)
+    digest: str = "frames"
 
     @property
     def label(self) -> str:
@@ -214,10 +218,11 @@ class Sweep:
     def runs(self, out: Path, element_size: float | None = None) -> list[RunSpec]:
         """Every run of the sweep, with folders under ``out``."""
         specs = []
+        alphas = next((list(a.values) for a in self.axes if a.name == "alpha_deg"), None)
         for coords in self.points():
             name = self.run_name(coords)
             specs.append(RunSpec(self.name, name, coords, self.case_text(coords, element_size),
-                                 out / name))
+                                 out / name, digest_fields(coords, alphas)))
         return specs
 
 

@@ -23,6 +23,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from ..core.digest import DIGEST, DigestError, digest_fields, write_digest
 from .sweepfile import RunSpec, SweepError
 
 #: ``stop_reason`` values of a run that reached one of its stop rules.
@@ -190,7 +191,7 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     record = {"name": spec["name"], "sweep": spec["sweep"], "coords": spec["coords"],
               "out": str(out), "host": os.uname().nodename, "pid": os.getpid()}
     # a finished folder is left as it is (no lock file is added to it)
-    settled = _settled(out, spec["case_text"], record)
+    settled = _settled(out, spec["case_text"], record, spec.get("digest_fields"))
     if settled is not None:
         return settled
     out.mkdir(parents=True, exist_ok=True)
@@ -205,7 +206,8 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
         os.close(lock)
 
 
-def _settled(out: Path, case_text: str, record: dict[str, Any]) -> dict[str, Any] | None:
+def _settled(out: Path, case_text: str, record: dict[str, Any],
+             fields: str | None = None) -> dict[str, Any] | None:
     """The record of a run folder that holds a finished run of ``case_text`` (reused), or
     of another case (refused); None when the run is still to be made."""
     try:
@@ -214,15 +216,31 @@ def _settled(out: Path, case_text: str, record: dict[str, Any]) -> dict[str, Any
         return {**record, "status": "failed", "error": str(e), "exit_code": None,
                 "summary": None, "wall_time_s": 0.0}
     if done is not None:
-        return {**done, **record, "status": "done", "reused": True}
+        rec = {**done, **record, "status": "done", "reused": True}
+        if not (out / DIGEST).is_file() and (out / "result.nc").is_file():
+            write_run_digest(out, rec, fields=fields)
+        return rec
     return None
+
+
+def write_run_digest(out: Path, record: dict[str, Any], binary: str | None = None,
+                     commit: str | None = None, fields: str | None = None) -> None:
+    """Write the digest of the finished run in ``out`` (``digest.npz``,
+    :mod:`fdem_analysis.core.digest`), the figure fields as :func:`digest_fields` says;
+    a digest that cannot be written is the record's ``digest_error`` (the run is done)."""
+    try:
+        how = fields or digest_fields(record.get("coords") or {})
+        write_digest(out, fields=how, commit=commit, fdem=binary)  # type: ignore[arg-type]
+        record.pop("digest_error", None)
+    except DigestError as e:
+        record["digest_error"] = str(e)
 
 
 def _run_locked(spec: dict[str, Any], out: Path, record: dict[str, Any],
                 lock: int) -> dict[str, Any]:
     case_text = spec["case_text"]
     # the run of a lost worker may have finished while this task waited for the lock
-    settled = _settled(out, case_text, record)
+    settled = _settled(out, case_text, record, spec.get("digest_fields"))
     if settled is not None:
         return settled
     resume = resumable(out, case_text)
@@ -259,7 +277,11 @@ def _run_locked(spec: dict[str, Any], out: Path, record: dict[str, Any],
                    "command": cmd, "started": t0, "reused": False, "resumed": resumed})
     reason = summary.get("stop_reason") if summary else None
     if code == 0 and reason in FINISHED_REASONS:
-        record.update({"status": "done", "error": None})
+        record.update({"status": "done", "error": None,
+                       "solver_commit": spec.get("solver_commit") or "unknown"})
+        (out / RUN_RECORD).write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+        write_run_digest(out, record, spec["binary"], spec.get("solver_commit"),
+                         spec.get("digest_fields"))
     elif code == EXIT_RESUMABLE and not launch_error:
         record.update({"status": "interrupted", "error": (
             "fdem run was stopped by a signal with a checkpoint (a job's time limit, a "
@@ -294,9 +316,12 @@ def _announce_start(spec: dict[str, Any], resumed: bool = False) -> None:
 
 
 def task_spec(spec: RunSpec, binary: str, threads: int,
-              checkpoint_every: str | None = None) -> dict[str, Any]:
+              checkpoint_every: str | None = None,
+              solver_commit: str | None = None) -> dict[str, Any]:
     """The plain dict that :func:`run_one` takes on a worker (``spec`` with the binary,
-    the threads and the checkpoint interval of its ``fdem run``)."""
+    the threads and the checkpoint interval of its ``fdem run``, and the commit of the
+    solver it was built from, which the run's record and digest keep)."""
     return {"sweep": spec.sweep, "name": spec.name, "label": spec.label, "coords": spec.coords,
             "case_text": spec.case_text, "out": str(spec.out.resolve()),
-            "binary": binary, "threads": threads, "checkpoint_every": checkpoint_every}
+            "binary": binary, "threads": threads, "checkpoint_every": checkpoint_every,
+            "solver_commit": solver_commit, "digest_fields": spec.digest}

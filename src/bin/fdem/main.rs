@@ -2,7 +2,8 @@
 //!
 //! * `fdem run CASE` runs a case to its stop rule and writes `series.csv` and `summary.json`;
 //! * `fdem bench [CASE]` times the step and prints triangle-steps per second and stage times;
-//! * `fdem mesh CASE` prints the mesh statistics as JSON.
+//! * `fdem mesh CASE` prints the mesh statistics as JSON (with `--netcdf FILE` it also writes
+//!   the mesh as a `result.nc` without records).
 //!
 //! A thin shell over the library: the arguments (here, with the options the commands
 //! share, [`ModelArgs`]), then one module per command (`run`, `bench`, `mesh`) and the stop

@@ -1,8 +1,12 @@
-//! `fdem mesh CASE`: mesh a case and print the mesh statistics as JSON.
+//! `fdem mesh CASE`: mesh a case and print the mesh statistics as JSON; with
+//! `--netcdf FILE`, also write the mesh as a `result.nc` without records (what a run
+//! digest's mesh is regenerated from).
 
 use crate::{build_solver, ModelArgs};
-use anyhow::{Context, Result};
+use anyhow::{anyhow, Context, Result};
 use clap::Args;
+use fdem::run::driver::sample_interval;
+use fdem::run::output::{write_mesh_file, CaseSource, ResultOptions};
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -11,6 +15,10 @@ pub(crate) struct MeshArgs {
     case: PathBuf,
     #[command(flatten)]
     model: ModelArgs,
+    /// also write the mesh, the joints and the attributes to FILE, defined as a run's
+    /// `result.nc` defines them, with no series, frame or event
+    #[arg(long, value_name = "FILE")]
+    netcdf: Option<PathBuf>,
 }
 
 /// The 5, 25, 50, 75 and 95 % quantiles of `x` (nearest rank), as `{"5": .., ...}`.
@@ -31,6 +39,17 @@ pub(crate) fn cmd_mesh(a: MeshArgs) -> Result<()> {
     let pool = a.model.pool()?;
     pool.install(|| -> Result<()> {
         let solver = build_solver(&case, &a.case)?;
+        if let Some(path) = &a.netcdf {
+            let interval =
+                sample_interval(&case, case.output.series_interval).map_err(|e| anyhow!("{e}"))?;
+            let source = CaseSource {
+                path: a.case.display().to_string(),
+                text: std::fs::read_to_string(&a.case)
+                    .with_context(|| format!("cannot read {}", a.case.display()))?,
+            };
+            let opts = ResultOptions::for_case(&case, interval, None);
+            write_mesh_file(path, &solver, &opts, &source).map_err(|e| anyhow!("{e}"))?;
+        }
         let mut v = serde_json::to_value(solver.mesh_stats()).context("mesh stats to JSON")?;
         if let Some(obj) = v.as_object_mut() {
             let model = solver.model();

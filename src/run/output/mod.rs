@@ -16,6 +16,6 @@ pub use frames::{
     FRAME_POST_PEAK_90, FRAME_REGULAR, MAX_HELD_FRAMES,
 };
 pub use writer::{
-    before_resume, refuse_overwrite, room_left, run_files_in, OutputError, ResultWriter,
-    WriterStats, RUN_FILES, SERIES_BATCH, SPACE_MARGIN,
+    before_resume, refuse_overwrite, room_left, run_files_in, write_mesh_file, OutputError,
+    ResultWriter, WriterStats, RUN_FILES, SERIES_BATCH, SPACE_MARGIN,
 };

@@ -567,6 +567,29 @@ enum Next {
     Close,
 }
 
+/// Write `path` as a `result.nc` that holds only the static part of `solver`'s model: the
+/// mesh, the joints and the attributes, defined exactly as a run's file defines them, with
+/// no series sample, frame or break event. This is what `fdem mesh --netcdf` writes, and
+/// what a run digest's mesh is regenerated from (`fdem_analysis.core.digest`).
+pub fn write_mesh_file(
+    path: &Path,
+    solver: &Solver,
+    opts: &ResultOptions,
+    source: &CaseSource,
+) -> Result<(), OutputError> {
+    let err = |message: String| OutputError {
+        path: path.to_path_buf(),
+        message,
+    };
+    if let Err(e) = std::fs::File::create(path) {
+        return Err(err(format!("cannot create the mesh file: {e}")));
+    }
+    let header = Header::of(solver.model(), opts, source);
+    let file = open_result(path, &header, None).map_err(err)?;
+    file.close()
+        .map_err(|e| err(format!("cannot close the mesh file: {e}")))
+}
+
 /// Write one message into `file` (and sync it), counting what was written in `stats`.
 fn handle(
     file: &mut netcdf::FileMut,
