@@ -244,8 +244,8 @@ def test_rebuild_of_part_of_the_study_names_the_missing_runs(tmp_path: Path) -> 
     report = (tmp_path / "out" / "REPORT.md").read_text()
     assert "## Runs not in this report" in report
     assert "2 of the study's 10 runs are not in this report" in report
-    assert "- double_flaw/alpha_deg=90__realisation=2: missing" in report
-    assert "- brazilian/realisation=1: missing" in report
+    assert "- double_flaw, alpha_deg = 90: missing, mesh 2" in report
+    assert "- brazilian: missing, mesh 1" in report
 
 
 def test_digest_command_digests_finished_runs_into_a_tree(run: Path, tmp_path: Path) -> None:

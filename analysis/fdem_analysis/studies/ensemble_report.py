@@ -809,7 +809,8 @@ def write_ensemble_report(
         "meshes with its 95 % confidence interval in brackets, and every statement of "
         "the seed is tested on the ensemble by a stated test against a stated margin. "
         "Computed by `python -m fdem_analysis paper --realisations "
-        f"{n_meshes}` from the run folders; the seed's numbers are those its text quotes.")
+        f"{n_meshes}` from the run folders or their digests (`docs/digests.md`); the "
+        "seed's numbers are those its text quotes.")
     timing_rows, runs_total, runs_count = _timing_rows(ens)
     L += _how_made(h, n_meshes, prov, timing, runs_total, runs_count, groups_run,
                    threads_per_run, workers, solver_commits_line(groups))

@@ -246,17 +246,27 @@ def solver_commits_line(groups: dict[str, Any]) -> str:
 
 def missing_runs(groups: dict[str, Any]) -> list[str]:
     """A section naming the runs that are not in the report (no finished run and no
-    digest in the study's folder), or nothing when every run is there."""
+    digest in the study's folder), one line a configuration with the meshes it lacks, or
+    nothing when every run is there."""
     rows = [(key, r) for key, (_s, _f, records) in groups.items() for r in records
             if r.get("status") != "done"]
     if not rows:
         return []
     total = sum(len(records) for _s, _f, records in groups.values())
+    lacking: dict[tuple[str, str, str], list[str]] = {}
+    for key, r in rows:
+        name = str(r.get("name"))
+        config, _, mesh = name.rpartition("realisation=")
+        config = config.rstrip("_") or "-"
+        lacking.setdefault((key, config, str(r.get("status"))), []).append(mesh or name)
     L = ["## Runs not in this report", "",
          f"{len(rows)} of the study's {total} runs are not in this report (not run yet, "
          "or failed): every number and verdict below is over the runs that are, and each "
          "configuration's N says how many meshes it has.", ""]
-    L += [f"- {key}/{r.get('name')}: {r.get('status')}" for key, r in rows]
+    for (key, config, status), meshes in lacking.items():
+        where = key if config == "-" else f"{key}, {config.replace('=', ' = ')}"
+        L.append(f"- {where}: {status}, mesh{'es' if len(meshes) > 1 else ''} "
+                 f"{', '.join(meshes)}")
     return [*L, ""]
 
 
