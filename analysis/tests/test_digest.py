@@ -265,3 +265,23 @@ def test_digest_command_digests_finished_runs_into_a_tree(run: Path, tmp_path: P
     assert not (tree / "a" / "result.nc").exists()
     with open_digest(tree / "a") as d:
         assert d.attrs["digest_solver_commit"] == "abc123"
+
+
+def test_a_study_folder_seeded_with_digests_runs_nothing_again(tmp_path: Path) -> None:
+    """A study started again on another machine from the committed digests: copied into
+    its folder, each digest counts as a finished run (the same case), so ``paper`` runs
+    none of them and writes the same report."""
+    study = tmp_path / "study"
+    shutil.copytree(DATA / "digests", study)
+    cmd = paper_command(study, DATA / "cases", "--fdem", str(fdem_binary()), "--workers", "2")
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "10 of 10 runs already finished: not run again" in p.stdout
+    assert not list(study.rglob("result.nc"))
+    report = (study / "REPORT.md").read_text()
+    assert "Runs not in this report" not in report
+    want = _masked((DATA / "built" / "REPORT.md").read_text())
+    # the same numbers and verdicts; the wall time is this invocation's
+    drop = ("- Wall time of the study", "Study: ")
+    assert [ln for ln in _masked(report).splitlines() if not ln.startswith(drop)] == [
+        ln for ln in want.splitlines() if not ln.startswith(drop)]
