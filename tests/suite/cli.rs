@@ -588,3 +588,57 @@ fn mesh_prints_stats_json() {
         "{triangles} triangles at 5 mm"
     );
 }
+
+/// `fdem mesh --netcdf FILE`: the mesh and joints of the run's `result.nc`, defined as a
+/// run defines them, with no series sample, frame or event; a path that cannot be
+/// created is refused by name.
+#[test]
+fn mesh_netcdf_writes_the_mesh_without_records() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("mesh.nc");
+    let o = fdem(&[
+        "mesh",
+        "cases/ucs.toml",
+        "--element-size",
+        "5e-3",
+        "--netcdf",
+        path_str(&path),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).expect("mesh JSON");
+    let triangles = v["triangles"].as_u64().expect("triangles") as usize;
+    let joints = v["joints"].as_u64().expect("joints") as usize;
+    let file = netcdf::open(&path).expect("the mesh file opens");
+    let len = |d: &str| file.dimension(d).map(|d| d.len());
+    assert_eq!(len("n_face"), Some(triangles));
+    assert_eq!(len("n_node"), Some(3 * triangles));
+    assert_eq!(len("n_joint"), Some(joints));
+    for d in ["series_time", "time", "event"] {
+        assert_eq!(len(d), Some(0), "{d}");
+    }
+    let x: Vec<f64> = file
+        .variable("node_x")
+        .expect("node_x")
+        .get_values(..)
+        .expect("node_x values");
+    assert_eq!(x.len(), 3 * triangles);
+    assert!(
+        x.iter().all(|v| v.abs() <= 0.03 + 1e-12),
+        "inside the 60 mm width"
+    );
+    let bad = dir.path().join("no-such-folder").join("mesh.nc");
+    let o = fdem(&[
+        "mesh",
+        "cases/ucs.toml",
+        "--element-size",
+        "5e-3",
+        "--netcdf",
+        path_str(&bad),
+    ]);
+    assert!(!o.status.success());
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("cannot create the mesh file") && err.contains("no-such-folder"),
+        "{err}"
+    );
+}

@@ -1,12 +1,13 @@
 //! The shipped cases keep their bits: the UCS case (`cases/ucs.toml`, 60 x 120 mm) at
-//! h = 2.5 mm, run by the `fdem` binary on 2 threads, writes the same `series.csv` and the
-//! same saved state (`--save-state`), byte for byte, as when the hashes below were
-//! taken. A study run over several commits (docs/digests.md) is one study only while
+//! h = 2.5 mm, run by the `fdem` binary, writes the same `series.csv` and the same saved
+//! state (`--save-state`), byte for byte, as when the hashes below were taken (on 1
+//! thread here, so that the other tests have the other core; 2 threads give the same
+//! bits). A study run over several commits (docs/digests.md) is one study only while
 //! this holds: a change that moves these bits on purpose (a new law, a fixed bug) says
 //! so in its commit, takes the new hashes from this test's message, and restarts the
 //! studies whose runs it moves. A new case key must leave them alone at its default.
 //!
-//! About 40 s on 2 cores (161 964 steps of 2 824 triangles).
+//! About 55 s on one core (161 964 steps of 2 824 triangles).
 
 use sha2::{Digest, Sha256};
 use std::path::Path;
@@ -40,7 +41,7 @@ fn ucs_at_2_5_mm_keeps_its_series_and_state_byte_for_byte() {
             "--element-size",
             "2.5e-3",
             "--threads",
-            "2",
+            "1",
         ])
         .args(["--quiet", "--no-netcdf", "--out"])
         .arg(&out)
