@@ -285,3 +285,26 @@ def test_a_study_folder_seeded_with_digests_runs_nothing_again(tmp_path: Path) -
     drop = ("- Wall time of the study", "Study: ")
     assert [ln for ln in _masked(report).splitlines() if not ln.startswith(drop)] == [
         ln for ln in want.splitlines() if not ln.startswith(drop)]
+
+
+def test_the_figure_fields_follow_the_figures_the_reports_draw(tmp_path: Path) -> None:
+    """``digest_fields``: the progression run (alpha = 45, else the middle angle, on mesh 1)
+    keeps every kept frame, mesh 1's other runs the pattern after the peak, the other
+    meshes none; the digest command takes the angles from the whole sweep's file, not
+    from the runs finished so far."""
+    from fdem_analysis.core.digest import digest_fields
+    from fdem_analysis.studies.digests import sweep_alphas
+
+    assert digest_fields({"alpha_deg": 45, "realisation": 1}, [0, 45, 90]) == "frames"
+    assert digest_fields({"alpha_deg": 0, "realisation": 1}, [0, 45, 90]) == "after_peak"
+    assert digest_fields({"alpha_deg": 60, "realisation": 1}, [0, 60, 90]) == "frames"
+    assert digest_fields({"alpha_deg": 45, "realisation": 2}, [0, 45, 90]) == "none"
+    assert digest_fields({"realisation": 1}) == "after_peak"
+    assert digest_fields({"alpha_deg": 30}) == "frames"
+    sweep = tmp_path / "single_flaw"
+    (sweep / "alpha_deg=0__realisation=1").mkdir(parents=True)
+    (sweep / "sweep.toml").write_text(
+        'name = "single_flaw"\nbase = "../x.toml"\n[axes]\n'
+        '"geometry.flaws[0].angle_deg" = { name = "alpha_deg", values = [0, 45, 90] }\n'
+        '"mesh.seed" = { name = "realisation", values = [1, 2] }\n')
+    assert sweep_alphas(sweep / "alpha_deg=0__realisation=1") == [0.0, 45.0, 90.0]

@@ -16,10 +16,12 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import tomllib
 from collections.abc import Iterator
 from pathlib import Path
 
 from ..core.digest import DIGEST, TEXT_FILES, DigestError, digest_fields, write_digest
+from ..sweeps.sweepfile import SweepError, parse_axis
 from ..sweeps.task import FINISHED_REASONS, RUN_RECORD
 
 #: The study's own files copied into the tree beside the runs.
@@ -67,8 +69,17 @@ def _record_commit(folder: Path, commit: str | None) -> dict:
 
 
 def sweep_alphas(folder: Path) -> list[float]:
-    """The flaw angles of the sweep a run folder belongs to: its sibling runs' (from
-    their ``sweep_run.json``), in order."""
+    """The flaw angles of the sweep a run folder belongs to, in the order of its axis:
+    from the sweep folder's ``sweep.toml`` (the whole sweep, whatever has finished),
+    else from the sibling runs' ``sweep_run.json``."""
+    try:
+        doc = tomllib.loads((folder.parent / "sweep.toml").read_text(encoding="utf-8"))
+        for key, spec in (doc.get("axes") or {}).items():
+            axis = parse_axis(folder.parent / "sweep.toml", key, spec)
+            if axis.name == "alpha_deg":
+                return [float(v) for v in axis.values]
+    except (OSError, ValueError, SweepError, TypeError):
+        pass
     out = set()
     for rec_path in folder.parent.glob(f"*/{RUN_RECORD}"):
         try:
