@@ -439,7 +439,7 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
-def solver_commit(folder: Path) -> str:
+def run_solver_commit(folder: Path) -> str:
     """The commit of the solver a run was computed with: its ``sweep_run.json``'s
     ``solver_commit``, else ``$FDEM_SOLVER_COMMIT``, else ``unknown``."""
     try:
@@ -515,7 +515,7 @@ def write_digest(folder: Path, dest: Path | None = None, fields: Fields = "frame
             "digest_format": FORMAT,
             "digest_mesh_sha256": mesh_fingerprint(ds),
             "digest_case_sha256": text_fingerprint(case.read_text(encoding="utf-8")),
-            "digest_solver_commit": commit or solver_commit(folder),
+            "digest_solver_commit": commit or run_solver_commit(folder),
             "digest_fields": fields,
             "digest_derived_series": json.dumps(derived),
             "digest_variables": json.dumps(_var_attrs(ds)),
@@ -802,6 +802,6 @@ def _joint_fields(d: xr.Dataset, specs: dict[str, Any], sizes: dict[str, int],
             for n in JOINT_FIELDS}
 
 
-__all__ = ["DIGEST", "DigestError", "FORMAT", "compare", "is_digest", "kept_frames",
-           "digest_fields", "mesh_fingerprint", "progression_alpha", "open_digest", "open_run", "regenerate_mesh", "run_result",
-           "solver_commit", "write_digest"]
+__all__ = ["DIGEST", "DigestError", "FORMAT", "compare", "digest_fields", "is_digest",
+           "kept_frames", "mesh_fingerprint", "open_digest", "open_run", "progression_alpha",
+           "regenerate_mesh", "run_result", "run_solver_commit", "write_digest"]
