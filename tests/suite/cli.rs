@@ -596,14 +596,17 @@ fn mesh_prints_stats_json() {
 fn mesh_netcdf_writes_the_mesh_without_records() {
     let dir = tempfile::tempdir().expect("temp dir");
     let path = dir.path().join("mesh.nc");
-    let o = fdem(&[
-        "mesh",
-        "cases/ucs.toml",
-        "--element-size",
-        "5e-3",
-        "--netcdf",
-        path_str(&path),
-    ]);
+    let mesh_to = |p: &Path| {
+        fdem(&[
+            "mesh",
+            "cases/ucs.toml",
+            "--element-size",
+            "5e-3",
+            "--netcdf",
+            path_str(p),
+        ])
+    };
+    let o = mesh_to(&path);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let v: Value = serde_json::from_slice(&o.stdout).expect("mesh JSON");
     let triangles = v["triangles"].as_u64().expect("triangles") as usize;
@@ -627,14 +630,7 @@ fn mesh_netcdf_writes_the_mesh_without_records() {
         "inside the 60 mm width"
     );
     let bad = dir.path().join("no-such-folder").join("mesh.nc");
-    let o = fdem(&[
-        "mesh",
-        "cases/ucs.toml",
-        "--element-size",
-        "5e-3",
-        "--netcdf",
-        path_str(&bad),
-    ]);
+    let o = mesh_to(&bad);
     assert!(!o.status.success());
     let err = text(&o.stderr);
     assert!(

@@ -414,7 +414,7 @@ def _figure_fields(d: xr.Dataset, mesh: xr.Dataset, specs: dict[str, Any],
                 continue
             q = np.cumsum(np.asarray(d[f"field_{name}"].values, np.int64), axis=1)
             vals = q * (STRESS_STEP if name == "stress_max_principal" else 1)
-        arr = _field(name, specs[name], sizes)
+        arr = _field(specs[name], sizes)
         arr[frames] = vals
         out[name] = xr.Variable(tuple(specs[name]["dims"]), arr, specs[name]["attrs"])
     return out
@@ -689,7 +689,7 @@ def _check_case(path: Path, d: xr.Dataset) -> Path:
     return case
 
 
-def _field(name: str, spec: dict[str, Any], sizes: dict[str, int]) -> np.ndarray:
+def _field(spec: dict[str, Any], sizes: dict[str, int]) -> np.ndarray:
     dtype = np.dtype(spec["dtype"])
     shape = tuple(sizes[d] for d in spec["dims"])
     # missing frames are NaN: integer fields become floats of their width or wider
@@ -776,7 +776,7 @@ def _joint_fields(d: xr.Dataset, specs: dict[str, Any], sizes: dict[str, int],
     bg = (float(d.attrs.get("digest_background_damage", 0.0)),
           float(d.attrs["digest_background_damage_type"]))
     n_joint = int(sizes["n_joint"])
-    arrays = {n: _field(n, specs[n], sizes) for n in JOINT_FIELDS}
+    arrays = {n: _field(specs[n], sizes) for n in JOINT_FIELDS}
     if int(d.attrs.get("digest_broken_from_events", 0)):
         ej = np.asarray(d["event_joint"].values, np.int64)
         _, first = np.unique(ej, return_index=True)
