@@ -72,7 +72,7 @@ _extras_closure() {
     local e
     for e in ${1//,/ }; do
         echo "$e"
-        if [ "$e" = test ]; then printf '%s\n' fmu sweep ugrid vtk cosim network fractopo; fi
+        if [ "$e" = test ]; then printf '%s\n' fmu sweep ugrid vtk cosim network fractopo gmsh; fi
     done | sort -u
 }
 
@@ -85,6 +85,7 @@ import fdem_analysis, xarray, netCDF4, h5netcdf, scipy, matplotlib, tomlkit  # n
 MODULES = {"fmu": ["fmpy"], "sweep": ["distributed", "dask_jobqueue"], "ugrid": ["xugrid"],
            "vtk": ["vtkmodules"], "cosim": ["pythonfmu", "libcosimpy"],
            "network": ["geopandas", "shapely", "pyogrio"], "fractopo": ["fractopo"],
+           "gmsh": ["gmsh"],
            "test": ["pytest", "xdist", "hypothesis", "ugrid_checks"]}
 missing = [m for e in sys.argv[1:] for m in MODULES.get(e, [])
            if importlib.util.find_spec(m) is None]
@@ -154,6 +155,12 @@ PY
 # run time to render without a display (fdem_analysis.plot.paraview's pictures and its test).
 ensure_offscreen_gl() {
     ensure_packages libegl1 libegl-mesa0 libgl1-mesa-dri
+}
+
+# ensure_gmsh_libs: the X and GLU libraries the gmsh wheel's libgmsh links against (it
+# runs headless, but loads them): the test that meshes the gallery's .geo with it.
+ensure_gmsh_libs() {
+    ensure_packages libglu1-mesa libxcursor1 libxft2 libxinerama1
 }
 
 # ensure_all [EXTRAS]: everything the build and a command need: a C toolchain and

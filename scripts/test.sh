@@ -14,6 +14,7 @@ stage "set-up (Debian packages, Rust, the virtual environment, CMake)"
 ensure_all
 ensure_venv
 ensure_offscreen_gl
+ensure_gmsh_libs
 # the one-node SLURM of analysis/tests/test_slurm.py (scripts/slurm-local.sh starts it)
 ensure_packages slurm-wlm munge
 

@@ -706,3 +706,31 @@ def test_any_specimen_runs_in_the_fmu_as_in_the_cli(tmp_path, name):
     np.testing.assert_array_equal(r["axial_stress"], cli["axial_stress_pa"])
     np.testing.assert_array_equal(r["kinetic_energy"], cli["kinetic_energy_j_per_m"])
     assert cli["axial_stress_pa"][-1] > 0
+
+
+def test_a_gmsh_mesh_runs_in_the_fmu_as_in_the_cli(unpacked, tmp_path):
+    # a case on a mesh read from Gmsh's MSH file (mesh.file, found from the case file): the
+    # FMU takes it unchanged and gives the CLI's bits; the element size is the mesh's own,
+    # and an element_size parameter is refused by name
+    text = (REPO / "tests/cases/ucs_gmsh.toml").read_text()
+    text = text.replace('"../meshes/ucs.msh"', json.dumps(str(REPO / "tests/meshes/ucs.msh")))
+    text = text.replace("[loading.stop]", "[loading.stop]\nend_time = 2e-4", 1)
+    text = text.replace("post_peak_fraction = 0.5", "", 1)
+    text += "\n[output]\nseries_interval = 1e-5\nnetcdf = false\n"
+    case = tmp_path / "gmsh.toml"
+    case.write_text(text)
+    out = tmp_path / "cli"
+    subprocess.run([str(fdem_bin()), "run", str(case), "--out", str(out), "--quiet",
+                    "--threads", "1"], check=True, capture_output=True)
+    cli = read_series(out / "series.csv")
+    r = simulate_fmu(str(fmu_path(2)), stop_time=2e-4, output_interval=1e-5,
+                     start_values={"case": str(case), "threads": 1},
+                     output=["axial_stress", "kinetic_energy"])
+    np.testing.assert_array_equal(r["axial_stress"], cli["axial_stress_pa"])
+    np.testing.assert_array_equal(r["kinetic_energy"], cli["kinetic_energy_j_per_m"])
+    assert cli["axial_stress_pa"][-1] > 0
+    s = Slave(unpacked, 2, case=str(case), element_size=H)
+    with pytest.raises(FMICallException):
+        s.init()
+    assert "do not apply to an imported mesh" in s.log.text(), s.log.text()
+    s.free()

@@ -149,15 +149,7 @@ pub fn case_fingerprint(case: &crate::setup::case::Case) -> u64 {
     fnv1a(text.as_bytes())
 }
 
-/// 64-bit FNV-1a.
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
-}
+pub use crate::setup::gmsh::fnv1a;
 
 /// A checkpoint: the identity of its run and named sections of bytes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

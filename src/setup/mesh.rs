@@ -73,7 +73,8 @@ pub struct Mesh {
     pub edges: Vec<[EdgeKind; 3]>,
     pub stats: MeshStats,
     /// each triangle's region: 0 outside every region, `r + 1` in
-    /// `geometry.regions[r]`; empty for a mesh without regions (all 0)
+    /// `geometry.regions[r]`; empty for a mesh without regions (all 0). For a mesh read
+    /// from a file ([`gmsh`](crate::setup::gmsh)): each triangle's material index
     #[serde(default)]
     pub face_region: Vec<u8>,
 }
@@ -200,6 +201,11 @@ impl Domain {
                     alpha: geom.flat_half_angle(),
                 })
             }
+            crate::setup::case::Shape::Mesh => Err(MeshError::InvalidGeometry(
+                "the geometry of an imported mesh (mesh.file) is not meshed again: read the \
+                 file (setup::gmsh)"
+                    .into(),
+            )),
             crate::setup::case::Shape::Polygon => {
                 let raw = geom.outline_vertices.as_deref().ok_or_else(|| {
                     MeshError::InvalidGeometry("a polygon needs its outline".into())
@@ -859,8 +865,19 @@ pub fn mesh_realisation(geom: &Geometry, h: f64, seed: u64) -> Result<Mesh, Mesh
     let outline = (!domain.convex()).then(|| domain.corners());
     let (raw_pos, raw_tris) = raw_triangles(&cdt, outline.as_deref(), &holes, &flaws)?;
     drop(cdt);
-    let (vertices, triangles) = renumbered(&raw_pos, &raw_tris);
-    let (edges, e) = classified_edges(&vertices, &triangles, &flaws, h)?;
+    let Renumbered {
+        vertices,
+        triangles,
+        ..
+    } = renumbered(&raw_pos, &raw_tris);
+    let tol = 1e-9 * h;
+    let cracks: Vec<&PreparedFlaw> = flaws.iter().filter(|f| !f.is_slot()).collect();
+    let (edges, e) = classified_edges(&vertices, &triangles, |_, _, pa, pb| {
+        cracks
+            .iter()
+            .find(|f| f.holds_edge(pa, pb, tol))
+            .map(|f| f.index as u32)
+    })?;
     let face_region = if regions.is_empty() {
         Vec::new()
     } else {
@@ -877,18 +894,7 @@ pub fn mesh_realisation(geom: &Geometry, h: f64, seed: u64) -> Result<Mesh, Mesh
             })
             .collect()
     };
-    let n_edges = e.interior + e.flaw + e.boundary;
-    let stats = MeshStats {
-        triangles: triangles.len(),
-        vertices: vertices.len(),
-        interior_edges: e.interior,
-        flaw_edges: e.flaw,
-        boundary_edges: e.boundary,
-        min_angle_deg: min_angle(&vertices, &triangles).to_degrees(),
-        min_edge: e.min_edge,
-        mean_edge: e.sum_edge / n_edges as f64,
-        max_edge: e.max_edge,
-    };
+    let stats = e.stats(&vertices, &triangles);
     Ok(Mesh {
         vertices,
         triangles,
@@ -1224,8 +1230,9 @@ fn raw_triangles(
 }
 
 /// Renumbered for memory locality: triangles along a Morton curve of their centroids,
-/// vertices by first use, each triangle from its smallest vertex.
-fn renumbered(raw_pos: &[P], raw_tris: &[[usize; 3]]) -> (Vec<P>, Vec<[u32; 3]>) {
+/// vertices by first use, each triangle from its smallest vertex. Also returns each new
+/// triangle's index in `raw_tris`.
+pub(crate) fn renumbered(raw_pos: &[P], raw_tris: &[[usize; 3]]) -> Renumbered {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for p in raw_pos {
         for d in 0..2 {
@@ -1263,27 +1270,59 @@ fn renumbered(raw_pos: &[P], raw_tris: &[[usize; 3]]) -> (Vec<P>, Vec<[u32; 3]>)
         let r = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
         triangles.push([t[r], t[(r + 1) % 3], t[(r + 2) % 3]]);
     }
+    Renumbered {
+        vertices,
+        triangles,
+        order: order.into_iter().map(|(_, i)| i).collect(),
+        new_index,
+    }
+}
 
-    (vertices, triangles)
+/// A mesh renumbered for locality ([`renumbered`]).
+pub(crate) struct Renumbered {
+    pub(crate) vertices: Vec<P>,
+    pub(crate) triangles: Vec<[u32; 3]>,
+    /// each new triangle's index among the raw ones
+    pub(crate) order: Vec<usize>,
+    /// each raw vertex's new index (`u32::MAX`: in no triangle)
+    pub(crate) new_index: Vec<u32>,
 }
 
 /// Counts and lengths of the edges by kind.
-struct EdgeCounts {
-    interior: usize,
-    flaw: usize,
-    boundary: usize,
+pub(crate) struct EdgeCounts {
+    pub(crate) interior: usize,
+    pub(crate) flaw: usize,
+    pub(crate) boundary: usize,
     min_edge: f64,
     max_edge: f64,
     sum_edge: f64,
 }
 
-/// Each triangle edge's kind: interior (a joint), a face of a closed flaw, or boundary;
-/// from the directed edges sorted by their undirected key.
-fn classified_edges(
+impl EdgeCounts {
+    /// The mesh's statistics: these counts with the triangles' smallest angle.
+    pub(crate) fn stats(&self, vertices: &[P], triangles: &[[u32; 3]]) -> MeshStats {
+        let n_edges = self.interior + self.flaw + self.boundary;
+        MeshStats {
+            triangles: triangles.len(),
+            vertices: vertices.len(),
+            interior_edges: self.interior,
+            flaw_edges: self.flaw,
+            boundary_edges: self.boundary,
+            min_angle_deg: min_angle(vertices, triangles).to_degrees(),
+            min_edge: self.min_edge,
+            mean_edge: self.sum_edge / n_edges as f64,
+            max_edge: self.max_edge,
+        }
+    }
+}
+
+/// Each triangle edge's kind: interior (a joint), a face of a closed flaw (`crack_of` the
+/// edge's two vertices and their points gives the flaw's index), or boundary; from the
+/// directed edges sorted by their undirected key.
+pub(crate) fn classified_edges(
     vertices: &[P],
     triangles: &[[u32; 3]],
-    flaws: &[PreparedFlaw],
-    h: f64,
+    crack_of: impl Fn(u32, u32, P, P) -> Option<u32>,
 ) -> Result<(Vec<[EdgeKind; 3]>, EdgeCounts), MeshError> {
     let mut half: Vec<(u32, u32, u32, u8)> = Vec::with_capacity(3 * triangles.len());
     for (ti, t) in triangles.iter().enumerate() {
@@ -1293,8 +1332,6 @@ fn classified_edges(
         }
     }
     half.sort_unstable();
-    let tol = 1e-9 * h;
-    let cracks: Vec<&PreparedFlaw> = flaws.iter().filter(|f| !f.is_slot()).collect();
     let mut edges = vec![[EdgeKind::Boundary; 3]; triangles.len()];
     let (mut n_int, mut n_flaw, mut n_bnd) = (0usize, 0usize, 0usize);
     let (mut min_edge, mut max_edge, mut sum_edge) = (f64::INFINITY, 0.0f64, 0.0f64);
@@ -1314,11 +1351,9 @@ fn classified_edges(
             1 => n_bnd += 1,
             2 => {
                 let (_, _, t1, k1) = half[i + 1];
-                let crack = cracks.iter().find(|f| f.holds_edge(pa, pb, tol));
-                match crack {
-                    Some(f) => {
+                match crack_of(a, b, pa, pb) {
+                    Some(flaw) => {
                         n_flaw += 1;
-                        let flaw = f.index as u32;
                         edges[t0 as usize][k0 as usize] = EdgeKind::Flaw {
                             flaw,
                             neighbour: t1,

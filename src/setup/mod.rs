@@ -3,9 +3,10 @@
 //! Built once per run; uses the kernels only.
 //!
 //! Inside, from the bottom: `plane` (the plane geometry of outlines and paths), `case`,
-//! `mesh`, `stability`, then `model` on top of them.
+//! `mesh`, `gmsh` (meshes read from Gmsh files), `stability`, then `model` on top of them.
 
 pub mod case;
+pub mod gmsh;
 pub mod mesh;
 pub mod model;
 pub mod plane;

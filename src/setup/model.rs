@@ -543,8 +543,22 @@ fn compensated_constants(
 }
 
 /// Each triangle's material: `[material]` (0) outside the regions, a region's material
-/// inside it.
+/// inside it; for a mesh read from a file, the material its face records.
 fn triangle_materials(case: &Case, mesh: &Mesh) -> Result<Vec<u8>, ModelError> {
+    if case.mesh.file.is_some() {
+        // a mesh read from a file: its faces carry their material indices
+        let n = case.material_names().len();
+        return (0..mesh.triangles.len())
+            .map(|t| {
+                let m = mesh.region_of(t);
+                if (m as usize) < n {
+                    Ok(m)
+                } else {
+                    Err(bad("a triangle of a material the case does not have"))
+                }
+            })
+            .collect();
+    }
     let regions = &case.geometry.regions;
     let mut of_region = Vec::with_capacity(regions.len() + 1);
     of_region.push(0u8);

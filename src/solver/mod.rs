@@ -49,10 +49,40 @@ impl Solver {
                 "element size must be positive and finite, got {h}"
             )));
         }
-        let mesh = crate::setup::mesh::mesh_realisation(&case.geometry, h, case.mesh.seed)?;
+        let mesh = match &case.mesh.file {
+            None => crate::setup::mesh::mesh_realisation(&case.geometry, h, case.mesh.seed)?,
+            Some(_) => Self::imported_mesh(case, h)?,
+        };
         let mut c = case.clone();
         c.mesh.element_size = h;
         Self::from_mesh(&c, mesh)
+    }
+
+    /// The mesh of a case's `mesh.file` ([`gmsh::read`](crate::setup::gmsh::read)), at
+    /// its own element size `h` only, and only if it is the file the case was completed
+    /// with ([`gmsh::complete`](crate::setup::gmsh::complete)).
+    fn imported_mesh(case: &Case, h: f64) -> Result<Mesh, SolverError> {
+        let Some(info) = &case.mesh.imported else {
+            return Err(SolverError::InvalidInput(
+                "mesh.file is not read yet (setup::gmsh::complete)".into(),
+            ));
+        };
+        if h != info.element_size {
+            return Err(SolverError::InvalidInput(format!(
+                "element size {h:e} m: an imported mesh (mesh.file) runs at its own element \
+                 size, its mean edge {:e} m (remesh it in Gmsh for another)",
+                info.element_size
+            )));
+        }
+        let imported =
+            crate::setup::gmsh::read(case).map_err(|e| SolverError::InvalidInput(e.to_string()))?;
+        if imported.info != *info || imported.geometry != case.geometry {
+            return Err(SolverError::InvalidInput(format!(
+                "mesh.file changed since the case was read (FNV-1a {} then, {} now)",
+                info.fnv1a, imported.info.fnv1a
+            )));
+        }
+        Ok(imported.mesh)
     }
 
     /// Set up on a given mesh (the case's element size sets the viscosity and platen stiffness).

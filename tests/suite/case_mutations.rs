@@ -196,6 +196,7 @@ fn mutated_case_files_never_panic_and_name_file_line_and_key() {
         "gallery/en_echelon",
         "gallery/curved_flaw",
         "gallery/layered",
+        "gallery/inclusion_gmsh",
         "../tests/cases/polygon",
     ]
     .map(|n| root.join("cases").join(format!("{n}.toml")));
@@ -234,6 +235,18 @@ fn mutated_case_files_never_panic_and_name_file_line_and_key() {
                         if key.trim().is_empty() {
                             failures.push(format!("{tag}: no key in {message:?}"));
                         }
+                    }
+                }
+                Ok(Ok(mut case)) if case.mesh.file.is_some() => {
+                    // a Gmsh mesh: read from the shipped case's folder, refused or not,
+                    // never a panic
+                    valid += 1;
+                    let read = catch_unwind(AssertUnwindSafe(|| {
+                        fdem::setup::gmsh::complete(&mut case, path).map(|_| ())
+                    }));
+                    match read {
+                        Err(_) => failures.push(format!("{tag}: the mesh reader panicked")),
+                        Ok(_) => meshed += 1,
                     }
                 }
                 Ok(Ok(case)) => {

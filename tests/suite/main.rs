@@ -8,6 +8,7 @@ mod cli;
 #[allow(dead_code)]
 mod common;
 mod flawed_meshes;
+mod gmsh;
 mod golden;
 mod integration;
 mod layers;

@@ -210,6 +210,11 @@ class Sweep:
         if element_size is not None:
             set_key(doc, "mesh.element_size", float(element_size),
                     comment="h [m], set by the sweep's --element-size")
+        mesh = doc.get("mesh")
+        if mesh is not None and isinstance(mesh.get("file"), str):
+            # a Gmsh mesh is found from the case file: the run's case.toml lies elsewhere
+            found = (Path(self.base).resolve().parent / str(mesh["file"])).resolve()
+            set_key(doc, "mesh.file", str(found), comment="the base case's mesh.file, found")
         if coords:
             where = ", ".join(f"{k} = {format_value(v)}" for k, v in coords.items())
             doc["title"] = f"{self.title}, {where}"
@@ -266,7 +271,7 @@ def load_sweep(path: Path | str) -> Sweep:
     except tomllib.TOMLDecodeError as e:
         raise SweepError(f"{source}: not valid TOML: {e}") from None
     if "base" not in data:
-        if "material" in data and "geometry" in data:
+        if "material" in data and ("geometry" in data or "file" in data.get("mesh", {})):
             title = data.get("title") if isinstance(data.get("title"), str) else source.stem
             return Sweep(source.stem, title, source, source, text)
         raise SweepError(f"{source}: neither a sweep file (no `base`) nor a case file")

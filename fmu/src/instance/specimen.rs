@@ -152,6 +152,15 @@ impl Instance {
         })?;
         let mut case = Case::from_toml_str(&text, &path.display().to_string())
             .map_err(|e| Refusal::error(format!("case {:?}: {e}", p.case)))?;
+        fdem::setup::gmsh::complete(&mut case, &path)
+            .map_err(|e| Refusal::error(format!("case {:?}: {e}", p.case)))?;
+        if case.mesh.file.is_some() && (p.element_size > 0.0 || p.mesh_seed > 0) {
+            return Err(Refusal::error(format!(
+                "case {:?}: element_size and mesh_seed do not apply to an imported mesh \
+                 (mesh.file): it runs at its own element size, {:e} m",
+                p.case, case.mesh.element_size
+            )));
+        }
         if p.element_size > 0.0 {
             case = case.with_element_size(p.element_size);
             case.validate().map_err(|e| {

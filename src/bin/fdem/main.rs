@@ -61,6 +61,18 @@ impl ModelArgs {
     /// The case file at `path` with the element-size and mesh-seed overrides applied.
     fn case(&self, path: &Path) -> Result<Case> {
         let mut case = Case::load(path).map_err(|e| anyhow!("{e}"))?;
+        fdem::setup::gmsh::complete(&mut case, path)
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        if case.mesh.file.is_some()
+            && (self.element_size.is_some() || self.mesh_seed.is_some_and(|k| k != 0))
+        {
+            return Err(anyhow!(
+                "{}: --element-size and --mesh-seed do not apply to an imported mesh \
+                 (mesh.file): it runs at its own element size, {:e} m",
+                path.display(),
+                case.mesh.element_size
+            ));
+        }
         if let Some(h) = self.element_size {
             case = case.with_element_size(h);
         }

@@ -61,6 +61,15 @@ pub(crate) fn cmd_mesh(a: MeshArgs) -> Result<()> {
             obj.insert("joints".into(), serde_json::json!(solver.n_joints()));
             obj.insert("element_size_m".into(), serde_json::json!(h));
             obj.insert("mesh_seed".into(), serde_json::json!(case.mesh.seed));
+            if let (Some(file), Some(info)) = (&case.mesh.file, &case.mesh.imported) {
+                // an imported mesh: the file, its hash, where the element size came from
+                obj.insert("mesh_file".into(), serde_json::json!(file));
+                obj.insert("mesh_file_fnv1a".into(), serde_json::json!(info.fnv1a));
+                obj.insert(
+                    "element_size_from".into(),
+                    serde_json::json!("the mesh file's mean edge"),
+                );
+            }
             obj.insert(
                 "joint_compliance_c".into(),
                 serde_json::json!(model.joint_compliance),

@@ -171,7 +171,10 @@ impl Session {
 
     /// The solver of the case as run (meshed, at its start).
     pub fn build_solver(&self) -> Result<Solver, LifecycleError> {
-        Solver::new(&self.record.case).map_err(|source| LifecycleError::Model {
+        // a mesh file is found from the case file, as when the run started
+        let mut case = self.record.case.clone();
+        crate::setup::gmsh::locate(&mut case, &self.record.case_path);
+        Solver::new(&case).map_err(|source| LifecycleError::Model {
             path: self.record.case_path.clone(),
             source,
         })

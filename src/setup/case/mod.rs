@@ -26,8 +26,8 @@ mod validate;
 
 pub use load::CaseError;
 pub use types::{
-    isclose, Case, Circle, Flaw, Geometry, Hole, HoleShape, Interface, JointValues, Loading,
-    Material, MeshSpec, Outline, OutputSpec, Region, ScheduleEntry, Shape, SolverSpec,
+    isclose, Case, Circle, Flaw, Geometry, Hole, HoleShape, ImportedMesh, Interface, JointValues,
+    Loading, Material, MeshSpec, Outline, OutputSpec, Region, ScheduleEntry, Shape, SolverSpec,
     StableStepMethod, StopRule, FIELD_NAMES,
 };
 pub use validate::{Invalid, FLAW_MARGIN_FRACTION};

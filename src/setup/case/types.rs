@@ -17,6 +17,10 @@ pub struct Case {
     /// named materials (`[materials.NAME]`) for `[[geometry.regions]]`
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub materials: BTreeMap<String, Material>,
+    /// the outline, holes, regions and flaws; absent with `mesh.file` (the mesh is the
+    /// geometry: [`Shape::Mesh`], filled in from the file by
+    /// [`gmsh::complete`](crate::setup::gmsh::complete))
+    #[serde(default = "Geometry::of_mesh_file")]
     pub geometry: Geometry,
     pub mesh: MeshSpec,
     pub loading: Loading,
@@ -103,6 +107,8 @@ pub struct Region {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Geometry {
+    /// the outline kind; left out only with `mesh.file` ([`Shape::Mesh`])
+    #[serde(default = "Shape::mesh")]
     pub shape: Shape,
     /// width W of a rectangle [m]
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -188,6 +194,17 @@ pub enum Shape {
     Rectangle,
     Disc,
     Polygon,
+    /// the geometry of an imported mesh (`mesh.file`): not written in a case file, but
+    /// what the geometry reads once the mesh is read: its outer boundary as `outline`,
+    /// its inner boundaries as polygon `holes`, its `flaw*` curves as `flaws` (paths of
+    /// aperture 0)
+    Mesh,
+}
+
+impl Shape {
+    fn mesh() -> Shape {
+        Shape::Mesh
+    }
 }
 
 /// The resolved outline with its dimensions.
@@ -202,6 +219,22 @@ pub enum Outline {
 }
 
 impl Geometry {
+    /// The geometry of a case with `mesh.file` before its mesh is read: nothing but
+    /// [`Shape::Mesh`].
+    pub fn of_mesh_file() -> Geometry {
+        Geometry {
+            shape: Shape::Mesh,
+            width: None,
+            height: None,
+            radius: None,
+            flat_angle_deg: None,
+            outline_vertices: None,
+            holes: Vec::new(),
+            regions: Vec::new(),
+            flaws: Vec::new(),
+        }
+    }
+
     /// The outline with its dimensions. Call after [`Case::validate`], which guarantees the
     /// right dimensions are present; a missing one reads as 0.
     pub fn outline(&self) -> Outline {
@@ -213,7 +246,7 @@ impl Geometry {
             Shape::Disc => Outline::Disc {
                 radius: self.radius.unwrap_or(0.0),
             },
-            Shape::Polygon => {
+            Shape::Polygon | Shape::Mesh => {
                 let (lo, hi) =
                     crate::setup::plane::bounds(self.outline_vertices.as_deref().unwrap_or(&[]));
                 if lo[0].is_finite() && hi[0].is_finite() {
@@ -232,7 +265,7 @@ impl Geometry {
     /// a disc, which the mesher draws itself).
     pub fn polygon_outline(&self) -> Option<Vec<[f64; 2]>> {
         match self.shape {
-            Shape::Polygon => self
+            Shape::Polygon | Shape::Mesh => self
                 .outline_vertices
                 .as_deref()
                 .map(crate::setup::plane::counter_clockwise),
@@ -258,7 +291,7 @@ impl Geometry {
     pub fn flat_half_angle(&self) -> f64 {
         match self.shape {
             Shape::Disc => 0.5 * self.flat_angle_deg.unwrap_or(0.0).to_radians(),
-            Shape::Rectangle | Shape::Polygon => 0.0,
+            Shape::Rectangle | Shape::Polygon | Shape::Mesh => 0.0,
         }
     }
 
@@ -364,7 +397,9 @@ impl Flaw {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeshSpec {
-    /// target element size h [m]
+    /// target element size h [m]; with `file` left out (NaN until the mesh is read, then
+    /// the imported mesh's mean edge)
+    #[serde(default = "f64_nan")]
     pub element_size: f64,
     /// mesh realisation: 0 (the default) the mesh as always, another integer a different
     /// mesh of the same element size and quality
@@ -372,6 +407,35 @@ pub struct MeshSpec {
     /// case's serialised form when 0, so that the cases before it keep their fingerprints
     #[serde(default, skip_serializing_if = "is_zero")]
     pub seed: u64,
+    /// a Gmsh mesh (MSH 4.1, ASCII or binary) to run on instead of meshing `[geometry]`,
+    /// relative to the case file ([`gmsh`](crate::setup::gmsh))
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// what fdem read from `file` (written by fdem, never in a case file): the file's
+    /// hash, the mesh's element size and counts
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imported: Option<ImportedMesh>,
+    /// `file` found: its path from the working directory, set by
+    /// [`gmsh::locate`](crate::setup::gmsh::locate) (not part of the case's text)
+    #[serde(skip)]
+    pub file_path: Option<std::path::PathBuf>,
+}
+
+/// What fdem read from a case's `mesh.file`: recorded in the case as run (`case_json`,
+/// checkpoints), so that a resume, or a solver built later, refuses a file that changed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImportedMesh {
+    /// 64-bit FNV-1a of the file's bytes, 16 hexadecimal digits
+    pub fnv1a: String,
+    /// the mesh's mean edge [m] (the element size the run uses)
+    pub element_size: f64,
+    pub triangles: usize,
+    pub vertices: usize,
+}
+
+fn f64_nan() -> f64 {
+    f64::NAN
 }
 
 fn is_zero(x: &u64) -> bool {

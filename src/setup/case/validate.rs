@@ -315,12 +315,35 @@ impl Case {
     /// ([`Case::check_fracture_energies`]). Reports the first problem found.
     pub fn validate(&self) -> Result<(), Invalid> {
         self.validate_material()?;
-        self.validate_geometry()?;
-        positive("mesh.element_size", self.mesh.element_size)?;
+        match &self.mesh.file {
+            None => {
+                self.validate_geometry()?;
+                if self.mesh.element_size.is_nan() {
+                    return Err(Invalid::new(
+                        "mesh.element_size",
+                        "is missing: give the target element size h [m] (or a Gmsh mesh \
+                         as mesh.file)",
+                    ));
+                }
+                positive("mesh.element_size", self.mesh.element_size)?;
+                if self.mesh.imported.is_some() {
+                    return Err(Invalid::new(
+                        "mesh.imported",
+                        "is written by fdem when it reads mesh.file: not a key of a case \
+                         file",
+                    ));
+                }
+            }
+            Some(file) => self.validate_mesh_file(file)?,
+        }
         self.validate_loading()?;
         self.validate_solver()?;
         if let Some((key, message)) = self.output.problem() {
             return Err(Invalid::new(key, message));
+        }
+        if self.mesh.file.is_some() && self.mesh.imported.is_none() {
+            // checked at the mesh's element size once it is read (gmsh::complete)
+            return Ok(());
         }
         self.fracture_energy_problem(self.mesh.element_size)
     }
@@ -546,8 +569,70 @@ impl Case {
         Ok(())
     }
 
+    /// With `mesh.file`: a `.msh` name, no mesh seed; before the mesh is read
+    /// (`mesh.imported` absent) no element size and no geometry key, after it a positive
+    /// element size (the geometry is the mesh's, checked as it was read).
+    fn validate_mesh_file(&self, file: &str) -> Check {
+        if file.trim().is_empty() || !file.to_ascii_lowercase().ends_with(".msh") {
+            return Err(Invalid::new(
+                "mesh.file",
+                format!("= {file:?} is not a Gmsh mesh: give the name of a .msh file (MSH 4.1)"),
+            ));
+        }
+        if self.mesh.seed != 0 {
+            return Err(Invalid::new(
+                "mesh.seed",
+                format!(
+                    "= {}: an imported mesh (mesh.file) has one realisation: leave mesh.seed \
+                     out (make other meshes in Gmsh, e.g. with another Mesh.RandomSeed)",
+                    self.mesh.seed
+                ),
+            ));
+        }
+        if self.mesh.imported.is_some() {
+            return positive("mesh.element_size", self.mesh.element_size);
+        }
+        if !self.mesh.element_size.is_nan() {
+            return Err(Invalid::new(
+                "mesh.element_size",
+                "is taken from the mesh with mesh.file (its mean edge): leave it out",
+            ));
+        }
+        let g = &self.geometry;
+        let given: [(&str, bool); 9] = [
+            ("shape", g.shape != Shape::Mesh),
+            ("width", g.width.is_some()),
+            ("height", g.height.is_some()),
+            ("radius", g.radius.is_some()),
+            ("flat_angle_deg", g.flat_angle_deg.is_some()),
+            ("outline", g.outline_vertices.is_some()),
+            ("holes", !g.holes.is_empty()),
+            ("regions", !g.regions.is_empty()),
+            ("flaws", !g.flaws.is_empty()),
+        ];
+        if let Some((key, _)) = given.iter().find(|(_, given)| *given) {
+            let how = match *key {
+                "flaws" => "give the flaws as physical curves named flaw* in the mesh",
+                "regions" => "give the materials as physical surfaces named after them",
+                _ => "the mesh is the specimen",
+            };
+            return Err(Invalid::new(
+                format!("geometry.{key}"),
+                format!("is not used with mesh.file = {file:?}: {how}; remove it"),
+            ));
+        }
+        Ok(())
+    }
+
     fn validate_geometry(&self) -> Check {
         let g = &self.geometry;
+        if g.shape == Shape::Mesh {
+            return Err(Invalid::new(
+                "geometry.shape",
+                "is missing: give \"rectangle\", \"disc\" or \"polygon\" (or a Gmsh mesh as \
+                 mesh.file, which is then the geometry)",
+            ));
+        }
         let rect = [("width", g.width), ("height", g.height)];
         let disc = [("radius", g.radius)];
         let outline = [(
@@ -559,6 +644,7 @@ impl Case {
             Shape::Rectangle => ("rectangle", &rect, [&disc, &outline]),
             Shape::Disc => ("disc", &disc, [&rect, &outline]),
             Shape::Polygon => ("polygon", &none, [&rect, &disc]),
+            Shape::Mesh => ("mesh", &none, [&rect, &disc]),
         };
         if g.shape == Shape::Polygon && g.outline_vertices.is_none() {
             return Err(Invalid::new(

@@ -54,6 +54,9 @@ fn test_case(shape: Shape, stop: StopRule) -> Case {
         mesh: MeshSpec {
             element_size: 1e-3,
             seed: 0,
+            file: None,
+            imported: None,
+            file_path: None,
         },
         loading: Loading {
             platen_velocity: 0.1,

@@ -187,6 +187,9 @@ fn case_attrs(a: &mut Attrs, model: &Model, source: &CaseSource) {
         }
         Outline::Polygon { .. } => a.put("shape", "polygon"),
     }
+    if let Some(file) = &case.mesh.file {
+        a.put("mesh_file", file.clone());
+    }
     a.put("hole_count", case.geometry.holes.len() as i32);
     a.put("specimen_width_m", model.width);
     a.put("specimen_height_m", model.height);
