@@ -152,7 +152,10 @@ pub fn read(case: &Case) -> Result<Imported, GmshError> {
         }
     };
     let names = case.material_names();
-    read_file(&path, &names)
+    let mut imported = read_file(&path, &names)?;
+    // the one geometry key a mesh file leaves to the case
+    imported.geometry.plane = case.geometry.plane;
+    Ok(imported)
 }
 
 /// Read the MSH 4.1 file `path`; `materials` are the case's material names in index order

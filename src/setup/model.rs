@@ -178,7 +178,14 @@ impl Model {
         let inv_mass: Vec<f64> = split.mass.iter().map(|&w| 1.0 / w).collect();
         let visc: Vec<f64> = materials
             .iter()
-            .map(|m| 2.0 * m.damping_ratio * (m.youngs_modulus * m.density).sqrt())
+            .map(|m| {
+                // the in-plane modulus of the idealisation (E / (1 - nu^2) in plane strain)
+                let (e, _) = case
+                    .geometry
+                    .plane
+                    .constants(m.youngs_modulus, m.poissons_ratio);
+                2.0 * m.damping_ratio * (e * m.density).sqrt()
+            })
             .collect();
         let tri_eta: Vec<f64> = split
             .area0
@@ -480,6 +487,8 @@ impl Joints {
 /// right-triangle mesh, about 1.73 for equilateral triangles). With k = c E / p, triangles
 /// of E_t = E / (1 - k), nu_t = nu / (1 - k) give the material's E and nu to the whole
 /// (the plane-stress compliance ((1 + nu) sigma - nu tr(sigma) I) / E plus c sigma / p).
+/// In plane strain the same holds of the plane-strain constants E / (1 - nu^2) and
+/// nu / (1 - nu), whose plane-stress law is the plane-strain law.
 fn compensated_constants(
     case: &Case,
     ranges: &[JointRanges],
@@ -511,7 +520,11 @@ fn compensated_constants(
     let mut out = Vec::with_capacity(n);
     for i in 0..n {
         let m = case.material_at(i);
-        let (e, nu) = (m.youngs_modulus, m.poissons_ratio);
+        // plane strain: the plane-stress relations of E / (1 - nu^2) and nu / (1 - nu)
+        let (e, nu) = case
+            .geometry
+            .plane
+            .constants(m.youngs_modulus, m.poissons_ratio);
         let joint_compliance = if area[i] > 0.0 {
             l2[i] / (2.0 * area[i])
         } else {

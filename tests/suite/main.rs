@@ -15,6 +15,7 @@ mod layers;
 mod lifecycle;
 mod meshutil;
 mod netcdf;
+mod plane_strain;
 mod realisations;
 mod resume;
 mod specimens;

@@ -27,7 +27,7 @@ mod validate;
 pub use load::CaseError;
 pub use types::{
     isclose, Case, Circle, Flaw, Geometry, Hole, HoleShape, ImportedMesh, Interface, JointValues,
-    Loading, Material, MeshSpec, Outline, OutputSpec, Region, ScheduleEntry, Shape, SolverSpec,
-    StableStepMethod, StopRule, FIELD_NAMES,
+    Loading, Material, MeshSpec, Outline, OutputSpec, Plane, Region, ScheduleEntry, Shape,
+    SolverSpec, StableStepMethod, StopRule, FIELD_NAMES,
 };
 pub use validate::{Invalid, FLAW_MARGIN_FRACTION};

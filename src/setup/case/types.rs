@@ -138,6 +138,39 @@ pub struct Geometry {
     /// pre-existing flaws (any number)
     #[serde(default)]
     pub flaws: Vec<Flaw>,
+    /// the 2-D idealisation: plane stress (the default, the seed's: a thin specimen) or
+    /// plane strain (a long one: no strain along the third axis); left out of the case's
+    /// serialised form for plane stress, so that the cases before it keep their
+    /// fingerprints
+    #[serde(default, skip_serializing_if = "Plane::is_stress")]
+    pub plane: Plane,
+}
+
+/// The 2-D idealisation of the specimen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Plane {
+    /// sigma_zz = 0 (a thin plate; the seed's)
+    #[default]
+    Stress,
+    /// eps_zz = 0 (a long body)
+    Strain,
+}
+
+impl Plane {
+    fn is_stress(&self) -> bool {
+        *self == Plane::Stress
+    }
+
+    /// The in-plane Young's modulus and Poisson's ratio that give this idealisation with the
+    /// plane-stress relations: (E, nu) for plane stress, (E / (1 - nu^2), nu / (1 - nu))
+    /// for plane strain (the plane-strain law is the plane-stress law of these).
+    pub fn constants(self, e: f64, nu: f64) -> (f64, f64) {
+        match self {
+            Plane::Stress => (e, nu),
+            Plane::Strain => (e / (1.0 - nu * nu), nu / (1.0 - nu)),
+        }
+    }
 }
 
 /// A hole through the specimen: a polygon or a circle (exactly one of the two).
@@ -232,6 +265,7 @@ impl Geometry {
             holes: Vec::new(),
             regions: Vec::new(),
             flaws: Vec::new(),
+            plane: Plane::Stress,
         }
     }
 

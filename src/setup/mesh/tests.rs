@@ -15,6 +15,7 @@ fn rect(w: f64, hgt: f64, flaws: Vec<Flaw>) -> Geometry {
         holes: Vec::new(),
         regions: Vec::new(),
         flaws,
+        plane: Default::default(),
     }
 }
 
@@ -29,6 +30,7 @@ fn disc(r: f64, flaws: Vec<Flaw>) -> Geometry {
         holes: Vec::new(),
         regions: Vec::new(),
         flaws,
+        plane: Default::default(),
     }
 }
 

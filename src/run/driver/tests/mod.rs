@@ -50,6 +50,7 @@ fn test_case(shape: Shape, stop: StopRule) -> Case {
             holes: vec![],
             regions: vec![],
             flaws: vec![],
+            plane: Default::default(),
         },
         mesh: MeshSpec {
             element_size: 1e-3,

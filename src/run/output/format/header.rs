@@ -215,6 +215,13 @@ fn model_attrs(a: &mut Attrs, model: &Model) {
     a.put("n_joints", model.n_joints() as i64);
     a.put("joint_penalty_pa", model.joint_law.penalty);
     a.put("joint_compliance_c", model.joint_compliance);
+    a.put(
+        "plane",
+        match model.case.geometry.plane {
+            crate::setup::case::Plane::Stress => "stress",
+            crate::setup::case::Plane::Strain => "strain",
+        },
+    );
     a.put("triangle_youngs_modulus_pa", model.triangle_youngs_modulus);
     a.put("triangle_poissons_ratio", model.triangle_poissons_ratio);
     a.put("contact_penalty_pa", model.contact_law.penalty);

@@ -15,6 +15,7 @@ fn polygon(outline: Vec<P>, holes: Vec<Hole>, flaws: Vec<Flaw>) -> Geometry {
         holes,
         regions: Vec::new(),
         flaws,
+        plane: Default::default(),
     }
 }
 
