@@ -23,6 +23,16 @@ impl TriangleLaw {
     }
 }
 
+/// The follower load of a pressure `p` [Pa] on the edge from `a` to `b` of a
+/// counter-clockwise triangle (the specimen's inside on its left, its outward normal
+/// `(b - a)` turned clockwise): the force on each of the edge's two nodes, `-p L n / 2`
+/// [N m-1], from the current positions. Over a closed boundary these forces do no work in
+/// a rigid motion (the divergence of a rigid velocity field is 0).
+#[inline]
+pub fn edge_pressure_force(a: [f64; 2], b: [f64; 2], p: f64) -> [f64; 2] {
+    [-0.5 * p * (b[1] - a[1]), 0.5 * p * (b[0] - a[0])]
+}
+
 /// Inverse of the reference edge matrix `[X1-X0 | X2-X0]` (row-major 2x2) and the
 /// reference area, or `None` for a degenerate or clockwise triangle.
 pub fn reference_inverse(x: [[f64; 2]; 3]) -> Option<([f64; 4], f64)> {

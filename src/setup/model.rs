@@ -102,6 +102,10 @@ pub struct Model {
     pub tri_edge_joint: Vec<[u32; 3]>,
     /// initial free-edge bits per triangle (boundary, slot and flaw faces)
     pub tri_free0: Vec<u8>,
+    /// the edges the confining pressure loads, bits per triangle (bit k: local edge k):
+    /// the outer boundary less its edges on the platens' lines ([`pressure_edges`])
+    #[serde(default)]
+    pub tri_pressure_edges: Vec<u8>,
     /// nodes that may touch the platens (on the outer and slot boundary)
     pub platen_nodes: Vec<u32>,
     /// node penalty stiffness against a platen [N m-1 per m]
@@ -248,7 +252,9 @@ impl Model {
         };
         let dt = s.dt_safety * if dt_eigen > 0.0 { dt_eigen } else { dt_node };
         let (y_top0, y_bottom0) = platen_lines(case);
+        let tri_pressure_edges = pressure_edges(&mesh, y_top0, y_bottom0, h);
         Ok(Model {
+            tri_pressure_edges,
             case: case.clone(),
             h,
             triangle_law,
@@ -673,6 +679,58 @@ impl Platens {
             node_platen,
         }
     }
+}
+
+/// The edges of the specimen's outer boundary that a confining pressure loads, as bits per
+/// triangle (bit k: the triangle's local edge k): the boundary loop of the largest area
+/// (not a hole's, not a slot's), less its edges that lie on the platens' lines `y_top` and
+/// `y_bottom` (both ends within 1e-6 h). A crack that opens later is not loaded.
+fn pressure_edges(mesh: &Mesh, y_top: f64, y_bottom: f64, h: f64) -> Vec<u8> {
+    let nt = mesh.triangles.len();
+    let mut next: std::collections::BTreeMap<u32, (u32, usize, usize)> = Default::default();
+    for t in 0..nt {
+        for k in 0..3 {
+            if mesh.edges[t][k] == EdgeKind::Boundary {
+                let (a, b) = (mesh.triangles[t][k], mesh.triangles[t][(k + 1) % 3]);
+                next.entry(a).or_insert((b, t, k));
+            }
+        }
+    }
+    let p = |v: u32| mesh.vertices[v as usize];
+    let mut seen = std::collections::BTreeSet::new();
+    let mut best: (f64, Vec<(usize, usize)>) = (0.0, Vec::new());
+    for &start in next.keys() {
+        if seen.contains(&start) {
+            continue;
+        }
+        let (mut at, mut area2, mut edges) = (start, 0.0, Vec::new());
+        while seen.insert(at) {
+            let Some(&(b, t, k)) = next.get(&at) else {
+                break;
+            };
+            let (pa, pb) = (p(at), p(b));
+            area2 += pa[0] * pb[1] - pb[0] * pa[1];
+            edges.push((t, k));
+            at = b;
+        }
+        if area2 > best.0 {
+            best = (area2, edges);
+        }
+    }
+    let tol = 1e-6 * h;
+    let on = |y: f64, line: f64| (y - line).abs() <= tol;
+    let mut bits = vec![0u8; nt];
+    for (t, k) in best.1 {
+        let (ya, yb) = (
+            p(mesh.triangles[t][k])[1],
+            p(mesh.triangles[t][(k + 1) % 3])[1],
+        );
+        if (on(ya, y_top) && on(yb, y_top)) || (on(ya, y_bottom) && on(yb, y_bottom)) {
+            continue;
+        }
+        bits[t] |= 1 << k;
+    }
+    bits
 }
 
 /// The stable step by Gershgorin's bound of each node's stiffness rows.

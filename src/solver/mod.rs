@@ -36,6 +36,9 @@ impl Clone for Solver {
     }
 }
 
+/// What follows a saved state that carries a confining pressure ([`Solver::save_state`]).
+pub const PRESSURE_TRAILER: &[u8; 8] = b"fdem:p_c";
+
 impl Solver {
     /// Mesh the case at its own element size and set up the model.
     pub fn new(case: &Case) -> Result<Solver, SolverError> {
@@ -366,16 +369,52 @@ impl Solver {
         bytes as f64 / self.model.n_triangles() as f64
     }
 
-    /// Serialise the saved state (bincode).
+    /// Serialise the saved state (bincode), and after it, when the confining pressure is
+    /// not 0, the trailer [`PRESSURE_TRAILER`] and the pressure (8 bytes, little-endian),
+    /// so that a state without confinement keeps the bytes of the states before it.
     pub fn save_state(&self) -> Result<Vec<u8>, SolverError> {
-        bincode::serialize(&self.state)
-            .map_err(|e| SolverError::StateMismatch(format!("serialise: {e}")))
+        let mut bytes = bincode::serialize(&self.state)
+            .map_err(|e| SolverError::StateMismatch(format!("serialise: {e}")))?;
+        if self.state.confining_pressure != 0.0 {
+            bytes.extend_from_slice(PRESSURE_TRAILER);
+            bytes.extend_from_slice(&self.state.confining_pressure.to_le_bytes());
+        }
+        Ok(bytes)
     }
 
     /// Restore a state saved by [`Solver::save_state`] on the same model.
     pub fn load_state(&mut self, bytes: &[u8]) -> Result<(), SolverError> {
-        let st: State = bincode::deserialize(bytes)
+        let mut st: State = bincode::deserialize(bytes)
             .map_err(|e| SolverError::StateMismatch(format!("deserialise: {e}")))?;
+        let used = bincode::serialized_size(&st)
+            .map_err(|e| SolverError::StateMismatch(format!("deserialise: {e}")))?
+            as usize;
+        let rest = bytes.get(used..).unwrap_or(&[]);
+        st.confining_pressure = match rest.len() {
+            0 => 0.0,
+            n if n == PRESSURE_TRAILER.len() + 8 && rest.starts_with(PRESSURE_TRAILER) => {
+                let mut p = [0u8; 8];
+                p.copy_from_slice(&rest[PRESSURE_TRAILER.len()..]);
+                f64::from_le_bytes(p)
+            }
+            n => {
+                return Err(SolverError::StateMismatch(format!(
+                    "deserialise: {n} bytes after the state that are not its trailer"
+                )))
+            }
+        };
         self.set_state(st)
+    }
+
+    /// The confining pressure on the specimen's free outer boundary [Pa] (finite and
+    /// >= 0), held until changed.
+    pub fn set_confining_pressure(&mut self, p: f64) -> Result<(), SolverError> {
+        if !(p.is_finite() && p >= 0.0) {
+            return Err(SolverError::InvalidInput(format!(
+                "confining_pressure must be finite and >= 0, got {p}"
+            )));
+        }
+        self.state.confining_pressure = p;
+        Ok(())
     }
 }

@@ -77,6 +77,11 @@ pub struct State {
     #[serde(default)]
     pub damage_released: f64,
     pub constraints: Vec<NodeConstraint>,
+    /// the confining pressure on the free outer boundary [Pa]; not in the bincode form
+    /// of the state (a state of 0 keeps the bytes of the states before it): `Solver::
+    /// save_state` appends it as a trailer when it is not 0
+    #[serde(skip)]
+    pub confining_pressure: f64,
 }
 
 impl State {
@@ -117,6 +122,7 @@ impl State {
             joint_work_total: 0.0,
             damage_released: 0.0,
             constraints: Vec::new(),
+            confining_pressure: 0.0,
         }
     }
 

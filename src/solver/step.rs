@@ -26,7 +26,7 @@ use crate::kernels::joint::{
     damage_class, damage_type, joint_energy, joint_forces, joint_forces_elastic_x4, DamageClass,
     LANES,
 };
-use crate::kernels::triangle::{triangle_forces, TriangleLaw};
+use crate::kernels::triangle::{edge_pressure_force, triangle_forces, TriangleLaw};
 use crate::setup::model::{Model, NONE};
 use crate::solver::records::{BreakEvent, SolverError};
 use crate::solver::state::{State, BROKEN, INTACT, JUST_BROKEN};
@@ -136,6 +136,8 @@ struct IntPartial {
     /// power absorbed by joints and by contacts, with the mean of the old and new velocities [W m-1]
     joints: f64,
     contacts: f64,
+    /// power of the confining pressure, with the mean of the old and new velocities [W m-1]
+    pressure: f64,
     bad: bool,
 }
 
@@ -526,6 +528,7 @@ fn triangles_integrate(
         contact_start: &ws.tri_contact_start,
         contact_slots: &ws.tri_contact_slots,
         has_contact: !st.contact_pairs.is_empty(),
+        pressure: st.confining_pressure,
     };
     (
         st.x.par_chunks_mut(3 * CHUNK),
@@ -544,6 +547,7 @@ fn triangles_integrate(
         sums.vmax2 = sums.vmax2.max(p.vmax2);
         sums.joints += p.joints;
         sums.contacts += p.contacts;
+        sums.pressure += p.pressure;
         if p.bad {
             return Err(non_finite(
                 st,
@@ -562,6 +566,8 @@ struct ForceSlots<'a> {
     contact_start: &'a [u32],
     contact_slots: &'a [u32],
     has_contact: bool,
+    /// the confining pressure [Pa] on `Model::tri_pressure_edges`
+    pressure: f64,
 }
 
 /// Stage 5 on one chunk of triangles starting at `t0` (`xc`, `vc`, `fc`: their nodes).
@@ -591,13 +597,32 @@ fn triangle_chunk(
         );
         acc.triangle_damping += r.damping_power;
         acc.bad |= r.jacobian.is_nan() || r.jacobian <= 0.0;
+        // the confining pressure on this triangle's loaded edges, from the positions at
+        // t_n (before any of its nodes moves)
+        let mut fp = [[0.0; 2]; 3];
+        let loaded = if slots.pressure != 0.0 {
+            model.tri_pressure_edges.get(t).copied().unwrap_or(0)
+        } else {
+            0
+        };
+        if loaded != 0 {
+            for k in 0..3 {
+                if loaded & (1 << k) != 0 {
+                    let f = edge_pressure_force(xc[b + k], xc[b + (k + 1) % 3], slots.pressure);
+                    for q in [k, (k + 1) % 3] {
+                        fp[q][0] += f[0];
+                        fp[q][1] += f[1];
+                    }
+                }
+            }
+        }
         let contact_slots = if slots.has_contact {
             &slots.contact_slots
                 [slots.contact_start[t] as usize..slots.contact_start[t + 1] as usize]
         } else {
             &slots.contact_slots[0..0]
         };
-        for local in 0..3 {
+        for (local, fp_node) in fp.iter().enumerate() {
             let k = b + local;
             let n = 3 * t + local;
             fc[k] = r.forces[local];
@@ -619,6 +644,10 @@ fn triangle_chunk(
                 r.forces[local][0] + fj[0] + fcon[0],
                 r.forces[local][1] + fj[1] + fcon[1],
             ];
+            if loaded != 0 {
+                fx[0] += fp_node[0];
+                fx[1] += fp_node[1];
+            }
             let pi = model.node_platen[n];
             if pi != NONE {
                 fx[0] += slots.pf[pi as usize][0];
@@ -643,6 +672,9 @@ fn triangle_chunk(
             let va = [0.5 * (v_old[0] + vel[0]), 0.5 * (v_old[1] + vel[1])];
             acc.joints -= fj[0] * va[0] + fj[1] * va[1];
             acc.contacts -= fcon[0] * va[0] + fcon[1] * va[1];
+            if loaded != 0 {
+                acc.pressure += fp_node[0] * va[0] + fp_node[1] * va[1];
+            }
             let s2 = vel[0] * vel[0] + vel[1] * vel[1];
             acc.bad |= !(s2.is_finite() && pos[0].is_finite() && pos[1].is_finite());
             acc.vmax2 = acc.vmax2.max(s2);
@@ -677,7 +709,7 @@ fn account(
 ) {
     st.top_force = platen.top;
     st.bottom_force = platen.bottom;
-    st.external_work += platen.top * st.platen_velocity * dt;
+    st.external_work += platen.top * st.platen_velocity * dt + sums.pressure * dt;
     st.damping_energy += sums.mass_damping * dt;
     // normal contact work: the contacts' total absorbed work (centred velocities) less
     // the friction part (counted per pair)

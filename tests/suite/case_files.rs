@@ -490,11 +490,13 @@ fn schedule_parses() {
                 time: 2e-4,
                 platen_velocity: Some(0.2),
                 platen_friction: None,
+                confining_pressure: None,
             },
             ScheduleEntry {
                 time: 3e-4,
                 platen_velocity: None,
                 platen_friction: Some(0.3),
+                confining_pressure: None,
             },
         ]
     );

@@ -7,6 +7,7 @@ mod case_mutations;
 mod cli;
 #[allow(dead_code)]
 mod common;
+mod confinement;
 mod flawed_meshes;
 mod gmsh;
 mod golden;

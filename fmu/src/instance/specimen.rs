@@ -210,6 +210,10 @@ impl Instance {
         solver
             .set_inputs(self.platen_velocity, self.platen_friction)
             .map_err(|e| Refusal::error(e.to_string()))?;
+        // the case's confining pressure at the start, held (an FMU input is to come)
+        solver
+            .set_confining_pressure(case.loading.confining_at(self.start_time))
+            .map_err(|e| Refusal::error(e.to_string()))?;
         Ok((solver, reused))
     }
 

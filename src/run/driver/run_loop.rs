@@ -17,6 +17,8 @@ use std::time::Instant;
 pub(super) trait LoadedSpecimen {
     fn set_inputs(&mut self, platen_velocity: f64, platen_friction: f64)
         -> Result<(), SolverError>;
+    /// the confining pressure [Pa]
+    fn set_confining_pressure(&mut self, p: f64) -> Result<(), SolverError>;
     fn advance_to(&mut self, t: f64) -> Result<(), SolverError>;
     fn observables(&self) -> Observables;
     fn energies(&self) -> Energies;
@@ -25,6 +27,9 @@ pub(super) trait LoadedSpecimen {
 impl LoadedSpecimen for Solver {
     fn set_inputs(&mut self, v: f64, mu: f64) -> Result<(), SolverError> {
         Solver::set_inputs(self, v, mu)
+    }
+    fn set_confining_pressure(&mut self, p: f64) -> Result<(), SolverError> {
+        Solver::set_confining_pressure(self, p)
     }
     fn advance_to(&mut self, t: f64) -> Result<(), SolverError> {
         Solver::advance_to(self, t)
@@ -272,7 +277,13 @@ impl<M: LoadedSpecimen> Loop<'_, '_, M> {
         let loading = &self.case.loading;
         let obs0 = self.model.observables();
         let (v0, mu0) = loading.inputs_at(st.start);
-        self.model.set_inputs(v0, mu0).map_err(Failure::Solver)?;
+        self.model
+            .set_inputs(v0, mu0)
+            .and_then(|()| {
+                self.model
+                    .set_confining_pressure(loading.confining_at(st.start))
+            })
+            .map_err(Failure::Solver)?;
         let row0 = SeriesRow::new(&obs0, &st.energies);
         st.series.push(row0);
         (self.on_sample)(self.model, &row0, &obs0).map_err(Failure::Output)?;
@@ -295,6 +306,10 @@ impl<M: LoadedSpecimen> Loop<'_, '_, M> {
         let (v, mu) = loading.inputs_at(st.now);
         self.model
             .set_inputs(v, mu)
+            .and_then(|()| {
+                self.model
+                    .set_confining_pressure(loading.confining_at(st.now))
+            })
             .and_then(|()| self.model.advance_to(t))
             .map_err(Failure::Solver)?;
         if on_regular {

@@ -484,6 +484,12 @@ pub struct Loading {
     pub platen_velocity: f64,
     /// platen-specimen Coulomb friction coefficient from the start [1]
     pub platen_friction: f64,
+    /// confining pressure p on the specimen's free outer boundary from the start [Pa]: a
+    /// follower load on the deforming edges (0, the default: none); left out of the
+    /// case's serialised form when 0, so that the cases before it keep their
+    /// fingerprints
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    pub confining_pressure: f64,
     /// piecewise-constant changes of the inputs (`[[loading.schedule]]`), in strictly
     /// increasing time; empty = the inputs above throughout
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -506,6 +512,13 @@ pub struct ScheduleEntry {
     /// previous value
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub platen_friction: Option<f64>,
+    /// confining pressure from `time` on [Pa]; omitted = keep the previous value
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confining_pressure: Option<f64>,
+}
+
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// Python's `math.isclose(a, b)` with its defaults (`rel_tol = 1e-9`, `abs_tol = 0`): equal,
@@ -541,6 +554,21 @@ impl Loading {
             }
         }
         (v, mu)
+    }
+
+    /// The confining pressure in effect at time `t` [Pa]: the schedule's latest value at
+    /// or before `t` ([`isclose`] counting as at), else `confining_pressure`.
+    pub fn confining_at(&self, t: f64) -> f64 {
+        let mut p = self.confining_pressure;
+        for e in &self.schedule {
+            if !(e.time < t || isclose(e.time, t)) {
+                break;
+            }
+            if let Some(x) = e.confining_pressure {
+                p = x;
+            }
+        }
+        p
     }
 
     /// The first schedule time strictly after `t` and not [`isclose`] to it [s] (fmpy's

@@ -883,6 +883,7 @@ impl Case {
             )
         })?;
         non_negative("loading.platen_friction", l.platen_friction)?;
+        non_negative("loading.confining_pressure", l.confining_pressure)?;
         let mut previous: Option<f64> = None;
         for (i, e) in l.schedule.iter().enumerate() {
             let key = format!("loading.schedule[{i}]");
@@ -902,11 +903,18 @@ impl Case {
                 }
             }
             previous = Some(e.time);
-            if e.platen_velocity.is_none() && e.platen_friction.is_none() {
+            if e.platen_velocity.is_none()
+                && e.platen_friction.is_none()
+                && e.confining_pressure.is_none()
+            {
                 return Err(Invalid::new(
                     key,
-                    "needs at least one of platen_velocity, platen_friction",
+                    "needs at least one of platen_velocity, platen_friction, \
+                     confining_pressure",
                 ));
+            }
+            if let Some(p) = e.confining_pressure {
+                non_negative(&format!("{key}.confining_pressure"), p)?;
             }
             if let Some(v) = e.platen_velocity {
                 let v_key = format!("{key}.platen_velocity");

@@ -62,6 +62,7 @@ fn test_case(shape: Shape, stop: StopRule) -> Case {
         loading: Loading {
             platen_velocity: 0.1,
             platen_friction: 0.1,
+            confining_pressure: 0.0,
             schedule: vec![],
             stop,
         },

@@ -58,6 +58,9 @@ impl LoadedSpecimen for Fake {
         self.mu = mu;
         Ok(())
     }
+    fn set_confining_pressure(&mut self, _p: f64) -> Result<(), SolverError> {
+        Ok(())
+    }
     fn advance_to(&mut self, t: f64) -> Result<(), SolverError> {
         if self.fail_after.is_some_and(|tf| t > tf) {
             return Err(SolverError::NonFinite {
@@ -432,6 +435,7 @@ fn entry(time: f64, v: Option<f64>, mu: Option<f64>) -> ScheduleEntry {
         time,
         platen_velocity: v,
         platen_friction: mu,
+        confining_pressure: None,
     }
 }
 

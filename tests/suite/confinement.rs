@@ -1,0 +1,299 @@
+//! Confinement (`loading.confining_pressure`): a follower pressure on the specimen's free
+//! outer boundary. It does no work in a rigid motion; under pressure on every side (the
+//! sides by the pressure, the top and bottom by the platens closed to the hydrostatic
+//! strain) the interior stress is -p both ways and the strains are Hooke's, in plane
+//! stress and in plane strain; the energy balance holds; a confined block is stronger.
+
+use fdem::kernels::triangle::edge_pressure_force;
+use fdem::setup::case::{Case, Plane};
+use fdem::Solver;
+
+use crate::common::granite_case;
+
+/// Over the closed outline of a square, counter-clockwise, and over its two vertical sides
+/// alone, the pressure forces do no work in a rigid rotation about the centre plus a
+/// translation (closed outline) or a rotation alone (the two sides).
+#[test]
+fn the_follower_load_does_no_work_in_a_rigid_motion() {
+    let p = 10e6;
+    let n = 8; // nodes a side
+    let mut outline = Vec::new();
+    let side = |a: [f64; 2], b: [f64; 2], out: &mut Vec<[f64; 2]>| {
+        for i in 0..n {
+            let s = i as f64 / n as f64;
+            out.push([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])]);
+        }
+    };
+    let c = [[-0.02, -0.04], [0.02, -0.04], [0.02, 0.04], [-0.02, 0.04]];
+    for k in 0..4 {
+        side(c[k], c[(k + 1) % 4], &mut outline);
+    }
+    let (omega, u) = (3.0, [0.4, -0.7]);
+    let v = |x: [f64; 2], trans: bool| {
+        let t = if trans { u } else { [0.0; 2] };
+        [t[0] - omega * x[1], t[1] + omega * x[0]]
+    };
+    let power = |edges: &[([f64; 2], [f64; 2])], trans: bool| {
+        let mut w = 0.0;
+        for &(a, b) in edges {
+            let f = edge_pressure_force(a, b, p);
+            for x in [a, b] {
+                let vx = v(x, trans);
+                w += f[0] * vx[0] + f[1] * vx[1];
+            }
+        }
+        w
+    };
+    let m = outline.len();
+    let all: Vec<_> = (0..m).map(|i| (outline[i], outline[(i + 1) % m])).collect();
+    // a scale: the power of the pressure on one side at the rotation's speed
+    let scale = p * 0.08 * omega * 0.04;
+    let closed = power(&all, true);
+    assert!(closed.abs() < 1e-12 * scale, "closed outline: {closed:e}");
+    let sides: Vec<_> = all
+        .iter()
+        .copied()
+        .filter(|(a, b)| (a[0] - b[0]).abs() < 1e-15)
+        .collect();
+    assert_eq!(sides.len(), 2 * n);
+    let rot = power(&sides, false);
+    assert!(rot.abs() < 1e-12 * scale, "two sides: {rot:e}");
+    // and the force points inwards on the right side
+    let f = edge_pressure_force([0.02, 0.0], [0.02, 0.01], p);
+    assert!(f[0] < 0.0 && f[1] == 0.0 && (f[0] + 0.5 * p * 0.01).abs() < 1e-6);
+}
+
+/// A 40 x 80 mm block at h = 4 mm between frictionless platens: the pressure p ramped on
+/// its sides with the platens held, then the top platen closed to the hydrostatic strain
+/// and held. The area-weighted mean stress, the lateral strain, the platens' axial stress
+/// and the energy balance at the end.
+fn hydrostatic(plane: Plane, p: f64) -> (f64, f64, f64, f64, f64, f64) {
+    let (w, hgt, h) = (0.04, 0.08, 4e-3);
+    let mut case = granite_case(w, hgt, h);
+    let (e, nu, rho) = (
+        case.material.youngs_modulus,
+        case.material.poissons_ratio,
+        case.material.density,
+    );
+    case.material.damping_ratio = 0.3;
+    case.material.mass_damping = std::f64::consts::PI * (e / rho).sqrt() / (2.0 * hgt);
+    case.loading.platen_friction = 0.0;
+    case.geometry.plane = plane;
+    case.validate().expect("valid");
+    let (e1, nu1) = plane.constants(e, nu);
+    // the hydrostatic strain of the idealisation
+    let strain = p * (1.0 - nu1) / e1;
+    let mut s = Solver::new(&case).expect("solver");
+    s.set_inputs(0.0, 0.0).expect("inputs");
+    let (t1, t2) = (1.5e-4, 1.0e-4);
+    for i in 1..=30 {
+        s.set_confining_pressure(p * i as f64 / 30.0).expect("p");
+        s.advance_to(t1 * i as f64 / 30.0).expect("ramp p");
+    }
+    // the hydrostatic stage: a servo closes the top platen until the platens' axial
+    // stress is p (the gap closed in tau at each sample), then holds it there
+    let tau = 5e-5;
+    let n = 80;
+    for i in 1..=n {
+        let gap = p - s.observables().axial_stress;
+        s.set_inputs(gap / e1 * hgt / tau, 0.0).expect("servo");
+        s.advance_to(t1 + (t2 + 2.5e-4) * i as f64 / n as f64)
+            .expect("servo");
+    }
+    let model = s.model();
+    let stresses = s.triangle_stresses();
+    let area: f64 = model.area0.iter().sum();
+    let mean = |k: usize| {
+        stresses
+            .iter()
+            .zip(&model.area0)
+            .map(|(st, a)| st[k] * a)
+            .sum::<f64>()
+            / area
+    };
+    let x = &s.state().x;
+    let mean_ux = |at: f64| {
+        let nodes: Vec<usize> = (0..model.n_nodes())
+            .filter(|&n| (model.x0[n][0] - at).abs() < 1e-9)
+            .collect();
+        nodes.iter().map(|&n| x[n][0] - model.x0[n][0]).sum::<f64>() / nodes.len() as f64
+    };
+    let mean_uy = |at: f64| {
+        let nodes: Vec<usize> = (0..model.n_nodes())
+            .filter(|&n| (model.x0[n][1] - at).abs() < 1e-9)
+            .collect();
+        nodes.iter().map(|&n| x[n][1] - model.x0[n][1]).sum::<f64>() / nodes.len() as f64
+    };
+    let lateral = (mean_ux(0.5 * w) - mean_ux(-0.5 * w)) / w;
+    let axial = (mean_uy(0.5 * hgt) - mean_uy(-0.5 * hgt)) / hgt;
+    (
+        mean(0),
+        mean(1),
+        lateral / -strain,
+        axial / -strain,
+        s.observables().axial_stress,
+        s.energies().balance_error(),
+    )
+}
+
+/// sigma_xx = sigma_yy = -p within 1 %, the platens' axial stress p within 1 %, the
+/// strains -p (1 - nu) / E (plane stress) or -p (1 + nu)(1 - 2 nu) / E (plane strain):
+/// the axial one within 1 %, the lateral one within 2.5 % (at this h the mesh's band of
+/// boundary triangles, with fewer joints than the compensation counts on, stiffens the 10
+/// elements across the width more than the 20 along the height), the energy balance
+/// within 1e-2 (today's tolerance). Measured when written: sigma_xx -10.0000, sigma_yy
+/// -9.992 MPa, axial strain +0.3 %, lateral -1.8 %, balance 1.5e-4, in both.
+#[test]
+fn hydrostatic_pressure_gives_minus_p_and_hookes_strains() {
+    let p = 10e6;
+    let mut failures = Vec::new();
+    for plane in [Plane::Stress, Plane::Strain] {
+        let (sxx, syy, lat, ax, axial, balance) = hydrostatic(plane, p);
+        let report = format!(
+            "{plane:?}: sigma_xx {:.4} MPa, sigma_yy {:.4} MPa, strains / closed form: \
+             lateral {lat:.4}, axial {ax:.4}; axial stress {:.4} MPa, balance error \
+             {balance:.2e}",
+            sxx / 1e6,
+            syy / 1e6,
+            axial / 1e6
+        );
+        eprintln!("{report}");
+        if (sxx / -p - 1.0).abs() > 0.01
+            || (syy / -p - 1.0).abs() > 0.01
+            || (axial / p - 1.0).abs() > 0.01
+            || (lat - 1.0).abs() > 0.025
+            || (ax - 1.0).abs() > 0.01
+            || balance > 1e-2
+        {
+            failures.push(report);
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The key reads, the schedule changes it, and a negative or non-finite pressure is
+/// refused by name (case and solver).
+#[test]
+fn the_confining_pressure_reads_and_refuses_by_name() {
+    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/cases/ucs.toml"))
+        .expect("ucs.toml");
+    let plain = Case::from_toml_str(&base, "ucs.toml").expect("ucs");
+    assert_eq!(plain.loading.confining_pressure, 0.0);
+    assert!(!serde_json::to_string(&plain)
+        .expect("json")
+        .contains("confining"));
+    let with = |keys: &str| {
+        base.replace(
+            "platen_friction = 0.5 ",
+            &format!("platen_friction = 0.5\n{keys}\n#"),
+        )
+    };
+    let c = Case::from_toml_str(
+        &with(
+            "confining_pressure = 5e6\n[[loading.schedule]]\ntime = 1e-3\nconfining_pressure = 2e7",
+        ),
+        "c.toml",
+    )
+    .expect("confined");
+    assert_eq!(c.loading.confining_at(0.0), 5e6);
+    assert_eq!(c.loading.confining_at(2e-3), 2e7);
+    for (keys, want) in [
+        ("confining_pressure = -1e6", "loading.confining_pressure"),
+        ("confining_pressure = nan", "loading.confining_pressure"),
+        (
+            "[[loading.schedule]]\ntime = 1e-3\nconfining_pressure = -5.0",
+            "loading.schedule[0].confining_pressure",
+        ),
+    ] {
+        let e = Case::from_toml_str(&with(keys), "c.toml")
+            .expect_err(keys)
+            .to_string();
+        assert!(e.contains(want), "{keys}: {e}");
+    }
+    let mut s = Solver::new(&granite_case(0.02, 0.04, 5e-3)).expect("solver");
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        let e = s.set_confining_pressure(bad).expect_err("bad").to_string();
+        assert!(
+            e.contains("confining_pressure must be finite and >= 0"),
+            "{e}"
+        );
+    }
+    // a saved state carries the pressure, and one without it keeps its old form
+    let plain_bytes = s.save_state().expect("save");
+    s.set_confining_pressure(7e6).expect("p");
+    let bytes = s.save_state().expect("save");
+    assert_eq!(bytes.len(), plain_bytes.len() + 16);
+    s.set_confining_pressure(0.0).expect("p");
+    s.load_state(&bytes).expect("load");
+    assert_eq!(s.state().confining_pressure, 7e6);
+    s.load_state(&plain_bytes).expect("load");
+    assert_eq!(s.state().confining_pressure, 0.0);
+}
+
+/// The shipped UCS case at h = 5 mm, unconfined and at 10 MPa from the start, to 0.7 %
+/// axial strain: the confined peak is the higher (Mohr-Coulomb's 1 + sin phi / (1 - sin phi) = 3.7
+/// times the confinement on top, for phi = 35 degrees, is an upper bound of the rise).
+#[test]
+fn a_confined_block_is_stronger() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/cases/ucs.toml"))
+        .expect("ucs.toml")
+        // to a strain past both peaks: the post-peak rule would stop a confined run at the
+        // first wobble of its hydrostatic start (a confined test's procedure is to come)
+        .replace("post_peak_fraction = 0.5 ", "#")
+        .replace("end_axial_strain = 0.01 ", "end_axial_strain = 0.007 #");
+    let run = |name: &str, extra: &str| {
+        let case = dir.path().join(format!("{name}.toml"));
+        let text = base.replace(
+            "platen_friction = 0.5 ",
+            &format!("platen_friction = 0.5\n{extra}\n#"),
+        );
+        std::fs::write(&case, text).expect("write");
+        let out = dir.path().join(name);
+        let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+            .arg("run")
+            .arg(&case)
+            .args([
+                "--element-size",
+                "5e-3",
+                "--threads",
+                "1",
+                "--quiet",
+                "--no-netcdf",
+            ])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("fdem");
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+        let s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary"))
+                .expect("json");
+        (
+            s["peak_axial_stress_pa"].as_f64().expect("peak"),
+            s["energy_balance_error"].as_f64().expect("balance"),
+        )
+    };
+    let (free, confined) = std::thread::scope(|s| {
+        let a = s.spawn(|| run("free", ""));
+        let b = s.spawn(|| run("confined", "confining_pressure = 10e6"));
+        (a.join().expect("free"), b.join().expect("confined"))
+    });
+    eprintln!(
+        "peak unconfined {:.1} MPa, at 10 MPa {:.1} MPa; balance errors {:.1e}, {:.1e}",
+        free.0 / 1e6,
+        confined.0 / 1e6,
+        free.1,
+        confined.1
+    );
+    assert!(confined.0 > free.0 + 10e6, "{free:?} {confined:?}");
+    assert!(
+        confined.0 < free.0 + 3.7 * 10e6 + 10e6,
+        "{free:?} {confined:?}"
+    );
+    assert!(confined.1 < 1e-2, "{confined:?}");
+}
