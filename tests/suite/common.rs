@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests.
 
 use fdem::setup::case::Case;
+use fdem::Solver;
 use std::path::Path;
 
 /// Granite of the seed's Table 1 with our first fracture energies and penalties, and a
@@ -116,4 +117,56 @@ pub fn assert_same_run(a: &Path, b: &Path, what: &str) {
         !b.join("checkpoint").exists() && !b.join("checkpoint.json").exists(),
         "{what}: the finished run's checkpoints are removed"
     );
+}
+
+/// A case made to settle in the elastic range: frictionless platens, a damping ratio of
+/// 0.3 and mass damping of the first axial mode of a specimen `hgt` [m] high.
+pub fn settling(mut case: Case, hgt: f64) -> Case {
+    let (e, rho) = (case.material.youngs_modulus, case.material.density);
+    case.material.damping_ratio = 0.3;
+    case.material.mass_damping = std::f64::consts::PI * (e / rho).sqrt() / (2.0 * hgt);
+    case.loading.platen_friction = 0.0;
+    case
+}
+
+/// Close the top platen by `strain` of the height `hgt` [m] over 1.5e-4 s, then hold it
+/// for 2e-4 s (a [`settling`] case comes to rest).
+pub fn ramp_and_hold(s: &mut Solver, strain: f64, hgt: f64) {
+    let t_ramp = 1.5e-4;
+    let t0 = s.state().time;
+    s.set_inputs(strain * hgt / t_ramp, 0.0).expect("inputs");
+    s.advance_to(t0 + t_ramp).expect("ramp");
+    s.set_inputs(0.0, 0.0).expect("hold");
+    s.advance_to(t0 + t_ramp + 2e-4).expect("hold");
+}
+
+/// The mean displacement along axis `d` of the nodes whose reference coordinate `d` is
+/// `at` [m] (a side or an end of a rectangle).
+pub fn mean_displacement(s: &Solver, d: usize, at: f64) -> f64 {
+    let (model, x) = (s.model(), &s.state().x);
+    let nodes: Vec<usize> = (0..model.n_nodes())
+        .filter(|&n| (model.x0[n][d] - at).abs() < 1e-9)
+        .collect();
+    assert!(!nodes.is_empty(), "no node at {at} on axis {d}");
+    nodes.iter().map(|&n| x[n][d] - model.x0[n][d]).sum::<f64>() / nodes.len() as f64
+}
+
+/// `fdem run CASE ARGS --threads 1 --quiet --no-netcdf --out OUT`, which must succeed:
+/// its `summary.json`.
+pub fn run_summary(case: &Path, args: &[&str], out: &Path) -> serde_json::Value {
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .arg("run")
+        .arg(case)
+        .args(args)
+        .args(["--threads", "1", "--quiet", "--no-netcdf", "--out"])
+        .arg(out)
+        .output()
+        .expect("fdem run");
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary"))
+        .expect("json")
 }

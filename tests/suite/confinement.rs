@@ -8,7 +8,7 @@ use fdem::kernels::triangle::edge_pressure_force;
 use fdem::setup::case::{Case, Plane};
 use fdem::Solver;
 
-use crate::common::granite_case;
+use crate::common::{granite_case, mean_displacement, run_summary, settling};
 
 /// Over the closed outline of a square, counter-clockwise, and over its two vertical sides
 /// alone, the pressure forces do no work in a rigid rotation about the centre plus a
@@ -69,15 +69,8 @@ fn the_follower_load_does_no_work_in_a_rigid_motion() {
 /// and the energy balance at the end.
 fn hydrostatic(plane: Plane, p: f64) -> (f64, f64, f64, f64, f64, f64) {
     let (w, hgt, h) = (0.04, 0.08, 4e-3);
-    let mut case = granite_case(w, hgt, h);
-    let (e, nu, rho) = (
-        case.material.youngs_modulus,
-        case.material.poissons_ratio,
-        case.material.density,
-    );
-    case.material.damping_ratio = 0.3;
-    case.material.mass_damping = std::f64::consts::PI * (e / rho).sqrt() / (2.0 * hgt);
-    case.loading.platen_friction = 0.0;
+    let mut case = settling(granite_case(w, hgt, h), hgt);
+    let (e, nu) = (case.material.youngs_modulus, case.material.poissons_ratio);
     case.geometry.plane = plane;
     case.validate().expect("valid");
     let (e1, nu1) = plane.constants(e, nu);
@@ -111,21 +104,9 @@ fn hydrostatic(plane: Plane, p: f64) -> (f64, f64, f64, f64, f64, f64) {
             .sum::<f64>()
             / area
     };
-    let x = &s.state().x;
-    let mean_ux = |at: f64| {
-        let nodes: Vec<usize> = (0..model.n_nodes())
-            .filter(|&n| (model.x0[n][0] - at).abs() < 1e-9)
-            .collect();
-        nodes.iter().map(|&n| x[n][0] - model.x0[n][0]).sum::<f64>() / nodes.len() as f64
-    };
-    let mean_uy = |at: f64| {
-        let nodes: Vec<usize> = (0..model.n_nodes())
-            .filter(|&n| (model.x0[n][1] - at).abs() < 1e-9)
-            .collect();
-        nodes.iter().map(|&n| x[n][1] - model.x0[n][1]).sum::<f64>() / nodes.len() as f64
-    };
-    let lateral = (mean_ux(0.5 * w) - mean_ux(-0.5 * w)) / w;
-    let axial = (mean_uy(0.5 * hgt) - mean_uy(-0.5 * hgt)) / hgt;
+    let u = |d, at| mean_displacement(&s, d, at);
+    let lateral = (u(0, 0.5 * w) - u(0, -0.5 * w)) / w;
+    let axial = (u(1, 0.5 * hgt) - u(1, -0.5 * hgt)) / hgt;
     (
         mean(0),
         mean(1),
@@ -249,30 +230,7 @@ fn a_confined_block_is_stronger() {
             &format!("platen_friction = 0.5\n{extra}\n#"),
         );
         std::fs::write(&case, text).expect("write");
-        let out = dir.path().join(name);
-        let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
-            .arg("run")
-            .arg(&case)
-            .args([
-                "--element-size",
-                "5e-3",
-                "--threads",
-                "1",
-                "--quiet",
-                "--no-netcdf",
-            ])
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .expect("fdem");
-        assert!(
-            st.status.success(),
-            "{}",
-            String::from_utf8_lossy(&st.stderr)
-        );
-        let s: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary"))
-                .expect("json");
+        let s = run_summary(&case, &["--element-size", "5e-3"], &dir.path().join(name));
         (
             s["peak_axial_stress_pa"].as_f64().expect("peak"),
             s["energy_balance_error"].as_f64().expect("balance"),

@@ -194,25 +194,9 @@ fn ascii_and_binary_msh_read_the_same_mesh() {
     );
 }
 
-/// The peak axial stress and Young's modulus of `fdem run CASE ARGS` (stopped at 90 %
-/// of the peak after it).
+/// The peak axial stress and Young's modulus of `fdem run CASE ARGS`.
 fn peak_and_modulus(case: &Path, args: &[&str], out: &Path) -> (f64, f64) {
-    let st = Command::new(FDEM)
-        .arg("run")
-        .arg(case)
-        .args(args)
-        .args(["--threads", "1", "--quiet", "--no-netcdf", "--out"])
-        .arg(out)
-        .output()
-        .expect("fdem run");
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
-    let s: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary"))
-            .expect("json");
+    let s = crate::common::run_summary(case, args, out);
     (
         s["peak_axial_stress_pa"].as_f64().expect("peak"),
         s["youngs_modulus_pa"].as_f64().expect("E"),

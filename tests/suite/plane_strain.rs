@@ -5,37 +5,21 @@
 use fdem::setup::case::{Case, Plane};
 use fdem::Solver;
 
-use crate::common::granite_case;
+use crate::common::{granite_case, mean_displacement, ramp_and_hold, settling};
 
 /// The apparent modulus (axial stress over axial strain) and the lateral over the axial
 /// strain of a 40 x 80 mm block at h = 2 mm, frictionless platens, loaded to 1 MPa and
 /// held (mass damping of the first mode: the block settles).
 fn elastic_block(plane: Plane) -> (f64, f64) {
     let (w, hgt, h) = (0.04, 0.08, 2e-3);
-    let mut case = granite_case(w, hgt, h);
-    let (e, rho) = (case.material.youngs_modulus, case.material.density);
-    case.material.damping_ratio = 0.3;
-    case.material.mass_damping = std::f64::consts::PI * (e / rho).sqrt() / (2.0 * hgt);
-    case.loading.platen_friction = 0.0;
+    let mut case = settling(granite_case(w, hgt, h), hgt);
     case.geometry.plane = plane;
     case.validate().expect("the block is valid");
     let mut s = Solver::new(&case).expect("solver");
-    let t_ramp = 1.5e-4;
-    s.set_inputs(1e6 / e * hgt / t_ramp, 0.0).expect("inputs");
-    s.advance_to(t_ramp).expect("ramp");
-    s.set_inputs(0.0, 0.0).expect("hold");
-    s.advance_to(t_ramp + 2e-4).expect("hold");
-    let model = s.model();
-    let x = &s.state().x;
-    let mean_u = |d: usize, at: f64| {
-        let nodes: Vec<usize> = (0..model.n_nodes())
-            .filter(|&n| (model.x0[n][d] - at).abs() < 1e-9)
-            .collect();
-        assert!(!nodes.is_empty());
-        nodes.iter().map(|&n| x[n][d] - model.x0[n][d]).sum::<f64>() / nodes.len() as f64
-    };
-    let axial = (mean_u(1, 0.5 * hgt) - mean_u(1, -0.5 * hgt)) / hgt;
-    let lateral = (mean_u(0, 0.5 * w) - mean_u(0, -0.5 * w)) / w;
+    ramp_and_hold(&mut s, 1e6 / case.material.youngs_modulus, hgt);
+    let u = |d, at| mean_displacement(&s, d, at);
+    let axial = (u(1, 0.5 * hgt) - u(1, -0.5 * hgt)) / hgt;
+    let lateral = (u(0, 0.5 * w) - u(0, -0.5 * w)) / w;
     (s.observables().axial_stress / -axial, lateral / axial)
 }
 

@@ -6,7 +6,7 @@ use fdem::setup::case::Case;
 use fdem::setup::plane;
 use fdem::Solver;
 
-use crate::common::granite_case;
+use crate::common::{granite_case, mean_displacement, ramp_and_hold, settling};
 
 // ---------------------------------------------------------------- Kirsch
 
@@ -357,11 +357,8 @@ fn bad_specimens_are_refused_by_name() {
 /// bottom nodes, the stress from the platen force over the width.
 fn layered_modulus(half: Option<[[f64; 2]; 4]>) -> f64 {
     let (w, hgt, h) = (0.04, 0.08, 2e-3);
-    let mut case = granite_case(w, hgt, h);
-    let (e, rho) = (case.material.youngs_modulus, case.material.density);
-    case.material.damping_ratio = 0.3;
-    case.material.mass_damping = std::f64::consts::PI * (e / rho).sqrt() / (2.0 * hgt);
-    case.loading.platen_friction = 0.0;
+    let mut case = settling(granite_case(w, hgt, h), hgt);
+    let e = case.material.youngs_modulus;
     if let Some(poly) = half {
         let mut soft = case.material.clone();
         soft.youngs_modulus = 0.5 * e;
@@ -374,20 +371,8 @@ fn layered_modulus(half: Option<[[f64; 2]; 4]>) -> f64 {
     }
     case.validate().expect("the layered case is valid");
     let mut s = Solver::new(&case).expect("solver");
-    let t_ramp = 1.5e-4;
-    s.set_inputs(1e6 / e * hgt / t_ramp, 0.0).expect("inputs");
-    s.advance_to(t_ramp).expect("ramp");
-    s.set_inputs(0.0, 0.0).expect("hold");
-    s.advance_to(t_ramp + 2e-4).expect("hold");
-    let model = s.model();
-    let x = &s.state().x;
-    let mean_uy = |y: f64| {
-        let nodes: Vec<usize> = (0..model.n_nodes())
-            .filter(|&n| (model.x0[n][1] - y).abs() < 1e-9)
-            .collect();
-        nodes.iter().map(|&n| x[n][1] - model.x0[n][1]).sum::<f64>() / nodes.len() as f64
-    };
-    let strain = (mean_uy(-0.5 * hgt) - mean_uy(0.5 * hgt)) / hgt;
+    ramp_and_hold(&mut s, 1e6 / e, hgt);
+    let strain = (mean_displacement(&s, 1, -0.5 * hgt) - mean_displacement(&s, 1, 0.5 * hgt)) / hgt;
     s.observables().axial_stress / strain
 }
 
