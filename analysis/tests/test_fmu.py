@@ -428,19 +428,23 @@ def test_instantiate_free_cycles(unpacked):
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("name,value", [("platen_velocity", float("nan")),
                                         ("platen_velocity", float("inf")),
-                                        ("platen_friction", -0.5)])
+                                        ("platen_friction", -0.5),
+                                        ("confining_pressure", -1e6),
+                                        ("confining_pressure", float("nan"))])
 def test_bad_input_is_refused_and_changes_nothing(unpacked, version, name, value):
     s = Slave(unpacked, version).init()
     s.step(5)
     before = s.outputs()
-    state_inputs = (s.get("platen_velocity"), s.get("platen_friction"))
+    state_inputs = (s.get("platen_velocity"), s.get("platen_friction"),
+                    s.get("confining_pressure"))
     with pytest.raises(FMICallException) as e:
         s.set(**{name: value})
     assert e.value.status == 3  # Error
     text = s.log.text()
     assert name in text and str(value) in text.lower(), text  # Rust writes NaN, inf
     assert s.outputs() == before
-    assert (s.get("platen_velocity"), s.get("platen_friction")) == state_inputs
+    assert (s.get("platen_velocity"), s.get("platen_friction"),
+            s.get("confining_pressure")) == state_inputs
     # the run goes on exactly as one never refused
     s.step(5)
     ref = Slave(unpacked, version).init()
@@ -579,6 +583,57 @@ def test_output_dir_gets_result_nc_and_summary(unpacked, version, tmp_path):
         assert stress[-1] == final
         # frames at 0, every 2e-4 s and at the end
         assert ds.sizes["time"] >= 4
+    finally:
+        ds.close()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_confining_pressure_input_moves_the_lateral_stress(unpacked, version, tmp_path):
+    """The master ramps `confining_pressure` from 0 to 10 MPa over 400 us (40 steps) with
+    the platens held, then holds it 300 us. The lateral stress of the specimen's core
+    (the faces within the middle half of its width and height, from result.nc's frames)
+    is then -10 MPa: each of the frames of the last 150 us within 5 %, their mean within
+    3 % (the stress wave crosses the 60 mm width in about 13 us; what is left is the ring
+    of the slow modes the ramp excites, about 2 % for a 400 us ramp of a 25 us breathing
+    period). The outputs follow the input: `confining_pressure_held` is the pressure set
+    before the step, the lateral strain is compression (the sides pressed in), and the
+    deviatoric stress is the axial one less the pressure."""
+    from fdem_analysis import open_result
+
+    out = tmp_path / f"fmi{version}"
+    s = Slave(unpacked, version, output_dir=str(out), field_interval=5e-5,
+              platen_velocity=0.0).init()
+    assert s.get("confining_pressure") == 0.0  # the case's until the master sets it
+    s.step(2)
+    p, n_ramp = 10e6, 40
+    for k in range(1, n_ramp + 1):
+        s.set(confining_pressure=p * k / n_ramp)
+        s.step(1)
+        assert s.get("confining_pressure_held") == p * k / n_ramp
+        assert s.get("confining_pressure") == p * k / n_ramp
+    s.step(30)
+    assert s.get("lateral_strain") > 0.5 * p / 55e9
+    assert s.get("deviatoric_stress") == pytest.approx(s.get("axial_stress") - p, abs=1.0)
+    assert s.get("volumetric_strain") == pytest.approx(
+        s.get("axial_strain") + s.get("lateral_strain"), rel=1e-12)
+    s.fmu.terminate()
+    s.free()
+    ds = open_result(out / "result.nc")
+    try:
+        fx, fy = ds["face_x"].values, ds["face_y"].values
+        core = ((np.abs(fx - 0.03) < 0.015) & (np.abs(fy - 0.06) < 0.03))
+        assert core.sum() > 20
+        t = ds["time"].values
+        late = t >= t[-1] - 1.5e-4 - 1e-9
+        sxx = ds["stress_xx"].values[:, core].mean(axis=1)
+        assert late.sum() >= 3
+        for tk, sk in zip(t[late], sxx[late]):
+            assert sk == pytest.approx(-p, rel=0.05), (tk, sk)
+        assert sxx[late].mean() == pytest.approx(-p, rel=0.03)
+        # before the ramp the core carried no lateral stress
+        assert abs(sxx[0]) < 1e-3 * p
+        cp = ds["confining_pressure"].values
+        assert cp[-1] == p and cp[0] == 0.0
     finally:
         ds.close()
 

@@ -133,6 +133,7 @@ pub mod vr {
     pub const TIME: u32 = 0;
     pub const PLATEN_VELOCITY: u32 = 1;
     pub const PLATEN_FRICTION: u32 = 2;
+    pub const CONFINING_PRESSURE: u32 = 3;
     pub const CASE: u32 = 10;
     pub const ELEMENT_SIZE: u32 = 11;
     pub const OUTPUT_DIR: u32 = 12;
@@ -156,6 +157,10 @@ pub mod vr {
     pub const KINETIC_ENERGY: u32 = 32;
     pub const FRACTURE_ENERGY: u32 = 33;
     pub const FAILED: u32 = 34;
+    pub const LATERAL_STRAIN: u32 = 35;
+    pub const VOLUMETRIC_STRAIN: u32 = 36;
+    pub const DEVIATORIC_STRESS: u32 = 37;
+    pub const CONFINING_PRESSURE_HELD: u32 = 38;
 }
 
 /// The seed paper's platen velocity [m/s] and platen friction [1]: the inputs' start values.
@@ -244,7 +249,7 @@ pub const TIME_VAR: Var = Var {
 };
 
 /// Every variable but time, in model-description order.
-pub const VARIABLES: [Var; 25] = [
+pub const VARIABLES: [Var; 30] = [
     input(
         "platen_velocity",
         vr::PLATEN_VELOCITY,
@@ -260,6 +265,14 @@ pub const VARIABLES: [Var; 25] = [
         START_PLATEN_FRICTION,
         Some(0.0),
         "Coulomb friction coefficient between the platens and the specimen; held over each communication step",
+    ),
+    input(
+        "confining_pressure",
+        vr::CONFINING_PRESSURE,
+        PA,
+        0.0,
+        Some(0.0),
+        "normal pressure on the specimen's free sides (a follower load on the deforming boundary between the platens), finite and >= 0; held over each communication step from the next one; until the master sets it, the case's loading.confining_pressure holds (0 in the shipped cases)",
     ),
     parameter(
         "case",
@@ -347,7 +360,11 @@ pub const VARIABLES: [Var; 25] = [
     output("fragments", vr::FRAGMENTS, Type::Integer, None, "pieces of rock held together by unbroken joints"),
     output("kinetic_energy", vr::KINETIC_ENERGY, Type::Real, Some(J_PER_M), "kinetic energy of the specimen per unit thickness"),
     output("fracture_energy", vr::FRACTURE_ENERGY, Type::Real, Some(J_PER_M), "energy dissipated by joint softening and breakage per unit thickness"),
-    output("failed", vr::FAILED, Type::Boolean, None, "the specimen has failed: the axial stress fell below the case's post_peak_fraction (0.5 if it has none) of its peak after joints broke; stays true"),
+    output("failed", vr::FAILED, Type::Boolean, None, "the specimen has failed: the deviatoric stress (the axial stress less the confining pressure; the axial stress without confinement) fell below the case's post_peak_fraction (0.5 if it has none) of its peak after joints broke; stays true"),
+    output("lateral_strain", vr::LATERAL_STRAIN, Type::Real, Some(ONE), "the specimen's width change at mid-height over its width at rest, compression positive like axial_strain (a bulging specimen reads negative)"),
+    output("volumetric_strain", vr::VOLUMETRIC_STRAIN, Type::Real, Some(ONE), "in-plane (area) strain: axial_strain + lateral_strain, compression positive; its reversal marks the crack damage threshold"),
+    output("deviatoric_stress", vr::DEVIATORIC_STRESS, Type::Real, Some(PA), "axial stress less the confining pressure held over the last step, compression positive"),
+    output("confining_pressure_held", vr::CONFINING_PRESSURE_HELD, Type::Real, Some(PA), "the confining pressure the solver held over the last step (the input, or the case's until the master sets it)"),
 ];
 
 /// The variable with value reference `vr` (time included).

@@ -29,101 +29,120 @@
       <Real unit="1" min="0" start="5e-1"/>
     </ScalarVariable>
     <!-- index 3 -->
+    <ScalarVariable name="confining_pressure" valueReference="3" description="normal pressure on the specimen's free sides (a follower load on the deforming boundary between the platens), finite and &gt;= 0; held over each communication step from the next one; until the master sets it, the case's loading.confining_pressure holds (0 in the shipped cases)" causality="input" variability="discrete">
+      <Real unit="Pa" min="0" start="0"/>
+    </ScalarVariable>
+    <!-- index 4 -->
     <ScalarVariable name="case" valueReference="10" description="the case: the stem of a case file shipped in resources/ (ucs, brazilian, single_flaw, double_flaw) or the path of a case file (TOML)" causality="parameter" variability="fixed" initial="exact">
       <String start="ucs"/>
     </ScalarVariable>
-    <!-- index 4 -->
+    <!-- index 5 -->
     <ScalarVariable name="element_size" valueReference="11" description="target element size; 0 = the case's" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0"/>
     </ScalarVariable>
-    <!-- index 5 -->
+    <!-- index 6 -->
     <ScalarVariable name="mesh_seed" valueReference="17" description="mesh realisation (the case key mesh.seed): 0 = the mesh as always, another integer = a different mesh of the same element size and quality; -1 = the case's" causality="parameter" variability="fixed" initial="exact">
       <Integer min="-1" start="-1"/>
     </ScalarVariable>
-    <!-- index 6 -->
+    <!-- index 7 -->
     <ScalarVariable name="output_dir" valueReference="12" description="directory for result.nc (NetCDF-4, UGRID) and summary.json, created if missing; empty = no files" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
-    <!-- index 7 -->
+    <!-- index 8 -->
     <ScalarVariable name="field_interval" valueReference="13" description="interval of the field frames in result.nc; 0 = the case's output.frame_interval, or about 100 frames to the case's estimated stop time" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0"/>
     </ScalarVariable>
-    <!-- index 8 -->
+    <!-- index 9 -->
     <ScalarVariable name="threads" valueReference="14" description="solver threads of this instance; 0 = all cores" causality="parameter" variability="fixed" initial="exact">
       <Integer min="0" start="0"/>
     </ScalarVariable>
-    <!-- index 9 -->
+    <!-- index 10 -->
     <ScalarVariable name="overwrite" valueReference="15" description="replace the result.nc and summary.json of an earlier run in output_dir; false = an output_dir holding either is refused (Error from fmi2ExitInitializationMode / fmi3ExitInitializationMode, the reason logged)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 10 -->
+    <!-- index 11 -->
     <ScalarVariable name="max_substeps" valueReference="16" description="most solver steps one communication step may take (ceil(h / dt)); a longer step is refused with Error before it starts, the reason logged, so that a mistyped step size does not run for hours" causality="parameter" variability="fixed" initial="exact">
       <Integer min="1" start="1000000"/>
     </ScalarVariable>
-    <!-- index 11 -->
+    <!-- index 12 -->
     <ScalarVariable name="axial_force" valueReference="20" description="force on the platens per unit thickness, mean of top and bottom, compression positive" causality="output" variability="continuous" initial="calculated">
       <Real unit="N/m"/>
     </ScalarVariable>
-    <!-- index 12 -->
+    <!-- index 13 -->
     <ScalarVariable name="axial_stress" valueReference="21" description="axial force / specimen width, compression positive" causality="output" variability="continuous" initial="calculated">
       <Real unit="Pa"/>
     </ScalarVariable>
-    <!-- index 13 -->
+    <!-- index 14 -->
     <ScalarVariable name="axial_strain" valueReference="22" description="platen displacement / specimen height" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 14 -->
+    <!-- index 15 -->
     <ScalarVariable name="platen_displacement" valueReference="23" description="travel of the top platen since the start (the platen approach)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 15 -->
+    <!-- index 16 -->
     <ScalarVariable name="peak_axial_stress" valueReference="24" description="largest axial stress at a communication point so far" causality="output" variability="continuous" initial="calculated">
       <Real unit="Pa"/>
     </ScalarVariable>
-    <!-- index 16 -->
+    <!-- index 17 -->
     <ScalarVariable name="broken_joints_tensile" valueReference="25" description="broken joints of tensile type (damage type &gt;= 0.75)" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 17 -->
+    <!-- index 18 -->
     <ScalarVariable name="broken_joints_shear" valueReference="26" description="broken joints of shear type (damage type &lt;= 0.25)" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 18 -->
+    <!-- index 19 -->
     <ScalarVariable name="broken_joints_mixed" valueReference="27" description="broken joints of mixed type" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 19 -->
+    <!-- index 20 -->
     <ScalarVariable name="damaged_joints" valueReference="28" description="joints whose damage reached the damaged threshold (0.1 by default)" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 20 -->
+    <!-- index 21 -->
     <ScalarVariable name="crack_length_tensile" valueReference="29" description="summed length of the broken tensile-type joints" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 21 -->
+    <!-- index 22 -->
     <ScalarVariable name="crack_length_shear" valueReference="30" description="summed length of the broken shear-type joints" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 22 -->
+    <!-- index 23 -->
     <ScalarVariable name="fragments" valueReference="31" description="pieces of rock held together by unbroken joints" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 23 -->
+    <!-- index 24 -->
     <ScalarVariable name="kinetic_energy" valueReference="32" description="kinetic energy of the specimen per unit thickness" causality="output" variability="continuous" initial="calculated">
       <Real unit="J/m"/>
     </ScalarVariable>
-    <!-- index 24 -->
+    <!-- index 25 -->
     <ScalarVariable name="fracture_energy" valueReference="33" description="energy dissipated by joint softening and breakage per unit thickness" causality="output" variability="continuous" initial="calculated">
       <Real unit="J/m"/>
     </ScalarVariable>
-    <!-- index 25 -->
-    <ScalarVariable name="failed" valueReference="34" description="the specimen has failed: the axial stress fell below the case's post_peak_fraction (0.5 if it has none) of its peak after joints broke; stays true" causality="output" variability="discrete" initial="calculated">
+    <!-- index 26 -->
+    <ScalarVariable name="failed" valueReference="34" description="the specimen has failed: the deviatoric stress (the axial stress less the confining pressure; the axial stress without confinement) fell below the case's post_peak_fraction (0.5 if it has none) of its peak after joints broke; stays true" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
+    </ScalarVariable>
+    <!-- index 27 -->
+    <ScalarVariable name="lateral_strain" valueReference="35" description="the specimen's width change at mid-height over its width at rest, compression positive like axial_strain (a bulging specimen reads negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1"/>
+    </ScalarVariable>
+    <!-- index 28 -->
+    <ScalarVariable name="volumetric_strain" valueReference="36" description="in-plane (area) strain: axial_strain + lateral_strain, compression positive; its reversal marks the crack damage threshold" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1"/>
+    </ScalarVariable>
+    <!-- index 29 -->
+    <ScalarVariable name="deviatoric_stress" valueReference="37" description="axial stress less the confining pressure held over the last step, compression positive" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa"/>
+    </ScalarVariable>
+    <!-- index 30 -->
+    <ScalarVariable name="confining_pressure_held" valueReference="38" description="the confining pressure the solver held over the last step (the input, or the case's until the master sets it)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="11"/>
       <Unknown index="12"/>
       <Unknown index="13"/>
       <Unknown index="14"/>
@@ -138,9 +157,13 @@
       <Unknown index="23"/>
       <Unknown index="24"/>
       <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="11"/>
       <Unknown index="12"/>
       <Unknown index="13"/>
       <Unknown index="14"/>
@@ -155,6 +178,11 @@
       <Unknown index="23"/>
       <Unknown index="24"/>
       <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

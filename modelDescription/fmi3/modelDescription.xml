@@ -32,6 +32,7 @@
     <Float64 name="time" valueReference="0" description="simulated time" causality="independent" variability="continuous" declaredType="Time"/>
     <Float64 name="platen_velocity" valueReference="1" description="velocity of the top platen, positive closes the platens (the platen displacement rate); held over each communication step" causality="input" variability="discrete" declaredType="Velocity" start="1e-1"/>
     <Float64 name="platen_friction" valueReference="2" description="Coulomb friction coefficient between the platens and the specimen; held over each communication step" causality="input" variability="discrete" declaredType="Dimensionless" min="0" start="5e-1"/>
+    <Float64 name="confining_pressure" valueReference="3" description="normal pressure on the specimen's free sides (a follower load on the deforming boundary between the platens), finite and &gt;= 0; held over each communication step from the next one; until the master sets it, the case's loading.confining_pressure holds (0 in the shipped cases)" causality="input" variability="discrete" declaredType="Stress" min="0" start="0"/>
     <String name="case" valueReference="10" description="the case: the stem of a case file shipped in resources/ (ucs, brazilian, single_flaw, double_flaw) or the path of a case file (TOML)" causality="parameter" variability="fixed" initial="exact">
       <Start value="ucs"/>
     </String>
@@ -58,7 +59,11 @@
     <Int32 name="fragments" valueReference="31" description="pieces of rock held together by unbroken joints" causality="output" variability="discrete" initial="calculated"/>
     <Float64 name="kinetic_energy" valueReference="32" description="kinetic energy of the specimen per unit thickness" causality="output" variability="continuous" initial="calculated" declaredType="EnergyPerThickness"/>
     <Float64 name="fracture_energy" valueReference="33" description="energy dissipated by joint softening and breakage per unit thickness" causality="output" variability="continuous" initial="calculated" declaredType="EnergyPerThickness"/>
-    <Boolean name="failed" valueReference="34" description="the specimen has failed: the axial stress fell below the case's post_peak_fraction (0.5 if it has none) of its peak after joints broke; stays true" causality="output" variability="discrete" initial="calculated"/>
+    <Boolean name="failed" valueReference="34" description="the specimen has failed: the deviatoric stress (the axial stress less the confining pressure; the axial stress without confinement) fell below the case's post_peak_fraction (0.5 if it has none) of its peak after joints broke; stays true" causality="output" variability="discrete" initial="calculated"/>
+    <Float64 name="lateral_strain" valueReference="35" description="the specimen's width change at mid-height over its width at rest, compression positive like axial_strain (a bulging specimen reads negative)" causality="output" variability="continuous" initial="calculated" declaredType="Dimensionless"/>
+    <Float64 name="volumetric_strain" valueReference="36" description="in-plane (area) strain: axial_strain + lateral_strain, compression positive; its reversal marks the crack damage threshold" causality="output" variability="continuous" initial="calculated" declaredType="Dimensionless"/>
+    <Float64 name="deviatoric_stress" valueReference="37" description="axial stress less the confining pressure held over the last step, compression positive" causality="output" variability="continuous" initial="calculated" declaredType="Stress"/>
+    <Float64 name="confining_pressure_held" valueReference="38" description="the confining pressure the solver held over the last step (the input, or the case's until the master sets it)" causality="output" variability="continuous" initial="calculated" declaredType="Stress"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="20"/>
@@ -76,6 +81,10 @@
     <Output valueReference="32"/>
     <Output valueReference="33"/>
     <Output valueReference="34"/>
+    <Output valueReference="35"/>
+    <Output valueReference="36"/>
+    <Output valueReference="37"/>
+    <Output valueReference="38"/>
     <InitialUnknown valueReference="20"/>
     <InitialUnknown valueReference="21"/>
     <InitialUnknown valueReference="22"/>
@@ -91,5 +100,9 @@
     <InitialUnknown valueReference="32"/>
     <InitialUnknown valueReference="33"/>
     <InitialUnknown valueReference="34"/>
+    <InitialUnknown valueReference="35"/>
+    <InitialUnknown valueReference="36"/>
+    <InitialUnknown valueReference="37"/>
+    <InitialUnknown valueReference="38"/>
   </ModelStructure>
 </fmiModelDescription>

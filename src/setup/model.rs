@@ -106,6 +106,14 @@ pub struct Model {
     /// the outer boundary less its edges on the platens' lines ([`pressure_edges`])
     #[serde(default)]
     pub tri_pressure_edges: Vec<u8>,
+    /// the lateral gauge ([`lateral_gauge`]): the material points where the outer
+    /// boundary's loaded edges cross the specimen's mid-height in the reference
+    /// configuration, each as (node a, node b, s) at (1 - s) x_a + s x_b
+    #[serde(default)]
+    pub lateral_gauge: Vec<(u32, u32, f64)>,
+    /// the gauge's reference width: its points' x span at rest [m] (0 without points)
+    #[serde(default)]
+    pub lateral_gauge_width0: f64,
     /// nodes that may touch the platens (on the outer and slot boundary)
     pub platen_nodes: Vec<u32>,
     /// node penalty stiffness against a platen [N m-1 per m]
@@ -253,8 +261,13 @@ impl Model {
         let dt = s.dt_safety * if dt_eigen > 0.0 { dt_eigen } else { dt_node };
         let (y_top0, y_bottom0) = platen_lines(case);
         let tri_pressure_edges = pressure_edges(&mesh, y_top0, y_bottom0, h);
+        let lateral_gauge =
+            lateral_gauge(&tri_pressure_edges, &split.x0, 0.5 * (y_top0 + y_bottom0));
+        let lateral_gauge_width0 = gauge_width(&lateral_gauge, &split.x0);
         Ok(Model {
             tri_pressure_edges,
+            lateral_gauge,
+            lateral_gauge_width0,
             case: case.clone(),
             h,
             triangle_law,
@@ -731,6 +744,57 @@ fn pressure_edges(mesh: &Mesh, y_top: f64, y_bottom: f64, h: f64) -> Vec<u8> {
         bits[t] |= 1 << k;
     }
     bits
+}
+
+/// The lateral gauge: where the loaded outer edges (`pressure_bits`, per triangle, its
+/// nodes `3 t + k` at `x0`) cross the line `y = y_mid` at rest, as (node a, node b, s)
+/// with the crossing at `(1 - s) x_a + s x_b`. An edge that touches the line only at one
+/// end gives that end once (the edge that starts there); a horizontal edge on the line
+/// gives its two ends. These material points follow the boundary as it deforms: the
+/// specimen's width at mid-height is their span in x ([`gauge_width`]), as a lab's
+/// circumferential or lateral extensometer reads it.
+fn lateral_gauge(pressure_bits: &[u8], x0: &[[f64; 2]], y_mid: f64) -> Vec<(u32, u32, f64)> {
+    let mut points = Vec::new();
+    for (t, &bits) in pressure_bits.iter().enumerate() {
+        for k in 0..3 {
+            if bits & (1 << k) == 0 {
+                continue;
+            }
+            let (a, b) = (3 * t + k, 3 * t + (k + 1) % 3);
+            let (ya, yb) = (x0[a][1] - y_mid, x0[b][1] - y_mid);
+            let pick = if ya == 0.0 {
+                Some(0.0)
+            } else if yb == 0.0 {
+                // counted as the next edge's start
+                None
+            } else if (ya < 0.0) != (yb < 0.0) {
+                Some(ya / (ya - yb))
+            } else {
+                None
+            };
+            if let Some(s) = pick {
+                points.push((a as u32, b as u32, s));
+            }
+        }
+    }
+    points
+}
+
+/// The x span of the gauge points at the node positions `x` [m] (0 without points).
+pub fn gauge_width(gauge: &[(u32, u32, f64)], x: &[[f64; 2]]) -> f64 {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &(a, b, s) in gauge {
+        let xa = x[a as usize][0];
+        let xb = x[b as usize][0];
+        let p = (1.0 - s) * xa + s * xb;
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    if hi >= lo {
+        hi - lo
+    } else {
+        0.0
+    }
 }
 
 /// The stable step by Gershgorin's bound of each node's stiffness rows.

@@ -258,19 +258,31 @@ impl Solver {
         let st = &self.state;
         let m = &self.model;
         let force = 0.5 * (st.top_force + st.bottom_force);
+        let axial_stress = force / m.width;
+        let axial_strain = st.platen_travel / m.height;
+        let w0 = m.lateral_gauge_width0;
+        let lateral_strain = if w0 > 0.0 {
+            (w0 - crate::setup::model::gauge_width(&m.lateral_gauge, &st.x)) / w0
+        } else {
+            0.0
+        };
         Observables {
             time: st.time,
             steps: st.steps,
             platen_displacement: st.platen_travel,
             axial_force: force,
-            axial_stress: force / m.width,
-            axial_strain: st.platen_travel / m.height,
+            axial_stress,
+            axial_strain,
             broken: st.broken,
             crack_length: st.crack_length,
             damaged_joints: 0,
             fragments: 0,
             platen_velocity: st.platen_velocity,
             platen_friction: st.platen_friction,
+            confining_pressure: st.confining_pressure,
+            deviatoric_stress: axial_stress - st.confining_pressure,
+            lateral_strain,
+            volumetric_strain: axial_strain + lateral_strain,
         }
     }
 

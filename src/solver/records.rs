@@ -74,6 +74,21 @@ pub struct Observables {
     /// the inputs held over the last step: platen velocity [m s-1] and friction [1]
     pub platen_velocity: f64,
     pub platen_friction: f64,
+    /// the confining pressure held over the last step [Pa]
+    #[serde(default)]
+    pub confining_pressure: f64,
+    /// axial stress less the confining pressure [Pa]
+    #[serde(default)]
+    pub deviatoric_stress: f64,
+    /// the specimen's width change at mid-height over its width at rest, compression
+    /// positive as the axial strain (a bulging specimen reads negative): the lateral
+    /// gauge's span ([`Model::lateral_gauge`](crate::setup::model::Model::lateral_gauge))
+    /// [1]
+    #[serde(default)]
+    pub lateral_strain: f64,
+    /// the in-plane (area) strain, axial + lateral, compression positive [1]
+    #[serde(default)]
+    pub volumetric_strain: f64,
 }
 
 /// Energy bookkeeping per unit thickness [J m-1].

@@ -9,7 +9,7 @@ use serde_json::Value;
 const FDEM: &str = env!("CARGO_BIN_EXE_fdem");
 
 /// The documented columns of `series.csv` (README.md).
-const COLUMNS: [&str; 24] = [
+const COLUMNS: [&str; 28] = [
     "time_s",
     "platen_displacement_m",
     "axial_force_n_per_m",
@@ -34,6 +34,10 @@ const COLUMNS: [&str; 24] = [
     "steps",
     "joint_coupling_energy_j_per_m",
     "contact_residual_energy_j_per_m",
+    "confining_pressure_pa",
+    "deviatoric_stress_pa",
+    "lateral_strain",
+    "volumetric_strain",
 ];
 
 fn root() -> &'static Path {

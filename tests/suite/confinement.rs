@@ -211,18 +211,49 @@ fn the_confining_pressure_reads_and_refuses_by_name() {
     assert_eq!(s.state().confining_pressure, 0.0);
 }
 
-/// The shipped UCS case at h = 5 mm, unconfined and at 10 MPa from the start, to 0.7 %
-/// axial strain: the confined peak is the higher (Mohr-Coulomb's 1 + sin phi / (1 - sin phi) = 3.7
-/// times the confinement on top, for phi = 35 degrees, is an upper bound of the rise).
+/// The series of a run folder as rows of named numbers.
+fn series(dir: &std::path::Path) -> Vec<std::collections::HashMap<String, f64>> {
+    let text = std::fs::read_to_string(dir.join("series.csv")).expect("series.csv");
+    let mut lines = text.lines();
+    let names: Vec<String> = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    lines
+        .map(|l| {
+            names
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(|x| x.parse::<f64>().expect("number")))
+                .collect()
+        })
+        .collect()
+}
+
+/// The confined test's procedure from a case file: the shipped UCS case at h = 5 mm,
+/// unconfined and at p_c = 10 MPa, each stopped by the post-peak rule at 80 % of the
+/// deviatoric peak.
+///
+/// - The hydrostatic stage: the sides carry the axial stress of the sample before, never
+///   less than before and at most p_c (exactly), until the axial stress reaches p_c; then
+///   p_c. It ends when the platens have closed the hydrostatic strain (1 - nu) p_c / E
+///   (plane stress, the sides at the axial stress), i.e. at (1 - nu) p_c H / (E v): within
+///   15 % (the platen penalty's compliance and the start-up transient).
+/// - The deviatoric stage stops on the drop of the deviatoric stress (post_peak), and the
+///   summary's deviatoric peak is the axial one less p_c.
+/// - The confined peak is higher: by more than p_c (sigma_1 rises by (1 + sin phi) /
+///   (1 - sin phi) = 3.7 times p_c for Mohr-Coulomb at phi = 35 degrees; the joints'
+///   cohesion and friction give the specimen a slope of about 3 at this mesh), and by
+///   less than 3.7 p_c + 10 MPa.
 #[test]
-fn a_confined_block_is_stronger() {
+fn a_confined_test_runs_its_hydrostatic_stage_and_is_stronger() {
     let dir = tempfile::tempdir().expect("tempdir");
     let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/cases/ucs.toml"))
         .expect("ucs.toml")
-        // to a strain past both peaks: the post-peak rule would stop a confined run at the
-        // first wobble of its hydrostatic start (a confined test's procedure is to come)
-        .replace("post_peak_fraction = 0.5 ", "#")
-        .replace("end_axial_strain = 0.01 ", "end_axial_strain = 0.007 #");
+        .replace("post_peak_fraction = 0.5 ", "post_peak_fraction = 0.8 #");
+    let p_c = 10e6;
     let run = |name: &str, extra: &str| {
         let case = dir.path().join(format!("{name}.toml"));
         let text = base.replace(
@@ -230,28 +261,82 @@ fn a_confined_block_is_stronger() {
             &format!("platen_friction = 0.5\n{extra}\n#"),
         );
         std::fs::write(&case, text).expect("write");
-        let s = run_summary(&case, &["--element-size", "5e-3"], &dir.path().join(name));
-        (
-            s["peak_axial_stress_pa"].as_f64().expect("peak"),
-            s["energy_balance_error"].as_f64().expect("balance"),
-        )
+        let out = dir.path().join(name);
+        let s = run_summary(&case, &["--element-size", "5e-3"], &out);
+        (s, series(&out))
     };
-    let (free, confined) = std::thread::scope(|s| {
+    let ((free, _), (confined, rows)) = std::thread::scope(|s| {
         let a = s.spawn(|| run("free", ""));
-        let b = s.spawn(|| run("confined", "confining_pressure = 10e6"));
+        let b = s.spawn(|| run("confined", &format!("confining_pressure = {p_c:e}")));
         (a.join().expect("free"), b.join().expect("confined"))
     });
-    eprintln!(
-        "peak unconfined {:.1} MPa, at 10 MPa {:.1} MPa; balance errors {:.1e}, {:.1e}",
-        free.0 / 1e6,
-        confined.0 / 1e6,
-        free.1,
-        confined.1
-    );
-    assert!(confined.0 > free.0 + 10e6, "{free:?} {confined:?}");
+    let num = |s: &serde_json::Value, k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+    let c = &confined["confined"];
+    // the hydrostatic stage, sample by sample
+    let t_h = num(c, "hydrostatic_end_time_s");
+    let mut held: f64 = 0.0;
+    let mut prev_sigma = f64::NAN;
+    for (i, r) in rows.iter().enumerate() {
+        let p = r["confining_pressure_pa"];
+        if i > 0 {
+            // set at the sample before from its axial stress; p_c from the stage's end on
+            let want = held.max(prev_sigma).min(p_c);
+            assert_eq!(p, want, "row {i} at t = {:e}", r["time_s"]);
+            if r["time_s"] > t_h * (1.0 + 1e-12) {
+                assert_eq!(p, p_c, "row {i} after the stage");
+            }
+            held = p;
+        }
+        assert_eq!(
+            r["deviatoric_stress_pa"],
+            r["axial_stress_pa"] - p,
+            "row {i}"
+        );
+        prev_sigma = r["axial_stress_pa"];
+    }
+    let (e, nu, hgt, v) = (55e9, 0.15, 0.12, 0.1);
+    let t_want = (1.0 - nu) * p_c / e * hgt / v;
+    eprintln!("hydrostatic stage to {t_h:e} s, (1 - nu) p H / (E v) = {t_want:e} s");
     assert!(
-        confined.0 < free.0 + 3.7 * 10e6 + 10e6,
-        "{free:?} {confined:?}"
+        (t_h - t_want).abs() < 0.15 * t_want,
+        "{t_h:e} vs {t_want:e}"
     );
-    assert!(confined.1 < 1e-2, "{confined:?}");
+    // the stop and the deviatoric peak
+    assert_eq!(confined["stop_reason"], "post_peak");
+    assert_eq!(free["stop_reason"], "post_peak");
+    assert_eq!(num(c, "confining_pressure_pa"), p_c);
+    let (q, peak) = (
+        num(c, "peak_deviatoric_stress_pa"),
+        num(&confined, "peak_axial_stress_pa"),
+    );
+    assert!((q - (peak - p_c)).abs() < 1e-6 * peak, "{q:e} {peak:e}");
+    let free_peak = num(&free, "peak_axial_stress_pa");
+    assert_eq!(
+        num(&free["confined"], "peak_deviatoric_stress_pa"),
+        free_peak
+    );
+    assert_eq!(num(&free["confined"], "confining_pressure_pa"), 0.0);
+    assert!(free["confined"]["hydrostatic_end_time_s"].is_null());
+    eprintln!(
+        "peak unconfined {:.1} MPa, at 10 MPa {:.1} MPa (q = {:.1} MPa); balance {:.1e}",
+        free_peak / 1e6,
+        peak / 1e6,
+        q / 1e6,
+        num(&confined, "energy_balance_error")
+    );
+    assert!(peak > free_peak + p_c, "{free_peak:e} {peak:e}");
+    assert!(
+        peak < free_peak + 3.7 * p_c + 10e6,
+        "{free_peak:e} {peak:e}"
+    );
+    assert!(num(&confined, "energy_balance_error") < 1e-2);
+    // where the first joints broke: inside the specimen, in time order
+    let breaks = c["first_breaks"].as_array().expect("first_breaks");
+    assert!(!breaks.is_empty());
+    let mut t_prev = 0.0;
+    for b in breaks {
+        let (t, x, y) = (num(b, "time_s"), num(b, "x_m"), num(b, "y_m"));
+        assert!(t >= t_prev && (0.0..=0.06).contains(&x) && (0.0..=0.12).contains(&y));
+        t_prev = t;
+    }
 }

@@ -1,5 +1,6 @@
 //! The shipped cases keep their bits: the UCS case (`cases/ucs.toml`, 60 x 120 mm) at
-//! h = 2.5 mm, run by the `fdem` binary, writes the same `series.csv` and the same saved
+//! h = 2.5 mm, run by the `fdem` binary, writes the same `series.csv` (its first 24
+//! columns: the confinement's four came after) and the same saved
 //! state (`--save-state`), byte for byte, as when the hashes below were taken (on 1
 //! thread here, so that the other tests have the other core; 2 threads give the same
 //! bits). A study run over several commits (docs/digests.md) is one study only while
@@ -15,17 +16,43 @@ use std::process::Command;
 
 const FDEM: &str = env!("CARGO_BIN_EXE_fdem");
 
-/// SHA-256 of `series.csv`.
+/// SHA-256 of `series.csv` in its first 24 columns (the columns before the confinement's
+/// four, which came later: [`first_columns`]).
 const SERIES_SHA256: &str = "f371537cef4b9c4fecea8627a1a564cf418d408e2e99614d5d5cc63f9ad1c5f7";
 /// SHA-256 of the state saved at the end (`fdem run --save-state`).
 const STATE_SHA256: &str = "70862aa4678a519c31b43d93de13473f3bbe39bca34676da5e6835a2cbd90514";
 
+/// The columns of `series.csv` the hash covers.
+const HASHED_COLUMNS: usize = 24;
+
 fn sha256(path: &Path) -> String {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    Sha256::digest(&bytes)
+    hex(&bytes)
+}
+
+fn hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
         .iter()
         .map(|b| format!("{b:02x}"))
         .collect()
+}
+
+/// The text of `series.csv` in its first [`HASHED_COLUMNS`] columns, line by line: the
+/// bytes the file had before the confinement's columns were appended (a later column's
+/// value cannot change an earlier one's bits).
+fn first_columns(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut out = String::new();
+    for line in text.lines() {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert!(
+            fields.len() >= HASHED_COLUMNS,
+            "a short line in series.csv: {line}"
+        );
+        out.push_str(&fields[..HASHED_COLUMNS].join(","));
+        out.push('\n');
+    }
+    out
 }
 
 #[test]
@@ -51,7 +78,8 @@ fn ucs_at_2_5_mm_keeps_its_series_and_state_byte_for_byte() {
         .status()
         .expect("fdem starts");
     assert!(status.success(), "fdem run failed: {status}");
-    let (series, saved) = (sha256(&out.join("series.csv")), sha256(&state));
+    let series = hex(first_columns(&out.join("series.csv")).as_bytes());
+    let saved = sha256(&state);
     assert_eq!(
         (series.as_str(), saved.as_str()),
         (SERIES_SHA256, STATE_SHA256),

@@ -189,6 +189,7 @@ impl Instance {
         self.params = Params::default();
         self.platen_velocity = vars::START_PLATEN_VELOCITY;
         self.platen_friction = vars::START_PLATEN_FRICTION;
+        self.confining_pressure = None;
         self.start_time = 0.0;
         self.stop_time = None;
         self.phase = Phase::Instantiated;

@@ -51,6 +51,9 @@ pub struct Instance {
     params: Params,
     platen_velocity: f64,
     platen_friction: f64,
+    /// the confining pressure input [Pa]; `None` until the master sets it (the case's
+    /// `loading.confining_pressure` holds)
+    confining_pressure: Option<f64>,
     resources: Option<PathBuf>,
     start_time: f64,
     stop_time: Option<f64>,
@@ -69,6 +72,7 @@ impl Instance {
             params: Params::default(),
             platen_velocity: vars::START_PLATEN_VELOCITY,
             platen_friction: vars::START_PLATEN_FRICTION,
+            confining_pressure: None,
             resources,
             start_time: 0.0,
             stop_time: None,

@@ -137,6 +137,9 @@ impl Instance {
                 final_energies: energies,
                 steps,
                 wall_time_s: r.started.elapsed().as_secs_f64(),
+                // the master drives the confining pressure: no hydrostatic stage of the FMU's
+                hydrostatic_end: None,
+                first_breaks: solver.break_events(),
             },
         );
         let path = writer.path().to_path_buf();

@@ -63,6 +63,13 @@ pub struct Dynamic {
     /// the inputs [m/s], [1]
     pub platen_velocity: f64,
     pub platen_friction: f64,
+    /// the confining pressure input [Pa] (`None`: the case's)
+    #[serde(default)]
+    pub confining_pressure: Option<f64>,
+    /// the largest axial stress at a communication point so far [Pa] (the detector
+    /// tracks the deviatoric one)
+    #[serde(default)]
+    pub peak_axial_stress: f64,
     /// peak tracking and the post-peak rule at the communication points
     pub detector: PostPeakDetector,
     /// latched `failed` output
@@ -210,10 +217,13 @@ impl Instance {
         solver
             .set_inputs(self.platen_velocity, self.platen_friction)
             .map_err(|e| Refusal::error(e.to_string()))?;
-        // the case's confining pressure at the start, held (an FMU input is to come)
+        // the input, or until the master sets it the case's confining pressure at the start
+        let p = self
+            .confining_pressure
+            .unwrap_or_else(|| case.loading.confining_at(self.start_time));
         solver
-            .set_confining_pressure(case.loading.confining_at(self.start_time))
-            .map_err(|e| Refusal::error(e.to_string()))?;
+            .set_confining_pressure(p)
+            .map_err(|e| Refusal::error(format!("case {:?}: {e}", self.params.case)))?;
         Ok((solver, reused))
     }
 
@@ -242,6 +252,8 @@ impl Instance {
             dynamic: Dynamic {
                 platen_velocity: self.platen_velocity,
                 platen_friction: self.platen_friction,
+                confining_pressure: self.confining_pressure,
+                peak_axial_stress: row0.axial_stress.max(0.0),
                 detector,
                 failed: false,
             },
@@ -263,6 +275,7 @@ impl Instance {
     /// where it was, and cannot go on from there.
     pub(super) fn advance(&mut self, function: &str, t: f64, h: f64, target: f64) -> Res {
         let (velocity, friction) = (self.platen_velocity, self.platen_friction);
+        let pressure = self.confining_pressure;
         let max = self.params.max_substeps;
         let r = self
             .running
@@ -281,6 +294,10 @@ impl Instance {
         }
         r.solver
             .set_inputs(velocity, friction)
+            .and_then(|()| match pressure {
+                Some(p) => r.solver.set_confining_pressure(p),
+                None => Ok(()),
+            })
             .map_err(|e| Refusal::error(format!("{function}: {e}")))?;
         let solver = &mut r.solver;
         let result = r.pool.install(|| solver.advance_to(target));
@@ -303,9 +320,11 @@ impl Instance {
         r.last_successful_time = target;
         r.dynamic.platen_velocity = velocity;
         r.dynamic.platen_friction = friction;
+        r.dynamic.confining_pressure = pressure;
         r.outputs = None;
         let solver = &r.solver;
         let row = SeriesRow::new(&solver.loading_observables(), &Energies::default());
+        r.dynamic.peak_axial_stress = r.dynamic.peak_axial_stress.max(row.axial_stress);
         if r.dynamic.detector.observe(&row) && !r.dynamic.failed {
             r.dynamic.failed = true;
             let peak = r.dynamic.detector.peak().map_or(0.0, |p| p.stress);
@@ -313,8 +332,8 @@ impl Instance {
                 Status::Ok,
                 Category::Events,
                 &format!(
-                    "failed at t = {target:e} s: axial stress {:.4e} Pa after a peak of {peak:.4e} Pa",
-                    row.axial_stress
+                    "failed at t = {target:e} s: deviatoric stress {:.4e} Pa after a peak of {peak:.4e} Pa",
+                    row.deviatoric_stress()
                 ),
             );
         }

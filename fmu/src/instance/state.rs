@@ -85,6 +85,7 @@ impl Instance {
         let mut dynamic = r.dynamic.clone();
         dynamic.platen_velocity = self.platen_velocity;
         dynamic.platen_friction = self.platen_friction;
+        dynamic.confining_pressure = self.confining_pressure;
         Ok(FmuState {
             fingerprint: model_fingerprint(&r.solver),
             dynamic,
@@ -101,6 +102,7 @@ impl Instance {
         into.dynamic.clone_from(&r.dynamic);
         into.dynamic.platen_velocity = self.platen_velocity;
         into.dynamic.platen_friction = self.platen_friction;
+        into.dynamic.confining_pressure = self.confining_pressure;
         into.solver.clone_from(r.solver.state());
         Ok(())
     }
@@ -130,6 +132,7 @@ impl Instance {
         r.last_successful_time = r.solver.time();
         self.platen_velocity = s.dynamic.platen_velocity;
         self.platen_friction = s.dynamic.platen_friction;
+        self.confining_pressure = s.dynamic.confining_pressure;
         Ok(())
     }
 }

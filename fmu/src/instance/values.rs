@@ -69,6 +69,7 @@ impl Instance {
             match r {
                 vr::PLATEN_VELOCITY => self.platen_velocity = x,
                 vr::PLATEN_FRICTION => self.platen_friction = x,
+                vr::CONFINING_PRESSURE => self.confining_pressure = Some(x),
                 vr::ELEMENT_SIZE => self.params.element_size = x,
                 vr::FIELD_INTERVAL => self.params.field_interval = x,
                 _ => unreachable_vr(r)?,
@@ -191,13 +192,23 @@ impl Instance {
             let peak = || {
                 self.running
                     .as_ref()
-                    .and_then(|r| r.dynamic.detector.peak())
-                    .map_or(0.0, |p| p.stress.max(0.0))
+                    .map_or(0.0, |r| r.dynamic.peak_axial_stress.max(0.0))
+            };
+            // the input as set, else the pressure the solver holds (the case's), else 0
+            let confining = || {
+                self.confining_pressure
+                    .or_else(|| {
+                        self.running
+                            .as_ref()
+                            .map(|r| r.solver.state().confining_pressure)
+                    })
+                    .unwrap_or(0.0)
             };
             *slot = match (r, out) {
                 (vr::TIME, _) => self.time(),
                 (vr::PLATEN_VELOCITY, _) => self.platen_velocity,
                 (vr::PLATEN_FRICTION, _) => self.platen_friction,
+                (vr::CONFINING_PRESSURE, _) => confining(),
                 (vr::ELEMENT_SIZE, _) => self.params.element_size,
                 (vr::FIELD_INTERVAL, _) => self.params.field_interval,
                 (vr::PEAK_AXIAL_STRESS, _) => peak(),
@@ -210,6 +221,10 @@ impl Instance {
                     vr::CRACK_LENGTH_SHEAR => o.obs.crack_length.shear,
                     vr::KINETIC_ENERGY => o.energies.kinetic,
                     vr::FRACTURE_ENERGY => o.energies.fracture,
+                    vr::LATERAL_STRAIN => o.obs.lateral_strain,
+                    vr::VOLUMETRIC_STRAIN => o.obs.volumetric_strain,
+                    vr::DEVIATORIC_STRESS => o.obs.deviatoric_stress,
+                    vr::CONFINING_PRESSURE_HELD => o.obs.confining_pressure,
                     _ => unreachable_vr(r)?,
                 },
                 _ => unreachable_vr(r)?,

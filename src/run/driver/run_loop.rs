@@ -5,7 +5,7 @@ use super::summary::{summarize, ModelInfo, PostPeakDetector, SummaryInputs};
 use super::timing::{next_point, sample_interval, stop_after};
 use super::{RunError, RunOptions, RunOutcome, SeriesRow, StopReason};
 use crate::setup::case::Case;
-use crate::solver::records::{Energies, Observables, SolverError};
+use crate::solver::records::{BreakEvent, Energies, Observables, SolverError};
 use crate::solver::Solver;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::Ordering;
@@ -22,6 +22,10 @@ pub(super) trait LoadedSpecimen {
     fn advance_to(&mut self, t: f64) -> Result<(), SolverError>;
     fn observables(&self) -> Observables;
     fn energies(&self) -> Energies;
+    /// every joint broken so far, in order
+    fn break_events(&self) -> &[BreakEvent] {
+        &[]
+    }
 }
 
 impl LoadedSpecimen for Solver {
@@ -39,6 +43,9 @@ impl LoadedSpecimen for Solver {
     }
     fn energies(&self) -> Energies {
         Solver::energies(self)
+    }
+    fn break_events(&self) -> &[BreakEvent] {
+        Solver::break_events(self)
     }
 }
 
@@ -101,6 +108,52 @@ pub struct DriverState {
     pub start_steps: u64,
     /// wall time of the parts of the run before this one [s]
     pub wall_before_s: f64,
+    /// the confining pressure the loop holds, and its hydrostatic stage
+    pub confinement: Confinement,
+}
+
+/// The confining pressure the run loop sets before each advance, and the confined test's
+/// hydrostatic stage ([`Loading::hydrostatic_stage`](crate::setup::case::Loading)).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Confinement {
+    /// the pressure set for the step from the last sample on [Pa]
+    pub pressure: f64,
+    /// when the hydrostatic stage ended: the first sample at which the pressure reached
+    /// the schedule's (nonzero) value [s]; from then on the pressure is the schedule's
+    pub hydrostatic_end: Option<f64>,
+}
+
+impl Confinement {
+    /// The pressure for the step that starts at `now` [Pa], with `axial_stress` the axial
+    /// stress of the sample at `now`: the schedule's value ([`Loading::confining_at`]) once
+    /// the hydrostatic stage is over or without one; during it, the axial stress, never
+    /// below the pressure held before nor above the schedule's value (the stage ends when
+    /// it reaches it).
+    pub fn next(
+        &mut self,
+        loading: &crate::setup::case::Loading,
+        now: f64,
+        axial_stress: f64,
+    ) -> f64 {
+        let target = loading.confining_at(now);
+        let p = if !loading.hydrostatic_stage || self.hydrostatic_end.is_some() || target <= 0.0 {
+            target
+        } else {
+            let follow = if axial_stress.is_finite() {
+                axial_stress.max(self.pressure)
+            } else {
+                self.pressure
+            };
+            if follow >= target {
+                self.hydrostatic_end = Some(now);
+                target
+            } else {
+                follow
+            }
+        };
+        self.pressure = p;
+        p
+    }
 }
 
 /// Called with the solver and the loop's state at a sample when a checkpoint is due
@@ -189,7 +242,118 @@ pub(super) fn run_from<M: LoadedSpecimen>(
     }
 }
 
+/// A series row as a checkpoint before the confinement's columns held it (bincode keeps
+/// the fields in order and names none).
+#[derive(Deserialize)]
+struct SeriesRowBeforeConfinement {
+    time: f64,
+    platen_displacement: f64,
+    axial_force: f64,
+    axial_stress: f64,
+    axial_strain: f64,
+    broken_tensile: usize,
+    broken_shear: usize,
+    broken_mixed: usize,
+    damaged_joints: usize,
+    kinetic: f64,
+    elastic: f64,
+    fracture: f64,
+    joint_coupling: f64,
+    contact_residual: f64,
+    friction: f64,
+    damping: f64,
+    external_work: f64,
+    crack_length_tensile: f64,
+    crack_length_shear: f64,
+    crack_length_mixed: f64,
+    fragments: usize,
+    platen_velocity: f64,
+    platen_friction: f64,
+    steps: u64,
+}
+
+/// [`DriverState`] as a checkpoint before the confinement held it.
+#[derive(Deserialize)]
+struct DriverStateBeforeConfinement {
+    series: Vec<SeriesRowBeforeConfinement>,
+    detector: PostPeakDetector,
+    energies: Energies,
+    steps: u64,
+    now: f64,
+    regular_points: u64,
+    start: f64,
+    start_steps: u64,
+    wall_before_s: f64,
+}
+
 impl DriverState {
+    /// Decode the loop's state from a checkpoint's bytes (bincode), of this fdem or of one
+    /// before the confinement: its rows then read as without confinement (the strains
+    /// NaN, not measured), and the pressure is the schedule's at the checkpoint (such a
+    /// run had no hydrostatic stage).
+    pub fn decode(bytes: &[u8], loading: &crate::setup::case::Loading) -> bincode::Result<Self> {
+        use bincode::Options;
+        // the checkpoint's own encoding: bincode's legacy options (fixed-width integers),
+        // trailing bytes refused, so that the older layout does not pass for the new one
+        let opts = bincode::DefaultOptions::new()
+            .with_fixint_encoding()
+            .reject_trailing_bytes();
+        let new = opts.deserialize::<DriverState>(bytes);
+        let Err(e) = new else { return new };
+        let Ok(old) = opts.deserialize::<DriverStateBeforeConfinement>(bytes) else {
+            return Err(e);
+        };
+        let series = old
+            .series
+            .into_iter()
+            .map(|r| SeriesRow {
+                time: r.time,
+                platen_displacement: r.platen_displacement,
+                axial_force: r.axial_force,
+                axial_stress: r.axial_stress,
+                axial_strain: r.axial_strain,
+                broken_tensile: r.broken_tensile,
+                broken_shear: r.broken_shear,
+                broken_mixed: r.broken_mixed,
+                damaged_joints: r.damaged_joints,
+                kinetic: r.kinetic,
+                elastic: r.elastic,
+                fracture: r.fracture,
+                joint_coupling: r.joint_coupling,
+                contact_residual: r.contact_residual,
+                friction: r.friction,
+                damping: r.damping,
+                external_work: r.external_work,
+                crack_length_tensile: r.crack_length_tensile,
+                crack_length_shear: r.crack_length_shear,
+                crack_length_mixed: r.crack_length_mixed,
+                fragments: r.fragments,
+                platen_velocity: r.platen_velocity,
+                platen_friction: r.platen_friction,
+                steps: r.steps,
+                confining_pressure: loading.confining_at(r.time),
+                lateral_strain: f64::NAN,
+                volumetric_strain: f64::NAN,
+            })
+            .collect();
+        let p = loading.confining_at(old.now);
+        Ok(DriverState {
+            series,
+            detector: old.detector,
+            energies: old.energies,
+            steps: old.steps,
+            now: old.now,
+            regular_points: old.regular_points,
+            start: old.start,
+            start_steps: old.start_steps,
+            wall_before_s: old.wall_before_s,
+            confinement: Confinement {
+                pressure: p,
+                hydrostatic_end: (p > 0.0).then_some(old.start),
+            },
+        })
+    }
+
     /// The loop's state at the start of a run of `model`, before its first sample.
     fn at_start<M: LoadedSpecimen>(model: &M, post_peak_fraction: Option<f64>) -> DriverState {
         let obs0 = model.observables();
@@ -203,6 +367,7 @@ impl DriverState {
             start: obs0.time,
             start_steps: obs0.steps,
             wall_before_s: 0.0,
+            confinement: Confinement::default(),
         }
     }
 }
@@ -277,12 +442,10 @@ impl<M: LoadedSpecimen> Loop<'_, '_, M> {
         let loading = &self.case.loading;
         let obs0 = self.model.observables();
         let (v0, mu0) = loading.inputs_at(st.start);
+        let p0 = st.confinement.next(loading, st.start, obs0.axial_stress);
         self.model
             .set_inputs(v0, mu0)
-            .and_then(|()| {
-                self.model
-                    .set_confining_pressure(loading.confining_at(st.start))
-            })
+            .and_then(|()| self.model.set_confining_pressure(p0))
             .map_err(Failure::Solver)?;
         let row0 = SeriesRow::new(&obs0, &st.energies);
         st.series.push(row0);
@@ -304,12 +467,11 @@ impl<M: LoadedSpecimen> Loop<'_, '_, M> {
             self.interval,
         );
         let (v, mu) = loading.inputs_at(st.now);
+        let sigma = st.series.last().map_or(f64::NAN, |r| r.axial_stress);
+        let p = st.confinement.next(loading, st.now, sigma);
         self.model
             .set_inputs(v, mu)
-            .and_then(|()| {
-                self.model
-                    .set_confining_pressure(loading.confining_at(st.now))
-            })
+            .and_then(|()| self.model.set_confining_pressure(p))
             .and_then(|()| self.model.advance_to(t))
             .map_err(Failure::Solver)?;
         if on_regular {
@@ -344,9 +506,11 @@ impl<M: LoadedSpecimen> Loop<'_, '_, M> {
 
     /// The outcome of the run ended for `reason` at the state `st`.
     fn finish(&self, st: DriverState, reason: StopReason) -> RunOutcome {
+        let breaks = self.model.break_events();
+        let first = &breaks[..breaks.len().min(super::summary::FIRST_BREAKS)];
         outcome(
             st.series,
-            reason,
+            (reason, st.confinement.hydrostatic_end, first),
             st.energies,
             st.steps,
             self.case,
@@ -359,7 +523,7 @@ impl<M: LoadedSpecimen> Loop<'_, '_, M> {
 /// The outcome of a run that ended for `reason`: its series and their summary.
 fn outcome(
     series: Vec<SeriesRow>,
-    reason: StopReason,
+    (reason, hydrostatic_end, first_breaks): (StopReason, Option<f64>, &[BreakEvent]),
     energies: Energies,
     steps: u64,
     case: &Case,
@@ -375,6 +539,8 @@ fn outcome(
             final_energies: energies,
             steps,
             wall_time_s: wall_before_s + wall.elapsed().as_secs_f64(),
+            hydrostatic_end,
+            first_breaks,
         },
     );
     RunOutcome {

@@ -15,10 +15,17 @@ kinetic_energy_j_per_m,elastic_energy_j_per_m,fracture_energy_j_per_m,\
 friction_energy_j_per_m,damping_energy_j_per_m,external_work_j_per_m,\
 crack_length_tensile_m,crack_length_shear_m,crack_length_mixed_m,fragments,\
 platen_velocity_m_per_s,platen_friction,steps,joint_coupling_energy_j_per_m,\
-contact_residual_energy_j_per_m";
+contact_residual_energy_j_per_m,confining_pressure_pa,deviatoric_stress_pa,lateral_strain,\
+volumetric_strain";
 
 /// Columns of `series.csv`.
-pub const SERIES_COLUMNS: usize = 24;
+pub const SERIES_COLUMNS: usize = 28;
+
+/// The columns of a `series.csv` written before the confinement's four (the confining
+/// pressure, the deviatoric stress, the lateral and volumetric strains): read back with
+/// no confining pressure, the deviatoric stress the axial one, and the strains NaN (not
+/// measured).
+pub const SERIES_COLUMNS_BEFORE_CONFINEMENT: usize = 24;
 
 /// One sample of the scalar series.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -66,6 +73,12 @@ pub struct SeriesRow {
     pub platen_friction: f64,
     /// solver steps so far
     pub steps: u64,
+    /// the confining pressure held over the last step [Pa]
+    pub confining_pressure: f64,
+    /// width change at mid-height over the width at rest, compression positive [1]
+    pub lateral_strain: f64,
+    /// axial + lateral strain, compression positive [1]
+    pub volumetric_strain: f64,
 }
 
 impl SeriesRow {
@@ -95,7 +108,16 @@ impl SeriesRow {
             platen_velocity: obs.platen_velocity,
             platen_friction: obs.platen_friction,
             steps: obs.steps,
+            confining_pressure: obs.confining_pressure,
+            lateral_strain: obs.lateral_strain,
+            volumetric_strain: obs.volumetric_strain,
         }
+    }
+
+    /// The axial stress less the confining pressure [Pa] (the axial stress itself without
+    /// confinement, to the bit).
+    pub fn deviatoric_stress(&self) -> f64 {
+        self.axial_stress - self.confining_pressure
     }
 
     pub fn broken_total(&self) -> usize {
@@ -134,6 +156,10 @@ fn row_to_csv(r: &SeriesRow) -> String {
         r.steps.to_string(),
         fmt_f64(r.joint_coupling),
         fmt_f64(r.contact_residual),
+        fmt_f64(r.confining_pressure),
+        fmt_f64(r.deviatoric_stress()),
+        fmt_f64(r.lateral_strain),
+        fmt_f64(r.volumetric_strain),
     ]
     .join(",")
 }
@@ -183,7 +209,8 @@ pub fn write_series_csv(path: &Path, rows: &[SeriesRow]) -> Result<(), RunError>
     Ok(())
 }
 
-/// Read a series written by [`write_series_csv`] / [`SeriesWriter`].
+/// Read a series written by [`write_series_csv`] / [`SeriesWriter`], or by an fdem before
+/// the confinement's columns ([`SERIES_COLUMNS_BEFORE_CONFINEMENT`]).
 pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
     let file = File::open(path).map_err(|e| RunError::io(path, e))?;
     let perr = |line: usize, message: String| RunError::Parse {
@@ -192,11 +219,19 @@ pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
         message,
     };
     let mut rows = Vec::new();
+    let mut columns = SERIES_COLUMNS;
     for (i, line) in BufReader::new(file).lines().enumerate() {
         let line = line.map_err(|e| RunError::io(path, e))?;
         let n = i + 1;
         if n == 1 {
-            if line.trim() != SERIES_HEADER {
+            let old = SERIES_HEADER
+                .split(',')
+                .take(SERIES_COLUMNS_BEFORE_CONFINEMENT)
+                .collect::<Vec<_>>()
+                .join(",");
+            if line.trim() == old {
+                columns = SERIES_COLUMNS_BEFORE_CONFINEMENT;
+            } else if line.trim() != SERIES_HEADER {
                 return Err(perr(n, "not a series.csv header".into()));
             }
             continue;
@@ -205,10 +240,10 @@ pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
             continue;
         }
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != SERIES_COLUMNS {
+        if fields.len() != columns {
             return Err(perr(
                 n,
-                format!("expected {SERIES_COLUMNS} fields, got {}", fields.len()),
+                format!("expected {columns} fields, got {}", fields.len()),
             ));
         }
         let f = |j: usize| {
@@ -220,6 +255,13 @@ pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
             fields[j]
                 .parse::<usize>()
                 .map_err(|e| perr(n, format!("field {}: {e}", j + 1)))
+        };
+        // the deviatoric stress (column 26) is the axial stress less the confining
+        // pressure: not read
+        let (confining_pressure, lateral_strain, volumetric_strain) = if columns == SERIES_COLUMNS {
+            (f(24)?, f(26)?, f(27)?)
+        } else {
+            (0.0, f64::NAN, f64::NAN)
         };
         rows.push(SeriesRow {
             time: f(0)?,
@@ -248,6 +290,9 @@ pub fn read_series_csv(path: &Path) -> Result<Vec<SeriesRow>, RunError> {
                 .map_err(|e| perr(n, format!("field 22: {e}")))?,
             joint_coupling: f(22)?,
             contact_residual: f(23)?,
+            confining_pressure,
+            lateral_strain,
+            volumetric_strain,
         });
     }
     Ok(rows)

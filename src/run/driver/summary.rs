@@ -6,7 +6,7 @@
 use super::{RunError, SeriesRow, StopReason};
 use crate::setup::case::{Case, Outline};
 use crate::setup::mesh::MeshStats;
-use crate::solver::records::{BrokenCounts, Energies};
+use crate::solver::records::{BreakEvent, BrokenCounts, Energies};
 use crate::solver::Solver;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -92,6 +92,9 @@ pub struct Summary {
     pub initiation_tensile_strength_pa: Option<f64>,
     pub broken_joints: BrokenCounts,
     pub damaged_joints: usize,
+    /// the confined test ([`ConfinedTest`]): the deviatoric peak, the confinement, the
+    /// crack damage and crack initiation thresholds, the first breaks
+    pub confined: ConfinedTest,
     /// relative energy balance error at the end [1]
     pub energy_balance_error: f64,
     /// the final energies [J m-1]
@@ -119,6 +122,178 @@ pub struct Summary {
     pub triangle_steps_per_second: f64,
     pub threads: usize,
     pub mesh: MeshStats,
+}
+
+/// How many of the first breaks `summary.json` lists ([`ConfinedTest::first_breaks`]).
+pub const FIRST_BREAKS: usize = 10;
+
+/// What a confined (or unconfined: then the confining pressure is 0 and the deviatoric
+/// stress the axial one) compression test reads: the deviatoric peak q = sigma_axial -
+/// p_c, the confining pressure p_c at it, the end of the hydrostatic stage, the crack
+/// damage threshold (the volumetric-strain reversal) and the crack initiation threshold
+/// (Nicksiar & Martin 2012's lateral strain response method), and where the first joints
+/// broke.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct ConfinedTest {
+    /// the confining pressure at the deviatoric peak [Pa] (0: an unconfined test)
+    pub confining_pressure_pa: f64,
+    /// the largest deviatoric stress [Pa], its axial strain [1] and time [s]
+    pub peak_deviatoric_stress_pa: f64,
+    pub axial_strain_at_deviatoric_peak: f64,
+    pub deviatoric_peak_time_s: f64,
+    /// the axial stress at the deviatoric peak: q + p_c [Pa]
+    pub axial_stress_at_deviatoric_peak_pa: f64,
+    /// when the hydrostatic stage ended (the confining pressure reached its value) [s];
+    /// null without one
+    pub hydrostatic_end_time_s: Option<f64>,
+    /// the crack damage threshold ([`find_crack_damage`]): the deviatoric stress [Pa]
+    /// and axial strain [1] at the largest volumetric strain before the peak; null
+    /// without a reversal before the peak
+    pub crack_damage_stress_pa: Option<f64>,
+    pub crack_damage_axial_strain: Option<f64>,
+    /// the crack initiation threshold ([`find_crack_initiation_lsr`]) [Pa], [1]; null
+    /// without a crack damage threshold
+    pub crack_initiation_stress_pa: Option<f64>,
+    pub crack_initiation_axial_strain: Option<f64>,
+    /// the deviatoric stress at the first broken joint [Pa] (the first acoustic event of
+    /// a lab test); null without one
+    pub first_break_stress_pa: Option<f64>,
+    /// the first [`FIRST_BREAKS`] joints broken: time [s], joint midpoint x, y [m],
+    /// damage type (0 shear, 1 tension)
+    pub first_breaks: Vec<FirstBreak>,
+}
+
+/// One of the first breaks ([`ConfinedTest::first_breaks`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FirstBreak {
+    pub time_s: f64,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub damage_type: f64,
+}
+
+/// The peak of the deviatoric stress (first occurrence; its `stress` is the deviatoric
+/// one, `force` the axial force); `None` if empty or NaN throughout.
+pub fn find_deviatoric_peak(series: &[SeriesRow]) -> Option<Peak> {
+    let mut best: Option<Peak> = None;
+    for (index, r) in series.iter().enumerate() {
+        let q = r.deviatoric_stress();
+        if q.is_nan() {
+            continue;
+        }
+        if best.is_none_or(|p| q > p.stress) {
+            best = Some(Peak {
+                stress: q,
+                ..Peak::at(index, r)
+            });
+        }
+    }
+    best
+}
+
+/// The crack damage threshold of a series: the sample with the largest volumetric strain
+/// (compression positive) on the branch from `start` to the deviatoric `peak` (the
+/// volumetric-strain reversal, where the specimen starts to dilate), if that maximum lies
+/// strictly before the peak; `None` otherwise or with NaN strains (a series without the
+/// lateral gauge). Returns the sample's index.
+pub fn find_crack_damage(series: &[SeriesRow], start: usize, peak: usize) -> Option<usize> {
+    let branch = series.get(start..=peak)?;
+    let mut best: Option<(usize, f64)> = None;
+    for (i, r) in branch.iter().enumerate() {
+        let v = r.volumetric_strain;
+        if !v.is_finite() {
+            return None;
+        }
+        if best.is_none_or(|(_, b)| v > b) {
+            best = Some((start + i, v));
+        }
+    }
+    best.map(|(i, _)| i).filter(|&i| i < peak)
+}
+
+/// The crack initiation threshold by Nicksiar & Martin (2012)'s lateral strain response
+/// method: on the branch from `start` (the deviatoric stage's start) to the crack damage
+/// sample `cd`, the lateral strain against the deviatoric stress leaves the straight line
+/// of the elastic response as cracks open; the threshold is the sample where the lateral
+/// strain lies farthest above (less extensional than) the chord from the start to the
+/// crack damage point, i.e. where the curve's slope d(lateral)/dq equals the chord's.
+/// `None` with fewer than 5 samples, a chord without stress, or NaN strains.
+pub fn find_crack_initiation_lsr(series: &[SeriesRow], start: usize, cd: usize) -> Option<usize> {
+    let branch = series.get(start..=cd)?;
+    if branch.len() < 5 {
+        return None;
+    }
+    let (a, b) = (branch[0], branch[branch.len() - 1]);
+    let (qa, qb) = (a.deviatoric_stress(), b.deviatoric_stress());
+    let rise = qb - qa;
+    if rise.is_nan()
+        || rise <= 0.0
+        || !a.lateral_strain.is_finite()
+        || !b.lateral_strain.is_finite()
+    {
+        return None;
+    }
+    let slope = (b.lateral_strain - a.lateral_strain) / (qb - qa);
+    let mut best: Option<(usize, f64)> = None;
+    for (i, r) in branch.iter().enumerate().skip(1).take(branch.len() - 2) {
+        let chord = a.lateral_strain + slope * (r.deviatoric_stress() - qa);
+        let d = r.lateral_strain - chord;
+        if !d.is_finite() {
+            return None;
+        }
+        if best.is_none_or(|(_, m)| d > m) {
+            best = Some((start + i, d));
+        }
+    }
+    best.map(|(i, _)| i)
+}
+
+/// The confined test's reading of a series ([`ConfinedTest`]), with the first breaks of
+/// the run and the end of its hydrostatic stage.
+pub fn confined_test(
+    series: &[SeriesRow],
+    hydrostatic_end: Option<f64>,
+    breaks: &[BreakEvent],
+) -> ConfinedTest {
+    let Some(peak) = find_deviatoric_peak(series) else {
+        return ConfinedTest::default();
+    };
+    let at_peak = series[peak.index];
+    // the deviatoric stage starts at the hydrostatic stage's end (the first sample at or
+    // after it), else at the first sample
+    let start = hydrostatic_end
+        .and_then(|t| series.iter().position(|r| r.time >= t))
+        .unwrap_or(0)
+        .min(peak.index);
+    let cd = find_crack_damage(series, start, peak.index);
+    let ci = cd.and_then(|cd| find_crack_initiation_lsr(series, start, cd));
+    let first_break_stress = series
+        .iter()
+        .find(|r| r.broken_total() > 0)
+        .map(|r| r.deviatoric_stress());
+    ConfinedTest {
+        confining_pressure_pa: at_peak.confining_pressure,
+        peak_deviatoric_stress_pa: peak.stress,
+        axial_strain_at_deviatoric_peak: peak.strain,
+        deviatoric_peak_time_s: peak.time,
+        axial_stress_at_deviatoric_peak_pa: at_peak.axial_stress,
+        hydrostatic_end_time_s: hydrostatic_end,
+        crack_damage_stress_pa: cd.map(|i| series[i].deviatoric_stress()),
+        crack_damage_axial_strain: cd.map(|i| series[i].axial_strain),
+        crack_initiation_stress_pa: ci.map(|i| series[i].deviatoric_stress()),
+        crack_initiation_axial_strain: ci.map(|i| series[i].axial_strain),
+        first_break_stress_pa: first_break_stress,
+        first_breaks: breaks
+            .iter()
+            .take(FIRST_BREAKS)
+            .map(|e| FirstBreak {
+                time_s: e.time,
+                x_m: e.x,
+                y_m: e.y,
+                damage_type: e.damage_type,
+            })
+            .collect(),
+    }
 }
 
 /// A load drop of this fraction of the running maximum, after the first broken joint,
@@ -259,6 +434,10 @@ pub fn case_tensile_strength(case: &Case, peak_force: f64) -> Option<f64> {
 
 /// Tracks the peak of a running series and decides when the post-peak rule is met.
 ///
+/// It counts the deviatoric stress (the axial stress less the confining pressure: the
+/// axial stress itself without confinement), so that a confined test stops on the drop of
+/// its deviatoric stress; its [`Peak`]'s stress is the deviatoric one.
+///
 /// The rule fires on a sample whose stress is below `fraction * peak`, but only once the
 /// peak is meaningful: peak > 0, the peak is at least [`POST_PEAK_MIN_RATIO`] times the
 /// stress of the first sample after the start, the current strain is past the peak's,
@@ -301,7 +480,7 @@ impl PostPeakDetector {
     pub fn observe(&mut self, row: &SeriesRow) -> bool {
         let index = self.seen;
         self.seen += 1;
-        let s = row.axial_stress;
+        let s = row.deviatoric_stress();
         if self.first_stress.is_none() && row.time > self.start_time {
             self.first_stress = Some(s);
         }
@@ -345,6 +524,10 @@ pub struct SummaryInputs<'a> {
     pub final_energies: Energies,
     pub steps: u64,
     pub wall_time_s: f64,
+    /// when the hydrostatic stage ended ([`Confinement::hydrostatic_end`](super::Confinement))
+    pub hydrostatic_end: Option<f64>,
+    /// the first joints broken, in order
+    pub first_breaks: &'a [BreakEvent],
 }
 
 /// Reduce a series to its summary.
@@ -375,6 +558,7 @@ pub fn summarize(series: &[SeriesRow], inp: &SummaryInputs<'_>) -> Summary {
             mixed: last.broken_mixed,
         },
         damaged_joints: last.damaged_joints,
+        confined: confined_test(series, inp.hydrostatic_end, inp.first_breaks),
         energy_balance_error: inp.final_energies.balance_error(),
         energies: inp.final_energies,
         triangles: inp.model.triangles,

@@ -245,13 +245,12 @@ impl Session {
                 path: file.clone(),
                 source,
             })?;
-        let state: DriverState =
-            bincode::deserialize(ck.require(SECTION_DRIVER, file)?).map_err(|source| {
-                LifecycleError::BadDriverState {
+        let state =
+            DriverState::decode(ck.require(SECTION_DRIVER, file)?, &self.record.case.loading)
+                .map_err(|source| LifecycleError::BadDriverState {
                     path: file.clone(),
                     source,
-                }
-            })?;
+                })?;
         let result_nc = match (self.record.case.output.netcdf, ck.section(SECTION_RESULT)) {
             (false, _) => None,
             (true, None) => return Err(LifecycleError::NoResultState { path: file.clone() }),

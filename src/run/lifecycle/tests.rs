@@ -22,6 +22,8 @@ fn partial() -> Box<Partial> {
             final_energies: Energies::default(),
             steps: 0,
             wall_time_s: 0.0,
+            hydrostatic_end: None,
+            first_breaks: &[],
         },
     );
     Box::new(Partial {

@@ -490,6 +490,15 @@ pub struct Loading {
     /// fingerprints
     #[serde(default, skip_serializing_if = "is_zero_f64")]
     pub confining_pressure: f64,
+    /// the confined test's hydrostatic stage (true, the default): while the confining
+    /// pressure has not yet reached its value, the sides carry the axial stress (the
+    /// pressure follows it up, sample by sample, never down), so that the specimen is
+    /// loaded hydrostatically by the closing platens until the axial stress equals the
+    /// confining pressure; the deviatoric stage follows at the same platen velocity.
+    /// false: the pressure acts in full from the start. Left out of the serialised form
+    /// when true
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub hydrostatic_stage: bool,
     /// piecewise-constant changes of the inputs (`[[loading.schedule]]`), in strictly
     /// increasing time; empty = the inputs above throughout
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -515,6 +524,14 @@ pub struct ScheduleEntry {
     /// confining pressure from `time` on [Pa]; omitted = keep the previous value
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub confining_pressure: Option<f64>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(x: &bool) -> bool {
+    *x
 }
 
 fn is_zero_f64(x: &f64) -> bool {

@@ -63,6 +63,7 @@ fn test_case(shape: Shape, stop: StopRule) -> Case {
             platen_velocity: 0.1,
             platen_friction: 0.1,
             confining_pressure: 0.0,
+            hydrostatic_stage: true,
             schedule: vec![],
             stop,
         },

@@ -34,6 +34,9 @@ fn csv_round_trip() {
                 platen_velocity: 0.1,
                 platen_friction: 0.5 * x,
                 steps: u64::MAX - i as u64,
+                confining_pressure: 1e7 * x,
+                lateral_strain: -3e-4 / 7.0 * x,
+                volumetric_strain: 2e-3 / 3.0 * x,
             }
         })
         .collect();
@@ -43,6 +46,43 @@ fn csv_round_trip() {
     assert_eq!(text.lines().count(), rows.len() + 1);
     let back = read_series_csv(&path).expect("parse");
     assert_eq!(back, rows);
+}
+
+/// A series.csv written before the confinement's four columns still reads: no confining
+/// pressure, the deviatoric stress the axial one, the strains NaN (not measured).
+#[test]
+fn a_series_before_the_confinement_columns_reads() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("series.csv");
+    let r = SeriesRow {
+        confining_pressure: 5e6,
+        lateral_strain: 1e-4,
+        volumetric_strain: 2e-4,
+        ..row(1.0, 2.0)
+    };
+    write_series_csv(&path, &[r]).expect("write");
+    let cut: String = std::fs::read_to_string(&path)
+        .expect("read")
+        .lines()
+        .map(|l| {
+            l.split(',')
+                .take(SERIES_COLUMNS_BEFORE_CONFINEMENT)
+                .collect::<Vec<_>>()
+                .join(",")
+                + "\n"
+        })
+        .collect();
+    std::fs::write(&path, cut).expect("write");
+    let back = read_series_csv(&path).expect("parse");
+    assert_eq!(back.len(), 1);
+    assert_eq!(back[0].confining_pressure, 0.0);
+    assert_eq!(back[0].deviatoric_stress(), back[0].axial_stress);
+    assert!(back[0].lateral_strain.is_nan() && back[0].volumetric_strain.is_nan());
+    assert_eq!(back[0].time, r.time);
+    // a line of the wrong length is refused by name
+    std::fs::write(&path, format!("{SERIES_HEADER}\n1,2,3\n")).expect("write");
+    let err = read_series_csv(&path).expect_err("short line");
+    assert!(err.to_string().contains("expected 28 fields"), "{err}");
 }
 
 #[test]

@@ -229,6 +229,8 @@ fn summary_json_keys() {
             },
             steps: 500,
             wall_time_s: 2.0,
+            hydrostatic_end: None,
+            first_breaks: &[],
         },
     );
     assert_eq!(s.triangle_steps_per_second, 250_000.0);
@@ -284,9 +286,106 @@ fn summary_json_keys() {
             final_energies: Energies::default(),
             steps: 0,
             wall_time_s: 0.0,
+            hydrostatic_end: None,
+            first_breaks: &[],
         },
     );
     let v2 = serde_json::to_value(&s2).expect("json");
     assert!(v2["tensile_strength_pa"].is_null());
     assert_eq!(v2["stop_reason"], "end_time");
+}
+
+/// A synthetic confined test: p_c = 10 MPa held, the deviatoric stress q rising 0.1 MPa a
+/// sample to its peak at 100 MPa. Axial strain q / E; lateral strain -nu q / E - a (q -
+/// q0)^2 past the crack onset q0 = 40 MPa (cracks opening), a = 2e-19 Pa^-2, with E =
+/// 50 GPa and nu = 0.2. By hand:
+/// - crack damage, where d(axial + lateral) / dq = (1 - nu) / E - 2 a (q - q0) = 0:
+///   q = q0 + (1 - nu) / (2 a E) = 40 + 40 = 80 MPa;
+/// - crack initiation by the lateral strain response: the chord from q = 0 to the
+///   crack damage point has the slope l(80 MPa) / 80 MPa = (-3.2e-4 - 3.2e-4) / 8e7 =
+///   -8e-12 Pa^-1, and the curve's slope -nu / E - 2 a (q - q0) meets it at
+///   q - q0 = 4e-12 / 4e-19 = 10 MPa: q = 50 MPa (the method's tangent point lies above
+///   the true onset at 40, as Nicksiar & Martin note of it).
+#[test]
+fn the_confined_reading_finds_crack_damage_and_initiation_by_hand() {
+    let (e, nu, a, q0, p_c) = (50e9, 0.2, 2e-19, 40e6, 10e6);
+    let series: Vec<SeriesRow> = (0..=1000)
+        .map(|i| {
+            let q = i as f64 * 1e5;
+            let ax = q / e;
+            let lat = -nu * q / e - a * (q - q0).max(0.0).powi(2);
+            SeriesRow {
+                time: i as f64 * 1e-6,
+                axial_strain: ax,
+                axial_stress: q + p_c,
+                confining_pressure: p_c,
+                lateral_strain: lat,
+                volumetric_strain: ax + lat,
+                ..SeriesRow::default()
+            }
+        })
+        .collect();
+    let c = confined_test(&series, Some(0.0), &[]);
+    assert_eq!(c.confining_pressure_pa, p_c);
+    assert_eq!(c.peak_deviatoric_stress_pa, 100e6);
+    assert_eq!(c.axial_stress_at_deviatoric_peak_pa, 110e6);
+    let cd = c.crack_damage_stress_pa.expect("crack damage");
+    assert!((cd - 80e6).abs() <= 1e5, "{cd:e}");
+    let ci = c.crack_initiation_stress_pa.expect("crack initiation");
+    assert!((ci - 50e6).abs() <= 1e5, "{ci:e}");
+    assert!(c.first_break_stress_pa.is_none() && c.first_breaks.is_empty());
+    // without a reversal before the peak (cracks that never open), neither is found
+    let elastic: Vec<SeriesRow> = series
+        .iter()
+        .map(|r| SeriesRow {
+            lateral_strain: -nu * r.axial_strain,
+            volumetric_strain: (1.0 - nu) * r.axial_strain,
+            ..*r
+        })
+        .collect();
+    let c = confined_test(&elastic, Some(0.0), &[]);
+    assert!(c.crack_damage_stress_pa.is_none() && c.crack_initiation_stress_pa.is_none());
+    // nor with the strains not measured (a series from before the lateral gauge)
+    let unmeasured: Vec<SeriesRow> = series
+        .iter()
+        .map(|r| SeriesRow {
+            lateral_strain: f64::NAN,
+            volumetric_strain: f64::NAN,
+            ..*r
+        })
+        .collect();
+    assert!(confined_test(&unmeasured, None, &[])
+        .crack_damage_stress_pa
+        .is_none());
+}
+
+/// The post-peak rule counts the deviatoric stress: a confined series whose axial stress
+/// never falls below half its peak (it keeps p_c = 50 MPa) still stops once the
+/// deviatoric stress has.
+#[test]
+fn the_post_peak_rule_counts_the_deviatoric_stress() {
+    let p_c = 50e6;
+    let mut d = PostPeakDetector::new(Some(0.5), 0.0);
+    let mut fired = None;
+    for i in 0..=300 {
+        let q = if i <= 100 {
+            i as f64 * 1e6
+        } else {
+            (200 - i).max(0) as f64 * 1e6
+        };
+        let r = SeriesRow {
+            time: i as f64 * 1e-6,
+            axial_strain: i as f64 * 1e-5,
+            axial_stress: q + p_c,
+            confining_pressure: p_c,
+            broken_shear: usize::from(i > 100),
+            ..SeriesRow::default()
+        };
+        if d.observe(&r) && fired.is_none() {
+            fired = Some(i);
+        }
+    }
+    // q = 100 MPa at i = 100; below 50 MPa from i = 151 on (axial stress 99 MPa there)
+    assert_eq!(fired, Some(151));
+    assert_eq!(d.peak().map(|p| p.stress), Some(100e6));
 }

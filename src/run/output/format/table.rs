@@ -552,6 +552,22 @@ pub const VARIABLES: &[Var] = &[
     series("damping_energy", F64, "J m-1", "energy dissipated by damping", |r| Num::F(r.damping)),
     series("external_work", F64, "J m-1", "work of the platens", |r| Num::F(r.external_work)),
     series("series_steps", Kind::I64, "1", "solver steps so far", |r| Num::I(r.steps as i64)),
+    series("confining_pressure", F64, "Pa", "confining pressure on the free sides held over the last step", |r| {
+        Num::F(r.confining_pressure)
+    }),
+    series("deviatoric_stress", F64, "Pa", "axial stress less the confining pressure, compression positive", |r| {
+        Num::F(r.deviatoric_stress())
+    }),
+    series(
+        "lateral_strain",
+        F64,
+        "1",
+        "width change at mid-height over the width at rest, compression positive (bulging reads negative)",
+        |r| Num::F(r.lateral_strain),
+    ),
+    series("volumetric_strain", F64, "1", "in-plane (area) strain: axial + lateral, compression positive", |r| {
+        Num::F(r.volumetric_strain)
+    }),
     // --- the field frames
     Var {
         name: "time",
