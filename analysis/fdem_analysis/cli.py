@@ -15,6 +15,9 @@ sub-command each, bound to its function (``set_defaults(func=...)``):
 * ``convergence -o DIR`` runs the mesh convergence of the Brazilian, UCS and 45-degree
   flaw tests and writes ``DIR/convergence.md`` (:mod:`fdem_analysis.studies.convergence`,
   docs/convergence.md);
+* ``envelope -o DIR`` runs the confined tests of the strength envelope and fits
+  Mohr-Coulomb and Hoek-Brown (:mod:`fdem_analysis.studies.envelope`,
+  docs/confinement.md);
 * ``coalescence RESULT.nc [-o DIR]`` prints the initiation, coalescence and network
   tables of a run and writes them with a figure and the trace export
   (:mod:`fdem_analysis.fracture.command`);
@@ -58,7 +61,7 @@ from .core.summary import summary, to_json
 from .fracture import command as coalescence_command
 from .fracture.crackgraph import CrackGraphError
 from .plot import paraview, plots
-from .studies import calibrate, convergence, digests, meshstats, paper
+from .studies import calibrate, convergence, digests, envelope, meshstats, paper
 from .studies.study import report_sweep, run_sweep_command
 from .sweeps.runner import ClusterOptions, default_binary
 from .sweeps.slurm import SlurmOptions
@@ -114,7 +117,7 @@ def make_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     for add in (_add_report, _add_compare, _add_sweep, _add_report_sweep, _add_paper,
                 _add_convergence, _add_coalescence, _add_mesh_realisations, _add_paraview,
-                _add_calibrate, _add_digest):
+                _add_calibrate, _add_digest, _add_envelope):
         add(sub)
     return p
 
@@ -233,6 +236,21 @@ def _add_convergence(sub: argparse._SubParsersAction) -> None:
                     help="also copy convergence.md, .json and .png into this folder "
                          "(e.g. docs/convergence)")
     cv.set_defaults(func=_run_convergence)
+
+
+def _add_envelope(sub: argparse._SubParsersAction) -> None:
+    ev = sub.add_parser("envelope", help="the strength envelope of the intact granite: the "
+                                         "UCS case at 0-60 MPa confinement on 5 meshes, "
+                                         "Mohr-Coulomb and Hoek-Brown fitted "
+                                         "(docs/confinement.md)")
+    _cluster_options(ev)
+    ev.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    ev.add_argument("--cases", type=Path, default=None,
+                    help="the cases folder [default: the repository's cases/]")
+    ev.add_argument("--publish", type=Path, default=None,
+                    help="also copy ENVELOPE.md, envelope.json, sweep.nc and the figures "
+                         "into this folder (e.g. docs/confinement/envelope-2mm)")
+    ev.set_defaults(func=_run_envelope)
 
 
 def _add_coalescence(sub: argparse._SubParsersAction) -> None:
@@ -464,6 +482,12 @@ def _run_digest(parser: argparse.ArgumentParser, args: argparse.Namespace) -> in
     except DigestError as e:
         print(f"fdem_analysis digest: error: {e}", file=sys.stderr)
         return 1
+
+
+@_sweep_errors
+def _run_envelope(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    _positive(parser, args)
+    return envelope.main(args, _cluster(args))
 
 
 @_sweep_errors

@@ -27,6 +27,7 @@ EXAMPLES = ANALYSIS / "examples"
 sys.path.insert(0, str(EXAMPLES))
 
 import _common  # noqa: E402
+import confined_unloading  # noqa: E402
 import constant_velocity  # noqa: E402
 import friction_sweep  # noqa: E402
 import servo_load_control  # noqa: E402
@@ -255,10 +256,42 @@ def test_friction_sweep(fmu: Path, tmp_path: Path) -> None:
         assert np.all(s[1] > s[0]) and np.all(s[2] >= s[1] - 1e-6 * s[1])
 
 
+def test_confined_unloading(fmu: Path, tmp_path: Path) -> None:
+    """The hydrostatic stage to 20 MPa, the deviatoric load to 215 MPa (above the
+    unconfined strength at h = 5 mm, about 187 MPa), then the confinement falls at 20 MPa
+    per ms while the servo holds the axial stress: the specimen fails on the way down, at
+    the confinement Mohr-Coulomb gives from the envelope of the `envelope` study at h = 6
+    mm (sigma_c 188 MPa, k 2.93: (215 - 188) / 2.93 = 9.2 MPa) within 3 MPa (another
+    mesh: the envelope's own interval of sigma_c is +-7 MPa, i.e. +-2.4 MPa of sigma_3).
+    The hold tracks within 2 % RMS."""
+    out = tmp_path / "unloading"
+    code, wall = run_main(confined_unloading, "--fmu", fmu, "--element-size", H,
+                          "--velocity", "0.3", "--threads", "1", "--out", out,
+                          "--sigma-c", "188e6", "--k", "2.93")
+    print(f"confined_unloading: {wall:.1f} s")
+    assert code == 0
+    assert_png(out / "unloading.png")
+    s = json.loads((out / "unloading_summary.json").read_text())
+    f = s["failure"]
+    assert 0 < f["confining_pressure_pa"] < 20e6
+    assert abs(f["confining_pressure_pa"] - s["predicted_failure_confinement_pa"]) < 3e6, s
+    assert s["hold_error_rms"] < 0.02
+    hist = _common.read_csv(out / "unloading_history.csv")
+    phase = hist["phase"]
+    # the hydrostatic stage: the confinement never above the axial stress it was set
+    # from (or what it held before), never falling, and at 20 MPa when it ends
+    hyd = np.flatnonzero(phase == 0)
+    p = hist["confining_pressure_pa"]
+    assert np.all(np.diff(p[hyd]) >= 0)
+    assert np.all(p[hyd][1:] <= np.maximum(hist["axial_stress_pa"][hyd][1:], p[hyd][:-1]))
+    assert p[np.flatnonzero(phase == 1)[0]] == 20e6
+
+
 # ---------------------------------------------------------------- no FMU
 
 
-@pytest.mark.parametrize("module", [constant_velocity, servo_load_control, friction_sweep],
+@pytest.mark.parametrize("module", [constant_velocity, servo_load_control, friction_sweep,
+                                    confined_unloading],
                          ids=lambda m: m.__name__)
 def test_missing_fmu_is_an_error(module, tmp_path: Path,
                                  capsys: pytest.CaptureFixture[str]) -> None:

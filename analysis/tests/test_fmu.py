@@ -429,7 +429,7 @@ def test_instantiate_free_cycles(unpacked):
 @pytest.mark.parametrize("name,value", [("platen_velocity", float("nan")),
                                         ("platen_velocity", float("inf")),
                                         ("platen_friction", -0.5),
-                                        ("confining_pressure", -1e6),
+                                        ("confining_pressure", -1.5),
                                         ("confining_pressure", float("nan"))])
 def test_bad_input_is_refused_and_changes_nothing(unpacked, version, name, value):
     s = Slave(unpacked, version).init()
