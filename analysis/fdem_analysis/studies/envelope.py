@@ -131,7 +131,7 @@ def dominant_line_angle(points: np.ndarray, weights: np.ndarray, width: float,
         d = p[:, 0] * math.cos(t) - p[:, 1] * math.sin(t)
         edges = np.arange(d.min(), d.max() + 2 * width, width)
         hist, _ = np.histogram(d, bins=edges, weights=w)
-        # a band may straddle two bins: take the best pair of neighbours' larger half too
+        # the heaviest single bin (a band straddling two bins counts its larger half)
         score = float(hist.max()) if len(hist) else 0.0
         if score > best[0]:
             best = (score, theta)
