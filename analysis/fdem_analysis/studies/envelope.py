@@ -187,12 +187,13 @@ def run_rows(records: Sequence[dict[str, Any]], points: Sequence[dict[str, Any]]
             "ci_pa": c.get("crack_initiation_stress_pa"),
             "cd_pa": c.get("crack_damage_stress_pa"),
             "first_break_pa": c.get("first_break_stress_pa"),
+            "first_damage_pa": c.get("first_damage_stress_pa"),
             "youngs_modulus_pa": s.get("youngs_modulus_pa"),
             "energy_balance_error": s.get("energy_balance_error"),
             "wall_time_s": rec.get("wall_time_s"),
             "out": rec.get("out"),
         }
-        for k in ("ci_pa", "cd_pa", "first_break_pa", "youngs_modulus_pa"):
+        for k in ("ci_pa", "cd_pa", "first_break_pa", "first_damage_pa", "youngs_modulus_pa"):
             row[k] = math.nan if row[k] is None else float(row[k])
         if done and rec.get("out") and (Path(rec["out"]) / "result.nc").is_file():
             row.update(fracture_reading(Path(rec["out"]) / "result.nc"))
@@ -216,7 +217,8 @@ def analyse(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         q = np.array([r["q_pa"] for r in rs], float)
 
         def frac(key: str) -> list[float]:
-            return [r[key] / r["q_pa"] if r["q_pa"] > 0 else math.nan for r in rs]
+            return [r.get(key, math.nan) / r["q_pa"] if r["q_pa"] > 0 else math.nan
+                    for r in rs]
 
         by_p.append({
             "confining_pa": p,
@@ -225,6 +227,7 @@ def analyse(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "ci_over_peak": _mean(frac("ci_pa")),
             "cd_over_peak": _mean(frac("cd_pa")),
             "first_break_over_peak": _mean(frac("first_break_pa")),
+            "first_damage_over_peak": _mean(frac("first_damage_pa")),
             "tensile_share": _mean([r.get("tensile_share", math.nan) for r in rs]),
             "shear_share": _mean([r.get("shear_share", math.nan) for r in rs]),
             "fracture_angle_deg": _mean([r.get("fracture_angle_deg", math.nan) for r in rs]),
@@ -275,14 +278,15 @@ def report(a: dict[str, Any], case: dict[str, Any], h: float, wall_s: float,
         "",
         "| p_c = sigma_3 [MPa] | sigma_1 at the peak [MPa] | q = sigma_1 - sigma_3 [MPa] | "
         "axial strain at the peak [%] | crack initiation / q | crack damage / q | "
-        "first break / q | tensile share of the broken length | fracture angle from the axis [deg] | runs |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "first damage / q | first break / q | tensile share of the broken length | fracture angle from the axis [deg] | runs |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in a["by_pressure"]:
         lines.append(
             f"| {r['confining_pa'] / 1e6:g} | {_mpa(r['sigma1'])} | {_mpa(r['q'])} | "
             f"{_mpa(r['strain_at_peak'], 100, 3)} | {_mpa(r['ci_over_peak'], 1, 2)} | "
-            f"{_mpa(r['cd_over_peak'], 1, 2)} | {_mpa(r['first_break_over_peak'], 1, 2)} | "
+            f"{_mpa(r['cd_over_peak'], 1, 2)} | {_mpa(r['first_damage_over_peak'], 1, 2)} | "
+            f"{_mpa(r['first_break_over_peak'], 1, 2)} | "
             f"{_mpa(r['tensile_share'], 1, 2)} | {_mpa(r['fracture_angle_deg'], 1, 0)} | "
             f"{r['n_done']} |")
     phi = f["phi_deg"]["mean"]
@@ -322,7 +326,10 @@ def report(a: dict[str, Any], case: dict[str, Any], h: float, wall_s: float,
         f"unconfined and {lit['ci_confined'][0]:g}-{lit['ci_confined'][1]:g} confined "
         f"({lit['ci_confined'][2]}), crack damage {lit['cd'][0]:g}-{lit['cd'][1]:g} "
         f"({lit['cd'][2]}). n/a where the run's volumetric strain has no reversal before "
-        "the peak (the specimen does not dilate before it fails).",
+        "the peak, or its reversal comes before any joint is damaged (the triangles "
+        "alone cannot dilate: that reversal is the peak's own drop). First damage / q is "
+        "the deviatoric stress at the first softening joint (the onset of "
+        "microcracking): near 1 the model cracks only at its peak.",
         "",
         "## Per mesh",
         "",

@@ -148,7 +148,9 @@ pub struct ConfinedTest {
     pub hydrostatic_end_time_s: Option<f64>,
     /// the crack damage threshold ([`find_crack_damage`]): the deviatoric stress [Pa]
     /// and axial strain [1] at the largest volumetric strain before the peak; null
-    /// without a reversal before the peak
+    /// without a reversal before the peak, or with one that comes before any joint is
+    /// damaged (a reversal without cracks is no crack damage: the triangles alone
+    /// cannot dilate)
     pub crack_damage_stress_pa: Option<f64>,
     pub crack_damage_axial_strain: Option<f64>,
     /// the crack initiation threshold ([`find_crack_initiation_lsr`]) [Pa], [1]; null
@@ -158,6 +160,9 @@ pub struct ConfinedTest {
     /// the deviatoric stress at the first broken joint [Pa] (the first acoustic event of
     /// a lab test); null without one
     pub first_break_stress_pa: Option<f64>,
+    /// the deviatoric stress at the first damaged (softening or broken) joint [Pa]: the
+    /// onset of microcracking; null without one
+    pub first_damage_stress_pa: Option<f64>,
     /// the first [`FIRST_BREAKS`] joints broken: time [s], joint midpoint x, y [m],
     /// damage type (0 shear, 1 tension)
     pub first_breaks: Vec<FirstBreak>,
@@ -217,6 +222,8 @@ pub fn find_crack_damage(series: &[SeriesRow], start: usize, peak: usize) -> Opt
 /// of the elastic response as cracks open; the threshold is the sample where the lateral
 /// strain lies farthest above (less extensional than) the chord from the start to the
 /// crack damage point, i.e. where the curve's slope d(lateral)/dq equals the chord's.
+/// Only samples with a positive deviatoric stress count (the hydrostatic stage's tail
+/// is no crack initiation), and the curve must lie above the chord somewhere.
 /// `None` with fewer than 5 samples, a chord without stress, or NaN strains.
 pub fn find_crack_initiation_lsr(series: &[SeriesRow], start: usize, cd: usize) -> Option<usize> {
     let branch = series.get(start..=cd)?;
@@ -241,7 +248,7 @@ pub fn find_crack_initiation_lsr(series: &[SeriesRow], start: usize, cd: usize) 
         if !d.is_finite() {
             return None;
         }
-        if best.is_none_or(|(_, m)| d > m) {
+        if r.deviatoric_stress() > 0.0 && d > 0.0 && best.is_none_or(|(_, m)| d > m) {
             best = Some((start + i, d));
         }
     }
@@ -265,7 +272,13 @@ pub fn confined_test(
         .and_then(|t| series.iter().position(|r| r.time >= t))
         .unwrap_or(0)
         .min(peak.index);
-    let cd = find_crack_damage(series, start, peak.index);
+    // the first sample with a damaged joint: a volumetric reversal before it is not
+    // crack damage
+    let first_damage = series
+        .iter()
+        .position(|r| r.damaged_joints > 0 || r.broken_total() > 0);
+    let cd = find_crack_damage(series, start, peak.index)
+        .filter(|&cd| first_damage.is_some_and(|d| d < cd));
     let ci = cd.and_then(|cd| find_crack_initiation_lsr(series, start, cd));
     let first_break_stress = series
         .iter()
@@ -283,6 +296,7 @@ pub fn confined_test(
         crack_initiation_stress_pa: ci.map(|i| series[i].deviatoric_stress()),
         crack_initiation_axial_strain: ci.map(|i| series[i].axial_strain),
         first_break_stress_pa: first_break_stress,
+        first_damage_stress_pa: first_damage.map(|i| series[i].deviatoric_stress()),
         first_breaks: breaks
             .iter()
             .take(FIRST_BREAKS)

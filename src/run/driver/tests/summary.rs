@@ -316,6 +316,8 @@ fn the_confined_reading_finds_crack_damage_and_initiation_by_hand() {
             let lat = -nu * q / e - a * (q - q0).max(0.0).powi(2);
             SeriesRow {
                 time: i as f64 * 1e-6,
+                // joints soften from the crack onset on
+                damaged_joints: if q > q0 { i } else { 0 },
                 axial_strain: ax,
                 axial_stress: q + p_c,
                 confining_pressure: p_c,
@@ -334,6 +336,19 @@ fn the_confined_reading_finds_crack_damage_and_initiation_by_hand() {
     let ci = c.crack_initiation_stress_pa.expect("crack initiation");
     assert!((ci - 50e6).abs() <= 1e5, "{ci:e}");
     assert!(c.first_break_stress_pa.is_none() && c.first_breaks.is_empty());
+    assert_eq!(c.first_damage_stress_pa, Some(40.1e6));
+    // the same reversal with no joint damaged before it is no crack damage (a model
+    // that breaks only at its peak), and then no crack initiation either
+    let undamaged: Vec<SeriesRow> = series
+        .iter()
+        .map(|r| SeriesRow {
+            damaged_joints: 0,
+            ..*r
+        })
+        .collect();
+    let c = confined_test(&undamaged, Some(0.0), &[]);
+    assert!(c.crack_damage_stress_pa.is_none() && c.crack_initiation_stress_pa.is_none());
+    assert!(c.first_damage_stress_pa.is_none());
     // without a reversal before the peak (cracks that never open), neither is found
     let elastic: Vec<SeriesRow> = series
         .iter()
