@@ -95,6 +95,38 @@ def test_analysis_over_meshes_gives_the_mean_fit_and_its_interval():
     assert "| 60 | " in text and "Hoek-Brown m_i" in text
 
 
+def _old_run(folder: Path, damaged_from: int) -> dict:
+    """A run folder as the solver wrote it before the crack-damage guard: 10 samples,
+    q = 10 MPa a sample, the volumetric maximum (the crack damage point) at sample 8, the
+    peak at 9; joints damaged from ``damaged_from`` on. Returns its ``confined``."""
+    folder.mkdir()
+    cols = ("time_s,axial_strain,damaged_joints,broken_tensile,broken_shear,broken_mixed,"
+            "deviatoric_stress_pa")
+    lines = [cols] + [f"{i * 1e-5!r},{i * 1e-4!r},{int(i >= damaged_from)},0,0,0,"
+                      f"{i * 1e7!r}" for i in range(10)]
+    (folder / "series.csv").write_text("\n".join(lines) + "\n")
+    return {"crack_damage_stress_pa": 8e7, "crack_damage_axial_strain": 8 * 1e-4,
+            "crack_initiation_stress_pa": 4e7, "crack_initiation_axial_strain": 4e-4}
+
+
+def test_an_older_summary_gets_the_crack_damage_guard(tmp_path: Path):
+    """A crack damage point before any damaged joint (damage only from the peak's sample
+    9) is dropped with its crack initiation; with joints damaged from sample 3 on both
+    stay, and the first damage is read (30 MPa); a summary with the new key is kept as
+    it is."""
+    c = ev.confined_reading(_old_run(tmp_path / "late", 9), tmp_path / "late")
+    assert c["crack_damage_stress_pa"] is None and c["crack_initiation_stress_pa"] is None
+    assert c["first_damage_stress_pa"] == 9e7
+    c = ev.confined_reading(_old_run(tmp_path / "early", 3), tmp_path / "early")
+    assert c["crack_damage_stress_pa"] == 8e7 and c["crack_initiation_stress_pa"] == 4e7
+    assert c["first_damage_stress_pa"] == 3e7
+    # damage from sample 5 on: the crack initiation (sample 4) comes before it
+    c = ev.confined_reading(_old_run(tmp_path / "mid", 5), tmp_path / "mid")
+    assert c["crack_damage_stress_pa"] == 8e7 and c["crack_initiation_stress_pa"] is None
+    new = {"first_damage_stress_pa": 9e7, "crack_damage_stress_pa": 8e7}
+    assert ev.confined_reading(new, tmp_path / "late") == new
+
+
 def test_envelope_command_on_a_reduced_sweep(tmp_path: Path):
     """``python -m fdem_analysis envelope`` on a cases folder whose envelope sweep has 0
     and 20 MPa on 2 meshes at h = 6 mm: 4 confined tests, ENVELOPE.md with both rows, the

@@ -168,14 +168,47 @@ def fracture_reading(result_nc: Path) -> dict[str, float]:
 # --- the study --------------------------------------------------------------------------
 
 
+def confined_reading(confined: dict[str, Any], folder: Path | None) -> dict[str, Any]:
+    """The run's ``confined`` reading, with the solver's present guards applied to a
+    summary written before them (one without ``first_damage_stress_pa``), from the run's
+    ``series.csv``: the first damaged joint's deviatoric stress, no crack damage unless
+    a joint was damaged before it (the triangles alone cannot dilate), and no crack
+    initiation without crack damage, at q <= 0 or before the first damaged joint."""
+    c = dict(confined)
+    if "first_damage_stress_pa" in c or folder is None or not (folder / "series.csv").is_file():
+        return c
+    s = _series(folder)
+    need = ("damaged_joints", "broken_tensile", "broken_shear", "broken_mixed",
+            "deviatoric_stress_pa", "axial_strain")
+    if any(k not in s for k in need):
+        return c
+    damaged = (s["damaged_joints"] + s["broken_tensile"] + s["broken_shear"]
+               + s["broken_mixed"]) > 0
+    first = int(np.argmax(damaged)) if damaged.any() else None
+    c["first_damage_stress_pa"] = (None if first is None
+                                   else float(s["deviatoric_stress_pa"][first]))
+    cd_strain = c.get("crack_damage_axial_strain")
+    if cd_strain is not None:
+        at = np.flatnonzero(s["axial_strain"] == cd_strain)
+        if first is None or at.size == 0 or first >= int(at[0]):
+            c["crack_damage_stress_pa"] = c["crack_damage_axial_strain"] = None
+    ci = c.get("crack_initiation_stress_pa")
+    ci_at = np.flatnonzero(s["axial_strain"] == c.get("crack_initiation_axial_strain"))
+    if (c.get("crack_damage_stress_pa") is None or (ci is not None and ci <= 0)
+            or first is None or ci_at.size == 0 or int(ci_at[0]) < first):
+        c["crack_initiation_stress_pa"] = c["crack_initiation_axial_strain"] = None
+    return c
+
+
 def run_rows(records: Sequence[dict[str, Any]], points: Sequence[dict[str, Any]]
              ) -> list[dict[str, Any]]:
     """One row per run: its pressure, mesh and readings (NaN where a run failed)."""
     rows = []
     for coords, rec in zip(points, records):
         s = rec.get("summary") or {}
-        c = s.get("confined") or {}
         done = rec.get("status") == "done"
+        c = confined_reading(s.get("confined") or {},
+                             Path(rec["out"]) if done and rec.get("out") else None)
         row: dict[str, Any] = {
             "confining_pa": float(coords["confining_pa"]),
             "realisation": int(coords["realisation"]),

@@ -154,7 +154,8 @@ pub struct ConfinedTest {
     pub crack_damage_stress_pa: Option<f64>,
     pub crack_damage_axial_strain: Option<f64>,
     /// the crack initiation threshold ([`find_crack_initiation_lsr`]) [Pa], [1]; null
-    /// without a crack damage threshold
+    /// without a crack damage threshold or where it lies before the first damaged joint
+    /// (a departure from the elastic line without cracks is no crack initiation)
     pub crack_initiation_stress_pa: Option<f64>,
     pub crack_initiation_axial_strain: Option<f64>,
     /// the deviatoric stress at the first broken joint [Pa] (the first acoustic event of
@@ -279,7 +280,11 @@ pub fn confined_test(
         .position(|r| r.damaged_joints > 0 || r.broken_total() > 0);
     let cd = find_crack_damage(series, start, peak.index)
         .filter(|&cd| first_damage.is_some_and(|d| d < cd));
-    let ci = cd.and_then(|cd| find_crack_initiation_lsr(series, start, cd));
+    // nor is a departure from the elastic line before any joint softened crack
+    // initiation
+    let ci = cd
+        .and_then(|cd| find_crack_initiation_lsr(series, start, cd))
+        .filter(|&ci| first_damage.is_some_and(|d| d <= ci));
     let first_break_stress = series
         .iter()
         .find(|r| r.broken_total() > 0)

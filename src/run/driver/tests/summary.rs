@@ -349,6 +349,18 @@ fn the_confined_reading_finds_crack_damage_and_initiation_by_hand() {
     let c = confined_test(&undamaged, Some(0.0), &[]);
     assert!(c.crack_damage_stress_pa.is_none() && c.crack_initiation_stress_pa.is_none());
     assert!(c.first_damage_stress_pa.is_none());
+    // joints damaged only from 60 MPa on: crack damage stays (80 MPa), but the lateral
+    // strain response's point (50 MPa) lies before any damage: no crack initiation
+    let late: Vec<SeriesRow> = series
+        .iter()
+        .map(|r| SeriesRow {
+            damaged_joints: usize::from(r.deviatoric_stress() >= 60e6),
+            ..*r
+        })
+        .collect();
+    let c = confined_test(&late, Some(0.0), &[]);
+    assert!(c.crack_damage_stress_pa.is_some() && c.crack_initiation_stress_pa.is_none());
+    assert_eq!(c.first_damage_stress_pa, Some(60e6));
     // without a reversal before the peak (cracks that never open), neither is found
     let elastic: Vec<SeriesRow> = series
         .iter()
