@@ -67,11 +67,13 @@ RECORD = {
     "specimen": ("axial_force", "axial_stress", "axial_strain", "platen_displacement",
                  "platen_velocity", "peak_axial_stress", "broken_joints_tensile",
                  "broken_joints_shear", "broken_joints_mixed", "kinetic_energy",
-                 "fracture_energy", "failed"),
+                 "fracture_energy", "failed", "confining_pressure_held",
+                 "deviatoric_stress", "lateral_strain", "volumetric_strain"),
     "frame": ("axial_force", "platen_displacement", "platen_velocity", "velocity_command",
               "control_phase", "switch_time", "target_force", "target_displacement",
               "measured_force", "stroke", "actuator_velocity", "frame_force",
-              "frame_energy", "platen_kinetic_energy"),
+              "frame_energy", "platen_kinetic_energy", "confining_pressure",
+              "deviatoric_start_time"),
 }
 
 
@@ -224,6 +226,10 @@ def stop_rule(args, failed_since: float | None, t: float) -> bool:
     return t >= args.max_time - 1e-15
 
 
+#: the FMI callbacks of every fmpy run, kept alive to the process's end (run_fmpy)
+_CALLBACKS: list[Any] = []
+
+
 def run_fmpy(system: System, args, vars_: dict[str, dict]) -> Run:
     """The fixedStep algorithm over ``fmpy.fmi2.FMU2Slave``: what libcosim does."""
     from fmpy import extract
@@ -251,6 +257,10 @@ def run_fmpy(system: System, args, vars_: dict[str, dict]) -> Run:
     callbacks.allocateMemory = defaultCallbacks.allocateMemory
     callbacks.freeMemory = defaultCallbacks.freeMemory
     addLoggerProxy(byref(callbacks))
+    # the callbacks live as long as the process: an FMU may call its logger after
+    # freeInstance (pythonfmu's slave, finalised by the garbage collector after a fatal
+    # error, does), and a collected ctypes trampoline is a segmentation fault
+    _CALLBACKS.append((callbacks, logger))
 
     tmp = Path(tempfile.mkdtemp(prefix="fdem-cosim-"))
     slaves: dict[str, Any] = {}
@@ -508,12 +518,35 @@ def summarise(run: Run, settle_time: float) -> dict[str, Any]:
     out["peak_axial_stress_pa"] = sig[ipk]
     out["peak_time_s"] = t[ipk]
     out["failed_at_s"] = next((ti for ti, fl in zip(t, failed) if fl), None)
+    q = column(run, "specimen.deviatoric_stress")
+    iq = max(range(len(q)), key=lambda i: q[i])
+    out["peak_deviatoric_stress_pa"] = q[iq]
+    out["peak_deviatoric_time_s"] = t[iq]
     switches = [i for i in range(1, len(phase)) if phase[i] != phase[i - 1]]
     out["phase_changes"] = len(switches)
-    if switches:
-        i = switches[0]
+    # the switch to displacement control (the hydrostatic stage's end is not one)
+    to_disp = [i for i in switches if phase[i] == 1 and phase[i - 1] == 0]
+    if to_disp:
+        i = to_disp[0]
         out["switch_time_s"] = column(run, "frame.switch_time")[i]
         out["force_at_switch_n_per_m"] = column(run, "frame.measured_force")[i]
+    # a confined test: the cell pressure the specimen held against the frame's, the
+    # hydrostatic stage's end and how well the axial stress stayed on the cell pressure
+    cell = column(run, "frame.confining_pressure")
+    held = column(run, "specimen.confining_pressure_held")
+    p_c = max(cell)
+    if p_c > 0:
+        t_d = column(run, "frame.deviatoric_start_time")[-1]
+        out["confining_pressure_pa"] = p_c
+        out["deviatoric_start_time_s"] = t_d if t_d >= 0 else None
+        # the specimen holds over the step from t_k the frame's pressure of t_k
+        out["pressure_received_max_abs_diff"] = max(
+            (abs(a - b) for a, b in zip(cell[:-1], held[1:])), default=0.0)
+        hyd = [abs(si - ci) / p_c for tk, si, ci, ph in zip(t, sig, cell, phase)
+               if ph == 3 and tk >= settle_time / 5]
+        if hyd:
+            out["hydrostatic_hold_max"] = max(hyd)
+        settle_time += t_d if t_d > 0 else 0.0
     # tracking over the load-control phase: the specimen's force at t_k against the
     # frame's target for t_k, after the start-up transient
     # (and before the peak: under load control to the end the failure is not tracking)

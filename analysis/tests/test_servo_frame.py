@@ -121,7 +121,83 @@ def test_load_control_runs_away_when_the_specimen_cannot_carry_more():
     assert f.platen_velocity > 0.4
 
 
+def _cell_pressure(t: float, p: sf.FrameParameters, tau: float) -> float:
+    """The first-order lag's exact response to the pump's ramp, capped at p_c at T =
+    p_c / rate: p = r (t - tau (1 - exp(-t / tau))) before T, then p_c - (p_c - p(T))
+    exp(-(t - T) / tau)."""
+    r, pc = p.confining_rate, p.confining_pressure_target
+    big_t = pc / r
+    if t <= big_t:
+        return r * (t - tau * (1.0 - math.exp(-t / tau)))
+    return pc - (pc - _cell_pressure(big_t, p, tau)) * math.exp(-(t - big_t) / tau)
+
+
+def test_the_cell_runs_its_hydrostatic_stage_then_the_load_ramp_from_its_end():
+    """A cell at 10 MPa (10 MPa/ms, 5 kHz pump) and load control at 3e9 N/(m s) on the
+    spring: the cell pressure follows the lag's exact response within 1e-4 of p_c; the
+    stage ends at the first communication point where p >= 0.999 p_c (by hand: 1 ms of
+    ramp, then tau ln(1000 (p_c - p(T)) / p_c)); the axial stress holds on the cell
+    pressure within 5 % of p_c after 0.1 ms; then the load target starts from W p_c at
+    the stage's end and is tracked within 0.5 % after 0.5 ms."""
+    p = sf.FrameParameters(control_mode=sf.LOAD, confining_pressure_target=10e6,
+                           feedforward_stiffness=K * 1.5e11 / (K + 1.5e11))
+    f = sf.Frame(p)
+    tau = 1.0 / (2 * math.pi * p.pressure_bandwidth)
+    gap_at_ramp_end = p.confining_pressure_target - _cell_pressure(1e-3, p, tau)
+    t_end = 1e-3 + tau * math.log(1000 * gap_at_ramp_end / p.confining_pressure_target)
+    hold, track, phases = [], [], []
+    for t, force, _ in couple(f, 400):
+        phases.append(f.phase)
+        assert f.confining_pressure == pytest.approx(_cell_pressure(t, p, tau), abs=1e3)
+        if f.phase == sf.PHASE_HYDROSTATIC:
+            assert f.deviatoric_start_time == -1.0
+            if t > 1e-4:
+                hold.append(abs(force / p.specimen_width - f.confining_pressure))
+        else:
+            t_d = f.deviatoric_start_time
+            assert f.target_force == pytest.approx(
+                p.specimen_width * 10e6 + p.load_rate * (t - t_d), rel=1e-12)
+            if t >= t_d + 5e-4:
+                track.append(abs(force - f.target_force) / f.target_force)
+    assert phases[0] == sf.PHASE_HYDROSTATIC and phases[-1] == sf.PHASE_LOAD
+    assert sum(1 for a, b in zip(phases, phases[1:]) if a != b) == 1
+    assert t_end <= f.deviatoric_start_time < t_end + H + 1e-12
+    assert max(hold) < 0.05 * p.confining_pressure_target
+    assert len(track) > 100 and max(track) < 5e-3
+
+
+def test_a_cell_under_mode_2_switches_on_the_deviatoric_force():
+    """Mode 2 with a 20 MPa cell: the switch comes at the first sample where the force
+    less W p_c reaches switch_fraction * expected_peak_force, and the displacement
+    target then starts from the switch."""
+    p = sf.FrameParameters(control_mode=sf.LOAD_THEN_DISPLACEMENT, confining_pressure_target=20e6,
+                           expected_peak_force=6e6, switch_fraction=0.5)
+    f = sf.Frame(p)
+    offset = p.specimen_width * 20e6
+    prev = None
+    for t, force, u in couple(f, 600):
+        if f.phase == sf.PHASE_DISPLACEMENT:
+            assert prev is not None and prev < 3e6 <= f.measured_force - offset
+            break
+        prev = f.measured_force - offset
+    else:
+        pytest.fail("no switch in 6 ms")
+    assert f.switch_time > f.deviatoric_start_time > 0
+
+
+def test_without_a_cell_the_pressure_stays_zero():
+    f = sf.Frame(sf.FrameParameters())
+    for _ in couple(f, 20):
+        assert f.confining_pressure == 0.0 and f.phase == sf.PHASE_LOAD
+    assert f.deviatoric_start_time == 0.0
+
+
 @pytest.mark.parametrize("change, name", [
+    ({"confining_pressure_target": -1e6}, "confining_pressure_target"),
+    ({"confining_pressure_target": float("nan")}, "confining_pressure_target"),
+    ({"confining_pressure_target": 1e6, "confining_rate": 0.0}, "confining_rate"),
+    ({"confining_pressure_target": 1e6, "pressure_bandwidth": -5.0}, "pressure_bandwidth"),
+    ({"confining_pressure_target": 1e6, "specimen_width": 0.0}, "specimen_width"),
     ({"frame_stiffness": -1.0}, "frame_stiffness"),
     ({"frame_stiffness": 0.0}, "frame_stiffness"),
     ({"platen_mass": float("nan")}, "platen_mass"),

@@ -130,10 +130,56 @@ def test_the_two_masters_agree_to_the_last_bit(coupled):
     assert a == b
 
 
+@pytest.fixture(scope="session")
+def confined(fmus: Path, tmp_path_factory) -> dict[str, Path]:
+    """The default system with the frame's cell at 10 MPa (10 MPa/ms, 5 kHz pump), to 2 ms:
+    the hydrostatic stage, then load control. Name -> output folder."""
+    out = {}
+    for master in cosim.MASTERS:
+        folder = tmp_path_factory.mktemp(f"confined_{master}")
+        r = run_example(fmus, folder, "--master", master, "--stop-time", "2e-3",
+                        "--set", "frame.confining_pressure_target=10e6")
+        assert r.returncode == 0, f"{master}: {r.stderr[-3000:]}"
+        out[master] = folder
+    return out
+
+
+def test_the_frames_cell_confines_the_specimen(confined):
+    """The specimen holds over each step the cell pressure of the step's start (bit for
+    bit); the hydrostatic stage ends at the first point with p >= 0.999 p_c, by hand
+    1 ms of ramp + tau ln(1000 tau r (1 - exp(-T / tau)) / p_c) = 1.110 ms (tau = 1 /
+    (2 pi 5 kHz)); the axial stress holds on the cell pressure within 10 % of p_c after
+    0.1 ms (5.3 % measured at h = 5 mm); after it the deviatoric stress rises under load
+    control from the stage's end; the two masters agree to the last bit."""
+    import math
+
+    cols, rows = history(confined["fmpy"])
+    c = {n: cols.index(n) for n in ("time", "frame.confining_pressure",
+                                    "specimen.confining_pressure_held", "frame.control_phase",
+                                    "frame.deviatoric_start_time", "specimen.axial_stress",
+                                    "specimen.deviatoric_stress")}
+    for prev, row in zip(rows, rows[1:]):
+        assert row[c["specimen.confining_pressure_held"]] == prev[c["frame.confining_pressure"]]
+    tau = 1 / (2 * math.pi * 5000.0)
+    t_end = 1e-3 + tau * math.log(1000 * tau * 1e10 * (1 - math.exp(-1e-3 / tau)) / 10e6)
+    t_d = rows[-1][c["frame.deviatoric_start_time"]]
+    assert t_end <= t_d < t_end + 1e-5 + 1e-12
+    hold = [abs(r[c["specimen.axial_stress"]] - r[c["frame.confining_pressure"]])
+            for r in rows if r[c["frame.control_phase"]] == 3 and r[c["time"]] >= 1e-4]
+    assert hold and max(hold) < 0.1 * 10e6
+    assert rows[-1][c["frame.control_phase"]] == 0
+    assert rows[-1][c["specimen.deviatoric_stress"]] > 20e6
+    s = json.loads((confined["fmpy"] / "cosim_summary.json").read_text())
+    assert s["deviatoric_start_time_s"] == t_d and s["pressure_received_max_abs_diff"] == 0.0
+    a = (confined["libcosim"] / "history.csv").read_bytes()
+    assert a == (confined["fmpy"] / "history.csv").read_bytes()
+
+
 @pytest.mark.parametrize("master", cosim.MASTERS)
 @pytest.mark.parametrize("setting, name", [
     ("frame.frame_stiffness=-1e11", "frame_stiffness"),
     ("frame.switch_fraction=2", "switch_fraction"),
+    ("frame.confining_pressure_target=-1e6", "confining_pressure_target"),
 ])
 def test_a_bad_frame_parameter_is_refused_at_initialisation(fmus, tmp_path, master,
                                                             setting, name):

@@ -55,7 +55,26 @@ than ``O(a h^2)``.
 
 The state is integrated over each communication step with the classical Runge-Kutta
 method in ``n`` equal substeps, ``n = ceil(h omega / 0.25)``, ``omega`` the fastest rate
-of the frame (``sqrt(k_f / m)``, ``1 / tau``, ``c_f / m``).
+of the frame (``sqrt(k_f / m)``, ``1 / tau``, ``c_f / m``, and ``1 / tau_p`` with a cell).
+
+**The triaxial cell** (``confining_pressure_target = p_c > 0``; 0, the default, is a
+uniaxial frame and changes nothing above). The cell's pump follows the demand ``p_d(t) = min(p_c,
+confining_rate (t - t0))`` with a first-order lag ``tau_p = 1 / (2 pi f_p)``::
+
+    tau_p dp/dt = p_d - p
+
+and the output ``confining_pressure`` (connect it to the specimen's input of that name)
+is ``p`` at each communication point, held by the specimen over the step. A confined test
+starts with the hydrostatic stage (``control_phase`` 3): whatever the mode, the load loop
+holds the axial force on ``W p`` (``W = specimen_width``: the axial stress equals the
+cell pressure), with the feedforward ``W dp/dt / feedforward_stiffness``. It ends at the
+first communication point ``t_d`` where ``p >= (1 - 1e-3) p_c``; from then on the mode's
+programme runs as above with its origin moved to ``t_d``, the measured travel ``u_d`` and
+the force ``F_d = W p_c``: load target ``F_d + load_rate (t - t_d)``, mode 2's switch at
+``F - F_d >= switch_fraction * expected_peak_force`` (so ``expected_peak_force`` is the
+expected peak of the deviatoric force), displacement target ``u_d + displacement_rate
+(t - t_d)``. The output ``deviatoric_start_time`` is ``t_d`` (``t0`` without a cell, -1
+during the stage).
 """
 
 from __future__ import annotations
@@ -71,7 +90,9 @@ CONTROL_MODES = {
     DISPLACEMENT: "platen-displacement control",
 }
 #: ``control_phase`` output: what the controller does over the current step.
-PHASE_LOAD, PHASE_DISPLACEMENT, PHASE_STROKE = 0, 1, 2
+PHASE_LOAD, PHASE_DISPLACEMENT, PHASE_STROKE, PHASE_HYDROSTATIC = 0, 1, 2, 3
+#: the hydrostatic stage ends when the cell pressure is within this fraction of its target
+HYDROSTATIC_END = 1e-3
 
 #: largest ``h omega`` of one Runge-Kutta substep
 SUBSTEP_H_OMEGA = 0.25
@@ -92,7 +113,11 @@ class FrameParameters:
     times the specimen's ``E W / H`` of 2.75e10 N/m2; 300 kg/m of moving mass (18 kg
     over a 60 mm thick specimen) and a damping ratio of 0.7; 5 kHz actuator; load rate
     3e9 N/(m s) (50 GPa/s on the 60 mm width); the switch at 60 % of 1.2e7 N/m (200
-    MPa); both loops' gains for a 500 Hz crossover."""
+    MPa); both loops' gains for a 500 Hz crossover. No cell (``confining_pressure_target`` 0);
+    with one, a pump of 5 kHz ramping at 1e10 Pa/s (10 MPa in 1 ms: slow enough for the
+    500 Hz load loop to hold the axial stress on the cell pressure within 5 %; at 5e10
+    Pa/s, the rate at which the specimen's own hydrostatic stage closes at 0.1 m/s, the
+    loop overshoots by 19 %) on the 60 mm width."""
 
     control_mode: int = LOAD_THEN_DISPLACEMENT
     displacement_rate: float = 0.1
@@ -109,6 +134,10 @@ class FrameParameters:
     frame_stiffness: float = 1.5e11
     platen_mass: float = 300.0
     frame_damping_ratio: float = 0.7
+    confining_pressure_target: float = 0.0
+    confining_rate: float = 1.0e10
+    pressure_bandwidth: float = 5000.0
+    specimen_width: float = 0.06
 
     def problems(self) -> list[str]:
         """Every bad value, each message naming its parameter (empty: all good)."""
@@ -147,6 +176,10 @@ class FrameParameters:
             non_negative(name)
         for name in ("actuator_bandwidth", "max_velocity", "frame_stiffness", "platen_mass"):
             positive(name)
+        non_negative("confining_pressure_target")
+        if self.confining_pressure_target > 0:
+            for name in ("confining_rate", "pressure_bandwidth", "specimen_width"):
+                positive(name, " with a cell (confining_pressure_target > 0)")
         return out
 
 
@@ -164,6 +197,10 @@ class Frame:
         self.damping = 2.0 * p.frame_damping_ratio * math.sqrt(p.frame_stiffness * p.platen_mass)
         self.omega = max(math.sqrt(p.frame_stiffness / p.platen_mass), 1.0 / self.tau,
                          self.damping / p.platen_mass)
+        self.cell = p.confining_pressure_target > 0
+        self.tau_p = 1.0 / (2.0 * math.pi * p.pressure_bandwidth) if self.cell else 0.0
+        if self.cell:
+            self.omega = max(self.omega, 1.0 / self.tau_p)
         self.t0 = 0.0
         self.t = 0.0
         # state
@@ -176,8 +213,14 @@ class Frame:
         # outputs
         self.platen_velocity = 0.0
         self.velocity_command = 0.0
-        self.phase = PHASE_STROKE if p.control_mode == STROKE else (
-            PHASE_DISPLACEMENT if p.control_mode == DISPLACEMENT else PHASE_LOAD)
+        self.phase = PHASE_HYDROSTATIC if self.cell else self._programme_phase()
+        # the origin of the mode's programme: the deviatoric stage's start (time, travel,
+        # force), the frame's start without a cell
+        self.t_d = 0.0
+        self.u_d = 0.0
+        self.force_offset = 0.0
+        self.deviatoric_start_time = -1.0
+        self.confining_pressure = 0.0  # p: the cell pressure [Pa]
         self.switch_time = -1.0
         self.switch_displacement = 0.0
         self.target_force = 0.0
@@ -185,6 +228,17 @@ class Frame:
         self.measured_force = 0.0
         self.measured_displacement = 0.0
         self.started = False
+
+    def _programme_phase(self) -> int:
+        mode = self.p.control_mode
+        return PHASE_STROKE if mode == STROKE else (
+            PHASE_DISPLACEMENT if mode == DISPLACEMENT else PHASE_LOAD)
+
+    def pressure_demand(self, t: float) -> float:
+        """The pump's demand at ``t`` [Pa] (0 without a cell)."""
+        if not self.cell:
+            return 0.0
+        return min(self.p.confining_pressure_target, self.p.confining_rate * (t - self.t0))
 
     # -- outputs derived from the state ---------------------------------------------
     @property
@@ -211,6 +265,8 @@ class Frame:
         if not math.isfinite(t0):
             raise FrameError(f"start time = {t0!r}: must be finite")
         self.t0 = self.t = float(t0)
+        if not self.cell:
+            self.t_d = self.deviatoric_start_time = self.t0
         self.started = True
 
     def step(self, t: float, h: float, force: float, displacement: float) -> None:
@@ -237,6 +293,8 @@ class Frame:
         v_c = self._command(t, h, force, displacement)
         self.velocity_command = v_c
         self._integrate(h, n, v_c, force)
+        if self.cell:
+            self._integrate_pressure(t, h, n)
         self.commanded_displacement += self.platen_velocity * h
         self.t = t + h
         self._targets(self.t)
@@ -248,8 +306,22 @@ class Frame:
     # -- internals ---------------------------------------------------------------------
     def _command(self, t: float, h: float, force: float, displacement: float) -> float:
         p = self.p
+        if (self.phase == PHASE_HYDROSTATIC
+                and self.confining_pressure >= (1.0 - HYDROSTATIC_END) * p.confining_pressure_target):
+            # the cell is at its pressure: the deviatoric stage starts here
+            self.phase = self._programme_phase()
+            self.t_d = self.deviatoric_start_time = t
+            self.u_d = displacement
+            self.force_offset = p.specimen_width * p.confining_pressure_target
+            self.integral = 0.0
+        if self.phase == PHASE_HYDROSTATIC:
+            w = p.specimen_width
+            rate = (self.pressure_demand(t) - self.confining_pressure) / self.tau_p
+            e = w * self.confining_pressure - force
+            ff = w * rate / p.feedforward_stiffness if p.feedforward_stiffness > 0 else 0.0
+            return self._pi(ff, p.load_kp, p.load_ki, e, h)
         if (p.control_mode == LOAD_THEN_DISPLACEMENT and self.phase == PHASE_LOAD
-                and force >= p.switch_fraction * p.expected_peak_force):
+                and force - self.force_offset >= p.switch_fraction * p.expected_peak_force):
             self.phase = PHASE_DISPLACEMENT
             self.switch_time = t
             self.switch_displacement = displacement
@@ -259,7 +331,7 @@ class Frame:
         if self.phase == PHASE_DISPLACEMENT:
             e = self._displacement_target(t) - displacement
             return self._pi(p.displacement_rate, p.displacement_kp, p.displacement_ki, e, h)
-        e = p.load_rate * (t - self.t0) - force
+        e = self.force_offset + p.load_rate * (t - self.t_d) - force
         ff = p.load_rate / p.feedforward_stiffness if p.feedforward_stiffness > 0 else 0.0
         return self._pi(ff, p.load_kp, p.load_ki, e, h)
 
@@ -275,13 +347,15 @@ class Frame:
     def _displacement_target(self, t: float) -> float:
         if self.switch_time >= 0:
             return self.switch_displacement + self.p.displacement_rate * (t - self.switch_time)
-        return self.p.displacement_rate * (t - self.t0)
+        return self.u_d + self.p.displacement_rate * (t - self.t_d)
 
     def _targets(self, t: float) -> None:
         """The targets at ``t`` of the phase in force: what the specimen's outputs at
         ``t`` are compared with."""
-        if self.phase == PHASE_LOAD:
-            self.target_force = self.p.load_rate * (t - self.t0)
+        if self.phase == PHASE_HYDROSTATIC:
+            self.target_force = self.p.specimen_width * self.confining_pressure
+        elif self.phase == PHASE_LOAD:
+            self.target_force = self.force_offset + self.p.load_rate * (t - self.t_d)
         else:
             self.target_displacement = self._displacement_target(t)
 
@@ -302,6 +376,24 @@ class Frame:
             s = tuple(a + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
                       for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4))
         self.stroke, self.actuator_velocity, self.platen_position, self.platen_speed = s
+
+
+    def _integrate_pressure(self, t: float, h: float, n: int) -> None:
+        """The cell pressure from ``t`` to ``t + h``: RK4 on ``tau_p dp/dt = p_d - p``
+        in the mechanics' ``n`` substeps."""
+        p, dt, tau = self.confining_pressure, h / n, self.tau_p
+        for i in range(n):
+            ts = t + i * dt
+
+            def rate(tt: float, pp: float) -> float:
+                return (self.pressure_demand(tt) - pp) / tau
+
+            k1 = rate(ts, p)
+            k2 = rate(ts + 0.5 * dt, p + 0.5 * dt * k1)
+            k3 = rate(ts + 0.5 * dt, p + 0.5 * dt * k2)
+            k4 = rate(ts + dt, p + dt * k3)
+            p += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        self.confining_pressure = p
 
 
 def _clamp(v: float, limit: float) -> float:
@@ -343,6 +435,14 @@ PARAMETERS = (
     ("platen_mass", "[kg/m] moving mass (piston and platen) per m of thickness"),
     ("frame_damping_ratio", "[1] damping of the frame's spring, a fraction of "
                             "2 sqrt(frame_stiffness platen_mass)"),
+    ("confining_pressure_target", "[Pa] the triaxial cell's pressure target, >= 0; 0 = no cell "
+                           "(a uniaxial frame); > 0: the hydrostatic stage first, then the "
+                           "mode's programme from its end"),
+    ("confining_rate", "[Pa/s] the cell pump's ramp rate to confining_pressure_target"),
+    ("pressure_bandwidth", "[Hz] the cell pressure follows the pump's demand with a "
+                           "first-order lag of time constant 1 / (2 pi f)"),
+    ("specimen_width", "[m] the specimen's width: the hydrostatic stage holds the axial "
+                       "force on width * cell pressure"),
 )
 
 if Fmi2Slave is not None:
@@ -383,7 +483,13 @@ if Fmi2Slave is not None:
                 ("velocity_command", Real, "[m/s] the controller's actuator velocity "
                                            "command over the last step"),
                 ("control_phase", Integer, "0 load control, 1 platen-displacement "
-                                           "control, 2 stroke control"),
+                                           "control, 2 stroke control, 3 the hydrostatic "
+                                           "stage of a confined test"),
+                ("confining_pressure", Real, "[Pa] the cell pressure over the next step: "
+                                             "connect to the specimen's confining_pressure"),
+                ("deviatoric_start_time", Real, "[s] when the deviatoric stage started "
+                                                "(the start time without a cell); -1 "
+                                                "during the hydrostatic stage"),
                 ("switch_time", Real, "[s] when mode 2 switched to displacement "
                                       "control; -1 before"),
                 ("target_force", Real, "[N/m] the load target at the frame's time (what "
@@ -419,7 +525,9 @@ if Fmi2Slave is not None:
         def _output(self, name: str):
             f = self._frame
             if f is None:
-                return -1.0 if name == "switch_time" else (0 if name == "control_phase" else 0.0)
+                if name in ("switch_time", "deviatoric_start_time"):
+                    return -1.0
+                return 0 if name == "control_phase" else 0.0
             if name == "control_phase":
                 return f.phase
             return float(getattr(f, name))

@@ -10,7 +10,9 @@
      the same time with the inputs of that time, then the outputs go to the inputs).
      The frame's parameters are its start values (docs/servo-frame.md) but for the mode:
      load control at 50 GPa/s (3e9 N/m per s on the 60 mm width) to 60 % of 200 MPa, then
-     platen-displacement control at 0.1 m/s through the peak. -->
+     platen-displacement control at 0.1 m/s through the peak. The frame's cell pressure
+     goes to the specimen's confining_pressure: 0 here (no cell, a uniaxial test);
+     set frame.confining_pressure for a confined one (docs/servo-frame.md). -->
 <OspSystemStructure xmlns="http://opensimulationplatform.com/MSMI/OSPSystemStructure" version="0.1">
     <StartTime>0.0</StartTime>
     <BaseStepSize>1e-5</BaseStepSize>
@@ -47,6 +49,10 @@
         <VariableConnection>
             <Variable simulator="frame" name="platen_velocity"/>
             <Variable simulator="specimen" name="platen_velocity"/>
+        </VariableConnection>
+        <VariableConnection>
+            <Variable simulator="frame" name="confining_pressure"/>
+            <Variable simulator="specimen" name="confining_pressure"/>
         </VariableConnection>
     </Connections>
 </OspSystemStructure>
