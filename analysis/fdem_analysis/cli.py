@@ -18,6 +18,9 @@ sub-command each, bound to its function (``set_defaults(func=...)``):
 * ``envelope -o DIR`` runs the confined tests of the strength envelope and fits
   Mohr-Coulomb and Hoek-Brown (:mod:`fdem_analysis.studies.envelope`,
   docs/confinement.md);
+* ``confined-flaw -o DIR`` runs the 45-degree single flaw at 0, 10 and 20 MPa
+  confinement on 5 meshes and reads its wing cracks and coalescence
+  (:mod:`fdem_analysis.studies.confined_flaw`, docs/confinement.md);
 * ``coalescence RESULT.nc [-o DIR]`` prints the initiation, coalescence and network
   tables of a run and writes them with a figure and the trace export
   (:mod:`fdem_analysis.fracture.command`);
@@ -61,7 +64,8 @@ from .core.summary import summary, to_json
 from .fracture import command as coalescence_command
 from .fracture.crackgraph import CrackGraphError
 from .plot import paraview, plots
-from .studies import calibrate, convergence, digests, envelope, meshstats, paper
+from .studies import (calibrate, confined_flaw, convergence, digests, envelope, meshstats,
+                      paper)
 from .studies.study import report_sweep, run_sweep_command
 from .sweeps.runner import ClusterOptions, default_binary
 from .sweeps.slurm import SlurmOptions
@@ -117,7 +121,7 @@ def make_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     for add in (_add_report, _add_compare, _add_sweep, _add_report_sweep, _add_paper,
                 _add_convergence, _add_coalescence, _add_mesh_realisations, _add_paraview,
-                _add_calibrate, _add_digest, _add_envelope):
+                _add_calibrate, _add_digest, _add_envelope, _add_confined_flaw):
         add(sub)
     return p
 
@@ -251,6 +255,21 @@ def _add_envelope(sub: argparse._SubParsersAction) -> None:
                     help="also copy ENVELOPE.md, envelope.json, sweep.nc and the figures "
                          "into this folder (e.g. docs/confinement/envelope-2mm)")
     ev.set_defaults(func=_run_envelope)
+
+
+def _add_confined_flaw(sub: argparse._SubParsersAction) -> None:
+    cf = sub.add_parser("confined-flaw", help="the 45-degree single flaw at 0, 10 and 20 "
+                                              "MPa confinement on 5 meshes: wing cracks, "
+                                              "coalescence, failure mode "
+                                              "(docs/confinement.md)")
+    _cluster_options(cf)
+    cf.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    cf.add_argument("--cases", type=Path, default=None,
+                    help="the cases folder [default: the repository's cases/]")
+    cf.add_argument("--publish", type=Path, default=None,
+                    help="also copy CONFINED_FLAW.md, confined_flaw.json, sweep.nc and the "
+                         "figures into this folder (e.g. docs/confinement/flaw45-2.5mm)")
+    cf.set_defaults(func=_run_confined_flaw)
 
 
 def _add_coalescence(sub: argparse._SubParsersAction) -> None:
@@ -488,6 +507,12 @@ def _run_digest(parser: argparse.ArgumentParser, args: argparse.Namespace) -> in
 def _run_envelope(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     _positive(parser, args)
     return envelope.main(args, _cluster(args))
+
+
+@_sweep_errors
+def _run_confined_flaw(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    _positive(parser, args)
+    return confined_flaw.main(args, _cluster(args))
 
 
 @_sweep_errors

@@ -138,7 +138,7 @@ def test_every_command_is_bound_to_its_function_and_documented() -> None:
     names = list(sub.choices)
     assert names == ["report", "compare", "sweep", "report-sweep", "paper", "convergence",
                      "coalescence", "mesh-realisations", "paraview", "calibrate", "digest",
-                     "envelope"]
+                     "envelope", "confined-flaw"]
     funcs = [p.get_default("func") for p in sub.choices.values()]
     assert all(callable(f) for f in funcs) and len(set(funcs)) == len(names)
     help_text = parser.format_help()

@@ -423,9 +423,25 @@ def figures(a: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path, dpi: i
     ax.grid(alpha=0.3)
     fig.savefig(out / "envelope.png", dpi=dpi)
 
-    first = sorted((r for r in rows if r["realisation"] == min(x["realisation"] for x in rows)
-                    and r.get("out") and r["status"] == "done"),
-                   key=lambda r: r["confining_pa"])
+    first = first_mesh_runs(rows)
+    curves_figure(first, out / "curves.png", dpi)
+    patterns_figure(first, out / "patterns.png", dpi,
+                    lambda r: f"{r['confining_pa'] / 1e6:g} MPa\n"
+                              f"{r.get('fracture_angle_deg', math.nan):.0f} deg")
+
+
+def first_mesh_runs(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The finished runs of the lowest mesh number, by confining pressure."""
+    done = [r for r in rows if r.get("out") and r["status"] == "done"]
+    if not done:
+        return []
+    m = min(r["realisation"] for r in done)
+    return sorted((r for r in done if r["realisation"] == m), key=lambda r: r["confining_pa"])
+
+
+def curves_figure(first: Sequence[dict[str, Any]], path: Path, dpi: int) -> None:
+    """The deviatoric stress against the axial, volumetric and lateral strains, one
+    line per run (by its confining pressure)."""
     fig = Figure(figsize=(9.6, 4.0))
     ax1, ax2 = fig.subplots(1, 2)
     for r in first:
@@ -442,35 +458,41 @@ def figures(a: dict[str, Any], rows: Sequence[dict[str, Any]], out: Path, dpi: i
     for axx in (ax1, ax2):
         axx.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out / "curves.png", dpi=dpi)
+    fig.savefig(path, dpi=dpi)
 
-    if first:
-        fig = Figure(figsize=(1.6 * len(first) + 0.4, 3.6))
-        axes = np.atleast_1d(fig.subplots(1, len(first)))
-        for axx, r in zip(axes, first):
-            ds = open_result(Path(r["out"]) / "result.nc")
-            try:
-                broken = selected_joints(ds, -1, 1.0)
-                seg = joint_segments(ds, ds["node_x"].values, ds["node_y"].values)[broken]
-                dt = (np.asarray(ds["joint_damage_type"].isel(time=-1).values, float)[broken]
-                      if "joint_damage_type" in ds else np.full(len(seg), 0.5))
-                from matplotlib.collections import LineCollection
 
-                lc = LineCollection(seg, cmap="coolwarm", linewidths=0.8)
-                lc.set_array(dt)
-                lc.set_clim(0, 1)
-                axx.add_collection(lc)
-                axx.set_xlim(float(ds["node_x"].min()), float(ds["node_x"].max()))
-                axx.set_ylim(float(ds["node_y"].min()), float(ds["node_y"].max()))
-                axx.set_aspect("equal")
-                axx.set_xticks([])
-                axx.set_yticks([])
-                axx.set_title(f"{r['confining_pa'] / 1e6:g} MPa\n"
-                              f"{r.get('fracture_angle_deg', math.nan):.0f} deg", fontsize=8)
-            finally:
-                ds.close()
-        fig.suptitle("broken joints at the end (blue shear, red tension), mesh 1", fontsize=8)
-        fig.savefig(out / "patterns.png", dpi=dpi)
+def patterns_figure(first: Sequence[dict[str, Any]], path: Path, dpi: int,
+                    title: Any) -> None:
+    """The broken joints at each run's end (blue shear, red tension), one panel per run
+    titled ``title(run)``."""
+    if not first:
+        return
+    from matplotlib.collections import LineCollection
+
+    fig = Figure(figsize=(1.6 * len(first) + 0.4, 3.6))
+    axes = np.atleast_1d(fig.subplots(1, len(first)))
+    for axx, r in zip(axes, first):
+        ds = open_result(Path(r["out"]) / "result.nc")
+        try:
+            broken = selected_joints(ds, -1, 1.0)
+            seg = joint_segments(ds, ds["node_x"].values, ds["node_y"].values)[broken]
+            dt = (np.asarray(ds["joint_damage_type"].isel(time=-1).values, float)[broken]
+                  if "joint_damage_type" in ds else np.full(len(seg), 0.5))
+            lc = LineCollection(seg, cmap="coolwarm", linewidths=0.8)
+            lc.set_array(dt)
+            lc.set_clim(0, 1)
+            axx.add_collection(lc)
+            axx.set_xlim(float(ds["node_x"].min()), float(ds["node_x"].max()))
+            axx.set_ylim(float(ds["node_y"].min()), float(ds["node_y"].max()))
+            axx.set_aspect("equal")
+            axx.set_xticks([])
+            axx.set_yticks([])
+            axx.set_title(title(r), fontsize=8)
+        finally:
+            ds.close()
+    fig.suptitle(f"broken joints at the end (blue shear, red tension), mesh "
+                 f"{first[0]['realisation']}", fontsize=8)
+    fig.savefig(path, dpi=dpi)
 
 
 def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
