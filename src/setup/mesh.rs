@@ -23,6 +23,7 @@
 
 use crate::setup::case::{Geometry, Outline};
 use crate::setup::plane;
+use crate::setup::random::SplitMix;
 use spade::{
     AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
 };
@@ -660,20 +661,6 @@ fn separated(f: &PreparedFlaw, g: &PreparedFlaw, tol: f64) -> bool {
 /// sizes, and their clearance from the outline and the flaws.
 pub const SEED_SPACING: f64 = 6.0;
 const SEED_CLEARANCE: f64 = 1.5;
-
-/// splitmix64: the pseudo-random numbers of a mesh realisation.
-struct SplitMix(u64);
-
-impl SplitMix {
-    /// Uniform in [0, 1).
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 /// The interior points of mesh realisation `seed` (none for seed 0): a square lattice of
 /// spacing [`SEED_SPACING`] h with a random offset, each point moved by up to a quarter
