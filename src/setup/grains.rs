@@ -298,5 +298,165 @@ fn minerals_of(areas: &[f64], spec: &GrainSpec) -> Vec<usize> {
     out
 }
 
+/// The grains' boundaries as the mesher takes them: a planar straight-line graph whose
+/// vertices are the cells' corners welded (the same corner computed in two cells differs
+/// in its last bits) and merged where closer than a shortest edge (so that no boundary
+/// edge is shorter than the mesh can follow), the grains as polygons over those vertices,
+/// and the boundary edges inside the specimen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GrainBoundaries {
+    /// the vertices [m]; those on the outline lie exactly on its sides (or at its corners)
+    pub vertices: Vec<P>,
+    /// whether each vertex lies on the outline
+    pub on_outline: Vec<bool>,
+    /// each grain's polygon over `vertices` (counter-clockwise); a grain merged away (all
+    /// its corners within one shortest edge) has none
+    pub polygons: Vec<Vec<usize>>,
+    /// the boundary edges between two grains, each once (`a < b`), none along the outline
+    pub edges: Vec<[usize; 2]>,
+}
+
+impl GrainBoundaries {
+    /// The boundaries of `t` in the convex `outline`, with the corners closer than
+    /// `min_edge` [m] merged: a corner on the outline keeps its place (an outline corner
+    /// first, then a point on a side), others move to the mean of those merged.
+    pub fn of(t: &Tessellation, outline: &[P], min_edge: f64) -> GrainBoundaries {
+        let outline = plane::counter_clockwise(outline);
+        let scale_len = plane::polyline_length(&outline);
+        let tol = 1e-9 * scale_len;
+        let mut pts: Vec<P> = Vec::new();
+        let mut cell_ids: Vec<Vec<usize>> = Vec::with_capacity(t.cells.len());
+        for c in &t.cells {
+            cell_ids.push((pts.len()..pts.len() + c.len()).collect());
+            pts.extend_from_slice(c);
+        }
+        // union of every two corners within min_edge (a grid of cells min_edge wide)
+        let mut parent: Vec<usize> = (0..pts.len()).collect();
+        fn find(parent: &mut [usize], mut a: usize) -> usize {
+            while parent[a] != a {
+                parent[a] = parent[parent[a]];
+                a = parent[a];
+            }
+            a
+        }
+        let cell = min_edge.max(tol);
+        let key = |p: P| ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64);
+        let mut grid: std::collections::BTreeMap<(i64, i64), Vec<usize>> = Default::default();
+        for (i, &p) in pts.iter().enumerate() {
+            grid.entry(key(p)).or_default().push(i);
+        }
+        for (i, &p) in pts.iter().enumerate() {
+            let (kx, ky) = key(p);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    if let Some(others) = grid.get(&(kx + dx, ky + dy)) {
+                        for &j in others {
+                            if j > i && plane::norm(sub(p, pts[j])) < min_edge.max(tol) {
+                                let (a, b) = (find(&mut parent, i), find(&mut parent, j));
+                                if a != b {
+                                    parent[a.max(b)] = a.min(b);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // each class's place: an outline corner, else a point on a side (put exactly on
+        // it), else the mean
+        let n = outline.len();
+        let corner_of = |p: P| {
+            outline
+                .iter()
+                .copied()
+                .find(|&c| plane::norm(sub(p, c)) <= tol)
+        };
+        let on_side = |p: P| {
+            (0..n).find_map(|i| {
+                let (a, b) = (outline[i], outline[(i + 1) % n]);
+                (plane::point_segment_distance(p, a, b) <= tol).then(|| {
+                    let d = sub(b, a);
+                    let s = (dot(sub(p, a), d) / dot(d, d)).clamp(0.0, 1.0);
+                    add(a, scale(d, s))
+                })
+            })
+        };
+        let mut class_of = vec![usize::MAX; pts.len()];
+        let mut members: Vec<Vec<usize>> = Vec::new();
+        for i in 0..pts.len() {
+            let r = find(&mut parent, i);
+            if class_of[r] == usize::MAX {
+                class_of[r] = members.len();
+                members.push(Vec::new());
+            }
+            let c = class_of[r];
+            class_of[i] = c;
+            members[c].push(i);
+        }
+        let mut vertices = Vec::with_capacity(members.len());
+        let mut on_outline = Vec::with_capacity(members.len());
+        for m in &members {
+            let corner = m.iter().find_map(|&i| corner_of(pts[i]));
+            let side = || m.iter().find_map(|&i| on_side(pts[i]));
+            match corner.or_else(side) {
+                Some(p) => {
+                    vertices.push(p);
+                    on_outline.push(true);
+                }
+                None => {
+                    let s = m.iter().fold([0.0, 0.0], |s, &i| add(s, pts[i]));
+                    vertices.push(scale(s, 1.0 / m.len() as f64));
+                    on_outline.push(false);
+                }
+            }
+        }
+        // the grains over the classes, repeated corners dropped
+        let mut polygons = Vec::with_capacity(cell_ids.len());
+        for ids in &cell_ids {
+            let mut poly: Vec<usize> = Vec::with_capacity(ids.len());
+            for &i in ids {
+                let c = class_of[i];
+                if poly.last() != Some(&c) {
+                    poly.push(c);
+                }
+            }
+            while poly.len() > 1 && poly.first() == poly.last() {
+                poly.pop();
+            }
+            let pos: Vec<P> = poly.iter().map(|&c| vertices[c]).collect();
+            if poly.len() < 3 || plane::signed_area(&pos) <= 0.0 {
+                poly.clear();
+            }
+            polygons.push(poly);
+        }
+        // the edges inside the specimen, each once
+        let mut edges: std::collections::BTreeSet<[usize; 2]> = Default::default();
+        for poly in polygons.iter().filter(|p| !p.is_empty()) {
+            for k in 0..poly.len() {
+                let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+                let mid = scale(add(vertices[a], vertices[b]), 0.5);
+                if on_outline[a] && on_outline[b] && on_side(mid).is_some() {
+                    continue;
+                }
+                edges.insert([a.min(b), a.max(b)]);
+            }
+        }
+        GrainBoundaries {
+            vertices,
+            on_outline,
+            polygons,
+            edges: edges.into_iter().collect(),
+        }
+    }
+
+    /// The shortest boundary edge [m] (infinite without edges).
+    pub fn shortest_edge(&self) -> f64 {
+        self.edges
+            .iter()
+            .map(|&[a, b]| plane::norm(sub(self.vertices[a], self.vertices[b])))
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
 #[cfg(test)]
 mod tests;

@@ -175,3 +175,50 @@ fn bad_grains_are_refused_by_name() {
     let e = tessellate(&l_shape, &base).expect_err("not convex");
     assert!(e.to_string().contains("not convex"), "{e}");
 }
+
+/// The boundaries of 3 mm grains merged at 0.5 mm (a mesh of h = 1 mm): no boundary edge
+/// shorter than 0.5 mm; the grains' polygons still tile the rectangle (area within 1e-12
+/// relative) and each is simple; every interior vertex joins at least three edges (no
+/// dangling edge: the boundaries close); the outline's vertices lie on it. Before
+/// merging (0 shortest edge) the welded tessellation's edges obey Euler's formula for a
+/// planar graph: V - E + F = 1 with the outline counted in E and F the grains.
+#[test]
+fn merged_boundaries_have_no_short_edge_and_still_tile_the_specimen() {
+    let outline = rectangle();
+    let t = tessellate(&outline, &granite(3e-3, 2)).expect("grains");
+    let raw = GrainBoundaries::of(&t, &outline, 0.0);
+    assert!(raw.shortest_edge() < 0.5e-3, "{}", raw.shortest_edge());
+    let v = raw.vertices.len() as i64;
+    let outline_edges = raw.on_outline.iter().filter(|&&o| o).count() as i64;
+    let e = raw.edges.len() as i64 + outline_edges;
+    let f = raw.polygons.iter().filter(|p| !p.is_empty()).count() as i64;
+    assert_eq!(v - e + f, 1, "V {v} E {e} F {f}");
+    let b = GrainBoundaries::of(&t, &outline, 0.5e-3);
+    assert!(b.shortest_edge() >= 0.5e-3 * 0.999, "{}", b.shortest_edge());
+    let area: f64 = b
+        .polygons
+        .iter()
+        .filter(|p| !p.is_empty())
+        .map(|p| {
+            let pos: Vec<P> = p.iter().map(|&i| b.vertices[i]).collect();
+            assert!(plane::polyline_problem(&pos, true).is_none());
+            plane::signed_area(&pos)
+        })
+        .sum();
+    assert!((area / (W * H) - 1.0).abs() < 1e-12, "{area:e}");
+    let mut degree = vec![0usize; b.vertices.len()];
+    for &[x, y] in &b.edges {
+        degree[x] += 1;
+        degree[y] += 1;
+    }
+    for (i, &d) in degree.iter().enumerate() {
+        if b.on_outline[i] {
+            let p = b.vertices[i];
+            assert!((p[0].abs() - W / 2.0).abs() < 1e-15 || (p[1].abs() - H / 2.0).abs() < 1e-15);
+        } else if d > 0 {
+            assert!(d >= 3, "vertex {i} joins {d} edges");
+        }
+    }
+    let merged = raw.vertices.len() - b.vertices.len();
+    assert!(merged > 0 && b.polygons.iter().filter(|p| !p.is_empty()).count() > 900);
+}
