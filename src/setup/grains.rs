@@ -141,7 +141,7 @@ pub fn tessellate(outline: &[P], spec: &GrainSpec) -> Result<Tessellation, Grain
     let area = plane::signed_area(&outline);
     let grain_area = std::f64::consts::PI / 4.0 * spec.grain_size * spec.grain_size;
     let first = (area / grain_area).round().max(1.0);
-    if !(first <= MAX_GRAINS as f64) {
+    if first.is_nan() || first > MAX_GRAINS as f64 {
         return bad(format!(
             "grain_size = {:e} m makes about {first:e} grains of the specimen: at most \
              {MAX_GRAINS}",
