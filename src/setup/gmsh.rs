@@ -511,6 +511,7 @@ impl RawMesh {
                 edges,
                 stats,
                 face_region,
+                face_grain: Vec::new(),
             },
             geometry,
             info,

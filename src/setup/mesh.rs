@@ -22,6 +22,7 @@
 //! The result is deterministic: the same geometry and `h` always give the same mesh.
 
 use crate::setup::case::{Geometry, Outline};
+use crate::setup::grains::GrainBoundaries;
 use crate::setup::plane;
 use crate::setup::random::SplitMix;
 use spade::{
@@ -78,6 +79,10 @@ pub struct Mesh {
     /// from a file ([`gmsh`](crate::setup::gmsh)): each triangle's material index
     #[serde(default)]
     pub face_region: Vec<u8>,
+    /// each triangle's grain (an index of the tessellation's cells) for a mesh of grains
+    /// ([`mesh_grains`]); empty otherwise
+    #[serde(default)]
+    pub face_grain: Vec<u32>,
 }
 
 impl Mesh {
@@ -796,6 +801,74 @@ pub fn mesh_geometry(geom: &Geometry, h: f64) -> Result<Mesh, MeshError> {
 /// everywhere, with the same quality and sizes (`docs/convergence/`). Deterministic: a
 /// seed gives the same mesh on any machine and thread count.
 pub fn mesh_realisation(geom: &Geometry, h: f64, seed: u64) -> Result<Mesh, MeshError> {
+    mesh_with(geom, h, seed, None)
+}
+
+/// The specimen's outline as the mesher takes it at element size `h` (a rectangle's four
+/// corners, a disc's polygon of about `2 pi R / h` sides, a polygon's own corners): what
+/// a grain tessellation fills ([`crate::setup::grains::tessellate`]).
+pub fn specimen_outline(geom: &Geometry, h: f64) -> Result<Vec<P>, MeshError> {
+    if !(h.is_finite() && h > 0.0) {
+        return Err(MeshError::InvalidElementSize(h));
+    }
+    Ok(Domain::new(geom, h)?.corners())
+}
+
+/// The fewest triangles a grain may hold on average ([`mesh_grains`]).
+pub const MIN_TRIANGLES_PER_GRAIN: f64 = 10.0;
+
+/// The shortest grain boundary edge the mesher follows, in element sizes: corners of the
+/// tessellation closer than this are merged ([`GrainBoundaries::of`]).
+pub const GRAIN_MIN_EDGE: f64 = 0.5;
+
+/// [`mesh_realisation`] conforming to the grain boundaries `grains` (made with a shortest
+/// edge of [`GRAIN_MIN_EDGE`] h): every boundary edge is split at `h` into constraint
+/// segments, so it is a chain of mesh edges, and each triangle's grain is the polygon
+/// holding its centroid (`face_grain`). Refused, by name, where a grain would hold fewer
+/// than [`MIN_TRIANGLES_PER_GRAIN`] triangles on average or none at all, and (for now) in
+/// a specimen with holes, flaws or regions.
+pub fn mesh_grains(
+    geom: &Geometry,
+    h: f64,
+    seed: u64,
+    grains: &GrainBoundaries,
+) -> Result<Mesh, MeshError> {
+    if !geom.holes.is_empty() || !geom.flaws.is_empty() || !geom.regions.is_empty() {
+        return Err(MeshError::InvalidGeometry(
+            "grains in a specimen with holes, flaws or regions are not meshed yet".into(),
+        ));
+    }
+    let mesh = mesh_with(geom, h, seed, Some(grains))?;
+    let held = mesh.face_grain.len() as f64;
+    let grain_count = grains.polygons.iter().filter(|p| !p.is_empty()).count();
+    let mean = held / grain_count.max(1) as f64;
+    if mean < MIN_TRIANGLES_PER_GRAIN {
+        return Err(MeshError::InvalidGeometry(format!(
+            "the grains hold {mean:.1} triangles each on average at element size {h:e} m: \
+             at least {MIN_TRIANGLES_PER_GRAIN} (larger grains or a finer mesh)"
+        )));
+    }
+    let mut count = vec![0usize; grains.polygons.len()];
+    for &g in &mesh.face_grain {
+        if let Some(c) = count.get_mut(g as usize) {
+            *c += 1;
+        }
+    }
+    if let Some(g) = (0..count.len()).find(|&g| count[g] == 0 && !grains.polygons[g].is_empty()) {
+        return Err(MeshError::InvalidGeometry(format!(
+            "grain {g} holds no triangle at element size {h:e} m (larger grains or a finer \
+             mesh)"
+        )));
+    }
+    Ok(mesh)
+}
+
+fn mesh_with(
+    geom: &Geometry,
+    h: f64,
+    seed: u64,
+    grains: Option<&GrainBoundaries>,
+) -> Result<Mesh, MeshError> {
     if !(h.is_finite() && h > 0.0) {
         return Err(MeshError::InvalidElementSize(h));
     }
@@ -809,7 +882,16 @@ pub fn mesh_realisation(geom: &Geometry, h: f64, seed: u64) -> Result<Mesh, Mesh
     // region boundaries, slots and cracks, split at h
     let mut pts: Vec<P> = Vec::new();
     let mut cons: Vec<[usize; 2]> = Vec::new();
-    let on_outline: Vec<P> = regions.iter().flatten().copied().collect();
+    let mut on_outline: Vec<P> = regions.iter().flatten().copied().collect();
+    if let Some(g) = grains {
+        on_outline.extend(
+            g.vertices
+                .iter()
+                .zip(&g.on_outline)
+                .filter(|(_, &o)| o)
+                .map(|(&p, _)| p),
+        );
+    }
     push_polyline(
         &mut pts,
         &mut cons,
@@ -826,6 +908,14 @@ pub fn mesh_realisation(geom: &Geometry, h: f64, seed: u64) -> Result<Mesh, Mesh
     }
     let bulk = if domain.convex() { pts.len() } else { 0 };
     push_region_sides(&mut pts, &mut cons, &regions, &domain, h);
+    if let Some(g) = grains {
+        let sides: Vec<(P, P)> = g
+            .edges
+            .iter()
+            .map(|&[a, b]| (g.vertices[a], g.vertices[b]))
+            .collect();
+        push_split_segments(&mut pts, &mut cons, &sides, h);
+    }
     for hole in &holes {
         push_polyline(&mut pts, &mut cons, hole, h, true);
     }
@@ -847,7 +937,7 @@ pub fn mesh_realisation(geom: &Geometry, h: f64, seed: u64) -> Result<Mesh, Mesh
     }
     // region boundaries are loops inside the material: the parity of the outer-face
     // exclusion would take a region for a hole
-    let exclude = has_cutouts && !has_cracks && regions.is_empty();
+    let exclude = has_cutouts && !has_cracks && regions.is_empty() && grains.is_none();
     let cdt = refined_triangulation(pts, cons, bulk, &interior, estimated, h, exclude)?;
     let outline = (!domain.convex()).then(|| domain.corners());
     let (raw_pos, raw_tris) = raw_triangles(&cdt, outline.as_deref(), &holes, &flaws)?;
@@ -881,6 +971,10 @@ pub fn mesh_realisation(geom: &Geometry, h: f64, seed: u64) -> Result<Mesh, Mesh
             })
             .collect()
     };
+    let face_grain = match grains {
+        Some(g) => grain_of_triangles(g, &vertices, &triangles)?,
+        None => Vec::new(),
+    };
     let stats = e.stats(&vertices, &triangles);
     Ok(Mesh {
         vertices,
@@ -888,6 +982,7 @@ pub fn mesh_realisation(geom: &Geometry, h: f64, seed: u64) -> Result<Mesh, Mesh
         edges,
         stats,
         face_region,
+        face_grain,
     })
 }
 
@@ -1004,6 +1099,18 @@ fn push_region_sides(
         return;
     }
     let tol = 1e-9 * h;
+    let sides: Vec<(P, P)> = regions
+        .iter()
+        .flat_map(|poly| plane::sides(poly, true))
+        // a side along the outline is the outline's own
+        .filter(|&(a, b)| domain.clearance(scale(add(a, b), 0.5)) > tol)
+        .collect();
+    push_split_segments(pts, edges, &sides, h);
+}
+
+/// The segments `sides` as constraints split at `h`, joined to the points already there
+/// (bit for bit) and to each other.
+fn push_split_segments(pts: &mut Vec<P>, edges: &mut Vec<[usize; 2]>, sides: &[(P, P)], h: f64) {
     let mut index: std::collections::HashMap<[u64; 2], usize> = pts
         .iter()
         .enumerate()
@@ -1017,26 +1124,75 @@ fn push_region_sides(
                 pts.len() - 1
             })
     };
-    for poly in regions {
-        for (a, b) in plane::sides(poly, true) {
-            // a side along the outline is the outline's own
-            if domain.clearance(scale(add(a, b), 0.5)) <= tol {
-                continue;
-            }
-            let n = ((norm(sub(b, a)) / h).ceil() as usize).max(1);
-            let mut prev = id(pts, a);
-            for j in 1..=n {
-                let p = if j == n {
-                    b
-                } else {
-                    lerp(a, b, j as f64 / n as f64)
-                };
-                let next = id(pts, p);
-                edges.push([prev, next]);
-                prev = next;
+    for &(a, b) in sides {
+        let n = ((norm(sub(b, a)) / h).ceil() as usize).max(1);
+        let mut prev = id(pts, a);
+        for j in 1..=n {
+            let p = if j == n {
+                b
+            } else {
+                lerp(a, b, j as f64 / n as f64)
+            };
+            let next = id(pts, p);
+            edges.push([prev, next]);
+            prev = next;
+        }
+    }
+}
+
+/// Each triangle's grain: the grain polygon holding its centroid (a grid of the
+/// polygons' bounding boxes finds the candidates).
+fn grain_of_triangles(
+    g: &GrainBoundaries,
+    vertices: &[P],
+    triangles: &[[u32; 3]],
+) -> Result<Vec<u32>, MeshError> {
+    let polys: Vec<Vec<P>> = g
+        .polygons
+        .iter()
+        .map(|p| p.iter().map(|&i| g.vertices[i]).collect())
+        .collect();
+    let live: Vec<usize> = (0..polys.len()).filter(|&i| polys[i].len() >= 3).collect();
+    let (lo, hi) = plane::bounds(&g.vertices);
+    let cell = ((hi[0] - lo[0]) * (hi[1] - lo[1]) / live.len().max(1) as f64).sqrt();
+    let key = |p: P| {
+        (
+            ((p[0] - lo[0]) / cell).floor() as i64,
+            ((p[1] - lo[1]) / cell).floor() as i64,
+        )
+    };
+    let mut grid: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+    for &i in &live {
+        let (a, b) = plane::bounds(&polys[i]);
+        let ((x0, y0), (x1, y1)) = (key(a), key(b));
+        for x in x0..=x1 {
+            for y in y0..=y1 {
+                grid.entry((x, y)).or_default().push(i);
             }
         }
     }
+    triangles
+        .iter()
+        .map(|t| {
+            let c = t.iter().fold([0.0; 2], |c, &v| {
+                add(c, scale(vertices[v as usize], 1.0 / 3.0))
+            });
+            grid.get(&key(c))
+                .and_then(|cands| {
+                    cands
+                        .iter()
+                        .copied()
+                        .find(|&i| plane::point_in_polygon(c, &polys[i]))
+                })
+                .map(|i| i as u32)
+                .ok_or_else(|| {
+                    MeshError::Failed(format!(
+                        "the triangle at ({:e}, {:e}) m lies in no grain",
+                        c[0], c[1]
+                    ))
+                })
+        })
+        .collect()
 }
 
 /// The triangles to expect (area / equilateral triangle of side h), refused before any

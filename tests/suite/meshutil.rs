@@ -98,6 +98,7 @@ pub fn mesh_from_triangles(
         edges,
         stats,
         face_region: Vec::new(),
+        face_grain: Vec::new(),
     })
 }
 

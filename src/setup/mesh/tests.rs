@@ -624,4 +624,5 @@ fn figures() {
     }
 }
 
+mod grains;
 mod shapes;
