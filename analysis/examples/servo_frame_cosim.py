@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import gc
 import json
 import math
 import os
@@ -257,9 +258,8 @@ def run_fmpy(system: System, args, vars_: dict[str, dict]) -> Run:
     callbacks.allocateMemory = defaultCallbacks.allocateMemory
     callbacks.freeMemory = defaultCallbacks.freeMemory
     addLoggerProxy(byref(callbacks))
-    # the callbacks live as long as the process: an FMU may call its logger after
-    # freeInstance (pythonfmu's slave, finalised by the garbage collector after a fatal
-    # error, does), and a collected ctypes trampoline is a segmentation fault
+    # the callbacks live as long as the process: an FMU may still call its logger while
+    # its objects are finalised, and a collected ctypes trampoline is a segmentation fault
     _CALLBACKS.append((callbacks, logger))
 
     tmp = Path(tempfile.mkdtemp(prefix="fdem-cosim-"))
@@ -313,6 +313,11 @@ def run_fmpy(system: System, args, vars_: dict[str, dict]) -> Run:
     except Exception as e:  # an FMU's Error: the series so far is kept
         error = f"{type(e).__name__}: {e}" + "".join(f"; {m}" for m in messages[-3:])
     finally:
+        # the garbage an FMU's Python left (pythonfmu's slave and the traceback of its
+        # error, in reference cycles) collected while its library is still loaded:
+        # freeInstance unloads it, and a later collection would call into unmapped code
+        # (a segmentation fault at exit after a frame's fatal error)
+        gc.collect()
         for s in slaves.values():
             try:
                 s.freeInstance()

@@ -116,7 +116,7 @@ def run_reading(out: Path, summary: dict[str, Any]) -> dict[str, Any]:
     c = summary.get("confined") or {}
     q_peak = float(c.get("peak_deviatoric_stress_pa", math.nan))
     t_peak = float(c.get("deviatoric_peak_time_s", math.nan))
-    series = ev._series(out)
+    series = ev.read_series(out)
     ds = open_result(out / "result.nc")
     try:
         cs = co.analyse(ds)
@@ -211,7 +211,7 @@ def analyse(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         entry: dict[str, Any] = {"confining_pa": p,
                                  "n_done": sum(1 for r in rs if r["status"] == "done")}
         for key, *_ in MEANS:
-            entry[key] = ev._mean([float(r.get(key, math.nan)) for r in rs])
+            entry[key] = ev.mean_interval([float(r.get(key, math.nan)) for r in rs])
         for key in ("tip_initiation_mode", "tip_crack_mode", "through_going_mode"):
             counts: dict[str, int] = {}
             for r in rs:
@@ -252,7 +252,7 @@ def report(by_p: Sequence[dict[str, Any]], h: float, wall_s: float, run_wall_s: 
     ]
     for key, label, scale, digits in MEANS:
         lines.append(f"| {label} | " + " | ".join(
-            ev._mpa(e[key], scale, digits) for e in by_p) + " |")
+            ev.fmt_interval(e[key], scale, digits) for e in by_p) + " |")
     for key, label in (("tip_initiation_mode", "mode of the first tip break"),
                        ("tip_modes", "mode of each tip's first break (both tips)"),
                        ("tip_crack_mode", "mode of the first tip crack (its first r1)"),

@@ -177,7 +177,7 @@ def confined_reading(confined: dict[str, Any], folder: Path | None) -> dict[str,
     c = dict(confined)
     if "first_damage_stress_pa" in c or folder is None or not (folder / "series.csv").is_file():
         return c
-    s = _series(folder)
+    s = read_series(folder)
     need = ("damaged_joints", "broken_tensile", "broken_shear", "broken_mixed",
             "deviatoric_stress_pa", "axial_strain")
     if any(k not in s for k in need):
@@ -234,7 +234,8 @@ def run_rows(records: Sequence[dict[str, Any]], points: Sequence[dict[str, Any]]
     return rows
 
 
-def _mean(values: Sequence[float]) -> dict[str, float]:
+def mean_interval(values: Sequence[float]) -> dict[str, float]:
+    """The mean of ``values`` (NaN left out) with its 95 % Student-t interval, the sd and n."""
     iv = interval(values, method="t")
     return {"mean": iv.mean, "low": iv.low, "high": iv.high, "sd": iv.sd, "n": iv.n}
 
@@ -255,16 +256,16 @@ def analyse(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
         by_p.append({
             "confining_pa": p,
-            "sigma1": _mean([r["sigma1_pa"] for r in rs]),
-            "q": _mean(q),
-            "ci_over_peak": _mean(frac("ci_pa")),
-            "cd_over_peak": _mean(frac("cd_pa")),
-            "first_break_over_peak": _mean(frac("first_break_pa")),
-            "first_damage_over_peak": _mean(frac("first_damage_pa")),
-            "tensile_share": _mean([r.get("tensile_share", math.nan) for r in rs]),
-            "shear_share": _mean([r.get("shear_share", math.nan) for r in rs]),
-            "fracture_angle_deg": _mean([r.get("fracture_angle_deg", math.nan) for r in rs]),
-            "strain_at_peak": _mean([r["strain_at_peak"] for r in rs]),
+            "sigma1": mean_interval([r["sigma1_pa"] for r in rs]),
+            "q": mean_interval(q),
+            "ci_over_peak": mean_interval(frac("ci_pa")),
+            "cd_over_peak": mean_interval(frac("cd_pa")),
+            "first_break_over_peak": mean_interval(frac("first_break_pa")),
+            "first_damage_over_peak": mean_interval(frac("first_damage_pa")),
+            "tensile_share": mean_interval([r.get("tensile_share", math.nan) for r in rs]),
+            "shear_share": mean_interval([r.get("shear_share", math.nan) for r in rs]),
+            "fracture_angle_deg": mean_interval([r.get("fracture_angle_deg", math.nan) for r in rs]),
+            "strain_at_peak": mean_interval([r["strain_at_peak"] for r in rs]),
             "n_done": int(np.isfinite(q).sum()),
         })
     fits = []
@@ -273,14 +274,15 @@ def analyse(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         s3 = [r["confining_pa"] for r in rs]
         s1 = [r["sigma1_pa"] for r in rs]
         fits.append({"realisation": m, **fit_mohr_coulomb(s3, s1), **fit_hoek_brown(s3, s1)})
-    fitted = {k: _mean([f[k] for f in fits])
+    fitted = {k: mean_interval([f[k] for f in fits])
               for k in ("sigma_c_pa", "k", "phi_deg", "cohesion_pa", "sigma_ci_pa", "m_i")}
     pooled = {**fit_mohr_coulomb([r["confining_pa"] for r in rows], [r["sigma1_pa"] for r in rows]),
               **fit_hoek_brown([r["confining_pa"] for r in rows], [r["sigma1_pa"] for r in rows])}
     return {"by_pressure": by_p, "fits_per_mesh": fits, "fitted": fitted, "pooled": pooled}
 
 
-def _mpa(iv: dict[str, float], scale: float = 1e-6, digits: int = 1) -> str:
+def fmt_interval(iv: dict[str, float], scale: float = 1e-6, digits: int = 1) -> str:
+    """``mean [low, high]`` of a :func:`mean_interval` scaled (MPa by default), n/a if none."""
     if not np.isfinite(iv["mean"]):
         return "n/a"
     if not np.isfinite(iv["low"]):
@@ -316,11 +318,11 @@ def report(a: dict[str, Any], case: dict[str, Any], h: float, wall_s: float,
     ]
     for r in a["by_pressure"]:
         lines.append(
-            f"| {r['confining_pa'] / 1e6:g} | {_mpa(r['sigma1'])} | {_mpa(r['q'])} | "
-            f"{_mpa(r['strain_at_peak'], 100, 3)} | {_mpa(r['ci_over_peak'], 1, 2)} | "
-            f"{_mpa(r['cd_over_peak'], 1, 2)} | {_mpa(r['first_damage_over_peak'], 1, 2)} | "
-            f"{_mpa(r['first_break_over_peak'], 1, 2)} | "
-            f"{_mpa(r['tensile_share'], 1, 2)} | {_mpa(r['fracture_angle_deg'], 1, 0)} | "
+            f"| {r['confining_pa'] / 1e6:g} | {fmt_interval(r['sigma1'])} | {fmt_interval(r['q'])} | "
+            f"{fmt_interval(r['strain_at_peak'], 100, 3)} | {fmt_interval(r['ci_over_peak'], 1, 2)} | "
+            f"{fmt_interval(r['cd_over_peak'], 1, 2)} | {fmt_interval(r['first_damage_over_peak'], 1, 2)} | "
+            f"{fmt_interval(r['first_break_over_peak'], 1, 2)} | "
+            f"{fmt_interval(r['tensile_share'], 1, 2)} | {fmt_interval(r['fracture_angle_deg'], 1, 0)} | "
             f"{r['n_done']} |")
     phi = f["phi_deg"]["mean"]
     ucs = a["by_pressure"][0]["sigma1"]["mean"] if a["by_pressure"] else math.nan
@@ -332,17 +334,17 @@ def report(a: dict[str, Any], case: dict[str, Any], h: float, wall_s: float,
         "",
         "| | this envelope (mean over meshes, 95 % interval) | beside it |",
         "|---|---|---|",
-        f"| Mohr-Coulomb sigma_c [MPa] | {_mpa(f['sigma_c_pa'])} | the UCS test: 209 MPa "
+        f"| Mohr-Coulomb sigma_c [MPa] | {fmt_interval(f['sigma_c_pa'])} | the UCS test: 209 MPa "
         "measured, 212.1 simulated by the seed |",
-        f"| Mohr-Coulomb k = (1 + sin phi) / (1 - sin phi) | {_mpa(f['k'], 1, 2)} | "
+        f"| Mohr-Coulomb k = (1 + sin phi) / (1 - sin phi) | {fmt_interval(f['k'], 1, 2)} | "
         f"{(1 + math.sin(math.radians(mat['friction_angle_deg']))) / (1 - math.sin(math.radians(mat['friction_angle_deg']))):.2f} "
         f"for the joints' phi = {mat['friction_angle_deg']:g} deg |",
-        f"| Mohr-Coulomb phi [deg] | {_mpa(f['phi_deg'], 1, 1)} | the joints' "
+        f"| Mohr-Coulomb phi [deg] | {fmt_interval(f['phi_deg'], 1, 1)} | the joints' "
         f"{mat['friction_angle_deg']:g} deg (the seed's Table 1) |",
-        f"| Mohr-Coulomb c [MPa] | {_mpa(f['cohesion_pa'])} | the joints' "
+        f"| Mohr-Coulomb c [MPa] | {fmt_interval(f['cohesion_pa'])} | the joints' "
         f"{mat['cohesion'] / 1e6:g} MPa (calibrated on the UCS test) |",
-        f"| Hoek-Brown sigma_ci [MPa] | {_mpa(f['sigma_ci_pa'])} | the UCS, as above |",
-        f"| Hoek-Brown m_i | {_mpa(f['m_i'], 1, 1)} | {lit['m_i'][0]:g} +- {lit['m_i'][1]:g}: "
+        f"| Hoek-Brown sigma_ci [MPa] | {fmt_interval(f['sigma_ci_pa'])} | the UCS, as above |",
+        f"| Hoek-Brown m_i | {fmt_interval(f['m_i'], 1, 1)} | {lit['m_i'][0]:g} +- {lit['m_i'][1]:g}: "
         f"{lit['m_i'][2]}; m = sigma_c / sigma_t = {m_ratio:.1f} of this model's UCS over "
         f"the measured 9.2 MPa ({lit['ratio'][2]}) |",
         f"| the fracture's angle from the axis, Mohr-Coulomb's 45 - phi/2 [deg] | "
@@ -379,7 +381,8 @@ def report(a: dict[str, Any], case: dict[str, Any], h: float, wall_s: float,
     return "\n".join(lines)
 
 
-def _series(folder: Path) -> dict[str, np.ndarray]:
+def read_series(folder: Path) -> dict[str, np.ndarray]:
+    """A run folder's ``series.csv``, column by column."""
     import csv
 
     with open(folder / "series.csv", newline="", encoding="utf-8") as fh:
@@ -445,7 +448,7 @@ def curves_figure(first: Sequence[dict[str, Any]], path: Path, dpi: int) -> None
     fig = Figure(figsize=(9.6, 4.0))
     ax1, ax2 = fig.subplots(1, 2)
     for r in first:
-        s = _series(Path(r["out"]))
+        s = read_series(Path(r["out"]))
         lab = f"{r['confining_pa'] / 1e6:g} MPa"
         ax1.plot(s["axial_strain"] * 100, s["deviatoric_stress_pa"] / 1e6, label=lab)
         ax2.plot(s["volumetric_strain"] * 100, s["deviatoric_stress_pa"] / 1e6, label=lab)
