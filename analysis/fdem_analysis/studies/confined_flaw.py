@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import shutil
 import time
 from pathlib import Path
 from typing import Any, Sequence
@@ -42,10 +41,9 @@ from matplotlib.figure import Figure
 from ..core import repo
 from ..core.io import open_result
 from ..fracture import coalescence as co
-from ..sweeps.runner import ClusterOptions, SweepLock, default_binary, run_sweeps
-from ..sweeps.sweepfile import load_sweep
+from ..sweeps.runner import ClusterOptions
 from . import envelope as ev
-from .study import failed_runs, prepare_folder, print_failures, run_cost, write_sweep_outputs
+from .study import failed_runs, print_failures
 
 #: The sweep file under cases/sweeps/.
 SWEEP = "flaw45_confined.toml"
@@ -317,14 +315,7 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
     t0 = time.time()
     cases: Path = args.cases or repo.CASES
     out: Path = args.out
-    sweep = load_sweep(cases / "sweeps" / SWEEP)
-    binary = args.fdem or default_binary()
-    folder = out / "runs"
-    with SweepLock(out):
-        prepare_folder(sweep, folder)
-        records = run_sweeps([(sweep, folder)], opts, binary=binary,
-                             element_size=args.element_size, priority=run_cost)
-        write_sweep_outputs(sweep, records, folder)
+    sweep, records, folder = ev.run_study_sweep(SWEEP, args, opts)
     failed = failed_runs(records)
     rows = run_rows(records, sweep.points())
     by_p = analyse(rows)
@@ -348,13 +339,7 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
                     "runs": [{k: v for k, v in r.items() if k != "out"} for r in rows],
                     "by_pressure": by_p}, indent=2, default=float) + "\n", encoding="utf-8")
     if args.publish is not None:
-        dst: Path = args.publish
-        (dst / "figures").mkdir(parents=True, exist_ok=True)
-        for name in ("CONFINED_FLAW.md", "confined_flaw.json"):
-            shutil.copy2(out / name, dst / name)
-        for p in figs.iterdir():
-            shutil.copy2(p, dst / "figures" / p.name)
-        shutil.copy2(folder / "sweep.nc", dst / "sweep.nc")
+        ev.publish(out, args.publish, ("CONFINED_FLAW.md", "confined_flaw.json"), folder)
     print(f"confined-flaw: {out / 'CONFINED_FLAW.md'}")
     if failed:
         print_failures(failed)

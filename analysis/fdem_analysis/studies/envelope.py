@@ -498,19 +498,39 @@ def patterns_figure(first: Sequence[dict[str, Any]], path: Path, dpi: int,
     fig.savefig(path, dpi=dpi)
 
 
+def run_study_sweep(name: str, args: argparse.Namespace, opts: ClusterOptions
+                    ) -> tuple[Any, list[dict[str, Any]], Path]:
+    """The sweep ``cases/sweeps/NAME`` of a study command run into ``args.out/runs``
+    (resumable: finished runs are not run again) and combined there; returns the sweep,
+    its records and the runs' folder."""
+    cases: Path = args.cases or repo.CASES
+    sweep = load_sweep(cases / "sweeps" / name)
+    folder = args.out / "runs"
+    with SweepLock(args.out):
+        prepare_folder(sweep, folder)
+        records = run_sweeps([(sweep, folder)], opts, binary=args.fdem or default_binary(),
+                             element_size=args.element_size, priority=run_cost)
+        write_sweep_outputs(sweep, records, folder)
+    return sweep, records, folder
+
+
+def publish(out: Path, dst: Path, names: Sequence[str], folder: Path) -> None:
+    """The study's files ``names`` and figures from ``out``, and the runs' ``sweep.nc``
+    from ``folder``, copied into ``dst`` (a folder to commit)."""
+    (dst / "figures").mkdir(parents=True, exist_ok=True)
+    for name in names:
+        shutil.copy2(out / name, dst / name)
+    for p in (out / "figures").iterdir():
+        shutil.copy2(p, dst / "figures" / p.name)
+    shutil.copy2(folder / "sweep.nc", dst / "sweep.nc")
+
+
 def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
     """The ``envelope`` command; the exit code."""
     t0 = time.time()
     cases: Path = args.cases or repo.CASES
     out: Path = args.out
-    sweep = load_sweep(cases / "sweeps" / SWEEP)
-    binary = args.fdem or default_binary()
-    folder = out / "runs"
-    with SweepLock(out):
-        prepare_folder(sweep, folder)
-        records = run_sweeps([(sweep, folder)], opts, binary=binary,
-                             element_size=args.element_size, priority=run_cost)
-        write_sweep_outputs(sweep, records, folder)
+    sweep, records, folder = run_study_sweep(SWEEP, args, opts)
     failed = failed_runs(records)
     rows = run_rows(records, sweep.points())
     a = analyse(rows)
@@ -527,13 +547,7 @@ def main(args: argparse.Namespace, opts: ClusterOptions) -> int:
                     "runs": [{k: v for k, v in r.items() if k != "out"} for r in rows],
                     **a}, indent=2, default=float) + "\n", encoding="utf-8")
     if args.publish is not None:
-        dst: Path = args.publish
-        (dst / "figures").mkdir(parents=True, exist_ok=True)
-        for name in ("ENVELOPE.md", "envelope.json"):
-            shutil.copy2(out / name, dst / name)
-        for p in (out / "figures").iterdir():
-            shutil.copy2(p, dst / "figures" / p.name)
-        shutil.copy2(folder / "sweep.nc", dst / "sweep.nc")
+        publish(out, args.publish, ("ENVELOPE.md", "envelope.json"), folder)
     print(f"envelope: {out / 'ENVELOPE.md'}")
     if failed:
         print_failures(failed)
