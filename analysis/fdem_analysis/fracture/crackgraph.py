@@ -840,6 +840,27 @@ def _origin(g: CrackGraph, key: str, p: np.ndarray) -> tuple[np.ndarray, FlawGeo
     return f.face_point(p), f, "centre"
 
 
+class UnionFind:
+    """Disjoint sets of integers (the mesh's vertices joined by broken joints), made as
+    they are met: :meth:`find` a set's root (with path halving), :meth:`join` two roots
+    (the first stays the root)."""
+
+    def __init__(self) -> None:
+        self.parent: dict[int, int] = {}
+
+    def find(self, a: int) -> int:
+        parent = self.parent
+        parent.setdefault(a, a)
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    def join(self, a: int, b: int) -> None:
+        """Join the set of root ``b`` into that of root ``a``."""
+        self.parent[b] = a
+
+
 def crack_direction(g: CrackGraph, origin: np.ndarray, k0: int) -> tuple[np.ndarray, list[int]]:
     """The direction of the crack of break ``k0`` (index in time order) within ``r1`` of
     ``origin``: the breaks in that disc are joined in time order until the crack of
@@ -852,15 +873,8 @@ def crack_direction(g: CrackGraph, origin: np.ndarray, k0: int) -> tuple[np.ndar
     d_all = np.hypot(*(g.joint_mid[g.break_joint] - origin).T)
     inside = np.nonzero(d_all <= r1)[0]
     jv = g.joint_vertices
-    parent: dict[int, int] = {}
-
-    def find(a: int) -> int:
-        parent.setdefault(a, a)
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
+    uf = UnionFind()
+    find = uf.find
     members: dict[int, list[int]] = {}
     reach: dict[int, float] = {}
     j0 = int(g.break_joint[k0])
@@ -872,7 +886,7 @@ def crack_direction(g: CrackGraph, origin: np.ndarray, k0: int) -> tuple[np.ndar
         if a != b:
             ma += members.pop(b, [])
             r = max(r, reach.pop(b, 0.0))
-            parent[b] = a
+            uf.join(a, b)
         ma.append(j)
         members[a] = ma
         reach[a] = r
@@ -957,7 +971,7 @@ def initiations(g: CrackGraph) -> list[Initiation]:
 
 __all__ = [
     "CrackGraph", "CrackGraphError", "Feature", "FlawGeometry", "Initiation",
-    "MODE_MAJORITY", "NoBreaksError", "Path", "R0_FACTOR", "R1_FACTOR",
+    "MODE_MAJORITY", "NoBreaksError", "Path", "R0_FACTOR", "R1_FACTOR", "UnionFind",
     "class_shares", "convex_hull", "crack_direction", "crack_graph", "first_links",
     "initiations", "mode_of", "nearest_feature", "cut_off", "pieces", "region_between",
     "shortest_path",

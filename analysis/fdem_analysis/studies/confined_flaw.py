@@ -41,6 +41,7 @@ from matplotlib.figure import Figure
 from ..core import repo
 from ..core.io import open_result
 from ..fracture import coalescence as co
+from ..fracture.crackgraph import UnionFind
 from ..sweeps.runner import ClusterOptions
 from . import envelope as ev
 from .study import failed_runs, print_failures
@@ -88,21 +89,13 @@ def wing_growth(g: Any, tip_key: str, first_joint: int, t: float) -> tuple[float
     upto = [int(j) for j, tb in zip(g.break_joint, g.break_time) if tb <= t]
     if first_joint not in upto:
         return 0.0, 0.0
-    parent: dict[int, int] = {}
-
-    def find(a: int) -> int:
-        parent.setdefault(a, a)
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
+    uf = UnionFind()
     for j in upto:
-        a, b = find(int(jv[j, 0])), find(int(jv[j, 1]))
+        a, b = uf.find(int(jv[j, 0])), uf.find(int(jv[j, 1]))
         if a != b:
-            parent[b] = a
-    root = find(int(jv[first_joint, 0]))
-    crack = [j for j in upto if find(int(jv[j, 0])) == root]
+            uf.join(a, b)
+    root = uf.find(int(jv[first_joint, 0]))
+    crack = [j for j in upto if uf.find(int(jv[j, 0])) == root]
     feat = g.feature(tip_key)
     tip = g.flaws[feat.flaw].tip(feat.end or "a")
     reach = float(np.max(np.hypot(*(g.joint_mid[crack] - tip).T)))
@@ -159,19 +152,8 @@ def run_rows(records: Sequence[dict[str, Any]], points: Sequence[dict[str, Any]]
     rows = []
     for coords, rec in zip(points, records):
         s = rec.get("summary") or {}
-        c = s.get("confined") or {}
         done = rec.get("status") == "done"
-        row: dict[str, Any] = {
-            "confining_pa": float(coords["confining_pa"]),
-            "realisation": int(coords["realisation"]),
-            "status": rec.get("status"),
-            "stop_reason": s.get("stop_reason"),
-            "sigma1_pa": c.get("axial_stress_at_deviatoric_peak_pa", math.nan) if done else math.nan,
-            "q_pa": c.get("peak_deviatoric_stress_pa", math.nan) if done else math.nan,
-            "strain_at_peak": c.get("axial_strain_at_deviatoric_peak", math.nan),
-            "wall_time_s": rec.get("wall_time_s"),
-            "out": rec.get("out"),
-        }
+        row = ev.peak_row(coords, rec, s.get("confined") or {})
         if done and rec.get("out") and (Path(rec["out"]) / "result.nc").is_file():
             row.update(run_reading(Path(rec["out"]), s))
         rows.append(row)

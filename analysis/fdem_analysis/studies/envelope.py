@@ -200,6 +200,26 @@ def confined_reading(confined: dict[str, Any], folder: Path | None) -> dict[str,
     return c
 
 
+def peak_row(coords: dict[str, Any], rec: dict[str, Any], c: dict[str, Any]
+             ) -> dict[str, Any]:
+    """A confined run's row as every confined study starts it: its pressure and mesh
+    (``coords``), its record's status, stop reason, wall time and folder, and from its
+    ``confined`` reading ``c`` the deviatoric peak (sigma_1 and q NaN unless done)."""
+    s = rec.get("summary") or {}
+    done = rec.get("status") == "done"
+    return {
+        "confining_pa": float(coords["confining_pa"]),
+        "realisation": int(coords["realisation"]),
+        "status": rec.get("status"),
+        "stop_reason": s.get("stop_reason"),
+        "sigma1_pa": c.get("axial_stress_at_deviatoric_peak_pa", math.nan) if done else math.nan,
+        "q_pa": c.get("peak_deviatoric_stress_pa", math.nan) if done else math.nan,
+        "strain_at_peak": c.get("axial_strain_at_deviatoric_peak", math.nan),
+        "wall_time_s": rec.get("wall_time_s"),
+        "out": rec.get("out"),
+    }
+
+
 def run_rows(records: Sequence[dict[str, Any]], points: Sequence[dict[str, Any]]
              ) -> list[dict[str, Any]]:
     """One row per run: its pressure, mesh and readings (NaN where a run failed)."""
@@ -209,23 +229,15 @@ def run_rows(records: Sequence[dict[str, Any]], points: Sequence[dict[str, Any]]
         done = rec.get("status") == "done"
         c = confined_reading(s.get("confined") or {},
                              Path(rec["out"]) if done and rec.get("out") else None)
-        row: dict[str, Any] = {
-            "confining_pa": float(coords["confining_pa"]),
-            "realisation": int(coords["realisation"]),
-            "status": rec.get("status"),
-            "stop_reason": s.get("stop_reason"),
-            "sigma1_pa": c.get("axial_stress_at_deviatoric_peak_pa", math.nan) if done else math.nan,
-            "q_pa": c.get("peak_deviatoric_stress_pa", math.nan) if done else math.nan,
-            "strain_at_peak": c.get("axial_strain_at_deviatoric_peak", math.nan),
+        row = peak_row(coords, rec, c)
+        row.update({
             "ci_pa": c.get("crack_initiation_stress_pa"),
             "cd_pa": c.get("crack_damage_stress_pa"),
             "first_break_pa": c.get("first_break_stress_pa"),
             "first_damage_pa": c.get("first_damage_stress_pa"),
             "youngs_modulus_pa": s.get("youngs_modulus_pa"),
             "energy_balance_error": s.get("energy_balance_error"),
-            "wall_time_s": rec.get("wall_time_s"),
-            "out": rec.get("out"),
-        }
+        })
         for k in ("ci_pa", "cd_pa", "first_break_pa", "first_damage_pa", "youngs_modulus_pa"):
             row[k] = math.nan if row[k] is None else float(row[k])
         if done and rec.get("out") and (Path(rec["out"]) / "result.nc").is_file():
